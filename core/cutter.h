@@ -1,0 +1,80 @@
+#pragma once
+// The generalized cutter of Tarbutton et al. 2013, eq. 4.7/4.8: a bottom cone (radius R1, angle β1
+// from the horizontal), a torus (tube radius R2) and an upper cone (angle β2 from the vertical,
+// height L). In the tool frame (tip at the origin, axis +z) a profile point is
+//     r = a1·R1 + R2·(sin φ − sin β1) + a2·L·tan β2
+//     z = a1·R1·tan β1 + R2·(cos β1 − cos φ) + a2·L,     a1, a2 ∈ [0,1], φ ∈ [β1, π/2 − β2].
+// Presets: flat, ball, bull (torus), vee, taper, drill. Above the cutting profile the flutes
+// continue straight up to the flute length; above that the shank (shankRadius) continues up to
+// the tool's total length.
+#include <string>
+
+#include "core/hd.h"
+#include "core/math.h"
+
+namespace voxcam {
+
+struct CutterParams {
+  double R1 = 0;        // mm
+  double R2 = 0;        // mm
+  double beta1 = 0;     // rad, bottom cone angle from the horizontal (0 = flat bottom)
+  double beta2 = 0;     // rad, upper cone angle from the vertical (0 = straight flank)
+  double L = 0;         // mm, height of the upper cone (0 = none)
+};
+
+enum class CutterKind { Flat, Ball, Bull, Vee, Taper, Drill, Generalized };
+
+class Cutter {
+ public:
+  // Presets (mm, degrees). Throw InputError for impossible tools (D ≤ 0, r > D/2, angle ∉ (0,180)…).
+  static Cutter flat(double diameter);
+  static Cutter ball(double diameter);
+  static Cutter bull(double diameter, double cornerRadius);
+  static Cutter vee(double diameter, double includedAngleDeg);
+  static Cutter taper(double diameter, double tipDiameter, double includedAngleDeg);
+  static Cutter drill(double diameter, double pointAngleDeg = 118.0);
+  static Cutter generalized(const CutterParams& p);
+
+  // TOOL strings of INTERFACES.md: "ball:6", "flat:10", "bull:10:1", "vee:6:90", "taper:6:1:10",
+  // "drill:5[:118]", a JSON object {"R1":..,"R2":..,"beta1_deg":..,"beta2_deg":..,"L":..}, each
+  // optionally followed by "@flute_length" (e.g. "ball:6:@25"). Throws InputError naming the spec.
+  static Cutter parse(const std::string& spec);
+
+  CutterKind kind() const { return kind_; }
+  const CutterParams& params() const { return p_; }
+  std::string describe() const;   // "ball D6 flute 25"
+
+  double radius() const;          // largest cutting radius (top of the profile), mm
+  double diameter() const { return 2 * radius(); }
+  double profileHeight() const;   // z at the top of the profile (where the straight flank starts)
+  // Height of the cutting surface above the tip at radius r (mm); +inf for r > radius().
+  double heightAt(double r) const;
+  // Radius of the cutter at height h above the tip (inverse of heightAt on the profile; radius()
+  // above the profile).
+  double widthAt(double h) const;
+
+  double fluteLength() const { return fluteLength_; }
+  double shankRadius() const { return shankRadius_; }
+  double length() const { return length_; }  // total tool length out of the holder
+  void setFluteLength(double l);
+  void setShank(double radius, double length);
+  bool centreCutting() const { return centreCutting_; }
+  void setCentreCutting(bool c) { centreCutting_ = c; }
+
+  // Signed distance (mm, < 0 inside the tool body) from point p to the tool whose tip is at `tip`
+  // with unit axis `axis` (pointing from the tip into the holder). The body is the revolved
+  // profile, the flutes up to fluteLength and the shank above up to length().
+  double signedDistance(const Vec3d& p, const Vec3d& tip, const Vec3d& axis = Vec3d::UnitZ()) const;
+  // The same in the tool frame: r = radial distance from the axis, z = height above the tip.
+  double signedDistanceLocal(double r, double z) const;
+
+ private:
+  CutterKind kind_ = CutterKind::Generalized;
+  CutterParams p_;
+  double fluteLength_ = 0;
+  double shankRadius_ = 0;
+  double length_ = 0;
+  bool centreCutting_ = true;
+};
+
+}  // namespace voxcam

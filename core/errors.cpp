@@ -1,0 +1,36 @@
+#include "core/errors.h"
+
+#include <cstdio>
+
+namespace voxcam {
+
+std::string SourceLocation::str() const {
+  if (file.empty()) return {};
+  std::string s = file;
+  if (line > 0) {
+    s += ":" + std::to_string(line);
+    if (col > 0) s += ":" + std::to_string(col);
+  }
+  return s;
+}
+
+std::string Error::line() const {
+  std::string s = "voxcam: error: ";
+  s += what();
+  if (!where_.empty()) s += " (" + where_ + ")";
+  return s;
+}
+
+std::string formatBytes(double bytes) {
+  const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB", "PiB"};
+  int u = 0;
+  while (bytes >= 1024.0 && u < 5) {
+    bytes /= 1024.0;
+    ++u;
+  }
+  char buf[64];
+  std::snprintf(buf, sizeof buf, u == 0 ? "%.0f %s" : "%.2f %s", bytes, units[u]);
+  return buf;
+}
+
+}  // namespace voxcam

@@ -1,0 +1,45 @@
+#pragma once
+// Mesh validation (CGAL): is it a closed, consistently oriented, non-self-intersecting solid?
+// And safe repairs (--repair): orientation, duplicate faces, degenerate faces.
+#include <string>
+#include <vector>
+
+#include "core/mesh.h"
+
+namespace voxcam {
+
+struct MeshReport {
+  size_t triangles = 0;
+  size_t vertices = 0;
+  size_t boundaryEdges = 0;        // edges used by one triangle (holes)
+  size_t nonManifoldEdges = 0;     // edges used by more than two triangles
+  size_t inconsistentEdges = 0;    // edges whose two triangles traverse them the same way
+  size_t degenerateFaces = 0;      // zero area or repeated vertex
+  size_t duplicateFaces = 0;       // same vertex set as another face
+  size_t selfIntersections = 0;    // pairs of intersecting faces (not sharing an edge/vertex)
+  bool insideOut = false;          // closed, consistent, but negative volume
+  double volume = 0;
+  double area = 0;
+
+  bool closed() const { return boundaryEdges == 0 && nonManifoldEdges == 0; }
+  bool valid() const;              // a solid voxcam can voxelize as is
+  std::string summary() const;     // readable multi-line report
+  std::vector<std::string> problems() const;  // one line per problem, empty when valid
+};
+
+struct MeshCheckOptions {
+  bool selfIntersections = true;   // costs an AABB-tree pass
+};
+
+MeshReport checkMesh(const Mesh& mesh, const MeshCheckOptions& opts = {});
+
+struct RepairResult {
+  size_t removedDegenerate = 0, removedDuplicates = 0, flippedFaces = 0;
+  bool reversedWhole = false;
+};
+
+// Repairs what is safe to repair: removes degenerate and duplicate faces, makes orientation
+// consistent per connected component and outward. Does not fill holes.
+RepairResult repairMesh(Mesh& mesh);
+
+}  // namespace voxcam

@@ -1,0 +1,1 @@
+#include "core/sdf_grid.h"

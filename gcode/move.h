@@ -1,0 +1,50 @@
+#pragma once
+// Move: one canonical motion. Planner output and parsed programs meet here; the simulator
+// consumes a stream of these. Units mm and degrees; positions are the tool tip in the program's
+// work frame (INTERFACES.md `voxcam gcode moves`).
+#include <cstdint>
+#include <vector>
+
+#include "core/math.h"
+
+namespace voxcam::gcode {
+
+enum class MoveKind : uint8_t { Rapid, Feed, Arc };
+enum class Plane : uint8_t { XY, ZX, YZ };
+
+struct Move {
+  MoveKind kind = MoveKind::Feed;
+  int line = 0;                 // 1-based source line (0 = generated)
+  Vec4d from = Vec4d::Zero();   // x, y, z, a (deg)
+  Vec4d to = Vec4d::Zero();
+  double feed = 0;              // mm/min (G94) — for G93 the interpreter stores the equivalent
+  bool inverseTime = false;     // programmed in G93
+  int tool = 0;                 // tool number in the spindle
+  double spindle = 0;           // rpm, signed: > 0 M3, < 0 M4, 0 stopped
+  // Arcs only:
+  Vec3d center = Vec3d::Zero(); // in the arc's plane; the third coordinate is the start's
+  Plane plane = Plane::XY;
+  bool cw = false;
+  int turns = 0;                // extra full turns (P word - 1)
+  double toolLengthOffset = 0;  // active G43 offset, mm (informational)
+};
+
+using MoveList = std::vector<Move>;
+
+// A sink of moves: the interpreter streams into one so memory does not grow with the file.
+class MoveSink {
+ public:
+  virtual ~MoveSink() = default;
+  virtual void onMove(const Move& m) = 0;
+  // Non-motion events the simulator and cycle-time estimator care about.
+  virtual void onToolChange(int /*line*/, int /*tool*/) {}
+  virtual void onDwell(int /*line*/, double /*seconds*/) {}
+};
+
+class MoveCollector : public MoveSink {
+ public:
+  void onMove(const Move& m) override { moves.push_back(m); }
+  MoveList moves;
+};
+
+}  // namespace voxcam::gcode

@@ -1,0 +1,2 @@
+// voxcam_render: placeholder translation unit until its issue lands.
+namespace voxcam::render {}

@@ -1,0 +1,17 @@
+# CLI tests: GoogleTest executables that run the built `voxcam` binary (label e2e or unit).
+file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(src IN LISTS tests)
+  get_filename_component(name ${src} NAME_WE)
+  set(target test_tools_${name})
+  add_executable(${target} ${src})
+  target_link_libraries(${target} PRIVATE voxcam::core voxcam_warnings voxcam_test_support
+                        GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+  target_compile_definitions(${target} PRIVATE VOXCAM_EXE="$<TARGET_FILE:voxcam>"
+    VOXCAM_TEST_DATA="${VOXCAM_TEST_DATA}" VOXCAM_CORPUS="${VOXCAM_CORPUS}")
+  add_dependencies(${target} voxcam)
+  set(label unit)
+  if(name MATCHES "_e2e_test$")
+    set(label e2e)
+  endif()
+  gtest_discover_tests(${target} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60 TEST_PREFIX "tools.")
+endforeach()
