@@ -13,6 +13,9 @@ if(NOT VOXCAM_CUDA STREQUAL "OFF")
     endif()
     enable_language(CUDA)
     find_package(CUDAToolkit REQUIRED)
+    # Shared headers (core/math.h) use C++20 (std::numbers); nvcc compiles them as C++20 too.
+    # CMake 3.25 does not know nvcc 13's features, so the flag is given directly.
+    target_compile_options(voxcam_options INTERFACE $<$<COMPILE_LANGUAGE:CUDA>:-std=c++20>)
     set(VOXCAM_HAVE_CUDA ON)
     message(STATUS "voxcam: CUDA kernels ON (${CMAKE_CUDA_COMPILER}, arch ${CMAKE_CUDA_ARCHITECTURES})")
   elseif(VOXCAM_CUDA STREQUAL "ON")

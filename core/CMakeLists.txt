@@ -10,10 +10,19 @@ voxcam_library(core
     mesh_check.cpp
     mesh_query.cpp
     sdf_grid.cpp
+    sdf_sample.cpp
     height_map.cpp
     cutter.cpp
+    blank_spec.cpp
+    units.cpp
+    voxelize.cpp
+    marching_cubes.cpp
   PUBLIC_DEPS Eigen3::Eigen voxcam_openmp voxcam_cuda_flags
   PRIVATE_DEPS assimp::assimp CGAL::CGAL nlohmann_json::nlohmann_json)
 if(VOXCAM_HAVE_CUDA)
-  target_sources(voxcam_core PRIVATE parallel_cuda.cu)
+  target_sources(voxcam_core PRIVATE parallel_cuda.cu sdf_sample_cuda.cu)
+  target_sources(voxcam_core PRIVATE voxelize_cuda.cu)
+  set_source_files_properties(voxelize_cuda.cu PROPERTIES COMPILE_OPTIONS --fmad=false)
+  # No FMA contraction in the sampling kernel, so it matches the CPU reference bit for bit.
+  set_source_files_properties(sdf_sample_cuda.cu PROPERTIES COMPILE_OPTIONS --fmad=false)
 endif()

@@ -4,9 +4,12 @@
 // height L). In the tool frame (tip at the origin, axis +z) a profile point is
 //     r = a1·R1 + R2·(sin φ − sin β1) + a2·L·tan β2
 //     z = a1·R1·tan β1 + R2·(cos β1 − cos φ) + a2·L,     a1, a2 ∈ [0,1], φ ∈ [β1, π/2 − β2].
+// The bottom cone is a1 ∈ [0,1] with φ = β1, a2 = 0; the torus φ ∈ [β1, π/2 − β2] with a1 = 1,
+// a2 = 0; the upper cone a2 ∈ [0,1] with a1 = 1, φ = π/2 − β2 (the three pieces meet tangentially).
 // Presets: flat, ball, bull (torus), vee, taper, drill. Above the cutting profile the flutes
 // continue straight up to the flute length; above that the shank (shankRadius) continues up to
-// the tool's total length.
+// the tool's total length. Defaults: fluteLength = max(profileHeight, 4·D), shankRadius =
+// radius(), length = fluteLength + 2·D (the length follows setFluteLength until setShank fixes it).
 #include <string>
 
 #include "core/hd.h"
@@ -27,17 +30,24 @@ enum class CutterKind { Flat, Ball, Bull, Vee, Taper, Drill, Generalized };
 class Cutter {
  public:
   // Presets (mm, degrees). Throw InputError for impossible tools (D ≤ 0, r > D/2, angle ∉ (0,180)…).
+  // flat: R1 = D/2. ball: R2 = D/2. bull: R1 = D/2 − r, R2 = r. vee/drill: R1 = D/2,
+  // β1 = 90° − angle/2 (height D/2·cot(angle/2)). taper: a tapered flat end mill, flat bottom of
+  // diameter tipDiameter (R1 = tip/2), then a cone of the given INCLUDED angle (β2 = angle/2 from
+  // the axis) up to diameter D (L = (D − tip)/2 / tan β2); 0 ≤ tip < D.
   static Cutter flat(double diameter);
   static Cutter ball(double diameter);
   static Cutter bull(double diameter, double cornerRadius);
   static Cutter vee(double diameter, double includedAngleDeg);
   static Cutter taper(double diameter, double tipDiameter, double includedAngleDeg);
   static Cutter drill(double diameter, double pointAngleDeg = 118.0);
+  // Throws InputError unless R1, R2, L ≥ 0, β1, β2 ∈ [0°, 90°), β1 + β2 ≤ 90° when R2 > 0 (so the
+  // profile is monotone) and radius() > 0.
   static Cutter generalized(const CutterParams& p);
 
   // TOOL strings of INTERFACES.md: "ball:6", "flat:10", "bull:10:1", "vee:6:90", "taper:6:1:10",
-  // "drill:5[:118]", a JSON object {"R1":..,"R2":..,"beta1_deg":..,"beta2_deg":..,"L":..}, each
-  // optionally followed by "@flute_length" (e.g. "ball:6:@25"). Throws InputError naming the spec.
+  // "drill:5[:118]", a JSON object {"R1":..,"R2":..,"beta1_deg":..,"beta2_deg":..,"L":..} (missing
+  // keys are 0; "flute_length" is accepted too), each optionally followed by "@flute_length" or
+  // ":@flute_length" (e.g. "ball:6:@25"). Throws InputError "tool '<spec>': <what is wrong>".
   static Cutter parse(const std::string& spec);
 
   CutterKind kind() const { return kind_; }
@@ -56,6 +66,8 @@ class Cutter {
   double fluteLength() const { return fluteLength_; }
   double shankRadius() const { return shankRadius_; }
   double length() const { return length_; }  // total tool length out of the holder
+  // Throw InputError for a flute shorter than profileHeight(), a shank radius ≤ 0 or a total
+  // length shorter than the flutes.
   void setFluteLength(double l);
   void setShank(double radius, double length);
   bool centreCutting() const { return centreCutting_; }
@@ -69,8 +81,17 @@ class Cutter {
   double signedDistanceLocal(double r, double z) const;
 
  private:
+  // Validates p_ and fills the cached breakpoints below; throws InputError.
+  void init();
+
   CutterKind kind_ = CutterKind::Generalized;
   CutterParams p_;
+  // Profile breakpoints in the tool frame (mm), cached from p_: end of the bottom cone (r1_, z1_),
+  // end of the torus (r2_, z2_), end of the upper cone (r3_ = radius, z3_ = profileHeight), and
+  // the torus centre (cr_, cz_).
+  double tanB1_ = 0, tanB2_ = 0, sinB1_ = 0, cosB1_ = 1, sinB2_ = 0, cosB2_ = 1;
+  double r1_ = 0, z1_ = 0, r2_ = 0, z2_ = 0, r3_ = 0, z3_ = 0, cr_ = 0, cz_ = 0;
+  bool lengthSet_ = false;
   double fluteLength_ = 0;
   double shankRadius_ = 0;
   double length_ = 0;

@@ -14,6 +14,7 @@ struct HeightMap {
   std::vector<float> z;  // nx * ny, i fastest
 
   HeightMap() = default;
+  // Throws InputError for spacing <= 0 or a negative size, ResourceError over the memory budget.
   HeightMap(Vec2d o, double s, int nx_, int ny_, float fill = std::numeric_limits<float>::quiet_NaN());
   float& at(int i, int j) { return z[size_t(i) + size_t(nx) * size_t(j)]; }
   float at(int i, int j) const { return z[size_t(i) + size_t(nx) * size_t(j)]; }

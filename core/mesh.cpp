@@ -1,1 +1,319 @@
 #include "core/mesh.h"
+
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <assimp/Importer.hpp>
+#include <cctype>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <system_error>
+#include <unordered_map>
+
+#include "core/errors.h"
+
+namespace voxcam {
+
+namespace fs = std::filesystem;
+
+Aabb Mesh::bounds() const {
+  Aabb b;
+  for (const auto& v : vertices) b.extend(v);
+  return b;
+}
+
+double Mesh::area() const {
+  double a = 0;
+  for (size_t t = 0; t < triangles.size(); ++t) {
+    a += 0.5 * (corner(t, 1) - corner(t, 0)).cross(corner(t, 2) - corner(t, 0)).norm();
+  }
+  return a;
+}
+
+double Mesh::volume() const {
+  // Tetrahedra against the box centre rather than the origin: the same value for a closed mesh,
+  // but without the cancellation of large coordinates far from the origin.
+  if (triangles.empty()) return 0;
+  const Vec3d o = bounds().center();
+  double v = 0;
+  for (size_t t = 0; t < triangles.size(); ++t) {
+    const Vec3d a = corner(t, 0) - o, b = corner(t, 1) - o, c = corner(t, 2) - o;
+    v += a.dot(b.cross(c));
+  }
+  return v / 6.0;
+}
+
+namespace {
+
+std::string lowerExtension(const std::string& path) {
+  std::string e = fs::path(path).extension().string();
+  for (auto& ch : e) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return e;
+}
+
+uint32_t readLe32(const unsigned char* p) {
+  return uint32_t(p[0]) | (uint32_t(p[1]) << 8) | (uint32_t(p[2]) << 16) | (uint32_t(p[3]) << 24);
+}
+
+// assimp decides binary vs ASCII STL by the exact size "84 + 50 n". Check the declared triangle
+// count here so a truncated binary file is refused with a clear message; returns the byte count
+// to hand to assimp when a binary file carries trailing bytes (0: the whole file).
+uintmax_t precheckStl(const std::string& path, uintmax_t size) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char head[84] = {};
+  in.read(reinterpret_cast<char*>(head), 84);
+  const size_t got = static_cast<size_t>(in.gcount());
+  const bool solid = got >= 5 && std::memcmp(head, "solid", 5) == 0;
+  if (got >= 84) {
+    const uint64_t n = readLe32(head + 80);
+    const uint64_t need = 84 + 50 * n;
+    if (need == size) return 0;  // binary, possibly with a "solid" header
+    if (solid) return 0;         // ASCII
+    if (size < need) {
+      throw InputError("truncated binary STL: header declares " + std::to_string(n) +
+                           " triangles (" + std::to_string(need) + " bytes), file has " +
+                           std::to_string(size) + " bytes",
+                       SourceLocation{path});
+    }
+    return need;  // binary with trailing bytes (some exporters pad): read the declared ones
+  }
+  if (!solid) {
+    throw InputError(
+        "truncated binary STL: " + std::to_string(size) + " bytes, shorter than the 84-byte header",
+        SourceLocation{path});
+  }
+  return 0;
+}
+
+}  // namespace
+
+Mesh loadMesh(const std::string& path, const MeshLoadOptions& opts) {
+  const SourceLocation where{path};
+  if (!std::isfinite(opts.scale) || opts.scale <= 0) {
+    throw InputError("mesh scale must be a positive number, got " + std::to_string(opts.scale),
+                     where);
+  }
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (ec || !fs::exists(st)) throw InputError("mesh file not found", where);
+  if (fs::is_directory(st)) throw InputError("mesh path is a directory, not a file", where);
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (!probe) throw InputError("cannot open mesh file", where);
+  }
+  const uintmax_t size = fs::file_size(path, ec);
+  if (ec) throw InputError("cannot read mesh file size: " + ec.message(), where);
+  if (size == 0) throw InputError("mesh file is empty", where);
+
+  const std::string ext = lowerExtension(path);
+  const uintmax_t stlBytes = ext == ".stl" ? precheckStl(path, size) : 0;
+
+  Assimp::Importer importer;
+  // Only positions matter: skip normals, colours, UVs so that JoinIdenticalVertices joins by
+  // position and the import stays light.
+  importer.SetPropertyInteger(
+      AI_CONFIG_PP_RVC_FLAGS,
+      aiComponent_NORMALS | aiComponent_TANGENTS_AND_BITANGENTS | aiComponent_COLORS |
+          aiComponent_TEXCOORDS | aiComponent_BONEWEIGHTS | aiComponent_ANIMATIONS |
+          aiComponent_TEXTURES | aiComponent_LIGHTS | aiComponent_CAMERAS | aiComponent_MATERIALS);
+  const unsigned flags = aiProcess_RemoveComponent | aiProcess_JoinIdenticalVertices |
+                         aiProcess_Triangulate | aiProcess_PreTransformVertices |
+                         aiProcess_ValidateDataStructure;
+  const aiScene* scene = nullptr;
+  if (stlBytes > 0) {
+    std::string bytes(static_cast<size_t>(stlBytes), '\0');
+    std::ifstream in(path, std::ios::binary);
+    in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    if (!in) throw InputError("cannot read mesh file", where);
+    scene = importer.ReadFileFromMemory(bytes.data(), bytes.size(), flags, "stl");
+  } else {
+    scene = importer.ReadFile(path, flags);
+  }
+  if (!scene) {
+    std::string msg = importer.GetErrorString();
+    throw InputError("cannot read mesh" + (msg.empty() ? std::string() : ": " + msg), where);
+  }
+
+  Mesh mesh;
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    const aiMesh* am = scene->mMeshes[m];
+    if (!am || !am->mVertices) continue;
+    const int base = static_cast<int>(mesh.vertices.size());
+    for (unsigned i = 0; i < am->mNumVertices; ++i) {
+      const aiVector3D& v = am->mVertices[i];
+      const Vec3d p(v.x, v.y, v.z);
+      if (!p.allFinite()) {
+        throw InputError("mesh has a non-finite vertex coordinate (NaN or Inf), vertex " +
+                             std::to_string(mesh.vertices.size()),
+                         where);
+      }
+      mesh.vertices.push_back(p * opts.scale);
+    }
+    for (unsigned f = 0; f < am->mNumFaces; ++f) {
+      const aiFace& face = am->mFaces[f];
+      if (face.mNumIndices != 3) continue;  // points and lines carry no surface
+      Eigen::Vector3i t;
+      for (int k = 0; k < 3; ++k) {
+        if (face.mIndices[k] >= am->mNumVertices) {
+          throw InputError("mesh face refers to a missing vertex", where);
+        }
+        t[k] = base + static_cast<int>(face.mIndices[k]);
+      }
+      mesh.triangles.push_back(t);
+    }
+  }
+  if (mesh.triangles.empty()) throw InputError("mesh has no triangles", where);
+  mergeVertices(mesh, opts.mergeTolerance);
+  return mesh;
+}
+
+void saveStl(const Mesh& mesh, const std::string& path) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw InputError("cannot write mesh file", SourceLocation{path});
+    char header[80] = {};
+    std::snprintf(header, sizeof header, "binary STL written by voxcam");
+    out.write(header, 80);
+    const uint32_t n = static_cast<uint32_t>(mesh.triangles.size());
+    const unsigned char nb[4] = {static_cast<unsigned char>(n), static_cast<unsigned char>(n >> 8),
+                                 static_cast<unsigned char>(n >> 16),
+                                 static_cast<unsigned char>(n >> 24)};
+    out.write(reinterpret_cast<const char*>(nb), 4);
+    std::vector<char> rec(50);
+    auto put = [&](size_t& at, float f) {
+      std::memcpy(rec.data() + at, &f, 4);  // STL is little-endian, as is every target we build
+      at += 4;
+    };
+    for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+      const Vec3d a = mesh.corner(t, 0), b = mesh.corner(t, 1), c = mesh.corner(t, 2);
+      Vec3d nrm = (b - a).cross(c - a);
+      const double len = nrm.norm();
+      nrm = len > 0 ? Vec3d(nrm / len) : Vec3d::Zero();
+      size_t at = 0;
+      for (int k = 0; k < 3; ++k) put(at, static_cast<float>(nrm[k]));
+      for (const Vec3d* p : {&a, &b, &c}) {
+        for (int k = 0; k < 3; ++k) put(at, static_cast<float>((*p)[k]));
+      }
+      rec[48] = rec[49] = 0;
+      out.write(rec.data(), 50);
+    }
+    out.flush();
+    if (!out) {
+      out.close();
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw InputError("failed writing mesh file", SourceLocation{path});
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    std::error_code ec2;
+    fs::remove(tmp, ec2);
+    throw InputError("cannot move mesh file into place: " + ec.message(), SourceLocation{path});
+  }
+}
+
+size_t mergeVertices(Mesh& mesh, double tol) {
+  const size_t n = mesh.vertices.size();
+  std::vector<int> remap(n, -1);
+  std::vector<Vec3d> kept;
+  kept.reserve(n);
+  if (!(tol > 0)) {
+    // Exact welding only: hash the coordinates' bit patterns.
+    struct KeyHash {
+      size_t operator()(const Vec3d& p) const {
+        size_t h = 0;
+        for (int k = 0; k < 3; ++k) {
+          const double c = p[k] == 0 ? 0.0 : p[k];  // -0 == +0
+          uint64_t bits;
+          std::memcpy(&bits, &c, 8);
+          h = h * 0x9E3779B97F4A7C15ull + (bits ^ (bits >> 29));
+        }
+        return h;
+      }
+    };
+    struct KeyEq {
+      bool operator()(const Vec3d& a, const Vec3d& b) const { return a == b; }
+    };
+    std::unordered_map<Vec3d, int, KeyHash, KeyEq> seen;
+    seen.reserve(n);
+    for (size_t i = 0; i < n; ++i) {
+      auto [it, fresh] = seen.emplace(mesh.vertices[i], static_cast<int>(kept.size()));
+      if (fresh) kept.push_back(mesh.vertices[i]);
+      remap[i] = it->second;
+    }
+  } else {
+    // Grid hashing with cell = tol: any vertex within tol of a kept one lies in one of the 27
+    // cells around it. The first vertex met becomes the representative (deterministic).
+    auto cellOf = [&](const Vec3d& p) {
+      Eigen::Matrix<int64_t, 3, 1> c;
+      for (int k = 0; k < 3; ++k) {
+        const double q = std::floor(p[k] / tol);
+        c[k] = static_cast<int64_t>(std::clamp(q, -1e15, 1e15));
+      }
+      return c;
+    };
+    auto key = [](int64_t x, int64_t y, int64_t z) {
+      uint64_t h = static_cast<uint64_t>(x) * 0x9E3779B97F4A7C15ull;
+      h ^= static_cast<uint64_t>(y) * 0xC2B2AE3D27D4EB4Full + (h << 6) + (h >> 2);
+      h ^= static_cast<uint64_t>(z) * 0x165667B19E3779F9ull + (h << 6) + (h >> 2);
+      return h;
+    };
+    std::unordered_multimap<uint64_t, int> grid;
+    grid.reserve(n);
+    const double tol2 = tol * tol;
+    for (size_t i = 0; i < n; ++i) {
+      const Vec3d& p = mesh.vertices[i];
+      const auto c = cellOf(p);
+      int found = -1;
+      for (int dx = -1; dx <= 1 && found < 0; ++dx) {
+        for (int dy = -1; dy <= 1 && found < 0; ++dy) {
+          for (int dz = -1; dz <= 1 && found < 0; ++dz) {
+            auto range = grid.equal_range(key(c[0] + dx, c[1] + dy, c[2] + dz));
+            for (auto it = range.first; it != range.second; ++it) {
+              if ((kept[it->second] - p).squaredNorm() <= tol2) {
+                found = it->second;
+                break;
+              }
+            }
+          }
+        }
+      }
+      if (found < 0) {
+        found = static_cast<int>(kept.size());
+        kept.push_back(p);
+        grid.emplace(key(c[0], c[1], c[2]), found);
+      }
+      remap[i] = found;
+    }
+  }
+  // Drop vertices no triangle uses, keeping first-use order stable.
+  std::vector<int> used(kept.size(), -1);
+  std::vector<Vec3d> out;
+  out.reserve(kept.size());
+  for (auto& t : mesh.triangles) {
+    for (int k = 0; k < 3; ++k) {
+      if (t[k] < 0 || static_cast<size_t>(t[k]) >= n) {
+        throw InternalError("mergeVertices: triangle index out of range");
+      }
+      int& u = used[remap[t[k]]];
+      if (u < 0) {
+        u = static_cast<int>(out.size());
+        out.push_back(kept[remap[t[k]]]);
+      }
+      t[k] = u;
+    }
+  }
+  mesh.vertices = std::move(out);
+  return n - mesh.vertices.size();
+}
+
+}  // namespace voxcam

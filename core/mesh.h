@@ -25,14 +25,20 @@ struct MeshLoadOptions {
   double scale = 1.0;            // applied after loading (e.g. 25.4 for inch files)
 };
 
-// Loads a mesh file. Throws InputError naming the file for unreadable/garbage/empty input and
-// for non-finite coordinates.
+// Loads a mesh file (format from the extension, else the content): all triangles of all parts,
+// node transforms applied, then welded with mergeVertices(opts.mergeTolerance).
+// Units: coordinates are taken as millimetres times opts.scale. loadMesh never guesses inches
+// from the size of the part, and a 3MF `unit` attribute is not applied: an inch file needs an
+// explicit scale of 25.4. Throws InputError naming the file for a missing/unreadable, empty,
+// garbage or truncated file (a binary STL shorter than its declared triangle count), a file
+// with no triangles, and non-finite (NaN/Inf) coordinates.
 Mesh loadMesh(const std::string& path, const MeshLoadOptions& opts = {});
 
 // Writes binary STL (through a temporary name, renamed on success).
 void saveStl(const Mesh& mesh, const std::string& path);
 
-// Welds vertices closer than tol and drops unused ones; returns the number merged.
+// Welds vertices closer than tol (grid hashing; tol <= 0 welds exact duplicates only) and
+// drops unused ones; returns how many vertices were removed.
 size_t mergeVertices(Mesh& mesh, double tol);
 
 }  // namespace voxcam

@@ -16,6 +16,7 @@ ProgressMode progressMode();
 void installInterruptHandler();         // SIGINT sets the cancel flag
 bool cancelRequested();
 void requestCancel();
+void resetCancel();                     // clears the flag (tests; a new job in one process)
 
 class Progress {
  public:
@@ -27,11 +28,17 @@ class Progress {
   // Adds `n` units done; thread-safe; reports at most every 100 ms (bar) / 5 s (lines).
   // Throws CancelledError when cancellation was requested.
   void tick(uint64_t n = 1);
+  // The same without throwing, for OpenMP regions (an exception must not leave one): returns
+  // false once cancelled; skip the remaining work and call check() after the loop.
+  bool step(uint64_t n = 1);
+  void check() const;  // throws CancelledError when cancellation was requested
   void set(uint64_t done);
-  void finish();
+  void finish();       // prints the final line/bar (once); the destructor calls it
 
  private:
+  void maybeReport();
   void report(bool final);
+  int mode_ = 0;  // the resolved ProgressMode (Auto decided at construction)
   std::string label_;
   uint64_t total_;
   std::atomic<uint64_t> done_{0};

@@ -48,13 +48,18 @@ class SdfGrid {
   // Builds from an analytic signed distance (mm, < 0 inside), evaluating only bricks near the
   // surface (a brick whose centre is farther than its half-diagonal + ramp is uniform). Lipschitz-1
   // SDFs are required for that shortcut. Checks the estimate against the memory budget first.
+  // `sdf` is called from several threads at once; NaN reads as outside. Bricks that come out
+  // uniform are not allocated, and the build is deterministic (same bytes for any thread count).
+  // Throws InputError (invalid spec) or ResourceError (over the budget, naming the bytes needed).
   static SdfGrid fromSdf(const GridSpec& spec, const std::function<double(const Vec3d&)>& sdf);
 
   const GridSpec& spec() const { return spec_; }
   Vec3i brickDims() const { return brickDims_; }
 
   uint8_t get(int i, int j, int k) const;   // outside the grid: 0
-  void set(int i, int j, int k, uint8_t v);  // allocates the brick when needed
+  // Allocates the brick (filled with its uniform value) when needed, so it is not thread-safe;
+  // voxels outside the grid are ignored.
+  void set(int i, int j, int k, uint8_t v);
   static uint8_t encode(double d, double w);
   static double decode(uint8_t v, double w);
 

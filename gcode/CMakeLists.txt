@@ -2,5 +2,14 @@
 voxcam_library(gcode
   SOURCES
     move.cpp
+    lexer.cpp
+    expression.cpp
+    parser.cpp
+    interpreter.cpp
+    tool_header.cpp
+    moves_jsonl.cpp
+    arc.cpp
+    post.cpp
+    cycle_time.cpp
   PUBLIC_DEPS voxcam::core
   PRIVATE_DEPS nlohmann_json::nlohmann_json)

@@ -37,12 +37,29 @@ struct InterpreterOptions {
   Units defaultUnits = Units::Mm;          // --units-in: the machine's power-on units
   Dialect dialect = Dialect::LinuxCNC;
   std::map<int, ToolDef> toolTable;        // overrides header comments; used by G43 H
-  double arcTolerance = 1e-3;              // relative/absolute radius mismatch allowed, mm
+  // Centre-format arcs: start/end radius mismatch allowed, mm — at least LinuxCNC's own
+  // (0.0028 in / 0.028 mm), and only an error when the relative mismatch also exceeds 0.1 %.
+  double arcTolerance = 1e-3;
   // Where the tool is before the first move (machine start state), program frame, mm.
   Vec4d startPosition = Vec4d::Zero();
   std::function<void(const Diagnostic&)> onWarning;  // default: print to stderr
 };
 
+// Machine start state (documented contract):
+//  * the tool tip is at opts.startPosition (default X0 Y0 Z0 A0, mm/deg), all work offsets
+//    (G54..G59.3, G92) are zero, so program and machine frames coincide until the program sets
+//    an offset; every Move is in that frame (INTERFACES.md);
+//  * the first motion of the program (whatever its kind) carries Move::fromUnknown = true:
+//    its `from` is only assumed; a simulator must not remove material along it;
+//  * modes: G17, opts.defaultUnits (G21 by default), G90, G91.1, G94, G54, G40, G49, G99,
+//    motion G80 for LinuxCNC (bare axis words before a G0/G1 are an error, as in LinuxCNC),
+//    G0 for Fanuc and Grbl; feed 0 (a G1 before any F is an error), spindle stopped, tool 0.
+//  * parameters #5161-#5169 (G28 home), #5181-#5189 (G30), #5211-#5219 (G92) and
+//    #5221-#5389 (G54..G59.3) are kept in mm / degrees; all start at 0.
+// Rapids carry feed 0. Arcs: Move::center holds the centre in the plane and the start's value
+// on the normal axis; turns = P - 1.
+// Unsupported (clear InputError): G41/G42 cutter compensation, B/C axis motion, U/V/W, G33,
+// G76, G84, G86-G88, G95, G10 L2 R rotation, NURBS; M98/M99 Fanuc subprograms.
 class Interpreter {
  public:
   explicit Interpreter(InterpreterOptions opts = {});

@@ -24,9 +24,13 @@ struct Move {
   // Arcs only:
   Vec3d center = Vec3d::Zero(); // in the arc's plane; the third coordinate is the start's
   Plane plane = Plane::XY;
-  bool cw = false;
+  bool cw = false;              // G2: clockwise seen from the plane normal's + end (+Z for XY,
+                                // +Y for ZX, +X for YZ; LinuxCNC's sense, rotation < 0)
   int turns = 0;                // extra full turns (P word - 1)
   double toolLengthOffset = 0;  // active G43 offset, mm (informational)
+  // The first motion of a program starts from the assumed machine start position, not from a
+  // known one: a simulator must not count material removed on the way from there (gouge).
+  bool fromUnknown = false;
 };
 
 using MoveList = std::vector<Move>;

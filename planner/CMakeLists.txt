@@ -1,6 +1,18 @@
-# voxcam_planner: see DESIGN.md. Placeholder until its issue lands.
+# voxcam_planner: voxelized part → height maps → gouge-free raster paths → Toolpath (DESIGN.md).
 voxcam_library(planner
   SOURCES
-    planner.cpp
+    machining_plane.cpp
+    path_template.cpp
+    gouge_free.cpp
+    roughing.cpp
+    linking.cpp
+    plan_job.cpp
+    test_parts.cpp
   PUBLIC_DEPS voxcam::core)
 target_link_libraries(voxcam_planner PUBLIC voxcam::gcode)
+if(VOXCAM_HAVE_CUDA)
+  target_sources(voxcam_planner PRIVATE raycast_cuda.cu gouge_free_cuda.cu)
+  set_source_files_properties(raycast_cuda.cu gouge_free_cuda.cu PROPERTIES COMPILE_OPTIONS --fmad=false)
+  # The kernels' host side sees core/math.h (Eigen, std::numbers): C++20 for CUDA too.
+  set_property(TARGET voxcam_planner PROPERTY CUDA_STANDARD 20)
+endif()

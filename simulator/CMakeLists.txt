@@ -1,6 +1,16 @@
-# voxcam_simulator: see DESIGN.md. Placeholder until its issue lands.
+# voxcam_simulator: stock, material removal (CPU OpenMP | CUDA), attribution, findings, stock
+# files and the `voxcam simulate` job. Must not depend on planner or render (DESIGN.md).
 voxcam_library(simulator
   SOURCES
-    simulator.cpp
-  PUBLIC_DEPS voxcam::core)
-target_link_libraries(voxcam_simulator PUBLIC voxcam::gcode)
+    stock.cpp
+    removal.cpp
+    removal_cpu.cpp
+    simulation.cpp
+    stock_io.cpp
+    simulate_job.cpp
+  PUBLIC_DEPS voxcam::core voxcam::gcode nlohmann_json::nlohmann_json)
+if(VOXCAM_HAVE_CUDA)
+  target_sources(voxcam_simulator PRIVATE removal_cuda.cu)
+  # No FMA contraction, so the kernel's arithmetic matches the CPU reference.
+  set_source_files_properties(removal_cuda.cu PROPERTIES COMPILE_OPTIONS --fmad=false)
+endif()

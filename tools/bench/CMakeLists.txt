@@ -1,3 +1,14 @@
-# voxcam_bench: plain-timer benchmarks printed as a table (tools/bench). No imgcodecs/OSMesa.
-add_executable(voxcam_bench bench_main.cpp)
+# voxcam_bench: plain-timer benchmarks printed as a table (tools/bench). No imgcodecs/OSMesa, so
+# the binary travels in the device bundle. One bench_<topic>.cpp per topic: add yours to the list.
+add_executable(voxcam_bench
+  bench_main.cpp
+  bench_gcode.cpp
+  bench_sdf.cpp
+  bench_sdf_sample.cpp
+  bench_mesh.cpp
+  bench_sim.cpp
+  bench_plan.cpp
+)
 target_link_libraries(voxcam_bench PRIVATE voxcam::core voxcam::gcode voxcam_warnings)
+target_link_libraries(voxcam_bench PRIVATE voxcam::simulator)
+target_link_libraries(voxcam_bench PRIVATE voxcam::planner)

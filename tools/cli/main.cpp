@@ -1,7 +1,136 @@
-// voxcam CLI entry point (placeholder until the CLI shell lands).
+// voxcam CLI entry point: parses, applies the global options, runs the chosen subcommand, and maps
+// every error to one line on stderr and the exit codes of INTERFACES.md (caught once, here):
+//   0 ok/pass, 1 verdict fail, 2 bad input or usage (CLI11 parse errors too), 3 internal error,
+//   130 interrupted (Ctrl-C).
 #include <cstdio>
+#include <exception>
+#include <string>
 
-int main() {
-  std::puts("voxcam " VOXCAM_VERSION);
-  return 0;
+#include "core/errors.h"
+#include "core/memory.h"
+#include "core/progress.h"
+#include "tools/cli/cli.h"
+
+namespace voxcam::cli {
+
+Backend Context::resolvedBackend() const { return resolveBackend(parseBackend(backend)); }
+
+void notImplemented(const std::string& name, int issue) {
+  throw NotImplementedError("'" + name + "' is not implemented yet (issue " +
+                            std::to_string(issue) + ")");
 }
+
+namespace {
+
+std::string versionString() {
+  std::string s = "voxcam " VOXCAM_VERSION;
+  s += cudaBuilt() ? " (CUDA built, sm_90; CPU fallback without a GPU)" : " (CPU only, no CUDA)";
+  return s;
+}
+
+void applyGlobals(const Context& ctx) {
+  if (ctx.quiet || ctx.progress == "none")
+    setProgressMode(ProgressMode::Quiet);
+  else if (ctx.progress == "bar")
+    setProgressMode(ProgressMode::Bar);
+  else if (ctx.progress == "lines")
+    setProgressMode(ProgressMode::Lines);
+  else
+    setProgressMode(ProgressMode::Auto);
+  if (!ctx.maxMemory.empty()) setMemoryBudget(parseByteSize(ctx.maxMemory));
+  parseBackend(ctx.backend);  // validates early; resolution waits until a command needs it
+}
+
+// One line: CLI11 messages may span lines.
+std::string oneLine(std::string s) {
+  for (char& c : s)
+    if (c == '\n' || c == '\r') c = ' ';
+  while (!s.empty() && s.back() == ' ') s.pop_back();
+  return s;
+}
+
+// A CLI11 parse error as our one-line UsageError, naming the command whose --help applies.
+UsageError usageErrorOf(const CLI::App& app, const CLI::ParseError& e) {
+  const CLI::App* leaf = &app;
+  std::string path = "voxcam";
+  while (!leaf->get_subcommands().empty()) {
+    leaf = leaf->get_subcommands().front();
+    path += " " + leaf->get_name();
+  }
+  std::string what = oneLine(e.what());
+  // "voxcam frob", "voxcam simulate --frob": CLI11 reports a missing requirement first, but the
+  // unknown word is the real problem.
+  const auto rest = app.remaining(true);
+  if (!rest.empty() && dynamic_cast<const CLI::RequiredError*>(&e)) {
+    if (rest.front().rfind("-", 0) == 0)
+      what = "unknown option '" + rest.front() + "'";
+    else if (leaf->get_require_subcommand_min() > 0)
+      what = "unknown command '" + rest.front() + "'";
+    else
+      what = "unexpected argument '" + rest.front() + "'";
+  }
+  return UsageError(what, "see '" + path + " --help'");
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"voxcam: CAM verification. Plans toolpaths on voxel models, replays G-code on a "
+               "voxel blank, and measures gouge, scallop and residual stock against the part.",
+               "voxcam"};
+  Context ctx;
+  app.set_version_flag("--version", versionString(), "Print the version (and whether CUDA was built)");
+  app.fallthrough();  // global options may follow the subcommand
+  app.require_subcommand(1);
+  app.add_flag("-q,--quiet", ctx.quiet, "No progress output and no notices");
+  app.add_option("--progress", ctx.progress, "Progress display: auto (bar on a terminal, lines "
+                 "otherwise), bar, lines, none")
+      ->check(CLI::IsMember({"auto", "bar", "lines", "none"}));
+  app.add_option("--max-memory", ctx.maxMemory,
+                 "Memory budget, e.g. 4G, 512M, 1.5GiB (default: 60 % of physical RAM)");
+  app.add_option("--backend", ctx.backend, "Compute backend: auto, cpu, cuda")
+      ->check(CLI::IsMember({"auto", "cpu", "cuda"}));
+  app.footer("Exit codes: 0 ok/pass, 1 verdict fail, 2 bad input or usage, 3 internal error.\n"
+             "Run 'voxcam COMMAND --help' for a command's options.");
+
+  registerGcode(app, ctx);
+  registerPlan(app, ctx);
+  registerRelief(app, ctx);
+  registerSimulate(app, ctx);
+  registerVerify(app, ctx);
+  registerRun(app, ctx);
+  registerRender(app, ctx);
+  registerReport(app, ctx);
+  registerMesh(app, ctx);
+  registerTool(app, ctx);
+
+  try {
+    try {
+      app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+      if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+      throw usageErrorOf(app, e);
+    }
+    applyGlobals(ctx);
+    installInterruptHandler();
+    const CLI::App* leaf = &app;
+    while (!leaf->get_subcommands().empty()) leaf = leaf->get_subcommands().front();
+    auto it = ctx.actions.find(leaf);
+    if (it == ctx.actions.end())
+      throw UsageError("'" + leaf->get_name() + "' needs a subcommand",
+                       "see voxcam " + leaf->get_name() + " --help");
+    return it->second();
+  } catch (const Error& e) {
+    std::fprintf(stderr, "%s\n", e.line().c_str());
+    return e.exitCode();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "voxcam: error: internal: %s\n", oneLine(e.what()).c_str());
+    return 3;
+  } catch (...) {
+    std::fprintf(stderr, "voxcam: error: internal: unknown exception\n");
+    return 3;
+  }
+}
+
+}  // namespace
+}  // namespace voxcam::cli
+
+int main(int argc, char** argv) { return voxcam::cli::run(argc, argv); }

@@ -1,0 +1,40 @@
+#pragma once
+// Host-side preparation shared by the CPU and CUDA voxelizers (internal to core/voxelize*): the
+// triangles as plain doubles, their CSR binning per brick column and the allocated-brick marks.
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "core/voxelize_impl.h"
+
+namespace voxcam::vox {
+
+struct Setup {
+  std::vector<Tri> tris;
+  int nx = 0, ny = 0, nz = 0, bx = 0, by = 0, bz = 0;
+  double ox = 0, oy = 0, oz = 0, voxel = 1;
+  double w = 1;     // ramp half-width, mm
+  double band = 1;  // triangles farther than this from a voxel do not change its byte, mm
+  int sub = 1;      // sub-samples per axis (1: narrow band)
+  std::vector<uint32_t> colStart;  // bx·by + 1 offsets into colTris
+  std::vector<uint32_t> colTris;   // triangle indices per brick column (xy box grown by band)
+  std::vector<uint8_t> alloc;      // per brick: 1 when computed voxel by voxel
+  std::vector<uint32_t> poolIndex; // per brick: rank among allocated bricks
+  size_t allocated = 0;
+};
+
+// Voxel index range [lo, hi] of centres inside [a, b] along one axis (hi < lo when none).
+inline void voxelRange(double a, double b, double o, double v, int n, int& lo, int& hi) {
+  const double fa = std::ceil((a - o) / v), fb = std::floor((b - o) / v);
+  lo = fa < 0 ? 0 : (fa > n ? n : int(fa));
+  hi = fb < -1 ? -1 : (fb > n - 1 ? n - 1 : int(fb));
+}
+
+// Sub-sample offset s of `sub` inside a voxel, in voxels from its centre.
+inline double subOffset(int s, int sub) { return (s + 0.5) / sub - 0.5; }
+
+// CUDA twin of the CPU brick loop (voxelize_cuda.cu): fills table and pool (pool sized
+// allocated · 512). Throws ResourceError/InternalError on device failures.
+void voxelizeBricksDevice(const Setup& s, std::vector<uint32_t>& table, std::vector<uint8_t>& pool);
+
+}  // namespace voxcam::vox

@@ -1,0 +1,74 @@
+#pragma once
+// Cycle-time estimate of a Move stream: feeds at F, G93 moves at their inverse time, rapids at the
+// machine's rapid rate, arcs by arc length, tool changes and dwells; with an acceleration limit a
+// trapezoidal speed profile per move with junction speeds from a bounded look-ahead (streaming).
+#include <deque>
+#include <map>
+#include <vector>
+
+#include "gcode/move.h"
+
+namespace voxcam::gcode {
+
+struct MachineLimits {
+  // Vector rate along a rapid's XYZ path (mm/min), not per axis: a diagonal rapid takes
+  // length/rapidRate. A rapid that also turns A is slowed so A stays within rotaryRapidDegPerMin.
+  double rapidRate = 5000;
+  double maxFeed = 0;  // mm/min; programmed feeds above are clamped; 0 = no clamp
+  double accel = 0;    // mm/s² (deg/s² for A-only moves); 0 = infinite
+  double toolChangeSeconds = 5;
+  double rotaryRapidDegPerMin = 3600;
+  double junctionDeviation = 0.01;  // mm, grbl's junction deviation (accel > 0 only)
+};
+
+struct CycleTime {
+  double total_s = 0, rapid_s = 0, feed_s = 0, toolChange_s = 0, dwell_s = 0;
+  // Motion time of the moves cut with each tool plus the change to it (tool 0 = none loaded).
+  std::map<int, double> perTool_s;
+};
+
+// Streams moves (a MoveSink): memory is bounded by the look-ahead window, not by the program.
+// Feed moves use their XYZ length at F (an A-only move |ΔA| at F deg/min, as LinuxCNC); arcs their
+// helix length, with accel also capped at √(accel·r). With accel > 0 the speed at a junction is
+// limited by grbl's junction-deviation formula v = √(a·δ·s/(1−s)), s = sin(θ/2), θ the angle
+// between the two directions, and by stopping at the end of the program, at tool changes and
+// dwells. Throws InputError (line) for a feed move without a feed rate.
+class CycleTimeEstimator : public MoveSink {
+ public:
+  explicit CycleTimeEstimator(MachineLimits limits = {});
+  void onMove(const Move& m) override;
+  void onToolChange(int line, int tool) override;
+  void onDwell(int line, double seconds) override;
+  // Plans what is still in the look-ahead to a stop and returns the totals; more moves may follow.
+  const CycleTime& finish();
+
+ private:
+  struct Segment {
+    double length;        // mm (deg for A-only)
+    double vmax;          // mm/s
+    double junctionMax;   // mm/s, entry junction limit
+    double plannedEntry;  // from the backward pass
+    Vec3d dirIn, dirOut;  // unit tangents at start and end (zero: undefined, forces a stop)
+    int tool;
+    bool rapid;
+  };
+  void planBackward();
+  void commitFront(size_t count);
+  void stop();  // the machine comes to rest (tool change, dwell, end)
+  void addTime(bool rapid, int tool, double s);
+
+  MachineLimits lim_;
+  CycleTime t_;
+  std::deque<Segment> buf_;
+  double bufLen_ = 0;  // total length buffered
+  double maxV_ = 0;    // fastest speed seen (mm/s): sets the look-ahead distance
+  double vExit_ = 0;   // speed at the end of the last committed segment
+  Vec3d lastDir_ = Vec3d::Zero();
+  bool haveLast_ = false;
+  int tool_ = 0;
+};
+
+// Convenience: the whole list.
+CycleTime estimateCycleTime(const MoveList& moves, const MachineLimits& limits = {});
+
+}  // namespace voxcam::gcode

@@ -1,0 +1,591 @@
+#include "gcode/post.h"
+
+#include <unistd.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <ostream>
+#include <sstream>
+
+#include "core/errors.h"
+
+namespace voxcam::gcode {
+
+namespace {
+
+constexpr double kMmPerInch = 25.4;
+constexpr int kMaxArcRun = 1000;          // points per fitted arc: bounds the O(n²) greedy fit
+constexpr double kMaxFitRadius = 5000.0;  // mm: flatter than this is a line, not an arc
+
+// Prints v with `dec` decimals, trailing zeros dropped, never "-0". Fanuc keeps the point ("10.")
+// because a Fanuc control reads a number without one in least increments (10 = 0.010 mm).
+std::string fmtNum(double v, int dec, bool keepPoint) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", dec, v);
+  std::string s(buf);
+  if (s.find('.') != std::string::npos) {
+    while (!s.empty() && s.back() == '0') s.pop_back();
+    if (!keepPoint && !s.empty() && s.back() == '.') s.pop_back();
+  } else if (keepPoint) {
+    s += '.';
+  }
+  if (s == "-0" || s == "-0." || s == "-.") s.erase(0, 1);
+  if (s == "." || s.empty()) s = keepPoint ? "0." : "0";
+  return s;
+}
+
+std::string trimNum(double v) { return fmtNum(v, 4, false); }
+
+// A word: letter + number (appending avoids GCC 12's false -Wrestrict on "F" + std::string).
+std::string word(char letter, const std::string& value) {
+  std::string w(1, letter);
+  w += value;
+  return w;
+}
+
+std::string sanitizeComment(std::string s) {
+  // A comment cannot nest parentheses or span lines.
+  for (char& c : s) {
+    if (c == '(') c = '[';
+    if (c == ')') c = ']';
+    if (c == '\n' || c == '\r') c = ' ';
+  }
+  return s;
+}
+
+void validate(const Toolpath& tp, const PostOptions& o) {
+  if (o.decimals < 0 || o.decimals > 9) {
+    throw UsageError("post decimals must be in 0..9, got " + std::to_string(o.decimals));
+  }
+  if (o.arcFitting && !(o.arcTolerance > 0)) {
+    throw UsageError("arc fitting tolerance must be > 0");
+  }
+  if (!std::isfinite(tp.safeZ)) throw InputError("safe Z is not finite", "safeZ");
+  for (size_t i = 0; i < tp.operations.size(); ++i) {
+    const Operation& op = tp.operations[i];
+    const std::string key = "operations[" + std::to_string(i) + "]";
+    if (!(op.feed > 0) || !std::isfinite(op.feed))
+      throw InputError("feed must be > 0", key + ".feed");
+    if (!(op.plungeFeed > 0) || !std::isfinite(op.plungeFeed)) {
+      throw InputError("plunge feed must be > 0", key + ".plungeFeed");
+    }
+    if (op.tool < 0) throw InputError("tool number must be >= 0", key + ".tool");
+    for (size_t k = 0; k < op.points.size(); ++k) {
+      if (!op.points[k].p.allFinite()) {
+        throw InputError("point is not finite", key + ".points[" + std::to_string(k) + "]");
+      }
+    }
+  }
+}
+
+// One step of the posted program: a motion or a machine-state change.
+struct Item {
+  enum Type { OpComment, ToolChange, Spindle, Coolant, Motion } type = Motion;
+  const Operation* op = nullptr;
+  Move move;
+  std::array<bool, 4> axes{true, true, true, true};  // axes the block may name
+  double inverseF = 0;                               // G93 F word (1/min) when move.inverseTime
+  double spindle = 0;
+  bool coolant = false;
+  int tool = 0;
+};
+
+class Builder {
+ public:
+  Builder(const Toolpath& tp, const PostOptions& o) : tp_(tp), o_(o) {}
+
+  std::vector<Item> build() {
+    for (const Operation& op : tp_.operations) {
+      if (op.points.empty()) continue;
+      emitOp(op);
+    }
+    retract();
+    return std::move(items_);
+  }
+
+ private:
+  double toUnits(double mm) const { return o_.inch ? mm / kMmPerInch : mm; }
+  std::string fmtAxis(int axis, double v) const {
+    return fmtNum(axis == 3 ? v : toUnits(v), o_.decimals, o_.dialect == PostDialect::Fanuc);
+  }
+
+  // Whether the block to `t` (restricted to `axes`) would name any word.
+  bool changes(const Vec4d& t, const std::array<bool, 4>& axes) const {
+    for (int i = 0; i < 4; ++i) {
+      if (!axes[i]) continue;
+      if (!known_[i] || fmtAxis(i, t[i]) != fmtAxis(i, pos_[i])) return true;
+    }
+    return false;
+  }
+
+  Item& addMotion(MoveKind kind, Vec4d t, double feed,
+                  std::array<bool, 4> axes = {true, true, true, true}) {
+    for (int i = 0; i < 4; ++i) {
+      if (!axes[i]) t[i] = pos_[i];
+    }
+    Item it;
+    it.type = Item::Motion;
+    Move& m = it.move;
+    m.kind = kind;
+    m.from = pos_;
+    m.to = t;
+    m.feed = kind == MoveKind::Rapid ? 0 : feed;
+    m.tool = tool_;
+    m.spindle = spindle_;
+    it.axes = axes;
+    for (int i = 0; i < 4; ++i) {
+      // A word named once is known to the control; unnamed unknown axes stay unknown.
+      if (axes[i] && (!known_[i] || fmtAxis(i, t[i]) != fmtAxis(i, pos_[i]))) known_[i] = true;
+    }
+    pos_ = t;
+    items_.push_back(it);
+    return items_.back();
+  }
+
+  void retract() {
+    Vec4d t = pos_;
+    t[2] = tp_.safeZ;
+    if (changes(t, {false, false, true, false}))
+      addMotion(MoveKind::Rapid, t, 0, {false, false, true, false});
+  }
+
+  void feedTo(const Vec4d& t, double feed) {
+    if (!changes(t, {true, true, true, true})) return;
+    Item& it = addMotion(MoveKind::Feed, t, feed);
+    Move& m = it.move;
+    const double dA = m.to[3] - m.from[3];
+    if (o_.inverseTimeRotary && fmtAxis(3, m.to[3]) != fmtAxis(3, m.from[3])) {
+      // G93: F = 1/T, T = L/feed minutes, L = √(Δx²+Δy²+Δz² + (ΔA_rad·R̄)²) with R̄ the mean
+      // distance of the tip from the A axis (the X axis) at start and end; a pure rotation with
+      // the tip on the axis uses |ΔA| in degrees (feed read as deg/min, as LinuxCNC does).
+      const double dxyz = (m.to.head<3>() - m.from.head<3>()).norm();
+      const double rbar = 0.5 * (std::hypot(m.from[1], m.from[2]) + std::hypot(m.to[1], m.to[2]));
+      double len = std::hypot(dxyz, degToRad(dA) * rbar);
+      if (len < 1e-12) len = std::abs(dA);
+      const double minutes = len / feed;
+      it.inverseF = 1.0 / minutes;
+      m.inverseTime = true;
+      // What LinuxCNC turns G93 into: the XYZ length (or |ΔA|) over T.
+      m.feed = (dxyz > 1e-12 ? dxyz : std::abs(dA)) / minutes;
+    }
+  }
+
+  // Longest run of Feed points from `i` that fits an XY arc at the current Z and A; 0 if none.
+  // On success sets centre and sense.
+  int fitArc(const Operation& op, size_t i, Vec2d& centre, bool& cw) const {
+    const double tol = o_.arcTolerance;
+    int best = 0;
+    Vec2d bestC;
+    bool bestCw = false;
+    const Vec4d p0 = pos_;
+    for (size_t j = i + 2; j < op.points.size() && j - i < kMaxArcRun; ++j) {
+      const ToolpathPoint& q = op.points[j];
+      if (q.kind != PointKind::Feed || std::abs(q.p[2] - p0[2]) > 1e-9 ||
+          std::abs(q.p[3] - p0[3]) > 1e-9)
+        break;
+      bool okZ = true;
+      for (size_t k = i; k < j; ++k) {
+        const ToolpathPoint& w = op.points[k];
+        if (w.kind != PointKind::Feed || std::abs(w.p[2] - p0[2]) > 1e-9 ||
+            std::abs(w.p[3] - p0[3]) > 1e-9)
+          okZ = false;
+      }
+      if (!okZ) break;
+      // Circle through the start, the middle point and the last point.
+      const Vec2d a = p0.head<2>(), b = op.points[i + (j - i) / 2].p.head<2>(), c = q.p.head<2>();
+      const double d =
+          2 * (a.x() * (b.y() - c.y()) + b.x() * (c.y() - a.y()) + c.x() * (a.y() - b.y()));
+      if (std::abs(d) < 1e-12) break;
+      const double a2 = a.squaredNorm(), b2 = b.squaredNorm(), c2 = c.squaredNorm();
+      const Vec2d ctr((a2 * (b.y() - c.y()) + b2 * (c.y() - a.y()) + c2 * (a.y() - b.y())) / d,
+                      (a2 * (c.x() - b.x()) + b2 * (a.x() - c.x()) + c2 * (b.x() - a.x())) / d);
+      const double r = (a - ctr).norm();
+      if (r > kMaxFitRadius || r < tol) break;
+      bool ok = true;
+      double sign = 0, total = 0, prevDev = 0;
+      Vec2d prev = a;
+      for (size_t k = i; k <= j && ok; ++k) {
+        const Vec2d cur = op.points[k].p.head<2>();
+        const double dev = std::abs((cur - ctr).norm() - r);
+        const Vec2d u = prev - ctr, v = cur - ctr;
+        const double step = std::atan2(u.x() * v.y() - u.y() * v.x(), u.dot(v));
+        const double s = step > 0 ? 1.0 : -1.0;
+        if (dev > tol || std::abs(step) < 1e-12 || (sign != 0 && s != sign) ||
+            std::abs(step) > kPi / 2) {
+          ok = false;
+          break;
+        }
+        sign = s;
+        total += std::abs(step);
+        // The arc between two points bulges r(1 − cos(Δθ/2)) off their chord.
+        const double sagitta = r * (1 - std::cos(0.5 * step));
+        if (sagitta + std::max(dev, prevDev) > tol) ok = false;
+        prev = cur;
+        prevDev = dev;
+      }
+      if (!ok || total > 2 * kPi - 0.01) break;
+      best = static_cast<int>(j - i + 1);
+      bestC = ctr;
+      bestCw = sign < 0;
+    }
+    if (best) {
+      centre = bestC;
+      cw = bestCw;
+    }
+    return best;
+  }
+
+  void emitOp(const Operation& op) {
+    Item c;
+    c.type = Item::OpComment;
+    c.op = &op;
+    items_.push_back(c);
+    retract();
+    if (op.tool != tool_ || !toolKnown_) {
+      if (spindle_ != 0) setSpindle(0, op);
+      if (coolant_) setCoolant(false, op);
+      Item t;
+      t.type = Item::ToolChange;
+      t.op = &op;
+      t.tool = op.tool;
+      items_.push_back(t);
+      tool_ = op.tool;
+      toolKnown_ = true;
+    }
+    if (spindle_ != op.spindle) setSpindle(op.spindle, op);
+    if (coolant_ != op.coolant) setCoolant(op.coolant, op);
+
+    const ToolpathPoint& first = op.points.front();
+    // Enter at the safe height: XY (and A) first, then down.
+    addMotionIf(MoveKind::Rapid, first.p, 0, {true, true, false, true});
+    for (size_t i = 0; i < op.points.size(); ++i) {
+      const ToolpathPoint& pt = op.points[i];
+      switch (pt.kind) {
+        case PointKind::Rapid:
+          addMotionIf(MoveKind::Rapid, pt.p, 0, {true, true, true, true});
+          break;
+        case PointKind::Plunge:
+          feedTo(pt.p, op.plungeFeed);
+          break;
+        case PointKind::Feed: {
+          Vec2d ctr;
+          bool cw = false;
+          const int run = o_.arcFitting ? fitArc(op, i, ctr, cw) : 0;
+          if (run >= 3) {
+            const Vec4d end = op.points[i + run - 1].p;
+            Item& it = addMotion(MoveKind::Arc, end, op.feed);
+            it.move.center = Vec3d(ctr.x(), ctr.y(), it.move.from[2]);
+            it.move.plane = Plane::XY;
+            it.move.cw = cw;
+            i += run - 1;
+          } else {
+            feedTo(pt.p, op.feed);
+          }
+          break;
+        }
+      }
+    }
+    retract();
+  }
+
+  void addMotionIf(MoveKind k, const Vec4d& t, double feed, std::array<bool, 4> axes) {
+    if (changes(t, axes)) addMotion(k, t, feed, axes);
+  }
+
+  void setSpindle(double s, const Operation& op) {
+    Item it;
+    it.type = Item::Spindle;
+    it.op = &op;
+    it.spindle = s;
+    items_.push_back(it);
+    spindle_ = s;
+  }
+  void setCoolant(bool on, const Operation& op) {
+    Item it;
+    it.type = Item::Coolant;
+    it.op = &op;
+    it.coolant = on;
+    items_.push_back(it);
+    coolant_ = on;
+  }
+
+  const Toolpath& tp_;
+  const PostOptions& o_;
+  std::vector<Item> items_;
+  Vec4d pos_ = Vec4d::Zero();
+  // X, Y, Z unknown at start (a real machine is wherever it is); A assumed at 0.
+  std::array<bool, 4> known_{false, false, false, true};
+  int tool_ = 0;
+  bool toolKnown_ = false;
+  double spindle_ = 0;
+  bool coolant_ = false;
+};
+
+class Writer {
+ public:
+  Writer(const Toolpath& tp, const PostOptions& o, std::ostream& out) : tp_(tp), o_(o), out_(out) {
+    last_[3] = fmtAxis(3, 0.0);
+  }
+
+  void write(const std::vector<Item>& items) {
+    header();
+    for (const Item& it : items) {
+      switch (it.type) {
+        case Item::OpComment:
+          out_ << "(" << sanitizeComment(it.op->name.empty() ? "operation" : it.op->name) << ")\n";
+          break;
+        case Item::ToolChange:
+          toolChange(it);
+          break;
+        case Item::Spindle:
+          if (it.spindle == 0) {
+            out_ << "M5\n";
+          } else {
+            out_ << "S" << fmtNum(std::abs(it.spindle), 0, false)
+                 << (it.spindle > 0 ? " M3\n" : " M4\n");
+          }
+          break;
+        case Item::Coolant:
+          out_ << (it.coolant ? "M8\n" : "M9\n");
+          break;
+        case Item::Motion:
+          motion(it);
+          break;
+      }
+    }
+    footer();
+  }
+
+ private:
+  bool fanuc() const { return o_.dialect == PostDialect::Fanuc; }
+  double toUnits(double mm) const { return o_.inch ? mm / kMmPerInch : mm; }
+  std::string fmtAxis(int axis, double v) const {
+    return fmtNum(axis == 3 ? v : toUnits(v), o_.decimals, fanuc());
+  }
+
+  void header() {
+    if (fanuc()) {
+      out_ << "%\n";
+      const std::string& n = o_.programName;
+      const bool digits =
+          !n.empty() && n.size() <= 5 && n.find_first_not_of("0123456789") == std::string::npos;
+      out_ << "O" << (digits ? n : std::string("1000"));
+      if (!digits && !n.empty()) out_ << " (" << sanitizeComment(n) << ")";
+      out_ << "\n";
+    } else if (!o_.programName.empty()) {
+      out_ << "(" << sanitizeComment(o_.programName) << ")\n";
+    }
+    std::map<int, std::string> tools;
+    for (const Operation& op : tp_.operations) {
+      if (!op.points.empty()) tools.emplace(op.tool, op.toolSpec);
+    }
+    for (const auto& [n, spec] : tools)
+      out_ << "(" << sanitizeComment(toolHeaderComment(n, spec)) << ")\n";
+    for (const auto& [n, spec] : tools) {
+      if (!spec.empty()) out_ << "(voxcam tool T" << n << " " << sanitizeComment(spec) << ")\n";
+    }
+    out_ << (o_.inch ? "G20\n" : "G21\n");
+    out_ << "G90 G94 G17 G40 G49 G80\n";
+  }
+
+  void footer() {
+    if (g93_) out_ << "G94\n";  // leave the control in its power-on feed mode
+    out_ << "M5\nM9\n";
+    out_ << (fanuc() ? "M30\n%\n" : "M30\n");
+  }
+
+  void toolChange(const Item& it) {
+    char buf[64];
+    switch (o_.dialect) {
+      case PostDialect::LinuxCNC:
+        out_ << "T" << it.tool << " M6\n"
+             << "G43 H" << it.tool << "\n";
+        break;
+      case PostDialect::Fanuc:
+        std::snprintf(buf, sizeof buf, "T%02d M06\nG43 H%02d\n", it.tool, it.tool);
+        out_ << buf;
+        break;
+      case PostDialect::Grbl:
+        // grbl 1.1 rejects M6 and has no tool table: pause for a manual change after the first.
+        if (toolChanges_ > 0) out_ << "M0 (change to T" << it.tool << ")\n";
+        out_ << "T" << it.tool << "\n";
+        break;
+    }
+    ++toolChanges_;
+  }
+
+  std::string feedWord(const Item& it) {
+    if (it.move.inverseTime) {
+      // Enough significant digits that the time survives rounding.
+      const double f = it.inverseF;
+      int dec = std::max(o_.decimals, 6 - static_cast<int>(std::floor(std::log10(f))));
+      dec = std::clamp(dec, 0, 9);
+      return word('F', fmtNum(f, dec, fanuc()));
+    }
+    return word('F', fmtNum(toUnits(it.move.feed), o_.decimals, fanuc()));
+  }
+
+  void motion(const Item& it) {
+    const Move& m = it.move;
+    std::string line;
+    if (m.kind != MoveKind::Rapid) {
+      if (m.inverseTime && !g93_) {
+        line += "G93 ";
+        g93_ = true;
+        lastF_.clear();
+      } else if (!m.inverseTime && g93_) {
+        line += "G94 ";
+        g93_ = false;
+        lastF_.clear();  // the G93 number is not a rate: state F again
+      }
+    }
+    const int mode = m.kind == MoveKind::Rapid ? 0 : m.kind == MoveKind::Feed ? 1 : (m.cw ? 2 : 3);
+    if (mode != motion_) {
+      line += word('G', std::to_string(mode));
+      line += ' ';
+      motion_ = mode;
+    }
+    static const char kAxis[4] = {'X', 'Y', 'Z', 'A'};
+    for (int i = 0; i < 4; ++i) {
+      if (!it.axes[i]) continue;
+      const std::string w = fmtAxis(i, m.to[i]);
+      if (w != last_[i]) {
+        line += word(kAxis[i], w);
+        line += ' ';
+        last_[i] = w;
+      }
+    }
+    if (m.kind == MoveKind::Arc) {
+      // The control sees the rounded start and end: move the centre onto their perpendicular
+      // bisector so both radii agree up to the rounding of I and J (controls reject arcs whose
+      // start and end radii differ by more than ~0.002 mm).
+      const double q = std::pow(10.0, o_.decimals);
+      auto rnd = [&](double mm) { return std::round(toUnits(mm) * q) / q; };
+      const Vec2d s(rnd(m.from.x()), rnd(m.from.y())), e(rnd(m.to.x()), rnd(m.to.y()));
+      Vec2d c(toUnits(m.center.x()), toUnits(m.center.y()));
+      const Vec2d d = e - s;
+      if (d.norm() > 0) {
+        const Vec2d mid = 0.5 * (s + e), n = Vec2d(-d.y(), d.x()) / d.norm();
+        c = mid + n * (c - mid).dot(n);
+      }
+      line += word('I', fmtNum(c.x() - s.x(), o_.decimals, fanuc()));
+      line += ' ';
+      line += word('J', fmtNum(c.y() - s.y(), o_.decimals, fanuc()));
+      line += ' ';
+    }
+    if (m.kind != MoveKind::Rapid) {
+      const std::string f = feedWord(it);
+      if (f != lastF_ || m.inverseTime) {
+        line += f + " ";
+        lastF_ = f;
+      }
+    }
+    if (!line.empty() && line.back() == ' ') line.pop_back();
+    out_ << line << "\n";
+  }
+
+  const Toolpath& tp_;
+  const PostOptions& o_;
+  std::ostream& out_;
+  std::array<std::string, 4> last_;
+  std::string lastF_;
+  int motion_ = -1;
+  bool g93_ = false;
+  int toolChanges_ = 0;
+};
+
+}  // namespace
+
+std::string toolHeaderComment(int tool, const std::string& toolSpec) {
+  std::string spec = toolSpec;
+  if (const size_t at = spec.find(":@"); at != std::string::npos) spec = spec.substr(0, at);
+  std::vector<std::string> f;
+  std::stringstream ss(spec);
+  for (std::string s; std::getline(ss, s, ':');) f.push_back(s);
+  auto num = [&](size_t i, double& v) {
+    if (i >= f.size()) return false;
+    try {
+      size_t used = 0;
+      v = std::stod(f[i], &used);
+      return used == f[i].size() && std::isfinite(v);
+    } catch (const std::exception&) {
+      return false;
+    }
+  };
+  const std::string t = word('T', std::to_string(tool)) + " ";
+  double d = 0, x = 0, y = 0;
+  if (!f.empty() && num(1, d)) {
+    const std::string& k = f[0];
+    if (k == "flat" && f.size() == 2) return t + "D=" + trimNum(d) + " CR=0 - FLAT END MILL";
+    if (k == "ball" && f.size() == 2)
+      return t + "D=" + trimNum(d) + " CR=" + trimNum(d / 2) + " - BALL END MILL";
+    if (k == "bull" && f.size() == 3 && num(2, x)) {
+      return t + "D=" + trimNum(d) + " CR=" + trimNum(x) + " - BULL NOSE END MILL";
+    }
+    // Fusion's TAPER of a chamfer mill is the half angle (from the axis); of a drill, the tip
+    // angle.
+    if (k == "vee" && f.size() == 3 && num(2, x)) {
+      return t + "D=" + trimNum(d) + " CR=0 TAPER=" + trimNum(x / 2) + "deg - CHAMFER MILL";
+    }
+    if (k == "drill" && (f.size() == 2 || (f.size() == 3 && num(2, x)))) {
+      return t + "D=" + trimNum(d) + " CR=0 TAPER=" + trimNum(f.size() == 3 ? x : 118.0) +
+             "deg - DRILL";
+    }
+    if (k == "taper" && f.size() == 4 && num(2, x) && num(3, y)) {
+      return t + "D=" + trimNum(d) + " CR=0 TAPER=" + trimNum(y / 2) + "deg - TAPERED MILL";
+    }
+  }
+  return t + (toolSpec.empty() ? std::string("- UNKNOWN TOOL") : "- " + toolSpec);
+}
+
+MoveList postedMoves(const Toolpath& tp, const PostOptions& opts) {
+  validate(tp, opts);
+  MoveList out;
+  for (const Item& it : Builder(tp, opts).build()) {
+    if (it.type == Item::Motion) out.push_back(it.move);
+  }
+  return out;
+}
+
+void writeProgram(const Toolpath& tp, const PostOptions& opts, std::ostream& out) {
+  validate(tp, opts);
+  const std::vector<Item> items = Builder(tp, opts).build();
+  Writer(tp, opts, out).write(items);
+}
+
+void writeProgramFile(const Toolpath& tp, const PostOptions& opts, const std::string& path) {
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  const fs::path tmp = target.string() + ".tmp" + std::to_string(::getpid());
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw ResourceError("cannot write " + tmp.string());
+    try {
+      writeProgram(tp, opts, f);
+    } catch (...) {
+      f.close();
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw;
+    }
+    f.flush();
+    if (!f) {
+      f.close();
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw ResourceError("cannot write " + tmp.string() + " (disk full?)");
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, target, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw ResourceError("cannot rename " + tmp.string() + " to " + path + ": " + ec.message());
+  }
+}
+
+}  // namespace voxcam::gcode

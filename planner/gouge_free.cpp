@@ -1,0 +1,196 @@
+#include "planner/gouge_free.h"
+
+#include <atomic>
+#include <cmath>
+
+#include "core/errors.h"
+
+namespace voxcam::planner {
+
+using detail::kNoMaterial;
+
+namespace {
+
+// Height of the cutter grown by A above its (real) tip at radius r (see makeDropKernel).
+double grownHeight(const Cutter& c, double r, double A) {
+  if (A <= 0) return c.heightAt(r);
+  const double R = c.radius();
+  if (r > R + A) return kInf;
+  // Minimum over profile radii ρ of h(ρ) − √(A² − (r − ρ)²); the profile is monotone, so a fine
+  // sampling plus the exact end points is enough for an allowance (stock to leave, not a bound).
+  const double lo = std::max(0.0, r - A), hi = std::min(R, r + A);
+  double best = kInf;
+  constexpr int kSteps = 256;
+  for (int s = 0; s <= kSteps; ++s) {
+    const double rho = lo + (hi - lo) * s / kSteps;
+    const double dr = r - rho;
+    const double h = c.heightAt(rho) - std::sqrt(std::max(0.0, A * A - dr * dr));
+    best = std::min(best, h);
+  }
+  return best;
+}
+
+// Largest float not above x, so a stencil height never lifts the cutter less than it should.
+float floatDown(double x) {
+  float f = float(x);
+  if (double(f) > x) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
+  return f;
+}
+
+}  // namespace
+
+DropKernel makeDropKernel(const Cutter& cutter, double spacing, int sub, double allowance) {
+  if (sub < 1 || sub > 64) throw InputError("lattice subdivision must be in 1..64", "planner");
+  if (!(spacing > 0)) throw InputError("height map spacing must be positive", "planner");
+  if (allowance < 0) throw InputError("allowance must not be negative", "--allowance");
+  DropKernel k;
+  k.sub = sub;
+  k.spacing = spacing;
+  k.radius = cutter.radius() + allowance;
+  k.reach = int(std::ceil(k.radius / spacing)) + 1;
+  k.setStart.push_back(0);
+  for (int fy = 0; fy < sub; ++fy)
+    for (int fx = 0; fx < sub; ++fx) {
+      const double ox = double(fx) / sub, oy = double(fy) / sub;  // CL offset inside its cell
+      for (int dj = -k.reach; dj <= k.reach; ++dj) {
+        const double dy = (dj - oy) * spacing;
+        int first = 0, count = 0;
+        std::vector<float> hs;
+        for (int di = -k.reach; di <= k.reach; ++di) {
+          const double dx = (di - ox) * spacing;
+          const double r = std::sqrt(dx * dx + dy * dy);
+          if (r > k.radius) {
+            if (count) break;  // a disc: one contiguous run per row
+            continue;
+          }
+          const double h = grownHeight(cutter, r, allowance);
+          if (!std::isfinite(h)) continue;
+          if (!count) first = di;
+          ++count;
+          hs.push_back(floatDown(h));
+        }
+        if (!count) continue;
+        k.rows.push_back({dj, first, count, int(k.h.size())});
+        k.h.insert(k.h.end(), hs.begin(), hs.end());
+      }
+      k.setStart.push_back(int(k.rows.size()));
+    }
+  return k;
+}
+
+DropMap::DropMap(const HeightMap& map, const DropKernel& kernel) : kernel_(&kernel) {
+  if (std::abs(map.spacing - kernel.spacing) > 1e-12 * map.spacing)
+    throw InternalError("drop kernel spacing differs from the height map's");
+  layout_.origin = map.origin;
+  layout_.spacing = map.spacing;
+  layout_.nx = map.nx;
+  layout_.ny = map.ny;
+  pad_ = kernel.reach + 2;
+  pitch_ = map.nx + 2 * pad_;
+  data_.assign(size_t(pitch_) * size_t(map.ny + 2 * pad_), kNoMaterial);
+  for (int j = 0; j < map.ny; ++j)
+    for (int i = 0; i < map.nx; ++i) {
+      const float v = map.at(i, j);
+      data_[size_t(i + pad_) + size_t(pitch_) * (j + pad_)] = std::isnan(v) ? kNoMaterial : v;
+    }
+}
+
+detail::DropView DropMap::view() const {
+  detail::DropView v;
+  v.map = data_.data();
+  v.nx = layout_.nx;
+  v.ny = layout_.ny;
+  v.pad = pad_;
+  v.pitch = pitch_;
+  v.sub = kernel_->sub;
+  v.setStart = kernel_->setStart.data();
+  v.rows = kernel_->rows.data();
+  v.h = kernel_->h.data();
+  return v;
+}
+
+void DropMap::latticeOf(double x, double y, long long& a, long long& b) const {
+  const double step = latticeStep();
+  a = std::llround((x - layout_.origin.x()) / step);
+  b = std::llround((y - layout_.origin.y()) / step);
+}
+
+Vec2d DropMap::positionOf(long long a, long long b) const {
+  const double step = latticeStep();
+  return layout_.origin + Vec2d(double(a) * step, double(b) * step);
+}
+
+void DropMap::stamp(long long a, long long b, float z) {
+  const detail::DropView d = view();
+  const long long ci = detail::floorDiv(a, d.sub), cj = detail::floorDiv(b, d.sub);
+  if (ci < -1 || cj < -1 || ci > d.nx || cj > d.ny) return;
+  const int f = int(a - ci * d.sub) + d.sub * int(b - cj * d.sub);
+  for (int r = d.setStart[f]; r < d.setStart[f + 1]; ++r) {
+    const detail::KernelRow row = d.rows[r];
+    float* hp = data_.data() + (cj + pad_ + row.dj) * pitch_ + (ci + pad_ + row.i0);
+    for (int q = 0; q < row.n; ++q) {
+      const float bottom = z + d.h[row.off + q];
+      std::atomic_ref<float> cell(hp[q]);
+      float cur = cell.load(std::memory_order_relaxed);
+      while (bottom < cur && !cell.compare_exchange_weak(cur, bottom, std::memory_order_relaxed)) {
+      }
+    }
+  }
+}
+
+HeightMap DropMap::heightMap() const {
+  HeightMap m(layout_.origin, layout_.spacing, layout_.nx, layout_.ny);
+  for (int j = 0; j < m.ny; ++j)
+    for (int i = 0; i < m.nx; ++i) {
+      const float v = data_[size_t(i + pad_) + size_t(pitch_) * (j + pad_)];
+      m.at(i, j) = v <= 0.5f * kNoMaterial ? std::numeric_limits<float>::quiet_NaN() : v;
+    }
+  return m;
+}
+
+void dropPoints(const DropRequest& req, std::vector<Vec3d>& pts, Backend backend) {
+  if (!req.part) throw InternalError("dropPoints without a part map");
+  if (resolveBackend(backend) == Backend::Cuda) return dropPointsCuda(req, pts);
+  const detail::DropView part = req.part->view();
+  const bool limit = req.blank && std::isfinite(req.depthOfCut);
+  const detail::DropView blank = limit ? req.blank->view() : part;
+  parallelFor(
+      int64_t(pts.size()),
+      [&](int64_t n) {
+        Vec3d& p = pts[size_t(n)];
+        long long a, b;
+        req.part->latticeOf(p.x(), p.y(), a, b);
+        const Vec2d q = req.part->positionOf(a, b);
+        double z = detail::dropZ(part, a, b);
+        if (limit) {
+          const float zb = detail::dropZ(blank, a, b);
+          if (zb > 0.5f * kNoMaterial) z = std::max(z, double(zb) - req.depthOfCut);
+        }
+        z = std::max(z, req.floorZ);
+        p = Vec3d(q.x(), q.y(), z);
+      },
+      256);
+}
+
+void stampPoints(DropMap& blank, const std::vector<Vec3d>& pts, Backend backend) {
+  if (resolveBackend(backend) == Backend::Cuda) return stampPointsCuda(blank, pts);
+  parallelFor(
+      int64_t(pts.size()),
+      [&](int64_t n) {
+        long long a, b;
+        blank.latticeOf(pts[size_t(n)].x(), pts[size_t(n)].y(), a, b);
+        blank.stamp(a, b, float(pts[size_t(n)].z()));
+      },
+      256);
+}
+
+#if !defined(VOXCAM_HAVE_CUDA)
+void dropPointsCuda(const DropRequest&, std::vector<Vec3d>&) {
+  throw NotImplementedError("the gouge-free update on CUDA: this build has no CUDA kernels");
+}
+void stampPointsCuda(DropMap&, const std::vector<Vec3d>&) {
+  throw NotImplementedError("blank stamping on CUDA: this build has no CUDA kernels");
+}
+#endif
+
+}  // namespace voxcam::planner

@@ -1,0 +1,126 @@
+#include "planner/linking.h"
+
+#include <cmath>
+
+#include "core/errors.h"
+
+namespace voxcam::planner {
+
+using gcode::PointKind;
+using gcode::ToolpathPoint;
+
+size_t removeCollinear(std::vector<Vec3d>& pts, double tol) {
+  if (pts.size() < 3 || !(tol > 0)) return 0;
+  constexpr size_t kWindow = 512;  // bounds the work per kept point
+  std::vector<Vec3d> out;
+  out.reserve(pts.size());
+  out.push_back(pts[0]);
+  size_t anchor = 0;
+  while (anchor + 1 < pts.size()) {
+    size_t best = anchor + 1;
+    for (size_t j = anchor + 2; j < pts.size() && j - anchor <= kWindow; ++j) {
+      const Vec3d a = pts[anchor], b = pts[j], ab = b - a;
+      const double len2 = ab.squaredNorm();
+      bool ok = len2 > 0;
+      for (size_t k = anchor + 1; k < j && ok; ++k) {
+        const Vec3d ap = pts[k] - a;
+        const double t = std::clamp(ap.dot(ab) / len2, 0.0, 1.0);
+        const Vec3d q = a + t * ab;
+        if ((pts[k] - q).norm() > tol) ok = false;
+        // The chord's height over the removed point's xy must not be below it.
+        const Vec2d abxy = ab.head<2>();
+        const double l2 = abxy.squaredNorm();
+        if (l2 > 0) {
+          const double s = std::clamp(ap.head<2>().dot(abxy) / l2, 0.0, 1.0);
+          if (a.z() + s * ab.z() < pts[k].z() - 1e-9) ok = false;
+        }
+      }
+      if (!ok) break;
+      best = j;
+    }
+    out.push_back(pts[best]);
+    anchor = best;
+  }
+  const size_t removed = pts.size() - out.size();
+  pts.swap(out);
+  return removed;
+}
+
+bool straightMoveClear(const DropRequest& drop, const Vec3d& a, const Vec3d& b) {
+  const double step = drop.part->latticeStep();
+  const double len = (b - a).head<2>().norm();
+  const int n = std::max(1, int(std::ceil(len / step)));
+  std::vector<Vec3d> probe;
+  probe.reserve(size_t(n) + 1);
+  for (int k = 0; k <= n; ++k) probe.push_back(a + (b - a) * (double(k) / n));
+  std::vector<Vec3d> dropped = probe;
+  // Probes snap to the lattice: compare each against the line at its own snapped xy.
+  dropPoints(drop, dropped, Backend::Cpu);
+  for (size_t k = 0; k < probe.size(); ++k) {
+    const Vec2d q = dropped[k].head<2>();
+    const Vec2d ab = (b - a).head<2>();
+    const double s = ab.squaredNorm() > 0 ? std::clamp((q - a.head<2>()).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+    if (a.z() + s * (b.z() - a.z()) < dropped[k].z() - 1e-6) return false;
+  }
+  return true;
+}
+
+std::vector<ToolpathPoint> linkPasses(const std::vector<std::vector<Vec3d>>& passes,
+                                      const DropRequest& drop, const DropMap* stock,
+                                      const LinkOptions& opts) {
+  std::vector<ToolpathPoint> out;
+  auto emit = [&](const Vec3d& p, PointKind k) {
+    ToolpathPoint t;
+    t.p = Vec4d(p.x(), p.y(), p.z(), 0.0);
+    t.kind = k;
+    out.push_back(t);
+  };
+  bool down = false;  // at cutting depth after a pass
+  Vec3d last = Vec3d::Zero();
+  for (size_t pi = 0; pi < passes.size(); ++pi) {
+    const auto& pass = passes[pi];
+    if (pass.empty()) continue;
+    const Vec3d first = pass.front();
+    bool connected = false;
+    if (down) {
+      const double gap = (first - last).head<2>().norm();
+      if (gap <= opts.maxStayDown && straightMoveClear(drop, last, first)) {
+        emit(first, PointKind::Feed);
+        connected = true;
+      } else {
+        emit(Vec3d(last.x(), last.y(), opts.safeZ), PointKind::Rapid);
+      }
+    }
+    if (!connected) {
+      double top = first.z();
+      if (stock) {
+        long long a, b;
+        stock->latticeOf(first.x(), first.y(), a, b);
+        const float s = stock->dropAt(a, b);
+        if (s > 0.5f * detail::kNoMaterial) top = std::max(top, double(s));
+      }
+      const double approach = std::min(opts.safeZ, top + opts.clearance);
+      Vec3d start(first.x(), first.y(), approach);
+      // Ramp backwards along the pass's first direction when the ramp line is clear.
+      if (opts.rampAngleDeg > 0 && pass.size() > 1 && approach > first.z()) {
+        Vec2d d = (pass[1] - pass[0]).head<2>();
+        if (d.norm() > 0) {
+          d.normalize();
+          const double L = (approach - first.z()) / std::tan(degToRad(opts.rampAngleDeg));
+          const Vec3d s(first.x() - L * d.x(), first.y() - L * d.y(), approach);
+          if (straightMoveClear(drop, s, first)) start = s;
+        }
+      }
+      emit(Vec3d(start.x(), start.y(), opts.safeZ), PointKind::Rapid);
+      emit(start, PointKind::Rapid);
+      emit(first, PointKind::Plunge);
+    }
+    for (size_t k = 1; k < pass.size(); ++k) emit(pass[k], PointKind::Feed);
+    last = pass.back();
+    down = true;
+  }
+  if (down) emit(Vec3d(last.x(), last.y(), opts.safeZ), PointKind::Rapid);
+  return out;
+}
+
+}  // namespace voxcam::planner

@@ -1,0 +1,36 @@
+#pragma once
+// Linking passes into one operation's point list: stay down between passes when the straight
+// connection is gouge-free, otherwise retract to the safe height; ramped or plunged entries;
+// collinear points removed within a chord tolerance.
+#include <vector>
+
+#include "gcode/toolpath.h"
+#include "planner/gouge_free.h"
+
+namespace voxcam::planner {
+
+struct LinkOptions {
+  double safeZ = 10;          // mm, rapid height between passes
+  double clearance = 1;       // mm above the local stock (or the entry point) where rapids stop
+  double maxStayDown = 0;     // mm: connections longer than this always retract
+  double rampAngleDeg = 0;    // entry ramp angle from the horizontal; 0: straight plunge
+  double chordTol = 0.001;    // mm, collinear removal tolerance
+};
+
+// Removes interior points lying within `tol` of the chord between their kept neighbours and not
+// above it (the chord never passes below a removed point, so removal cannot gouge). Returns the
+// number removed.
+size_t removeCollinear(std::vector<Vec3d>& pts, double tol);
+
+// Is the straight move a → b clear of the part: at every lattice step along it the line is at or
+// above the gouge-free height (within 1e-6 mm)?
+bool straightMoveClear(const DropRequest& drop, const Vec3d& a, const Vec3d& b);
+
+// The operation's points: for each pass an entry (rapid above, plunge or ramp), the pass as feed
+// moves, a connection to the next pass (feed if clear and short, otherwise retract), and a final
+// retract. `stock` (optional) gives the local stock top for entry heights.
+std::vector<gcode::ToolpathPoint> linkPasses(const std::vector<std::vector<Vec3d>>& passes,
+                                             const DropRequest& drop, const DropMap* stock,
+                                             const LinkOptions& opts);
+
+}  // namespace voxcam::planner

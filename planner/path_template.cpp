@@ -1,0 +1,132 @@
+#include "planner/path_template.h"
+
+#include <cmath>
+
+#include "core/errors.h"
+
+namespace voxcam::planner {
+
+double intervalFromOverlap(const Cutter& cutter, double overlap) {
+  if (!(overlap >= 0 && overlap < 1))
+    throw InputError("overlap must be a fraction in [0, 1), got " + std::to_string(overlap), "overlap");
+  return 2 * cutter.radius() * (1 - overlap);
+}
+
+double intervalFromScallop(const Cutter& cutter, double h) {
+  if (!(h > 0)) throw InputError("scallop height must be positive", "--scallop");
+  double s;
+  if (cutter.kind() == CutterKind::Ball) {
+    const double R = cutter.radius();
+    s = h >= R ? 2 * R : 2 * std::sqrt(2 * R * h - h * h);
+  } else {
+    s = 2 * cutter.widthAt(h);
+  }
+  return std::min(s, 0.95 * cutter.diameter());
+}
+
+bool Region::contains(double x, double y) const {
+  const double gx = (x - layout.origin.x()) / layout.spacing;
+  const double gy = (y - layout.origin.y()) / layout.spacing;
+  const long i = std::lround(gx), j = std::lround(gy);
+  if (i < 0 || j < 0 || i >= layout.nx || j >= layout.ny) return false;
+  return inside[size_t(i) + size_t(layout.nx) * size_t(j)] != 0;
+}
+
+size_t Region::count() const {
+  size_t n = 0;
+  for (uint8_t v : inside) n += v;
+  return n;
+}
+
+namespace {
+Region emptyLike(const HeightMap& m) {
+  Region r;
+  r.layout.origin = m.origin;
+  r.layout.spacing = m.spacing;
+  r.layout.nx = m.nx;
+  r.layout.ny = m.ny;
+  r.inside.assign(size_t(m.nx) * m.ny, 0);
+  return r;
+}
+}  // namespace
+
+Region silhouetteRegion(const HeightMap& part, double grow) {
+  Region r = emptyLike(part);
+  const int nx = part.nx, ny = part.ny;
+  auto has = [&](int i, int j) {
+    return i >= 0 && j >= 0 && i < nx && j < ny && !std::isnan(part.at(i, j));
+  };
+  const int g = int(std::floor(grow / part.spacing));
+  const double g2 = (grow / part.spacing) * (grow / part.spacing);
+  // Grow from the silhouette's boundary cells only: interior cells are covered already.
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      if (!has(i, j)) continue;
+      r.inside[size_t(i) + size_t(nx) * j] = 1;
+      if (has(i - 1, j) && has(i + 1, j) && has(i, j - 1) && has(i, j + 1)) continue;
+      for (int dj = -g; dj <= g; ++dj)
+        for (int di = -g; di <= g; ++di) {
+          if (double(di) * di + double(dj) * dj > g2) continue;
+          const int ii = i + di, jj = j + dj;
+          if (ii >= 0 && jj >= 0 && ii < nx && jj < ny) r.inside[size_t(ii) + size_t(nx) * jj] = 1;
+        }
+    }
+  return r;
+}
+
+Region materialRegion(const HeightMap& blank) {
+  Region r = emptyLike(blank);
+  for (size_t k = 0; k < blank.z.size(); ++k) r.inside[k] = !std::isnan(blank.z[k]);
+  return r;
+}
+
+std::vector<TemplatePass> rasterTemplate(const Region& region, const RasterOptions& opts) {
+  if (!(opts.interval > 0)) throw InputError("stepover must be positive", "--stepover");
+  const double step = opts.pointStep > 0 ? opts.pointStep : 0.5 * region.layout.spacing;
+  if (!(step > 0)) throw InputError("point step must be positive", "planner");
+  const double a = degToRad(opts.angleDeg);
+  const Vec2d d(std::cos(a), std::sin(a)), nrm(-std::sin(a), std::cos(a));
+  // Extent of the region's cells along d and nrm.
+  double tmin = kInf, tmax = -kInf, omin = kInf, omax = -kInf;
+  const HeightMap& L = region.layout;
+  for (int j = 0; j < L.ny; ++j)
+    for (int i = 0; i < L.nx; ++i) {
+      if (!region.inside[size_t(i) + size_t(L.nx) * j]) continue;
+      const Vec2d p = L.position(i, j);
+      tmin = std::min(tmin, p.dot(d)), tmax = std::max(tmax, p.dot(d));
+      omin = std::min(omin, p.dot(nrm)), omax = std::max(omax, p.dot(nrm));
+    }
+  std::vector<TemplatePass> out;
+  if (!(tmax >= tmin)) return out;
+  std::vector<double> offsets;
+  for (double o = omin; o <= omax + 1e-9; o += opts.interval) offsets.push_back(o);
+  if (offsets.back() < omax - 1e-9) offsets.push_back(omax);
+  const long npts = long(std::floor((tmax - tmin) / step + 1e-9)) + 1;
+  for (size_t r = 0; r < offsets.size(); ++r) {
+    std::vector<TemplatePass> row;
+    TemplatePass cur;
+    cur.row = int(r);
+    for (long k = 0; k <= npts; ++k) {
+      const double t = std::min(tmin + k * step, tmax);
+      const Vec2d p = t * d + offsets[r] * nrm;
+      if (region.contains(p.x(), p.y())) {
+        cur.pts.push_back(p);
+      } else if (!cur.pts.empty()) {
+        row.push_back(std::move(cur));
+        cur = TemplatePass{int(r), {}};
+      }
+      if (t >= tmax) break;
+    }
+    if (!cur.pts.empty()) row.push_back(std::move(cur));
+    const bool reverse = opts.milling == Milling::Conventional ||
+                         (opts.milling == Milling::Zigzag && (r % 2 == 1));
+    if (reverse) {
+      std::reverse(row.begin(), row.end());
+      for (auto& p : row) std::reverse(p.pts.begin(), p.pts.end());
+    }
+    for (auto& p : row) out.push_back(std::move(p));
+  }
+  return out;
+}
+
+}  // namespace voxcam::planner

@@ -1,0 +1,215 @@
+#include "planner/plan_job.h"
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+
+#include "core/blank_spec.h"
+#include "core/cutter.h"
+#include "core/errors.h"
+#include "planner/gouge_free.h"
+#include "planner/linking.h"
+#include "planner/machining_plane.h"
+#include "planner/roughing.h"
+
+namespace voxcam::planner {
+
+namespace {
+
+double seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Box SDF (exact outside, max-norm inside): Lipschitz 1, as SdfGrid::fromSdf requires.
+double boxSdf(const Aabb& b, const Vec3d& p) {
+  const Vec3d q = (p - b.center()).cwiseAbs() - 0.5 * b.size();
+  return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
+}
+
+}  // namespace
+
+gcode::PostDialect parsePostDialect(const std::string& s) {
+  if (s == "linuxcnc") return gcode::PostDialect::LinuxCNC;
+  if (s == "grbl") return gcode::PostDialect::Grbl;
+  if (s == "fanuc") return gcode::PostDialect::Fanuc;
+  throw UsageError("unknown post '" + s + "' (expected linuxcnc, grbl or fanuc)", "--post");
+}
+
+PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  PlanResult res;
+  PlanStats& st = res.stats;
+  st.backend = resolveBackend(o.backend);
+  st.triangles = part.size();
+  if (o.finishTool.empty()) throw UsageError("a finishing tool is required", "--finish");
+  const Cutter finish = Cutter::parse(o.finishTool);
+  std::unique_ptr<Cutter> rough;
+  if (!o.roughTool.empty()) {
+    rough = std::make_unique<Cutter>(Cutter::parse(o.roughTool));
+    if (!(o.stepdown > 0)) throw UsageError("roughing needs --stepdown > 0", "--stepdown");
+    if (!(o.roughStepover > 0)) throw UsageError("roughing needs --rough-stepover > 0", "--rough-stepover");
+    if (!(o.allowance >= 0)) throw UsageError("allowance must not be negative", "--allowance");
+  }
+  double interval = o.stepover;
+  if (!(interval > 0)) {
+    if (!(o.scallop > 0)) throw UsageError("give --stepover S or --scallop H", "--stepover");
+    interval = intervalFromScallop(finish, o.scallop);
+  }
+  st.finishInterval = interval;
+  if (!(o.feed > 0) || !(o.plungeFeed > 0) || !(o.spindle > 0))
+    throw UsageError("feeds and spindle speed must be positive", "--feed");
+
+  // 1. Voxel model of the part.
+  auto t = std::chrono::steady_clock::now();
+  VoxelizeOptions vo;
+  vo.voxel = o.voxel;
+  vo.method = o.voxelizeMethod;
+  vo.backend = st.backend;
+  const SdfGrid partGrid = voxelize(part, vo);
+  st.voxelizeS = seconds(t);
+
+  // 2. Stock: the blank's voxel model (box or mesh); default the part's box, 1 mm above its top.
+  const Aabb pbox = part.bounds();
+  Aabb sbox;
+  std::unique_ptr<SdfGrid> stockGrid;
+  if (o.blank.empty()) {
+    sbox = pbox;
+    sbox.max.z() += 1.0;
+  } else {
+    const BlankSpec b = BlankSpec::parse(o.blank);
+    if (b.kind == BlankSpec::Cylinder)
+      throw UsageError("a cylinder blank needs the 4-axis planner; 'voxcam plan' is 3-axis", "--blank");
+    if (b.kind == BlankSpec::Box) sbox = b.box;
+  }
+  if (!o.blank.empty() && BlankSpec::parse(o.blank).kind == BlankSpec::Mesh) {
+    const Mesh bm = loadMesh(BlankSpec::parse(o.blank).meshPath);
+    stockGrid = std::make_unique<SdfGrid>(voxelize(bm, vo));
+    sbox = bm.bounds();
+  } else {
+    const GridSpec gs = GridSpec::covering(sbox, o.voxel, 3 * o.voxel, partGrid.spec().rampVoxels);
+    stockGrid = std::make_unique<SdfGrid>(
+        SdfGrid::fromSdf(gs, [&](const Vec3d& p) { return boxSdf(sbox, p); }));
+  }
+
+  // 3. Machining plane above both, bounded by the part box grown by the largest tool radius.
+  t = std::chrono::steady_clock::now();
+  const double reach = std::max(finish.radius(), rough ? rough->radius() + o.allowance : 0.0);
+  Aabb all = pbox;
+  all.extend(sbox);
+  Aabb bound = pbox;
+  bound.max.z() = all.max.z();
+  const MachiningPlane plane = MachiningPlane::above(bound, 1.0, reach + o.voxel);
+  const double spacing = o.raySpacing > 0 ? o.raySpacing : o.voxel;
+  const HeightMap layout = rayGrid(plane, spacing);
+  RaycastOptions ro;
+  ro.backend = st.backend;
+  const HeightMap partTop = castHeightMap(partGrid, plane, layout, ro);
+  const HeightMap stockTop = castHeightMap(*stockGrid, plane, layout, ro);
+  st.raycastS = seconds(t);
+  const double floorZ = pbox.min.z();
+  const double stockTopZ = std::isnan(stockTop.maxValue()) ? pbox.max.z() : stockTop.maxValue();
+  const double safeZ = std::isnan(o.safeZ) ? stockTopZ + 5.0 : o.safeZ;
+  if (safeZ <= stockTopZ)
+    throw UsageError("safe Z " + std::to_string(safeZ) + " is not above the stock top " +
+                         std::to_string(stockTopZ), "--safe-z");
+
+  gcode::Toolpath& tp = res.toolpath;
+  tp.name = o.partPath.empty() ? "part" : o.partPath;
+  tp.safeZ = safeZ;
+  LinkOptions lo;
+  lo.safeZ = safeZ;
+  lo.rampAngleDeg = o.rampAngleDeg;
+  lo.chordTol = o.chordTol;
+
+  const DropKernel finishKernel = makeDropKernel(finish, spacing, o.sub);
+  const DropMap finishPart(partTop, finishKernel);
+  // The stock as the finishing tool sees it (lowered by roughing below).
+  std::unique_ptr<DropKernel> roughKernel, roughGrownKernel;
+  std::unique_ptr<DropMap> roughStock;
+  int toolNo = 1;
+
+  // 4. Roughing.
+  if (rough) {
+    t = std::chrono::steady_clock::now();
+    roughKernel = std::make_unique<DropKernel>(makeDropKernel(*rough, spacing, o.sub));
+    roughGrownKernel = std::make_unique<DropKernel>(makeDropKernel(*rough, spacing, o.sub, o.allowance));
+    const DropMap partGrown(partTop, *roughGrownKernel);
+    roughStock = std::make_unique<DropMap>(stockTop, *roughKernel);
+    RoughingOptions rop;
+    rop.stepdown = o.stepdown;
+    rop.stepover = o.roughStepover;
+    rop.angleDeg = o.angleDeg;
+    rop.milling = o.milling;
+    auto passes = roughingPasses(partGrown, *roughStock, floorZ, rop, st.backend);
+    for (auto& p : passes) {
+      removeCollinear(p, o.chordTol);
+      st.roughPoints += p.size();
+    }
+    DropRequest dr;
+    dr.part = &partGrown;
+    dr.floorZ = floorZ;
+    LinkOptions rl = lo;
+    rl.maxStayDown = 2 * o.roughStepover;
+    gcode::Operation op;
+    op.name = "rough";
+    op.tool = toolNo++;
+    op.toolSpec = o.roughTool;
+    op.feed = std::isnan(o.roughFeed) ? o.feed : o.roughFeed;
+    op.plungeFeed = o.plungeFeed;
+    op.spindle = o.spindle;
+    op.points = linkPasses(passes, dr, roughStock.get(), rl);
+    tp.operations.push_back(std::move(op));
+    st.roughS = seconds(t);
+  }
+
+  // 5. Finishing over the part silhouette grown by the tool radius.
+  t = std::chrono::steady_clock::now();
+  const HeightMap stockNow = roughStock ? roughStock->heightMap() : stockTop;
+  const DropMap finishStock(stockNow, finishKernel);
+  const Region region = silhouetteRegion(partTop, finish.radius());
+  FinishingOptions fo;
+  fo.interval = interval;
+  fo.angleDeg = o.angleDeg;
+  fo.milling = o.milling;
+  fo.maxDepth = o.finishMaxDepth;
+  auto passes = finishingPasses(finishPart, &finishStock, region, floorZ, fo, st.backend);
+  st.finishS = seconds(t);
+  t = std::chrono::steady_clock::now();
+  parallelFor(int64_t(passes.size()), [&](int64_t k) { removeCollinear(passes[size_t(k)], o.chordTol); }, 4);
+  for (const auto& p : passes) st.finishPoints += p.size();
+  DropRequest dr;
+  dr.part = &finishPart;
+  dr.floorZ = floorZ;
+  lo.maxStayDown = 2 * interval;
+  gcode::Operation op;
+  op.name = "finish";
+  op.tool = toolNo;
+  op.toolSpec = o.finishTool;
+  op.feed = o.feed;
+  op.plungeFeed = o.plungeFeed;
+  op.spindle = o.spindle;
+  op.points = linkPasses(passes, dr, &finishStock, lo);
+  tp.operations.push_back(std::move(op));
+  st.linkS = seconds(t);
+  st.totalS = seconds(t0);
+  return res;
+}
+
+PlanResult planJob(const PlanOptions& o) {
+  if (o.partPath.empty()) throw UsageError("--part is required", "--part");
+  const auto t0 = std::chrono::steady_clock::now();
+  const Mesh part = loadMesh(o.partPath);
+  PlanResult r = planMesh(part, o);
+  r.toolpath.name = o.partPath;
+  if (!o.outPath.empty()) {
+    const auto t = std::chrono::steady_clock::now();
+    gcode::PostOptions po;
+    po.dialect = o.post;
+    gcode::writeProgramFile(r.toolpath, po, o.outPath);
+    r.stats.postS = seconds(t);
+  }
+  r.stats.totalS = seconds(t0);
+  return r;
+}
+
+}  // namespace voxcam::planner

@@ -1,0 +1,67 @@
+#pragma once
+// `voxcam plan` as one function: part mesh → voxel model → height maps of part and stock →
+// optional z-level roughing (stock lowered by it) → gouge-free finishing raster → linked Toolpath
+// → G-code through gcode/post.h.
+#include <string>
+
+#include "core/mesh.h"
+#include "core/parallel.h"
+#include "core/voxelize.h"
+#include "gcode/post.h"
+#include "gcode/toolpath.h"
+#include "planner/path_template.h"
+
+namespace voxcam::planner {
+
+struct PlanOptions {
+  std::string partPath;          // mesh file (STL/OBJ/PLY/3MF)
+  double voxel = 0.5;            // mm
+  VoxelizeMethod voxelizeMethod = VoxelizeMethod::NarrowBand;
+  double raySpacing = 0;         // mm between rays; 0: the voxel
+  int sub = 4;                   // CL lattice points per ray cell per axis
+
+  std::string finishTool;        // TOOL string, required
+  double stepover = 0;           // mm; or
+  double scallop = 0;            // mm target scallop height (used when stepover is 0)
+  double angleDeg = 0;
+  Milling milling = Milling::Zigzag;
+  double finishMaxDepth = kInf;  // mm below the stock per finishing pass
+
+  std::string roughTool;         // empty: no roughing
+  double stepdown = 0, roughStepover = 0, allowance = 0.5;
+
+  std::string blank;             // BLANK string; empty: the part's box (top +1 mm)
+  double safeZ = kNaN;           // mm; NaN: 5 mm above the stock top
+  double feed = 1000, plungeFeed = 300, spindle = 10000;  // finishing feed; rough uses the same
+  double roughFeed = kNaN;       // NaN: feed
+  double rampAngleDeg = 0;       // 0: plunge entries
+  double chordTol = 0.001;       // mm
+  gcode::PostDialect post = gcode::PostDialect::LinuxCNC;
+  Backend backend = Backend::Cpu;
+  std::string outPath;           // G-code file; empty: not written
+
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+};
+
+struct PlanStats {
+  double voxelizeS = 0, raycastS = 0, roughS = 0, finishS = 0, linkS = 0, postS = 0, totalS = 0;
+  size_t triangles = 0, roughPoints = 0, finishPoints = 0;
+  double finishInterval = 0;
+  Backend backend = Backend::Cpu;
+};
+
+struct PlanResult {
+  gcode::Toolpath toolpath;
+  PlanStats stats;
+};
+
+// Plans from a mesh already in memory (partPath is ignored). Throws InputError for bad options or
+// an open mesh, ResourceError beyond the memory budget.
+PlanResult planMesh(const Mesh& part, const PlanOptions& opts);
+// Loads opts.partPath, plans, and writes opts.outPath (temporary name + rename) when given.
+PlanResult planJob(const PlanOptions& opts);
+
+// Parses "linuxcnc" | "grbl" | "fanuc"; throws UsageError.
+gcode::PostDialect parsePostDialect(const std::string& s);
+
+}  // namespace voxcam::planner

@@ -1,2 +1,0 @@
-// voxcam_planner: placeholder translation unit until its issue lands.
-namespace voxcam::planner {}

@@ -1,0 +1,61 @@
+#pragma once
+// Element math of the height-map ray cast (VOXCAM_HD), shared by machining_plane.cpp and
+// raycast_cuda.cu so both backends produce the same floats.
+#include <cmath>
+#include <limits>
+
+#include "core/hd.h"
+#include "core/sdf_grid_view.h"
+
+namespace voxcam::planner::detail {
+
+// Bilinear byte value of layer k at grid coordinates (gx, gy) (already floored into i, j, tx, ty).
+VOXCAM_HD_INLINE float layerValue(const SdfGridView& g, int i, int j, int k, float tx, float ty) {
+  const float c00 = g.get(i, j, k), c10 = g.get(i + 1, j, k);
+  const float c01 = g.get(i, j + 1, k), c11 = g.get(i + 1, j + 1, k);
+  const float a = c00 + tx * (c10 - c00), b = c01 + tx * (c11 - c01);
+  return a + ty * (b - a);
+}
+
+// z (mm) of the first 128 crossing going down the vertical line (x, y) from zTop, or NaN. The
+// trilinear sample (SdfGridView::sample) at fixed x, y is linear in z between voxel layers, so the
+// crossing between the last layer below 128 and the first at or above is exact. topBrick is the
+// column skip table (topBricks()).
+VOXCAM_HD_INLINE float castDown(const SdfGridView& g, const int* topBrick, double x, double y,
+                                double zTop, double zBottom) {
+  const float kNaN = std::numeric_limits<float>::quiet_NaN();
+  const double gx = (x - g.ox) / g.voxel, gy = (y - g.oy) / g.voxel;
+  const double fx = floor(gx), fy = floor(gy);
+  if (fx < -1 || fy < -1 || fx >= g.nx || fy >= g.ny) return kNaN;
+  const int i = int(fx), j = int(fy);
+  const float tx = float(gx - fx), ty = float(gy - fy);
+  // Highest brick any of the four columns of the stencil touches.
+  int top = -1;
+  for (int dj = 0; dj <= 1; ++dj)
+    for (int di = 0; di <= 1; ++di) {
+      const int ii = i + di, jj = j + dj;
+      if (ii < 0 || jj < 0 || ii >= g.nx || jj >= g.ny) continue;
+      const int t = topBrick[ii / kSdfBrick + g.bx * (jj / kSdfBrick)];
+      top = t > top ? t : top;
+    }
+  if (top < 0) return kNaN;
+  int k = (top + 1) * kSdfBrick;  // first layer of the brick above: all zero
+  const double kTopD = floor((zTop - g.oz) / g.voxel);
+  if (kTopD < k) k = int(kTopD);
+  if (k >= g.nz) k = g.nz;  // layer nz is outside the grid: 0
+  const int kBottom = int(ceil((zBottom - g.oz) / g.voxel)) - 1;
+  float above = k >= g.nz ? 0.0f : layerValue(g, i, j, k, tx, ty);
+  if (above >= 128.0f) return float(g.oz + g.voxel * k);  // starts inside (plane inside the part)
+  for (int kk = k - 1; kk >= kBottom && kk >= -1; --kk) {
+    const float v = kk < 0 ? 0.0f : layerValue(g, i, j, kk, tx, ty);
+    if (v >= 128.0f) {
+      // f(z) linear between layer kk (v) and kk+1 (above); root of f = 128.
+      const double t = double(v - 128.0f) / double(v - above);
+      return float(g.oz + g.voxel * (kk + t));
+    }
+    above = v;
+  }
+  return kNaN;
+}
+
+}  // namespace voxcam::planner::detail

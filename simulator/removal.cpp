@@ -1,0 +1,207 @@
+#include "simulator/removal.h"
+
+#include <cmath>
+
+#include "core/errors.h"
+#include "gcode/arc.h"
+#if defined(VOXCAM_HAVE_CUDA)
+#include "simulator/removal_cuda.h"
+#endif
+
+namespace voxcam::simulator {
+
+namespace {
+constexpr size_t kMaxPrimitivesPerMove = 10'000'000;
+}
+
+ToolShape makeToolShape(const Cutter& cutter, double overlapMm) {
+  const CutterParams& p = cutter.params();
+  ToolShape s{};
+  s.sb1 = std::sin(p.beta1);
+  s.cb1 = std::cos(p.beta1);
+  s.sb2 = std::sin(p.beta2);
+  s.cb2 = std::cos(p.beta2);
+  s.p1r = p.R1;
+  s.p1z = p.R1 * std::tan(p.beta1);
+  s.r2 = p.R2;
+  s.rc = p.R1 - p.R2 * s.sb1;
+  s.zc = s.p1z + p.R2 * s.cb1;
+  s.p2r = s.rc + p.R2 * s.cb2;
+  s.p2z = s.zc - p.R2 * s.sb2;
+  s.p3r = s.p2r + p.L * std::tan(p.beta2);
+  s.p3z = s.p2z + p.L;
+  const double flute = std::max(cutter.fluteLength(), s.p3z);
+  s.fluteTop = flute;
+  const double top = cutter.length();
+  const double shankR = cutter.shankRadius() > 0 ? cutter.shankRadius() : s.p3r;
+  if (top > flute) {
+    s.shankR = shankR;
+    s.shankTop = top;
+    if (shankR >= s.p3r) {
+      // The narrower cutting body reaches up into the shank.
+      s.cutTop = flute + std::min(overlapMm, top - flute);
+      s.shankBottom = flute;
+    } else {
+      // The narrower shank reaches down into the flutes, but not below where the profile is
+      // at least as wide as the shank (it would poke out of the cutting body there).
+      s.cutTop = flute;
+      double zs = s.p3z;
+      if (shankR <= s.p3r) {
+        double a = 0, b = s.p3z;
+        for (int it = 0; it < 80; ++it) {
+          const double m = 0.5 * (a + b);
+          (detail::profileRadius(s, m) >= shankR ? b : a) = m;
+        }
+        zs = b;
+      }
+      s.shankBottom = std::max(flute - overlapMm, zs);
+    }
+  } else {
+    s.shankR = 0;
+    s.cutTop = flute;
+    s.shankBottom = s.shankTop = flute;
+  }
+  s.radius = std::max(s.p3r, s.shankR);
+  s.ball = (p.R1 == 0 && p.R2 > 0 && p.beta1 == 0 && p.beta2 == 0 && p.L == 0) ? 1 : 0;
+  // The rounded top of the "vertical capsule" (cutTop + R) must lie inside the shank.
+  if (s.ball && s.shankR >= s.p3r && s.shankTop >= s.cutTop + s.r2) s.ball = 2;
+  return s;
+}
+
+void appendPrimitives(const gcode::Move& m, uint32_t moveIndex, uint32_t toolIndex,
+                      const ToolShape& tool, const PrimitiveContext& ctx,
+                      std::vector<CutPrimitive>& out) {
+  const double eps = 0.05 * ctx.voxel;  // pose error budget of rotary sub-steps
+  std::vector<Vec4d> pts;
+  if (m.kind == gcode::MoveKind::Arc) {
+    // Chords lie inside the arc by up to their sagitta; 0.01 voxel keeps a ring groove's walls
+    // within 0.03 voxel of the true torus (0.05 voxel did not: measured 0.035 voxel).
+    pts = gcode::linearizeArc(m, 0.01 * ctx.voxel);
+  } else {
+    pts.push_back(m.to);
+  }
+  const size_t before = out.size();
+  Vec4d q0 = m.from;
+  for (const Vec4d& q1 : pts) {
+    const double da = degToRad(q1[3] - q0[3]);
+    CutPrimitive c{};
+    c.move = moveIndex;
+    c.tool = toolIndex;
+    if (std::abs(da) < 1e-12) {
+      for (int a = 0; a < 3; ++a) {
+        c.p0[a] = q0[a];
+        c.p1[a] = q1[a];
+      }
+      c.a = degToRad(q0[3]);
+      c.ca = std::cos(c.a);
+      c.sa = std::sin(c.a);
+      out.push_back(c);
+    } else {
+      // Farthest body point from the tip that can be inside material: heights up to Rs − z_tip.
+      const double rs = ctx.materialRadius;
+      const double top = std::max(tool.cutTop, tool.shankR > 0 ? tool.shankTop : 0.0);
+      const double h = std::clamp(rs - std::min(q0[2], q1[2]), 0.0, top);
+      const double ell = std::hypot(h, tool.radius);
+      // ℓ·δ/2 + Rs·δ²/8 <= eps
+      const double qa = std::max(rs, 1e-9) / 8, qb = ell / 2;
+      const double delta = (-qb + std::sqrt(qb * qb + 4 * qa * eps)) / (2 * qa);
+      const double steps = std::ceil(std::abs(da) / delta);
+      if (!(steps < double(kMaxPrimitivesPerMove)))
+        throw ResourceError("a rotary move needs more than 10^7 sub-steps at voxel " +
+                            std::to_string(ctx.voxel) + " mm");
+      const int n = std::max(1, int(steps));
+      for (int i = 0; i < n; ++i) {
+        const double t0 = double(i) / n, t1 = double(i + 1) / n;
+        const Vec4d s0 = q0 + t0 * (q1 - q0), s1 = q0 + t1 * (q1 - q0);
+        const double a0 = degToRad(s0[3]), a1 = degToRad(s1[3]), am = 0.5 * (a0 + a1);
+        // Poses at the sub-step ends expressed in the frame of the mid angle.
+        const double r0 = a0 - am, r1 = a1 - am;
+        c.a = am;
+        c.ca = std::cos(am);
+        c.sa = std::sin(am);
+        c.p0[0] = s0[0];
+        c.p0[1] = std::cos(r0) * s0[1] - std::sin(r0) * s0[2];
+        c.p0[2] = std::sin(r0) * s0[1] + std::cos(r0) * s0[2];
+        c.p1[0] = s1[0];
+        c.p1[1] = std::cos(r1) * s1[1] - std::sin(r1) * s1[2];
+        c.p1[2] = std::sin(r1) * s1[1] + std::cos(r1) * s1[2];
+        out.push_back(c);
+      }
+    }
+    if (out.size() - before > kMaxPrimitivesPerMove)
+      throw ResourceError("a move needs more than 10^7 cut primitives");
+    q0 = q1;
+  }
+}
+
+std::unique_ptr<RemovalBackend> makeRemoval(Backend requested, Stock& stock,
+                                            std::vector<ToolShape> tools) {
+  const Backend b = resolveBackend(requested);
+  if (b == Backend::Cuda) return makeCudaRemoval(stock, std::move(tools));
+  return makeCpuRemoval(stock, std::move(tools));
+}
+
+#if defined(VOXCAM_HAVE_CUDA)
+namespace {
+
+// Host side of the CUDA backend: the device core (removal_cuda.cu) plus the Stock it mirrors.
+class CudaRemoval final : public RemovalBackend {
+ public:
+  CudaRemoval(Stock& stock, std::vector<ToolShape> tools) : stock_(stock) {
+    const Aabb mb = stock.materialBounds();
+    double mlo[3], mhi[3];
+    for (int a = 0; a < 3; ++a) {
+      mlo[a] = mb.empty() ? -1e300 : mb.min[a];
+      mhi[a] = mb.empty() ? 1e300 : mb.max[a];
+    }
+    detail::StockView geom = stock.mutableView();
+    guard([&] {
+      core_ = std::make_unique<detail::CudaRemovalCore>(
+          geom, stock.table().data(), stock.table().size(), stock.pool().data(),
+          stock.movePool().data(), stock.pool().size() / detail::kBV, tools.data(), tools.size(),
+          mlo, mhi, stock.materialRadius());
+    });
+  }
+  Backend backend() const override { return Backend::Cuda; }
+  void apply(const CutPrimitive* prims, size_t n, PrimResult* results) override {
+    guard([&] { core_->apply(prims, n, results); });
+  }
+  void sync() override {
+    guard([&] {
+      const size_t used = core_->usedSlots();
+      stock_.poolMut().resize(used * detail::kBV);
+      stock_.movePoolMut().resize(used * detail::kBV);
+      core_->download(stock_.tableMut().data(), stock_.poolMut().data(),
+                      stock_.movePoolMut().data(), used);
+      stock_.rebuildFreeList();
+    });
+  }
+
+ private:
+  template <typename F>
+  static void guard(F&& f) {
+    try {
+      f();
+    } catch (const Error&) {
+      throw;
+    } catch (const std::exception& e) {
+      throw ResourceError(e.what());
+    }
+  }
+  Stock& stock_;
+  std::unique_ptr<detail::CudaRemovalCore> core_;
+};
+
+}  // namespace
+
+std::unique_ptr<RemovalBackend> makeCudaRemoval(Stock& stock, std::vector<ToolShape> tools) {
+  if (!cudaAvailable()) throw UsageError("no CUDA device found", "--backend cuda");
+  return std::make_unique<CudaRemoval>(stock, std::move(tools));
+}
+#else
+std::unique_ptr<RemovalBackend> makeCudaRemoval(Stock&, std::vector<ToolShape>) {
+  throw UsageError("this voxcam was built without CUDA", "--backend cuda");
+}
+#endif
+
+}  // namespace voxcam::simulator

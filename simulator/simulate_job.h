@@ -1,0 +1,33 @@
+#pragma once
+// The `voxcam simulate` job as a library call (the CLI only maps options onto this struct):
+// interpret the program, build the stock from BLANK, cut, and write into outDir
+//   metrics.json (INTERFACES.md: voxel_mm, backend, moves, removed_volume_mm3, cycle_time_s,
+//   timing_s{load, simulate}, plus "findings"), stock.vxs (stock_io.h) and stock.stl,
+// each under a temporary name renamed on success.
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "core/parallel.h"
+
+namespace voxcam::simulator {
+
+struct SimulateJobOptions {
+  std::string gcodePath;
+  std::string blank;               // BLANK string
+  std::string outDir;
+  // "ball:6" (every tool number) or "T1=ball:6"; empty: the program's header comments.
+  std::vector<std::string> tools;
+  double voxel = 0;                // mm
+  std::string unitsIn = "mm";      // mm | inch: units at program start
+  Backend backend = Backend::Auto;
+  bool writeStl = true;
+  bool writePly = false;
+  bool progress = true;
+};
+
+// Runs the job and returns the metrics written to outDir/metrics.json. Throws InputError (bad
+// program, blank or tool), UsageError (bad options), ResourceError (memory budget).
+nlohmann::json runSimulateJob(const SimulateJobOptions& opts);
+
+}  // namespace voxcam::simulator

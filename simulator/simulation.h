@@ -1,0 +1,86 @@
+#pragma once
+// Simulation: replays a Move stream on a Stock with the whole tool body of each move's cutter,
+// records which move last cut every voxel (Stock attribution) and the safety findings.
+//
+// Start state (gcode/interpreter.h): the first motion of a program carries Move::fromUnknown —
+// its `from` is only the assumed machine start, so no material is removed along it and it raises
+// no finding (the tool is known only from its end on; real programs start with a retract).
+// Findings, each with the move's source line:
+//   * "rapid_in_stock": a rapid whose tool body removed at least 1/8 voxel of material;
+//   * "shank_contact": the shank (above the flute length) removed material the flutes did not;
+//   * "plunge_non_centre_cutting": a feed move descending more steeply than 45° with a tool that
+//     is not centre cutting, removing material.
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/cutter.h"
+#include "core/parallel.h"
+#include "gcode/move.h"
+#include "simulator/removal.h"
+#include "simulator/stock.h"
+
+namespace voxcam::simulator {
+
+struct Finding {
+  std::string kind;  // see above
+  int line = 0;      // source line of the move
+  uint32_t move = 0; // index into Simulation::moves()
+  Vec3d at = Vec3d::Zero();  // a point of the stock where it happened (mm)
+  std::string message;
+};
+
+struct SimulationOptions {
+  Backend backend = Backend::Auto;
+  size_t batchPrimitives = 8192;   // primitives applied per backend call
+  bool progress = true;            // core/progress.h on long runs
+  size_t maxFindings = 1000;       // per kind; more are counted, not listed
+};
+
+class Simulation {
+ public:
+  // `tools` by tool number (T word); a map with one entry serves every tool number.
+  // Throws UsageError for an empty map or a backend that is not available.
+  Simulation(Stock& stock, std::map<int, Cutter> tools, const SimulationOptions& opts = {});
+  ~Simulation();
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  // Cuts the moves in order (they are appended to moves()). Throws InputError (line) for a move
+  // whose tool number has no cutter. CancelledError through the progress interrupter.
+  void run(const gcode::MoveList& moves);
+  // Brings the stock up to date on the host and compacts it; call before reading the stock.
+  void finish();
+
+  const gcode::MoveList& moves() const { return moves_; }
+  const std::vector<Finding>& findings() const { return findings_; }
+  // Findings per kind including those beyond maxFindings.
+  const std::map<std::string, size_t>& findingCounts() const { return counts_; }
+  Backend backend() const { return backend_->backend(); }
+  size_t primitives() const { return primitives_; }
+  const Cutter& cutterFor(int toolNumber) const;  // throws InputError when none
+
+ private:
+  void flush();
+  uint32_t toolIndex(int toolNumber, int line);
+  void addFinding(const char* kind, uint32_t move, const float* at, const std::string& msg);
+
+  Stock& stock_;
+  std::map<int, Cutter> tools_;
+  std::vector<ToolShape> shapes_;
+  std::map<int, uint32_t> shapeOf_;
+  SimulationOptions opts_;
+  std::unique_ptr<RemovalBackend> backend_;
+  PrimitiveContext ctx_;
+  gcode::MoveList moves_;
+  std::vector<CutPrimitive> pending_;
+  std::vector<PrimResult> results_;
+  std::vector<Finding> findings_;
+  std::map<std::string, size_t> counts_;
+  std::vector<uint8_t> reported_;  // per move: finding kinds already reported (bit mask)
+  size_t primitives_ = 0;
+};
+
+}  // namespace voxcam::simulator

@@ -1,0 +1,308 @@
+#include "core/mesh.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "core/errors.h"
+#include "core/mesh_test_util.h"
+
+namespace voxcam {
+namespace {
+
+using testing::icosphere;
+using testing::roundedToFloat;
+using testing::TempDir;
+using testing::unitCube;
+using testing::writeAsciiStl;
+using testing::writeBinaryStl;
+
+constexpr double kIcoR = 10.0;
+
+// Volume of a polyhedron star-shaped about the origin computed another way: a cone per face,
+// area times the plane's distance from the origin over three.
+double coneVolume(const Mesh& m) {
+  double v = 0;
+  for (size_t t = 0; t < m.size(); ++t) {
+    const Vec3d a = m.corner(t, 0), b = m.corner(t, 1), c = m.corner(t, 2);
+    const Vec3d n2 = (b - a).cross(c - a);
+    v += 0.5 * n2.norm() * a.dot(n2.normalized()) / 3.0;
+  }
+  return v;
+}
+
+TEST(Mesh, CubeMeasuresExactly) {
+  const Mesh cube = unitCube(Vec3d(3, -2, 5));
+  EXPECT_NEAR(cube.volume(), 1.0, 1e-12);
+  EXPECT_NEAR(cube.area(), 6.0, 1e-12);
+  const Aabb b = cube.bounds();
+  EXPECT_EQ(b.min, Vec3d(3, -2, 5));
+  EXPECT_EQ(b.max, Vec3d(4, -1, 6));
+}
+
+TEST(Mesh, IcosphereVolumeMatchesPolyhedron) {
+  const Mesh s = icosphere(kIcoR, 3);
+  ASSERT_EQ(s.size(), 1280u);
+  ASSERT_EQ(s.vertices.size(), 642u);
+  const double cone = coneVolume(s);
+  EXPECT_NEAR(s.volume(), cone, 1e-12 * cone);
+  // Inscribed in the sphere, and a level-3 icosphere misses it by about 1 %.
+  const double sphere = 4.0 / 3.0 * kPi * kIcoR * kIcoR * kIcoR;
+  EXPECT_LT(s.volume(), sphere);
+  EXPECT_GT(s.volume(), 0.98 * sphere);
+}
+
+TEST(Mesh, BinaryAndAsciiStlLoadIdentically) {
+  TempDir dir("mesh_test");
+  for (const Mesh& src : {unitCube(), roundedToFloat(icosphere(kIcoR, 3))}) {
+    writeAsciiStl(src, dir.file("a.stl"));
+    writeBinaryStl(src, dir.file("b.stl"), "binary test");
+    // Binary files whose header starts with "solid" exist in the wild (ktoolcav.stl).
+    writeBinaryStl(src, dir.file("c.stl"), "solid but binary");
+    const Mesh a = loadMesh(dir.file("a.stl"));
+    const Mesh b = loadMesh(dir.file("b.stl"));
+    const Mesh c = loadMesh(dir.file("c.stl"));
+    ASSERT_EQ(a.vertices.size(), src.vertices.size());  // welded back to the shared vertices
+    ASSERT_EQ(a.size(), src.size());
+    for (const Mesh* m : {&b, &c}) {
+      EXPECT_EQ(m->vertices.size(), a.vertices.size());
+      EXPECT_EQ(m->size(), a.size());
+      EXPECT_NEAR(m->volume(), a.volume(), 1e-9 * std::abs(a.volume()));
+      EXPECT_NEAR(m->area(), a.area(), 1e-9 * a.area());
+    }
+    EXPECT_NEAR(a.volume(), src.volume(), 1e-9 * src.volume());
+  }
+  const Mesh ico = loadMesh(dir.file("a.stl"));  // the last one written
+  EXPECT_NEAR(ico.volume(), coneVolume(roundedToFloat(icosphere(kIcoR, 3))), 1e-9 * ico.volume());
+}
+
+TEST(Mesh, BinaryStlWithTrailingBytesLoads) {
+  TempDir dir("mesh_test");
+  writeBinaryStl(unitCube(), dir.file("padded.stl"), "padded");
+  std::ofstream(dir.file("padded.stl"), std::ios::binary | std::ios::app) << std::string(37, 'x');
+  const Mesh m = loadMesh(dir.file("padded.stl"));
+  EXPECT_EQ(m.size(), 12u);
+  EXPECT_NEAR(m.volume(), 1.0, 1e-12);
+}
+
+TEST(Mesh, LoadedCubeIsExact) {
+  TempDir dir("mesh_test");
+  writeAsciiStl(unitCube(), dir.file("cube.stl"));
+  const Mesh m = loadMesh(dir.file("cube.stl"));
+  EXPECT_EQ(m.vertices.size(), 8u);
+  EXPECT_EQ(m.size(), 12u);
+  EXPECT_NEAR(m.volume(), 1.0, 1e-12);
+  EXPECT_NEAR(m.area(), 6.0, 1e-12);
+}
+
+TEST(Mesh, ScaleIsApplied) {
+  TempDir dir("mesh_test");
+  writeBinaryStl(unitCube(), dir.file("cube.stl"), "inch cube");
+  MeshLoadOptions o;
+  o.scale = 25.4;
+  const Mesh m = loadMesh(dir.file("cube.stl"), o);
+  EXPECT_NEAR(m.volume(), 25.4 * 25.4 * 25.4, 1e-9);
+  EXPECT_NEAR(m.bounds().max.x(), 25.4, 1e-12);
+  o.scale = -1;
+  EXPECT_THROW(loadMesh(dir.file("cube.stl"), o), InputError);
+}
+
+TEST(Mesh, SaveStlRoundTrips) {
+  TempDir dir("mesh_test");
+  const Mesh src = roundedToFloat(icosphere(kIcoR, 2));
+  saveStl(src, dir.file("out.stl"));
+  EXPECT_FALSE(std::filesystem::exists(dir.file("out.stl.tmp." + std::to_string(::getpid()))));
+  EXPECT_EQ(std::filesystem::file_size(dir.file("out.stl")), 84u + 50u * src.size());
+  const Mesh m = loadMesh(dir.file("out.stl"));
+  EXPECT_EQ(m.vertices.size(), src.vertices.size());
+  EXPECT_EQ(m.size(), src.size());
+  EXPECT_NEAR(m.volume(), src.volume(), 1e-9 * src.volume());
+  EXPECT_THROW(saveStl(src, dir.file("no/such/dir/out.stl")), InputError);
+}
+
+TEST(Mesh, ObjAndPlyLoad) {
+  TempDir dir("mesh_test");
+  const Mesh cube = unitCube();
+  {
+    std::ofstream obj(dir.file("cube.obj"));
+    for (const auto& v : cube.vertices)
+      obj << "v " << v.x() << " " << v.y() << " " << v.z() << "\n";
+    // Quads, to exercise triangulation.
+    obj << "f 1 3 4 2\nf 5 6 8 7\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n";
+  }
+  {
+    std::ofstream ply(dir.file("cube.ply"));
+    ply << "ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\n"
+           "property float z\nelement face 12\nproperty list uchar int "
+           "vertex_indices\nend_header\n";
+    for (const auto& v : cube.vertices) ply << v.x() << " " << v.y() << " " << v.z() << "\n";
+    for (const auto& t : cube.triangles) ply << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+  }
+  for (const char* name : {"cube.obj", "cube.ply"}) {
+    SCOPED_TRACE(name);
+    const Mesh m = loadMesh(dir.file(name));
+    EXPECT_EQ(m.vertices.size(), 8u);
+    EXPECT_EQ(m.size(), 12u);
+    EXPECT_NEAR(m.volume(), 1.0, 1e-12);
+    EXPECT_NEAR(m.area(), 6.0, 1e-12);
+  }
+}
+
+// A 3MF package is a zip; this writes one with stored (uncompressed) entries.
+void writeStoredZip(const std::string& path,
+                    const std::vector<std::pair<std::string, std::string>>& files) {
+  auto crc32 = [](const std::string& d) {
+    uint32_t c = 0xFFFFFFFFu;
+    for (unsigned char b : d) {
+      c ^= b;
+      for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
+    }
+    return ~c;
+  };
+  std::string out, central;
+  auto u16 = [](std::string& s, uint32_t v) { s += char(v & 0xFF), s += char((v >> 8) & 0xFF); };
+  auto u32 = [&](std::string& s, uint32_t v) { u16(s, v & 0xFFFF), u16(s, v >> 16); };
+  for (const auto& [name, data] : files) {
+    const uint32_t crc = crc32(data), offset = static_cast<uint32_t>(out.size());
+    const auto size = static_cast<uint32_t>(data.size());
+    const auto nlen = static_cast<uint32_t>(name.size());
+    u32(out, 0x04034b50), u16(out, 20), u16(out, 0), u16(out, 0), u16(out, 0), u16(out, 0);
+    u32(out, crc), u32(out, size), u32(out, size), u16(out, nlen), u16(out, 0);
+    out += name + data;
+    u32(central, 0x02014b50), u16(central, 20), u16(central, 20), u16(central, 0);
+    u16(central, 0), u16(central, 0), u16(central, 0), u32(central, crc), u32(central, size);
+    u32(central, size), u16(central, nlen), u16(central, 0), u16(central, 0), u16(central, 0);
+    u16(central, 0), u32(central, 0), u32(central, offset);
+    central += name;
+  }
+  const auto cdOffset = static_cast<uint32_t>(out.size());
+  out += central;
+  u32(out, 0x06054b50), u16(out, 0), u16(out, 0), u16(out, uint32_t(files.size()));
+  u16(out, uint32_t(files.size())), u32(out, uint32_t(central.size())), u32(out, cdOffset);
+  u16(out, 0);
+  std::ofstream(path, std::ios::binary).write(out.data(), static_cast<std::streamsize>(out.size()));
+}
+
+TEST(Mesh, ThreeMfLoadsWithoutApplyingItsUnit) {
+  TempDir dir("mesh_test");
+  const Mesh cube = unitCube();
+  std::string model =
+      "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<model unit=\"inch\" xml:lang=\"en-US\" "
+      "xmlns=\"http://schemas.microsoft.com/3dmanufacturing/core/2015/02\">\n<resources><object "
+      "id=\"1\" type=\"model\"><mesh><vertices>\n";
+  for (const auto& v : cube.vertices) {
+    model += "<vertex x=\"" + std::to_string(v.x()) + "\" y=\"" + std::to_string(v.y()) +
+             "\" z=\"" + std::to_string(v.z()) + "\"/>\n";
+  }
+  model += "</vertices><triangles>\n";
+  for (const auto& t : cube.triangles) {
+    model += "<triangle v1=\"" + std::to_string(t[0]) + "\" v2=\"" + std::to_string(t[1]) +
+             "\" v3=\"" + std::to_string(t[2]) + "\"/>\n";
+  }
+  model += "</triangles></mesh></object></resources><build><item objectid=\"1\"/></build></model>";
+  const std::string types =
+      "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<Types "
+      "xmlns=\"http://schemas.openxmlformats.org/"
+      "package/2006/content-types\"><Default Extension=\"rels\" ContentType=\"application/"
+      "vnd.openxmlformats-package.relationships+xml\"/><Default Extension=\"model\" "
+      "ContentType=\"application/vnd.ms-package.3dmanufacturing-3dmodel+xml\"/></Types>";
+  const std::string rels =
+      "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<Relationships xmlns=\"http://"
+      "schemas.openxmlformats.org/package/2006/relationships\"><Relationship "
+      "Target=\"/3D/3dmodel.model\" Id=\"rel0\" Type=\"http://schemas.microsoft.com/"
+      "3dmanufacturing/2013/01/3dmodel\"/></Relationships>";
+  writeStoredZip(
+      dir.file("cube.3mf"),
+      {{"[Content_Types].xml", types}, {"_rels/.rels", rels}, {"3D/3dmodel.model", model}});
+  const Mesh m = loadMesh(dir.file("cube.3mf"));
+  EXPECT_EQ(m.vertices.size(), 8u);
+  EXPECT_EQ(m.size(), 12u);
+  // The file says inch, but units are explicit in voxcam: the numbers are taken as mm.
+  EXPECT_NEAR(m.volume(), 1.0, 1e-12);
+  MeshLoadOptions inch;
+  inch.scale = 25.4;
+  EXPECT_NEAR(loadMesh(dir.file("cube.3mf"), inch).bounds().max.z(), 25.4, 1e-12);
+}
+
+TEST(Mesh, MergeVerticesWeldsWithinTolerance) {
+  const Mesh cube = unitCube();
+  // Unshare every corner (36 vertices); copies of one corner are jittered by jitter * (t % 3).
+  auto soupOf = [&](double jitter) {
+    Mesh soup;
+    for (size_t t = 0; t < cube.size(); ++t) {
+      Eigen::Vector3i f;
+      for (int k = 0; k < 3; ++k) {
+        f[k] = static_cast<int>(soup.vertices.size());
+        soup.vertices.push_back(cube.corner(t, k) +
+                                Vec3d::Constant(jitter * static_cast<double>(t % 3)));
+      }
+      soup.triangles.push_back(f);
+    }
+    return soup;
+  };
+  Mesh exact = soupOf(0);
+  EXPECT_EQ(mergeVertices(exact, 0.0), 28u);
+  EXPECT_EQ(exact.vertices.size(), 8u);
+  EXPECT_NEAR(exact.volume(), 1.0, 1e-12);
+  Mesh jittered = soupOf(1e-9);
+  Mesh jitteredExact = jittered;
+  EXPECT_LT(mergeVertices(jitteredExact, 0.0), 28u);  // exact welding keeps the jittered copies
+  EXPECT_EQ(mergeVertices(jittered, 1e-6), 28u);
+  EXPECT_EQ(jittered.vertices.size(), 8u);
+  EXPECT_NEAR(jittered.volume(), 1.0, 1e-8);
+  Mesh apart = soupOf(1e-3);
+  mergeVertices(apart, 1e-6);  // jitter above tolerance: copies stay apart
+  EXPECT_GT(apart.vertices.size(), 8u);
+}
+
+void expectInputError(const std::string& path, const std::string& needle) {
+  try {
+    loadMesh(path);
+    ADD_FAILURE() << "no error for " << path;
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.line()).find(path), std::string::npos) << e.line();
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+  }
+}
+
+TEST(Mesh, BadInputIsAnInputError) {
+  TempDir dir("mesh_test");
+  expectInputError(dir.file("missing.stl"), "not found");
+  std::ofstream(dir.file("empty.stl")).close();
+  expectInputError(dir.file("empty.stl"), "empty");
+  {
+    std::ofstream g(dir.file("garbage.stl"), std::ios::binary);
+    uint32_t x = 12345;
+    for (int i = 0; i < 300; ++i) {
+      x = x * 1103515245u + 12345u;
+      g.put(static_cast<char>(x >> 16));
+    }
+  }
+  expectInputError(dir.file("garbage.stl"), "");
+  {
+    std::ofstream g(dir.file("garbage.obj"));
+    g << "this is not a mesh\n\x01\x02\x03 at all\n";
+  }
+  expectInputError(dir.file("garbage.obj"), "");
+  writeBinaryStl(icosphere(1, 1), dir.file("truncated.stl"), "cut short", 20);
+  expectInputError(dir.file("truncated.stl"), "truncated");
+  writeBinaryStl(icosphere(1, 1), dir.file("short.stl"), "tiny", 80 * 50 + 10);
+  expectInputError(dir.file("short.stl"), "truncated");
+  writeAsciiStl(unitCube(), dir.file("nan.stl"), "nan");
+  expectInputError(dir.file("nan.stl"), "non-finite");
+  writeAsciiStl(unitCube(), dir.file("inf.stl"), "inf");
+  expectInputError(dir.file("inf.stl"), "non-finite");
+  {
+    std::ofstream g(dir.file("points.obj"));
+    g << "v 0 0 0\nv 1 0 0\nv 0 1 0\nl 1 2\n";
+  }
+  expectInputError(dir.file("points.obj"), "");
+  writeBinaryStl(Mesh{}, dir.file("zero.stl"), "no triangles");
+  expectInputError(dir.file("zero.stl"), "");
+  std::filesystem::create_directories(dir.file("dir.stl"));
+  expectInputError(dir.file("dir.stl"), "directory");
+}
+
+}  // namespace
+}  // namespace voxcam

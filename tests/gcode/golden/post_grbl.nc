@@ -1,0 +1,44 @@
+(golden)
+(T1 D=6 CR=3 - BALL END MILL)
+(T2 D=10 CR=0 - FLAT END MILL)
+(voxcam tool T1 ball:6)
+(voxcam tool T2 flat:10)
+G21
+G90 G94 G17 G40 G49 G80
+(rough)
+G0 Z5
+T1
+S12000 M3
+M8
+X0 Y0
+Z2
+G1 Z-1 F300
+X10 F1200
+Y5
+G0 Z2
+Z5
+(finish)
+M5
+M9
+M0 (change to T2)
+T2
+S12000 M3
+X20 Y20
+Z1
+G1 Z-2.5 F300
+X30 F800
+G0 Z5
+(circle)
+S10000 M3
+X23 Y-2
+G1 Z-1 F300
+G3 X-17 I-20 J0 F1000
+G0 X0 Y0 Z5
+(rotary)
+Z8
+G93 G1 X5 A45 F62.2677
+G94 X10 F500
+G0 Z5
+M5
+M9
+M30

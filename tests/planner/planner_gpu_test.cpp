@@ -1,0 +1,106 @@
+// CUDA equals CPU for the planner's kernels on random parts: voxelize (both methods), the
+// height-map ray cast, the gouge-free update and blank stamping. Skips without a device.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "core/parallel.h"
+#include "core/voxelize.h"
+#include "planner/gouge_free.h"
+#include "planner/machining_plane.h"
+#include "planner/test_parts.h"
+
+using namespace voxcam;
+using namespace voxcam::planner;
+
+namespace {
+
+#define REQUIRE_DEVICE() \
+  if (!cudaAvailable()) GTEST_SKIP() << "no CUDA device"
+
+// A random bumpy height-field part (seeded): sums of Gaussian bumps on a block.
+Mesh randomPart(uint32_t seed, int res = 80) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  struct Bump { double x, y, h, s; };
+  std::vector<Bump> bumps;
+  for (int k = 0; k < 8; ++k) bumps.push_back({12 * u(rng), 10 * u(rng), 3 * u(rng) - 1, 0.8 + 2 * u(rng)});
+  auto f = [bumps](double x, double y) {
+    double z = 4;
+    for (const auto& b : bumps) z += b.h * std::exp(-((x - b.x) * (x - b.x) + (y - b.y) * (y - b.y)) / (b.s * b.s));
+    return z;
+  };
+  return heightFieldMesh(f, 0, 12, 0, 10, res, res, 0.0);
+}
+
+}  // namespace
+
+TEST(PlannerGpu, VoxelizeMatchesCpu) {
+  REQUIRE_DEVICE();
+  for (uint32_t seed : {1u, 2u, 3u}) {
+    const Mesh m = randomPart(seed);
+    for (VoxelizeMethod method : {VoxelizeMethod::NarrowBand, VoxelizeMethod::Supersample}) {
+      VoxelizeOptions o;
+      o.voxel = 0.2;
+      o.method = method;
+      o.supersample = 4;
+      const double margin = 0.5 * o.rampVoxels * o.voxel + 2 * o.voxel;
+      const GridSpec spec = GridSpec::covering(m.bounds(), o.voxel, margin, o.rampVoxels);
+      const VoxelBricks a = voxelizeBricksCpu(m, spec, o), b = voxelizeBricksCuda(m, spec, o);
+      ASSERT_EQ(a.table, b.table);
+      ASSERT_EQ(a.pool.size(), b.pool.size());
+      int maxDiff = 0;
+      for (size_t k = 0; k < a.pool.size(); ++k) maxDiff = std::max(maxDiff, std::abs(int(a.pool[k]) - int(b.pool[k])));
+      EXPECT_LE(maxDiff, 1) << "seed " << seed;  // rounding of sqrt/encode at a .5 tie at most
+    }
+  }
+}
+
+TEST(PlannerGpu, RaycastMatchesCpu) {
+  REQUIRE_DEVICE();
+  const Mesh m = randomPart(7);
+  VoxelizeOptions o;
+  o.voxel = 0.15;
+  const SdfGrid g = voxelize(m, o);
+  const MachiningPlane plane = MachiningPlane::above(m.bounds(), 1.0, 2.0);
+  const HeightMap layout = rayGrid(plane, 0.07);
+  const HeightMap a = castHeightMap(g, plane, layout), b = castHeightMapCuda(g, plane, layout);
+  ASSERT_EQ(a.z.size(), b.z.size());
+  for (size_t k = 0; k < a.z.size(); ++k) {
+    if (std::isnan(a.z[k])) {
+      EXPECT_TRUE(std::isnan(b.z[k]));
+      continue;
+    }
+    ASSERT_NEAR(a.z[k], b.z[k], 1e-5) << k;
+  }
+}
+
+TEST(PlannerGpu, DropAndStampMatchCpu) {
+  REQUIRE_DEVICE();
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  HeightMap part(Vec2d(0, 0), 0.1, 150, 120), blank(Vec2d(0, 0), 0.1, 150, 120);
+  for (auto& z : part.z) z = float(5 + 2 * u(rng));
+  for (size_t k = 0; k < part.z.size(); k += 17) part.z[k] = std::numeric_limits<float>::quiet_NaN();
+  for (auto& z : blank.z) z = float(9 + u(rng));
+  for (const char* tool : {"ball:6", "bull:4:1", "vee:5:60"}) {
+    const Cutter c = Cutter::parse(tool);
+    const DropKernel k = makeDropKernel(c, 0.1, 4);
+    const DropMap pm(part, k), bm(blank, k);
+    std::vector<Vec3d> pts;
+    for (int n = 0; n < 4000; ++n) pts.emplace_back(-1 + 17 * u(rng), -1 + 14 * u(rng), 0);
+    DropRequest req;
+    req.part = &pm;
+    req.blank = &bm;
+    req.depthOfCut = 2.5;
+    req.floorZ = 0;
+    std::vector<Vec3d> a = pts, b = pts;
+    dropPoints(req, a, Backend::Cpu);
+    dropPointsCuda(req, b);
+    for (size_t n = 0; n < a.size(); ++n) ASSERT_EQ(a[n], b[n]) << tool << " " << n;
+    DropMap sa(blank, k), sb(blank, k);
+    stampPoints(sa, a, Backend::Cpu);
+    stampPointsCuda(sb, a);
+    EXPECT_EQ(sa.padded(), sb.padded()) << tool;
+  }
+}

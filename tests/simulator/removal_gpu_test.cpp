@@ -1,0 +1,85 @@
+// CUDA removal equals the CPU reference on a random program (label gpu; skips without a device).
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "core/parallel.h"
+#include "simulator/simulation.h"
+#include "simulator/stock.h"
+
+namespace voxcam::simulator {
+namespace {
+
+gcode::MoveList randomProgram(unsigned seed, size_t n) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> ux(1, 19), uy(1, 14), uz(-4, 1), ua(-30, 30);
+  std::uniform_int_distribution<int> kind(0, 9);
+  gcode::MoveList moves;
+  Vec4d p(10, 7, 3, 0);
+  for (size_t i = 0; i < n; ++i) {
+    gcode::Move m;
+    m.line = int(i + 1);
+    m.tool = 1 + int(i / (n / 3 + 1));  // three tools in turn
+    m.from = p;
+    const int k = kind(rng);
+    if (k == 0) {
+      m.kind = gcode::MoveKind::Rapid;
+      m.to = Vec4d(ux(rng), uy(rng), 3, p[3]);
+    } else if (k <= 2) {
+      // short arcs in XY
+      m.kind = gcode::MoveKind::Arc;
+      m.center = Vec3d(p[0] + 1.5, p[1], p[2]);
+      m.to = Vec4d(p[0] + 3, p[1], uz(rng), p[3]);
+      m.cw = k == 1;
+    } else if (k == 3) {
+      m.kind = gcode::MoveKind::Feed;  // with A rotation
+      m.to = Vec4d(p[0], p[1], p[2], ua(rng));
+    } else {
+      m.kind = gcode::MoveKind::Feed;
+      m.to = Vec4d(ux(rng), uy(rng), uz(rng), p[3]);
+    }
+    m.feed = 1000;
+    moves.push_back(m);
+    p = m.to;
+  }
+  return moves;
+}
+
+TEST(RemovalGpu, CudaEqualsCpuOnARandomProgram) {
+  if (!cudaAvailable()) GTEST_SKIP() << (cudaBuilt() ? "no CUDA device" : "built without CUDA");
+  Aabb b;
+  b.extend(Vec3d(0, 0, -5));
+  b.extend(Vec3d(20, 15, 0));
+  const Stock blank = Stock::box(b, 0.05);
+  const std::map<int, Cutter> tools = {
+      {1, Cutter::ball(3)}, {2, Cutter::bull(4, 0.5)}, {3, Cutter::vee(4, 60)}};
+  const gcode::MoveList moves = randomProgram(7, 300);
+  Stock cpu = blank, gpu = blank;
+  for (auto [stock, backend] : {std::pair{&cpu, Backend::Cpu}, std::pair{&gpu, Backend::Cuda}}) {
+    SimulationOptions o;
+    o.backend = backend;
+    o.batchPrimitives = 700;  // several batches, so residency across them is exercised
+    Simulation sim(*stock, tools, o);
+    sim.run(moves);
+    sim.finish();
+  }
+  const Vec3i d = blank.spec().dims;
+  size_t differ = 0, off = 0, changed = 0, moveDiff = 0;
+  for (int k = 0; k < d.z(); ++k)
+    for (int j = 0; j < d.y(); ++j)
+      for (int i = 0; i < d.x(); ++i) {
+        const int a = cpu.get(i, j, k), g = gpu.get(i, j, k);
+        changed += a != blank.get(i, j, k);
+        if (a != g) ++differ;
+        if (std::abs(a - g) > 1) ++off;
+        if (a == g && cpu.moveAt(i, j, k) != gpu.moveAt(i, j, k)) ++moveDiff;
+      }
+  EXPECT_GT(changed, 10000u);
+  EXPECT_EQ(off, 0u) << "voxels differing by more than one quantisation step";
+  EXPECT_LE(differ, changed / 1000) << "voxels differing by one step";
+  EXPECT_LE(moveDiff, changed / 1000);
+  EXPECT_NEAR(cpu.insideVolume(), gpu.insideVolume(), 1e-3);
+}
+
+}  // namespace
+}  // namespace voxcam::simulator

@@ -1,0 +1,96 @@
+// `voxcam plan` end to end: a generated part (STL) → G-code file; usage and input errors.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/mesh.h"
+
+namespace {
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+int run(const std::string& args, std::string* err = nullptr) {
+  const std::string e = ::testing::TempDir() + "plan_cli_" + std::to_string(getpid()) + ".err";
+  const int st = std::system((std::string(VOXCAM_EXE) + " " + args + " >/dev/null 2>" + e).c_str());
+  if (err) *err = slurp(e);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+// A closed 16 × 12 block with a bump on top (height field + walls + bottom).
+voxcam::Mesh bumpBlock() {
+  voxcam::Mesh m;
+  const int n = 32, k = 24;
+  auto f = [](double x, double y) { return 3 + 2 * std::exp(-((x - 8) * (x - 8) + (y - 6) * (y - 6)) / 8); };
+  for (int top = 1; top >= 0; --top)
+    for (int j = 0; j <= k; ++j)
+      for (int i = 0; i <= n; ++i) {
+        const double x = 16.0 * i / n, y = 12.0 * j / k;
+        m.vertices.emplace_back(x, y, top ? f(x, y) : 0.0);
+      }
+  const int w = n + 1, base = w * (k + 1);
+  auto T = [&](int i, int j) { return i + w * j; };
+  auto B = [&](int i, int j) { return base + i + w * j; };
+  for (int j = 0; j < k; ++j)
+    for (int i = 0; i < n; ++i) {
+      m.triangles.emplace_back(T(i, j), T(i + 1, j), T(i + 1, j + 1));
+      m.triangles.emplace_back(T(i, j), T(i + 1, j + 1), T(i, j + 1));
+      m.triangles.emplace_back(B(i, j), B(i + 1, j + 1), B(i + 1, j));
+      m.triangles.emplace_back(B(i, j), B(i, j + 1), B(i + 1, j + 1));
+    }
+  for (int i = 0; i < n; ++i) {
+    m.triangles.emplace_back(T(i, 0), B(i, 0), B(i + 1, 0));
+    m.triangles.emplace_back(T(i, 0), B(i + 1, 0), T(i + 1, 0));
+    m.triangles.emplace_back(T(i, k), B(i + 1, k), B(i, k));
+    m.triangles.emplace_back(T(i, k), T(i + 1, k), B(i + 1, k));
+  }
+  for (int j = 0; j < k; ++j) {
+    m.triangles.emplace_back(T(0, j), B(0, j + 1), B(0, j));
+    m.triangles.emplace_back(T(0, j), T(0, j + 1), B(0, j + 1));
+    m.triangles.emplace_back(T(n, j), B(n, j), B(n, j + 1));
+    m.triangles.emplace_back(T(n, j), B(n, j + 1), T(n, j + 1));
+  }
+  return m;
+}
+
+}  // namespace
+
+TEST(PlanCli, WritesGcodeWithFeedsAndSpindle) {
+  const auto dir = std::filesystem::path(::testing::TempDir()) / ("plan_cli_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string stl = (dir / "part.stl").string(), ngc = (dir / "part.ngc").string();
+  voxcam::saveStl(bumpBlock(), stl);
+  std::string err;
+  ASSERT_EQ(run("plan --part " + stl + " --voxel 0.3 --finish ball:3 --scallop 0.02 --rough flat:4 "
+                "--stepdown 1.5 --allowance 0.3 --blank box:0,0,0,16,12,6 --feed 1500 "
+                "--plunge-feed 250 --spindle 15000 --post linuxcnc -o " + ngc, &err),
+            0) << err;
+  const std::string g = slurp(ngc);
+  EXPECT_NE(g.find("G1"), std::string::npos);
+  EXPECT_NE(g.find("F1500"), std::string::npos);
+  EXPECT_NE(g.find("F250"), std::string::npos);
+  EXPECT_NE(g.find("S15000"), std::string::npos);
+  // Bad tool: exit 2, one error line, no output file.
+  const std::string bad = (dir / "bad.ngc").string();
+  EXPECT_EQ(run("plan --part " + stl + " --voxel 0.3 --finish ball:-1 --stepover 1 -o " + bad, &err), 2);
+  EXPECT_NE(err.find("voxcam: error:"), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(bad));
+  // Both interval options, or neither: usage errors.
+  EXPECT_EQ(run("plan --part " + stl + " --voxel 0.3 --finish ball:3 --stepover 1 --scallop 0.1 -o " + bad), 2);
+  EXPECT_EQ(run("plan --part " + stl + " --voxel 0.3 --finish ball:3 -o " + bad), 2);
+  EXPECT_EQ(run("plan --part " + stl + " --voxel 0.3 --finish ball:3 --stepover 1 --climb --conventional -o " + bad), 2);
+  // Missing part file: input error.
+  EXPECT_EQ(run("plan --part " + (dir / "missing.stl").string() + " --voxel 0.3 --finish ball:3 --stepover 1 -o " + bad), 2);
+  std::filesystem::remove_all(dir);
+}

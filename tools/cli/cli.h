@@ -1,0 +1,46 @@
+#pragma once
+// Shared pieces of the voxcam CLI. Each subcommand lives in cmd_<name>.cpp and registers itself
+// with registerX(app, ctx): it adds its options and an action (Context::on). main parses, applies
+// the global options, then runs the action of the subcommand that was chosen. Actions return the
+// exit code (0 ok/pass, 1 verdict fail) and throw core/errors.h types for everything else.
+#include <CLI/CLI.hpp>
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+
+#include "core/parallel.h"
+
+namespace voxcam::cli {
+
+struct Context {
+  // Global options (before or after the subcommand).
+  bool quiet = false;
+  std::string progress = "auto";  // auto | bar | lines | none
+  std::string maxMemory;          // empty: the default budget
+  std::string backend = "auto";   // auto | cpu | cuda
+
+  // Backend requested on the command line, resolved (prints the CPU-fallback notice once).
+  Backend resolvedBackend() const;
+
+  void on(const CLI::App* sub, std::function<int()> action) { actions[sub] = std::move(action); }
+  std::map<const CLI::App*, std::function<int()>> actions;
+};
+
+// Throws NotImplementedError "'<name>' is not implemented yet (issue N)".
+[[noreturn]] void notImplemented(const std::string& name, int issue);
+
+// One per cmd_<name>.cpp.
+void registerGcode(CLI::App& app, Context& ctx);
+void registerPlan(CLI::App& app, Context& ctx);
+void registerRelief(CLI::App& app, Context& ctx);
+void registerSimulate(CLI::App& app, Context& ctx);
+void registerVerify(CLI::App& app, Context& ctx);
+void registerRun(CLI::App& app, Context& ctx);
+void registerRender(CLI::App& app, Context& ctx);
+void registerReport(CLI::App& app, Context& ctx);
+void registerMesh(CLI::App& app, Context& ctx);
+void registerTool(CLI::App& app, Context& ctx);
+
+}  // namespace voxcam::cli

@@ -1,0 +1,49 @@
+// voxcam simulate: replay G-code on a voxel blank; writes metrics.json and the cut stock (issue 5).
+#include "simulator/simulate_job.h"
+#include "tools/cli/cli.h"
+
+namespace voxcam::cli {
+
+namespace {
+
+struct SimulateOptions {
+  std::string gcode, blank, out, unitsIn = "mm";
+  std::vector<std::string> tools;
+  double voxel = 0;
+};
+
+int runSimulate(const SimulateOptions& opts, Context& ctx) {
+  simulator::SimulateJobOptions job;
+  job.gcodePath = opts.gcode;
+  job.blank = opts.blank;
+  job.outDir = opts.out;
+  job.tools = opts.tools;
+  job.voxel = opts.voxel;
+  job.unitsIn = opts.unitsIn;
+  job.backend = parseBackend(ctx.backend);
+  job.progress = !ctx.quiet;
+  simulator::runSimulateJob(job);
+  return 0;
+}
+
+}  // namespace
+
+void registerSimulate(CLI::App& app, Context& ctx) {
+  auto o = std::make_shared<SimulateOptions>();
+  auto* cmd = app.add_subcommand("simulate", "Replay a G-code program on a voxel blank");
+  cmd->add_option("--gcode", o->gcode, "G-code program")->required();
+  cmd->add_option("--blank", o->blank, "BLANK: box:x0,y0,z0,x1,y1,z1 | cyl:x0,x1,radius | mesh path")
+      ->required();
+  cmd->add_option("--tool", o->tools,
+                  "TOOL (ball:6, flat:10, bull:10:1, vee:6:90, taper:D:d:deg, JSON); several "
+                  "tools as T1=ball:6 --tool T2=flat:10")
+      ->required()
+      ->allow_extra_args(false);
+  cmd->add_option("--voxel", o->voxel, "Voxel edge, mm")->required()->check(CLI::PositiveNumber);
+  cmd->add_option("--units-in", o->unitsIn, "Units at program start (default mm)")
+      ->check(CLI::IsMember({"mm", "inch"}));
+  cmd->add_option("--out", o->out, "Output directory (metrics.json, cut stock)")->required();
+  ctx.on(cmd, [o, &ctx] { return runSimulate(*o, ctx); });
+}
+
+}  // namespace voxcam::cli
