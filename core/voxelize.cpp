@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "core/errors.h"
@@ -121,12 +122,11 @@ void columnCrossings(const vox::Setup& s, int cbx, int cby, ColumnCrossings& out
     const vox::Tri& t = s.tris[s.colTris[q]];
     const double lx = std::min({t.a[0], t.b[0], t.c[0]}), hx = std::max({t.a[0], t.b[0], t.c[0]});
     const double ly = std::min({t.a[1], t.b[1], t.c[1]}), hy = std::max({t.a[1], t.b[1], t.c[1]});
+    // A little slack (1e-6 mm): the exact test below decides, the range only has to be a superset
+    // (a column exactly through a vertex may count for this triangle).
     int u0, u1, v0, v1;
-    vox::voxelRange(lx, hx, x0, sv, side, u0, u1);
-    vox::voxelRange(ly, hy, y0, sv, side, v0, v1);
-    // One column of slack: the exact test below decides, the range only has to be a superset.
-    u0 = std::max(u0 - 1, 0), v0 = std::max(v0 - 1, 0);
-    u1 = std::min(u1 + 1, side - 1), v1 = std::min(v1 + 1, side - 1);
+    vox::voxelRange(lx - 1e-6, hx + 1e-6, x0, sv, side, u0, u1);
+    vox::voxelRange(ly - 1e-6, hy + 1e-6, y0, sv, side, v0, v1);
     for (int v = v0; v <= v1; ++v)
       for (int u = u0; u <= u1; ++u) {
         // Same expression as the CUDA kernel, so both see identical column positions.
@@ -193,9 +193,20 @@ void brickColumn(const vox::Setup& s, int cbx, int cby, std::vector<uint32_t>& t
         if (planar)
           for (double& c : nrm) c /= nl;
         const double band2 = s.band * s.band;
-        for (int k = k0; k <= k1; ++k)
-          for (int j = j0; j <= j1; ++j)
-            for (int i = i0; i <= i1; ++i) {
+        // Columns cross the band around the plane over a z-range of ±band/|n_z|: loop over it only
+        // (voxels outside are skipped by the plane test anyway).
+        const bool steep = !planar || std::abs(nrm[2]) < 0.05;
+        for (int j = j0; j <= j1; ++j)
+          for (int i = i0; i <= i1; ++i) {
+            int ka = k0, kb = k1;
+            if (!steep) {
+              const double x = s.ox + s.voxel * i, y = s.oy + s.voxel * j;
+              const double zc = t.a[2] - (nrm[0] * (x - t.a[0]) + nrm[1] * (y - t.a[1])) / nrm[2];
+              const double half = s.band / std::abs(nrm[2]);
+              ka = std::max(k0, int(std::floor((zc - half - s.oz) / s.voxel)));
+              kb = std::min(k1, int(std::ceil((zc + half - s.oz) / s.voxel)));
+            }
+            for (int k = ka; k <= kb; ++k) {
               const double p[3] = {s.ox + s.voxel * i, s.oy + s.voxel * j, s.oz + s.voxel * k};
               const int l = (i - cbx * kB) + kB * ((j - cby * kB) + kB * (k - cbz * kB));
               if (planar) {
@@ -205,6 +216,7 @@ void brickColumn(const vox::Setup& s, int cbx, int cby, std::vector<uint32_t>& t
               }
               d2[l] = std::min(d2[l], vox::pointTriangleDist2(p, t));
             }
+          }
       }
       for (int lk = 0; lk < kB; ++lk)
         for (int lj = 0; lj < kB; ++lj)
@@ -265,9 +277,9 @@ void validate(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opt
   // The voxelizer's own pool (bricks within the band) and its triangle bins come on top.
   const double brickEdge = kB * spec.voxel;
   const double bandBricks = area / (brickEdge * brickEdge) * 3.0;
-  checkMemory(grid + size_t(bandBricks * bv) + mesh.triangles.size() * (sizeof(vox::Tri) + 32),
-              "voxelizing " + std::to_string(mesh.triangles.size()) + " triangles at " +
-                  std::to_string(spec.voxel) + " mm");
+  char what[96];
+  std::snprintf(what, sizeof what, "voxelizing %zu triangles at %.4g mm", mesh.triangles.size(), spec.voxel);
+  checkMemory(grid + size_t(bandBricks * bv) + mesh.triangles.size() * (sizeof(vox::Tri) + 32), what);
 }
 
 }  // namespace

@@ -160,6 +160,7 @@ struct Interpreter::Impl : ParameterSource {
   int motionBeforeCycle = 0;   // Fanuc: restored by G80
   bool inverseTime = false;
   double feed = 0;             // mm/min
+  double feedProgrammed = 0;   // F as written: deg/min for moves that turn only rotary axes
   double inverseF = 0;         // G93 F of this block
   double spindleRpm = 0;
   int spindleDir = 0;
@@ -333,7 +334,8 @@ struct Interpreter::Impl : ParameterSource {
     sink->onMove(m);
   }
   double feedFor(double lengthMm, double angleDeg, int line, int col) {
-    if (!inverseTime) return feed;
+    // LinuxCNC: a move that turns only A reads F in deg/min, unconverted by G20.
+    if (!inverseTime) return lengthMm > 1e-12 || angleDeg == 0.0 ? feed : feedProgrammed;
     double len = lengthMm > 1e-12 ? lengthMm : std::fabs(angleDeg);
     (void)line;
     (void)col;
@@ -424,8 +426,12 @@ struct Interpreter::Impl : ParameterSource {
     // 4. feed
     if (b.hasWord('F')) {
       const double f = b.word('F');
-      if (inverseTime) inverseF = f;
-      else feed = f * toMm;
+      if (inverseTime) {
+        inverseF = f;
+      } else {
+        feed = f * toMm;
+        feedProgrammed = f;
+      }
     } else if (inverseTime) {
       inverseF = 0;
     }

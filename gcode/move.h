@@ -17,7 +17,8 @@ struct Move {
   int line = 0;                 // 1-based source line (0 = generated)
   Vec4d from = Vec4d::Zero();   // x, y, z, a (deg)
   Vec4d to = Vec4d::Zero();
-  double feed = 0;              // mm/min (G94) — for G93 the interpreter stores the equivalent
+  double feed = 0;              // mm/min (G94); deg/min for a move that turns only A (LinuxCNC);
+                                // for G93 the interpreter stores the equivalent
   bool inverseTime = false;     // programmed in G93
   int tool = 0;                 // tool number in the spindle
   double spindle = 0;           // rpm, signed: > 0 M3, < 0 M4, 0 stopped

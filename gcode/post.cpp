@@ -89,6 +89,7 @@ struct Item {
   Move move;
   std::array<bool, 4> axes{true, true, true, true};  // axes the block may name
   double inverseF = 0;                               // G93 F word (1/min) when move.inverseTime
+  bool rotaryOnly = false;                           // turns only A: F is deg/min, not a length
   double spindle = 0;
   bool coolant = false;
   int tool = 0;
@@ -171,6 +172,13 @@ class Builder {
       m.inverseTime = true;
       // What LinuxCNC turns G93 into: the XYZ length (or |ΔA|) over T.
       m.feed = (dxyz > 1e-12 ? dxyz : std::abs(dA)) / minutes;
+    } else if (dA != 0 && (m.to.head<3>() - m.from.head<3>()).norm() <= 1e-12) {
+      // G94 and only A turns: controllers read F as deg/min whatever G20/G21 say. Keep the
+      // surface speed at the tip's distance R from the A axis: deg/min = feed / (R·π/180);
+      // with the tip on the axis the feed number is taken as deg/min.
+      const double r = std::hypot(m.from[1], m.from[2]);
+      it.rotaryOnly = true;
+      m.feed = r > 1e-9 ? feed / (degToRad(1.0) * r) : feed;
     }
   }
 
@@ -426,7 +434,8 @@ class Writer {
       dec = std::clamp(dec, 0, 9);
       return word('F', fmtNum(f, dec, fanuc()));
     }
-    return word('F', fmtNum(toUnits(it.move.feed), o_.decimals, fanuc()));
+    return word('F', fmtNum(it.rotaryOnly ? it.move.feed : toUnits(it.move.feed), o_.decimals,
+                            fanuc()));
   }
 
   void motion(const Item& it) {

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/errors.h"
+#include "core/memory.h"
 
 namespace voxcam::planner {
 
@@ -43,6 +44,12 @@ DropKernel makeDropKernel(const Cutter& cutter, double spacing, int sub, double 
   if (sub < 1 || sub > 64) throw InputError("lattice subdivision must be in 1..64", "planner");
   if (!(spacing > 0)) throw InputError("height map spacing must be positive", "planner");
   if (allowance < 0) throw InputError("allowance must not be negative", "--allowance");
+  {
+    const double cells = kPi * std::pow(cutter.radius() / spacing + allowance / spacing + 2, 2);
+    checkMemory(size_t(double(sub) * sub * cells * (sizeof(float) + 4.0)),
+                "the cutter stencil (" + cutter.describe() + " over " + std::to_string(spacing) + " mm cells)",
+                "use a coarser ray spacing or fewer lattice points per cell");
+  }
   DropKernel k;
   k.sub = sub;
   k.spacing = spacing;

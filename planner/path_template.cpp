@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/errors.h"
+#include "core/memory.h"
 
 namespace voxcam::planner {
 
@@ -98,6 +99,10 @@ std::vector<TemplatePass> rasterTemplate(const Region& region, const RasterOptio
     }
   std::vector<TemplatePass> out;
   if (!(tmax >= tmin)) return out;
+  const double rowsEst = (omax - omin) / opts.interval + 2, ptsEst = (tmax - tmin) / step + 2;
+  checkMemory(size_t(rowsEst * ptsEst * 3 * sizeof(Vec3d)),
+              "a raster of " + std::to_string(int64_t(rowsEst)) + " rows × " + std::to_string(int64_t(ptsEst)) + " points",
+              "use a larger stepover or point step");
   std::vector<double> offsets;
   for (double o = omin; o <= omax + 1e-9; o += opts.interval) offsets.push_back(o);
   if (offsets.back() < omax - 1e-9) offsets.push_back(omax);

@@ -7,7 +7,8 @@
 // will be cut are allocated (serially, recycling freed pool slots); (3) in parallel over bricks,
 // each brick applies its primitives in program order, so bytes and attribution equal a
 // sequential replay and do not depend on the thread count; (4) bricks that became empty are freed.
-// Untouched bricks cost nothing; bricks fully inside the tool are cleared without a voxel loop.
+// Untouched bricks cost nothing; bricks fully inside the tool are cleared without a voxel loop, and
+// inside a brick 4³ sub-blocks are tested the same way before their voxels are.
 #include <algorithm>
 #include <cmath>
 
@@ -203,7 +204,7 @@ class CpuRemoval final : public RemovalBackend {
           const double d = sweptDistance(s, c, ca, sa, x, y, z, lo4, hi4, tolB, &dc, &dsh);
           if (d >= hi4) continue;
           if (d <= lo4) {
-            bool flagged = false;
+            bool hit = false;
             for (int lk = sk; lk < sk + kS; ++lk)
               for (int lj = sj; lj < sj + kS; ++lj)
                 for (int li = si; li < si + kS; ++li) {
@@ -211,11 +212,11 @@ class CpuRemoval final : public RemovalBackend {
                     continue;
                   const int idx = li + kB * (lj + kB * lk);
                   if (!vox[idx]) continue;
-                  flagged = flagged || vox[idx] >= kFindingBytes;
+                  hit = hit || vox[idx] >= kFindingBytes;
                   vox[idx] = 0;
                   mv[idx] = c.move;
                 }
-            if (flagged) {
+            if (hit) {
               if (!(out.flags & kFlagChanged)) {
                 out.at[0] = float(x);
                 out.at[1] = float(y);

@@ -248,17 +248,24 @@ VOXCAM_HD_INLINE double sweptDistance(const ToolShape& s, const CutPrimitive& c,
     // the shank), so the swept body is within R of the parallelogram that segment sweeps: exact
     // for any direction, no search.
     const double R = s.r2, h = s.cutTop - R;
-    const double px = qx, py = qy, pz = qz - R;  // relative to the start centre
+    const double rx = qx, ry = qy, rz = qz - R;  // relative to the start centre
     const double uz = h;                         // u = (0, 0, h), v = D
     const double uu = uz * uz, uv = uz * dz, vv = dx * dx + dy * dy + dz * dz;
-    const double qu = pz * uz, qv = px * dx + py * dy + pz * dz;
+    const double qu = rz * uz, qv = rx * dx + ry * dy + rz * dz;
     const double det = uu * vv - uv * uv;
     double best = 1e300;
     bool inside = false;
-    if (det > 1e-12 * uu * vv) {
+    if (rz <= dmin(0.0, dz)) {
+      // Below the lowest centre the nearest point is on the bottom edge: the capsule.
+      double t = vv > 0 ? qv / vv : 0.0;
+      t = dclamp(t, 0.0, 1.0);
+      const double ex = rx - t * dx, ey = ry - t * dy, ez = rz - t * dz;
+      best = ex * ex + ey * ey + ez * ez;
+      inside = true;
+    } else if (det > 1e-12 * uu * vv) {
       const double sP = (qu * vv - qv * uv) / det, tP = (qv * uu - qu * uv) / det;
       if (sP >= 0 && sP <= 1 && tP >= 0 && tP <= 1) {
-        const double ex = px - tP * dx, ey = py - tP * dy, ez = pz - sP * uz - tP * dz;
+        const double ex = rx - tP * dx, ey = ry - tP * dy, ez = rz - sP * uz - tP * dz;
         best = ex * ex + ey * ey + ez * ez;
         inside = true;
       }
@@ -267,9 +274,9 @@ VOXCAM_HD_INLINE double sweptDistance(const ToolShape& s, const CutPrimitive& c,
       auto seg = [&](double ax, double ay, double az, double bx, double by, double bz) {
         const double ux = bx - ax, uy = by - ay, uw = bz - az;
         const double l2 = ux * ux + uy * uy + uw * uw;
-        double t = l2 > 0 ? ((px - ax) * ux + (py - ay) * uy + (pz - az) * uw) / l2 : 0.0;
+        double t = l2 > 0 ? ((rx - ax) * ux + (ry - ay) * uy + (rz - az) * uw) / l2 : 0.0;
         t = dclamp(t, 0.0, 1.0);
-        const double ex = px - ax - t * ux, ey = py - ay - t * uy, ez = pz - az - t * uw;
+        const double ex = rx - ax - t * ux, ey = ry - ay - t * uy, ez = rz - az - t * uw;
         return ex * ex + ey * ey + ez * ez;
       };
       best = dmin(seg(0, 0, 0, 0, 0, uz), seg(dx, dy, dz, dx, dy, dz + uz));

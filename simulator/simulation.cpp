@@ -65,6 +65,8 @@ void Simulation::run(const gcode::MoveList& moves) {
   for (size_t i = first; i < moves_.size(); ++i) {
     const gcode::Move& m = moves_[i];
     if (m.fromUnknown) continue;  // the assumed start: nothing known to cut along the way
+    // With several tools, motion before the first tool change has no tool in the spindle.
+    if (m.tool == 0 && shapes_.size() > 1 && !shapeOf_.count(0)) continue;
     const uint32_t t = toolIndex(m.tool, m.line);
     appendPrimitives(m, uint32_t(i), t, shapes_[t], ctx_, pending_);
     if (pending_.size() >= opts_.batchPrimitives) {

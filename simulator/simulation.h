@@ -5,6 +5,8 @@
 // Start state (gcode/interpreter.h): the first motion of a program carries Move::fromUnknown —
 // its `from` is only the assumed machine start, so no material is removed along it and it raises
 // no finding (the tool is known only from its end on; real programs start with a retract).
+// With several tools, moves before the first tool change (T0, nothing in the spindle) cut nothing;
+// a single tool serves every tool number.
 // Findings, each with the move's source line:
 //   * "rapid_in_stock": a rapid whose tool body removed at least 1/8 voxel of material;
 //   * "shank_contact": the shank (above the flute length) removed material the flutes did not;

@@ -16,5 +16,5 @@ target_link_libraries(voxcam PRIVATE voxcam::core voxcam::gcode voxcam::planner 
 
 # Benchmarks (tools/bench runs them). Kept off imgcodecs/OSMesa so they travel to the device.
 if(VOXCAM_BENCH)
-  add_subdirectory(bench)
+  add_subdirectory(benchmarks)
 endif()

@@ -256,7 +256,14 @@ FileResult compareFile(const fs::path& file, const Reference& ref) {
         std::abs(m.feed - r.feed) > 1e-4 * r.feed + tol) {
       what = "feed " + std::to_string(m.feed) + " vs " + std::to_string(r.feed);
     }
-    if (what.empty() && !xyz && r.feed >= 0 && m.kind != MoveKind::Rapid &&
+    // An A-only move's F is deg/min on both sides and must match; a full circle (start = end
+    // in XYZ) is only reported, since rs274_canon.py leaves its F unconverted.
+    const bool aOnly = !xyz && r.kind != "arc" && std::abs(r.end[3] - r.start[3]) > 1e-9;
+    if (what.empty() && aOnly && r.feed >= 0 && m.kind != MoveKind::Rapid &&
+        std::abs(m.feed - r.feed) > 1e-4 * r.feed + 1e-6) {
+      what = "A-only feed " + std::to_string(m.feed) + " deg/min vs " + std::to_string(r.feed);
+    }
+    if (what.empty() && !xyz && !aOnly && r.feed >= 0 && m.kind != MoveKind::Rapid &&
         std::abs(m.feed - r.feed) > 1e-4 * r.feed + tol) {
       if (res.feedMismatches++ == 0) {
         res.firstFeedMismatch = "line " + std::to_string(m.line) + ": F " + std::to_string(m.feed) +

@@ -347,3 +347,34 @@ TEST(Post, GoldenPrograms) {
     EXPECT_EQ(text, want.str()) << name;
   }
 }
+
+// G94 and only A turns: F is written in deg/min (the surface speed at the tip's radius), the same
+// number in mm and inch programs, and the interpreter reads it back as deg/min.
+TEST(Post, RotaryOnlyFeedIsDegreesPerMinute) {
+  Toolpath tp;
+  tp.safeZ = 15;
+  Operation op;
+  op.rotary = true;
+  op.feed = 600;
+  op.points = {{{0, 0, 10, 0}, PointKind::Rapid},
+               {{0, 0, 10, 90}, PointKind::Feed},
+               {{5, 0, 10, 90}, PointKind::Feed}};
+  tp.operations.push_back(op);
+  const double degPerMin = 600.0 / (kPi / 180.0 * 10.0);  // 3437.7468 deg/min at R = 10
+  for (bool inch : {false, true}) {
+    PostOptions o;
+    o.inch = inch;
+    const std::string text = post(tp, o);
+    EXPECT_NE(text.find("A90 F3437.7468"), std::string::npos) << text;
+    bool sawRotary = false;
+    for (const Move& m : postedMoves(tp, o)) {
+      if (m.kind == MoveKind::Feed && m.to[3] != m.from[3]) {
+        EXPECT_NEAR(m.feed, degPerMin, 1e-9);
+        sawRotary = true;
+      } else if (m.kind == MoveKind::Feed) {
+        EXPECT_NEAR(m.feed, 600, 1e-9);  // the next XYZ move restates F in length units
+      }
+    }
+    EXPECT_TRUE(sawRotary);
+  }
+}

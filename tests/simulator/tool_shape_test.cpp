@@ -45,8 +45,9 @@ TEST(ToolShape, StaticDistanceMatchesTheCutter) {
         // the flute/shank junction (where the union has an inner edge).
         ASSERT_LT(ours, 0) << name << " r " << r << " z " << z;
         ASSERT_GE(ours, ref - 1e-9) << name << " r " << r << " z " << z;
-        if (ref > -0.2 && std::abs(z - s.fluteTop) > 0.7)
+        if (ref > -0.2 && std::abs(z - s.fluteTop) > 0.7) {
           ASSERT_NEAR(ours, ref, 1e-9) << name << " r " << r << " z " << z;
+        }
       }
     }
   }

@@ -18,7 +18,7 @@ struct PlanOptions {
   bool safeZSet = false;
   // Issue 4 options beyond INTERFACES.md's minimum.
   double scallop = 0, roughStepover = 0, feed = 1000, plungeFeed = 300, spindle = 10000;
-  double ramp = 0;
+  double ramp = 0, roughFeed = 0;
   bool climb = false, conventional = false;
   bool allowanceSet = false;
   std::string post = "linuxcnc", voxelize = "exact";
@@ -47,6 +47,7 @@ int runPlan(const PlanOptions& opts, Context& ctx) {
   p.blank = opts.blank;
   if (opts.safeZSet) p.safeZ = opts.safeZ;
   p.feed = opts.feed;
+  if (opts.roughFeed > 0) p.roughFeed = opts.roughFeed;
   p.plungeFeed = opts.plungeFeed;
   p.spindle = opts.spindle;
   p.rampAngleDeg = opts.ramp;
@@ -93,6 +94,9 @@ void registerPlan(CLI::App& app, Context& ctx) {
   cmd->add_flag("--climb", o->climb, "One-way raster, climb milling (M3 spindle)");
   cmd->add_flag("--conventional", o->conventional, "One-way raster, conventional milling");
   cmd->add_option("--feed", o->feed, "Cutting feed, mm/min (default 1000)")->check(CLI::PositiveNumber);
+  cmd->add_option("--rough-feed", o->roughFeed, "Roughing feed, mm/min (default: --feed)")
+      ->needs(rough)
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--plunge-feed", o->plungeFeed, "Plunge feed, mm/min (default 300)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--spindle", o->spindle, "Spindle speed, rpm (default 10000)")->check(CLI::PositiveNumber);

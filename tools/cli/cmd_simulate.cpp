@@ -36,8 +36,8 @@ void registerSimulate(CLI::App& app, Context& ctx) {
       ->required();
   cmd->add_option("--tool", o->tools,
                   "TOOL (ball:6, flat:10, bull:10:1, vee:6:90, taper:D:d:deg, JSON); several "
-                  "tools as T1=ball:6 --tool T2=flat:10")
-      ->required()
+                  "tools as T1=ball:6 --tool T2=flat:10; without it, the tools the program's "
+                  "header comments define (Fusion, FreeCAD, CAMotics style)")
       ->allow_extra_args(false);
   cmd->add_option("--voxel", o->voxel, "Voxel edge, mm")->required()->check(CLI::PositiveNumber);
   cmd->add_option("--units-in", o->unitsIn, "Units at program start (default mm)")

@@ -3,7 +3,7 @@
 
 #include "core/parallel.h"
 #include "core/sdf_sample.h"
-#include "tools/bench/bench.h"
+#include "tools/benchmarks/bench.h"
 
 namespace {
 

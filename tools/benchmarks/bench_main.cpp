@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "core/errors.h"
-#include "tools/bench/bench.h"
+#include "tools/benchmarks/bench.h"
 
 namespace voxcam::bench {
 

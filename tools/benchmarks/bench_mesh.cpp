@@ -9,7 +9,7 @@
 #include "core/mesh.h"
 #include "core/mesh_check.h"
 #include "core/mesh_query.h"
-#include "tools/bench/bench.h"
+#include "tools/benchmarks/bench.h"
 
 namespace {
 

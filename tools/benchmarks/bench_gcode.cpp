@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "gcode/interpreter.h"
-#include "tools/bench/bench.h"
+#include "tools/benchmarks/bench.h"
 
 namespace fs = std::filesystem;
 using namespace voxcam;

@@ -8,7 +8,7 @@
 
 #include "core/parallel.h"
 #include "core/sdf_grid.h"
-#include "tools/bench/bench.h"
+#include "tools/benchmarks/bench.h"
 
 namespace {
 

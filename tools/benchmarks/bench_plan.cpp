@@ -15,7 +15,7 @@
 #include "planner/plan_job.h"
 #include "planner/roughing.h"
 #include "planner/test_parts.h"
-#include "tools/bench/bench.h"
+#include "tools/benchmarks/bench.h"
 
 using namespace voxcam;
 using namespace voxcam::planner;

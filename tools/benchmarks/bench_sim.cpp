@@ -10,7 +10,7 @@
 #include "core/parallel.h"
 #include "simulator/simulation.h"
 #include "simulator/stock.h"
-#include "tools/bench/bench.h"
+#include "tools/benchmarks/bench.h"
 
 namespace {
 
