@@ -92,7 +92,7 @@ DropMap::DropMap(const HeightMap& map, const DropKernel& kernel) : kernel_(&kern
   layout_.spacing = map.spacing;
   layout_.nx = map.nx;
   layout_.ny = map.ny;
-  pad_ = kernel.reach + 2;
+  pad_ = 2 * kernel.reach + 2;  // see DropView::margin
   pitch_ = map.nx + 2 * pad_;
   data_.assign(size_t(pitch_) * size_t(map.ny + 2 * pad_), kNoMaterial);
   for (int j = 0; j < map.ny; ++j)
@@ -108,6 +108,7 @@ detail::DropView DropMap::view() const {
   v.nx = layout_.nx;
   v.ny = layout_.ny;
   v.pad = pad_;
+  v.margin = pad_ - kernel_->reach;
   v.pitch = pitch_;
   v.sub = kernel_->sub;
   v.setStart = kernel_->setStart.data();
@@ -130,7 +131,7 @@ Vec2d DropMap::positionOf(long long a, long long b) const {
 void DropMap::stamp(long long a, long long b, float z) {
   const detail::DropView d = view();
   const long long ci = detail::floorDiv(a, d.sub), cj = detail::floorDiv(b, d.sub);
-  if (ci < -1 || cj < -1 || ci > d.nx || cj > d.ny) return;
+  if (!detail::insideMargin(d, ci, cj)) return;
   const int f = int(a - ci * d.sub) + d.sub * int(b - cj * d.sub);
   for (int r = d.setStart[f]; r < d.setStart[f + 1]; ++r) {
     const detail::KernelRow row = d.rows[r];

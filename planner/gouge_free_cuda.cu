@@ -48,7 +48,7 @@ __global__ void stampKernel(detail::DropView v, float* map, const long long* ab,
   if (k >= n) return;
   const long long a = ab[2 * k], b = ab[2 * k + 1];
   const long long ci = detail::floorDiv(a, v.sub), cj = detail::floorDiv(b, v.sub);
-  if (ci < -1 || cj < -1 || ci > v.nx || cj > v.ny) return;
+  if (!detail::insideMargin(v, ci, cj)) return;
   const int f = int(a - ci * v.sub) + v.sub * int(b - cj * v.sub);
   for (int r = v.setStart[f]; r < v.setStart[f + 1]; ++r) {
     const detail::KernelRow row = v.rows[r];

@@ -22,6 +22,10 @@ struct KernelRow {
 struct DropView {
   const float* map = nullptr;  // (nx + 2 pad) × (ny + 2 pad), i fastest
   int nx = 0, ny = 0, pad = 0, pitch = 0;
+  // Cells outside the map a CL point's cell may lie and still have its whole stencil inside the
+  // padded array (pad − reach). The padding is twice the stencil reach, so a cutter that overlaps
+  // the map by any amount is evaluated; only one farther away than its reach reads no material.
+  int margin = 0;
   int sub = 1;                     // lattice points per cell per axis
   const int* setStart = nullptr;   // sub² + 1 offsets into rows
   const KernelRow* rows = nullptr;
@@ -34,12 +38,17 @@ VOXCAM_HD_INLINE long long floorDiv(long long a, long long b) {
   return q;
 }
 
+VOXCAM_HD_INLINE bool insideMargin(const DropView& d, long long ci, long long cj) {
+  return ci >= -d.margin && cj >= -d.margin && ci <= d.nx - 1 + d.margin &&
+         cj <= d.ny - 1 + d.margin;
+}
+
 // Lowest tip z at lattice point (a, b) (units of spacing/sub from cell (0, 0)) that keeps every
 // stencil cell at or below the cutter: max over cells of (map(cell) − h). kNoMaterial when nothing
 // lies under the cutter.
 VOXCAM_HD_INLINE float dropZ(const DropView& d, long long a, long long b) {
   const long long ci = floorDiv(a, d.sub), cj = floorDiv(b, d.sub);
-  if (ci < -1 || cj < -1 || ci > d.nx || cj > d.ny) return kNoMaterial;
+  if (!insideMargin(d, ci, cj)) return kNoMaterial;
   const int f = int(a - ci * d.sub) + d.sub * int(b - cj * d.sub);
   float m = kNoMaterial;
   for (int r = d.setStart[f]; r < d.setStart[f + 1]; ++r) {

@@ -67,7 +67,8 @@ bool straightMoveClear(const DropRequest& drop, const Vec3d& a, const Vec3d& b) 
 
 std::vector<ToolpathPoint> linkPasses(const std::vector<std::vector<Vec3d>>& passes,
                                       const DropRequest& drop, const DropMap* stock,
-                                      const LinkOptions& opts) {
+                                      const LinkOptions& opts,
+                                      const std::vector<double>* entryTops) {
   std::vector<ToolpathPoint> out;
   auto emit = [&](const Vec3d& p, PointKind k) {
     ToolpathPoint t;
@@ -93,7 +94,9 @@ std::vector<ToolpathPoint> linkPasses(const std::vector<std::vector<Vec3d>>& pas
     }
     if (!connected) {
       double top = first.z();
-      if (stock) {
+      if (entryTops && pi < entryTops->size()) {
+        top = std::max(top, (*entryTops)[pi]);
+      } else if (stock) {
         long long a, b;
         stock->latticeOf(first.x(), first.y(), a, b);
         const float s = stock->dropAt(a, b);

@@ -28,9 +28,12 @@ bool straightMoveClear(const DropRequest& drop, const Vec3d& a, const Vec3d& b);
 
 // The operation's points: for each pass an entry (rapid above, plunge or ramp), the pass as feed
 // moves, a connection to the next pass (feed if clear and short, otherwise retract), and a final
-// retract. `stock` (optional) gives the local stock top for entry heights.
+// retract. `stock` (optional) gives the local stock top for entry heights; `entryTops`
+// (optional, one per pass, from roughingPasses) overrides it with the stock as it stood when the
+// pass was cut — needed when `stock` already holds the result of all passes.
 std::vector<gcode::ToolpathPoint> linkPasses(const std::vector<std::vector<Vec3d>>& passes,
                                              const DropRequest& drop, const DropMap* stock,
-                                             const LinkOptions& opts);
+                                             const LinkOptions& opts,
+                                             const std::vector<double>* entryTops = nullptr);
 
 }  // namespace voxcam::planner

@@ -140,7 +140,8 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
     rop.stepover = o.roughStepover;
     rop.angleDeg = o.angleDeg;
     rop.milling = o.milling;
-    auto passes = roughingPasses(partGrown, *roughStock, floorZ, rop, st.backend);
+    std::vector<double> entryTops;
+    auto passes = roughingPasses(partGrown, *roughStock, floorZ, rop, st.backend, &entryTops);
     for (auto& p : passes) {
       removeCollinear(p, o.chordTol);
       st.roughPoints += p.size();
@@ -157,7 +158,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
     op.feed = std::isnan(o.roughFeed) ? o.feed : o.roughFeed;
     op.plungeFeed = o.plungeFeed;
     op.spindle = o.spindle;
-    op.points = linkPasses(passes, dr, roughStock.get(), rl);
+    op.points = linkPasses(passes, dr, roughStock.get(), rl, &entryTops);
     tp.operations.push_back(std::move(op));
     st.roughS = seconds(t);
   }

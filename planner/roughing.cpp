@@ -34,7 +34,8 @@ void dedupe(std::vector<Vec3d>& pass) {
 
 std::vector<std::vector<Vec3d>> roughingPasses(const DropMap& partGrown, DropMap& stock,
                                                double floorZ, const RoughingOptions& opts,
-                                               Backend backend) {
+                                               Backend backend,
+                                               std::vector<double>* entryTops) {
   if (!(opts.stepdown > 0)) throw InputError("stepdown must be positive", "--stepdown");
   if (!(opts.stepover > 0)) throw InputError("rough stepover must be positive", "--rough-stepover");
   std::vector<std::vector<Vec3d>> out;
@@ -80,6 +81,9 @@ std::vector<std::vector<Vec3d>> roughingPasses(const DropMap& partGrown, DropMap
         // The cutter at pts[n] removes stock when the stock's touching height is above the tip.
         const bool cuts = stockZ[n] > 0.5f * detail::kNoMaterial && stockZ[n] > pts[n].z() + opts.minCut;
         if (cuts) {
+          // Before this level's stamping the stock can only be higher than when the pass is cut,
+          // so an entry above this height never rapids into material.
+          if (cur.empty() && entryTops) entryTops->push_back(stockZ[n]);
           cur.push_back(pts[n]);
         } else if (!cur.empty()) {
           levelPasses.push_back(std::move(cur));

@@ -29,10 +29,13 @@ struct RoughingOptions {
 
 // Passes level by level. `partGrown` uses the rough cutter grown by the allowance; `stock` uses the
 // rough cutter itself and is lowered by every kept point. floorZ: the lowest level (part bottom).
+// `entryTops` (optional) receives, per pass, the stock's touching height at the pass's first point
+// as it stood before the pass's level was cut — where the entry's rapid must stop (linkPasses).
 // Throws InputError for stepdown or stepover ≤ 0.
 std::vector<std::vector<Vec3d>> roughingPasses(const DropMap& partGrown, DropMap& stock,
                                                double floorZ, const RoughingOptions& opts,
-                                               Backend backend = Backend::Cpu);
+                                               Backend backend = Backend::Cpu,
+                                               std::vector<double>* entryTops = nullptr);
 
 struct FinishingOptions {
   double interval = 1;       // mm between rows

@@ -261,3 +261,24 @@ TEST(GougeFreeKernel, StampLowersStockByTheCutterShape) {
   for (int j = 10; j <= 90; j += 10)
     for (int i = 10; i <= 90; i += 10) EXPECT_NEAR(after.at(i, j), 0.2, 1e-3) << i << "," << j;
 }
+
+// A CL point several cells outside the height map whose cutter still overlaps the map's edge row
+// must be lifted by that row (the stencil padding covers the cutter's whole reach).
+TEST(GougeFreeEdge, CutterOverhangingTheMapEdgeIsLifted) {
+  HeightMap hm(Vec2d(0, 0), 0.25, 40, 40, 10.0f);
+  const Cutter c = Cutter::parse("ball:4");
+  const DropKernel k = makeDropKernel(c, 0.25, 2);
+  const DropMap dm(hm, k);
+  DropRequest r;
+  r.part = &dm;
+  r.floorZ = 0;
+  std::vector<Vec3d> pts = {Vec3d(5, -1.5, 0), Vec3d(5, -1.0, 0), Vec3d(-1.25, -1.25, 0),
+                            Vec3d(5, -2.125, 0)};
+  dropPoints(r, pts);
+  // Nearest map cell at distance d from the axis: tip = 10 − (R − √(R² − d²)).
+  auto tip = [](double d) { return 10 - (2 - std::sqrt(4 - d * d)); };
+  EXPECT_NEAR(pts[0].z(), tip(1.5), 1e-5);
+  EXPECT_NEAR(pts[1].z(), tip(1.0), 1e-5);
+  EXPECT_NEAR(pts[2].z(), tip(1.25 * std::sqrt(2.0)), 1e-5);
+  EXPECT_NEAR(pts[3].z(), 0.0, 1e-12);  // farther than R from every cell: down to the floor
+}
