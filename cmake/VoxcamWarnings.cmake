@@ -4,7 +4,8 @@ add_library(voxcam::warnings ALIAS voxcam_warnings)
 target_compile_options(voxcam_warnings INTERFACE
   $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor
     -Wno-missing-field-initializers>
-  $<$<COMPILE_LANGUAGE:CUDA>:-Xcompiler=-Wall>)
+  # Host code in .cu files is built without -fopenmp: its omp pragmas are serial there by design.
+  $<$<COMPILE_LANGUAGE:CUDA>:-Xcompiler=-Wall,-Wno-unknown-pragmas>)
 
 # Common language level and defaults for every voxcam target.
 add_library(voxcam_options INTERFACE)

@@ -131,6 +131,11 @@ nlohmann::json runSimulateJob(const SimulateJobOptions& o) {
   m["moves"] = moves.moves.size();
   m["removed_volume_mm3"] = removed;
   m["cycle_time_s"] = ct.total_s;
+  nlohmann::json perTool = nlohmann::json::object();
+  for (const auto& [n, sec] : ct.perTool_s) perTool["T" + std::to_string(n)] = sec;
+  m["cycle_time"] = {{"total_s", ct.total_s}, {"rapid_s", ct.rapid_s}, {"feed_s", ct.feed_s},
+                     {"tool_change_s", ct.toolChange_s}, {"dwell_s", ct.dwell_s},
+                     {"per_tool_s", perTool}};
   m["timing_s"] = {{"load", tLoad}, {"simulate", tSim}};
   m["findings"] = findings;
   m["findings_count"] = counts;

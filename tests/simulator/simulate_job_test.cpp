@@ -56,7 +56,12 @@ TEST(SimulateJob, WritesMetricsStockAndFindings) {
   EXPECT_EQ(m["moves"].get<int>(), 6);
   EXPECT_EQ(m["backend"].get<std::string>(), "cpu");
   EXPECT_DOUBLE_EQ(m["voxel_mm"].get<double>(), 0.05);
-  EXPECT_GT(m["cycle_time_s"].get<double>(), 0.0);
+  // Feeds: 6 mm at F300 + 8 mm at F300 = 2.8 s; rapids at 5000 mm/min: 5 + √29 + 1 + 6 mm.
+  const double rapid = (5 + std::sqrt(29.0) + 1 + 6) / 5000 * 60;
+  EXPECT_NEAR(m["cycle_time"]["feed_s"].get<double>(), 2.8, 1e-9);
+  EXPECT_NEAR(m["cycle_time"]["rapid_s"].get<double>(), rapid, 1e-9);
+  EXPECT_NEAR(m["cycle_time_s"].get<double>(), m["cycle_time"]["total_s"].get<double>(), 1e-12);
+  EXPECT_NEAR(m["cycle_time_s"].get<double>(), 2.8 + rapid, 1e-9);
   EXPECT_TRUE(m["timing_s"].contains("load"));
   EXPECT_TRUE(m["timing_s"].contains("simulate"));
   ASSERT_EQ(m["findings"].size(), 1u);
