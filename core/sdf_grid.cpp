@@ -425,20 +425,23 @@ size_t SdfGrid::estimateBytes(const GridSpec& spec, double surfaceAreaMm2) {
   return tableBytes(bd) + size_t(std::ceil(bricks)) * size_t(kBV);
 }
 
-SdfGridView SdfGrid::view() const {
+SdfGridView SdfGrid::view() const { return makeView(spec_, brickDims_, table_.data(), pool_.data()); }
+
+SdfGridView SdfGrid::makeView(const GridSpec& spec, const Vec3i& brickDims, const uint32_t* table,
+                              const uint8_t* pool) {
   SdfGridView g;
-  g.table = table_.data();
-  g.pool = pool_.data();
-  g.nx = spec_.dims.x();
-  g.ny = spec_.dims.y();
-  g.nz = spec_.dims.z();
-  g.bx = brickDims_.x();
-  g.by = brickDims_.y();
-  g.bz = brickDims_.z();
-  g.ox = spec_.origin.x();
-  g.oy = spec_.origin.y();
-  g.oz = spec_.origin.z();
-  g.voxel = spec_.voxel;
+  g.table = table;
+  g.pool = pool;
+  g.nx = spec.dims.x();
+  g.ny = spec.dims.y();
+  g.nz = spec.dims.z();
+  g.bx = brickDims.x();
+  g.by = brickDims.y();
+  g.bz = brickDims.z();
+  g.ox = spec.origin.x();
+  g.oy = spec.origin.y();
+  g.oz = spec.origin.z();
+  g.voxel = spec.voxel;
   return g;
 }
 

@@ -81,6 +81,9 @@ class SdfGrid {
   static size_t estimateBytes(const GridSpec& spec, double surfaceAreaMm2);
 
   SdfGridView view() const;  // non-owning, for HD code and device upload
+  // The view of any storage in this layout (the simulator's stock keeps its own pool).
+  static SdfGridView makeView(const GridSpec& spec, const Vec3i& brickDims, const uint32_t* table,
+                              const uint8_t* pool);
 
   // Raw layout, for serialisation and device upload.
   const std::vector<uint32_t>& table() const { return table_; }

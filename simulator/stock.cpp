@@ -10,6 +10,7 @@
 #include "core/errors.h"
 #include "core/memory.h"
 #include "core/mesh.h"
+#include "core/sdf_grid.h"
 #include "core/mesh_query.h"
 
 namespace voxcam::simulator {
@@ -403,37 +404,30 @@ size_t Stock::memoryBytes() const {
 }
 
 SdfGridView Stock::view() const {
-  SdfGridView g;
-  g.table = table_.data();
-  g.pool = pool_.data();
-  g.nx = spec_.dims.x();
-  g.ny = spec_.dims.y();
-  g.nz = spec_.dims.z();
-  g.bx = bdims_.x();
-  g.by = bdims_.y();
-  g.bz = bdims_.z();
-  g.ox = spec_.origin.x();
-  g.oy = spec_.origin.y();
-  g.oz = spec_.origin.z();
-  g.voxel = spec_.voxel;
-  return g;
+  GridSpec gs;
+  gs.origin = spec_.origin;
+  gs.voxel = spec_.voxel;
+  gs.dims = spec_.dims;
+  gs.rampVoxels = spec_.rampVoxels;
+  return SdfGrid::makeView(gs, bdims_, table_.data(), pool_.data());
 }
 
 detail::StockView Stock::mutableView() {
+  const SdfGridView v = view();
   detail::StockView g;
   g.table = table_.data();
   g.pool = pool_.data();
   g.moves = moves_.data();
-  g.nx = spec_.dims.x();
-  g.ny = spec_.dims.y();
-  g.nz = spec_.dims.z();
-  g.bx = bdims_.x();
-  g.by = bdims_.y();
-  g.bz = bdims_.z();
-  g.ox = spec_.origin.x();
-  g.oy = spec_.origin.y();
-  g.oz = spec_.origin.z();
-  g.voxel = spec_.voxel;
+  g.nx = v.nx;
+  g.ny = v.ny;
+  g.nz = v.nz;
+  g.bx = v.bx;
+  g.by = v.by;
+  g.bz = v.bz;
+  g.ox = v.ox;
+  g.oy = v.oy;
+  g.oz = v.oz;
+  g.voxel = v.voxel;
   g.w = spec_.rampHalfWidth();
   return g;
 }
