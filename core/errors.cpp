@@ -7,9 +7,14 @@ namespace voxcam {
 std::string SourceLocation::str() const {
   if (file.empty()) return {};
   std::string s = file;
+  // Appended piecewise: GCC 12's -Wrestrict misfires on `":" + std::to_string(n)` (PR 105329).
   if (line > 0) {
-    s += ":" + std::to_string(line);
-    if (col > 0) s += ":" + std::to_string(col);
+    s += ':';
+    s += std::to_string(line);
+    if (col > 0) {
+      s += ':';
+      s += std::to_string(col);
+    }
   }
   return s;
 }
