@@ -4,7 +4,8 @@ foreach(src IN LISTS tests)
   get_filename_component(name ${src} NAME_WE)
   set(target test_tools_${name})
   add_executable(${target} ${src})
-  target_link_libraries(${target} PRIVATE voxcam::core voxcam_warnings voxcam_test_support
+  # planner: its generated test parts (planner/test_parts.h).
+  target_link_libraries(${target} PRIVATE voxcam::core voxcam::planner voxcam_warnings voxcam_test_support
                         GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
   target_compile_definitions(${target} PRIVATE VOXCAM_EXE="$<TARGET_FILE:voxcam>"
     VOXCAM_TEST_DATA="${VOXCAM_TEST_DATA}" VOXCAM_CORPUS="${VOXCAM_CORPUS}")

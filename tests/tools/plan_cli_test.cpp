@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/mesh.h"
+#include "planner/test_parts.h"
 
 namespace {
 
@@ -30,38 +31,8 @@ int run(const std::string& args, std::string* err = nullptr) {
 
 // A closed 16 × 12 block with a bump on top (height field + walls + bottom).
 voxcam::Mesh bumpBlock() {
-  voxcam::Mesh m;
-  const int n = 32, k = 24;
   auto f = [](double x, double y) { return 3 + 2 * std::exp(-((x - 8) * (x - 8) + (y - 6) * (y - 6)) / 8); };
-  for (int top = 1; top >= 0; --top)
-    for (int j = 0; j <= k; ++j)
-      for (int i = 0; i <= n; ++i) {
-        const double x = 16.0 * i / n, y = 12.0 * j / k;
-        m.vertices.emplace_back(x, y, top ? f(x, y) : 0.0);
-      }
-  const int w = n + 1, base = w * (k + 1);
-  auto T = [&](int i, int j) { return i + w * j; };
-  auto B = [&](int i, int j) { return base + i + w * j; };
-  for (int j = 0; j < k; ++j)
-    for (int i = 0; i < n; ++i) {
-      m.triangles.emplace_back(T(i, j), T(i + 1, j), T(i + 1, j + 1));
-      m.triangles.emplace_back(T(i, j), T(i + 1, j + 1), T(i, j + 1));
-      m.triangles.emplace_back(B(i, j), B(i + 1, j + 1), B(i + 1, j));
-      m.triangles.emplace_back(B(i, j), B(i, j + 1), B(i + 1, j + 1));
-    }
-  for (int i = 0; i < n; ++i) {
-    m.triangles.emplace_back(T(i, 0), B(i, 0), B(i + 1, 0));
-    m.triangles.emplace_back(T(i, 0), B(i + 1, 0), T(i + 1, 0));
-    m.triangles.emplace_back(T(i, k), B(i + 1, k), B(i, k));
-    m.triangles.emplace_back(T(i, k), T(i + 1, k), B(i + 1, k));
-  }
-  for (int j = 0; j < k; ++j) {
-    m.triangles.emplace_back(T(0, j), B(0, j + 1), B(0, j));
-    m.triangles.emplace_back(T(0, j), T(0, j + 1), B(0, j + 1));
-    m.triangles.emplace_back(T(n, j), B(n, j), B(n, j + 1));
-    m.triangles.emplace_back(T(n, j), B(n, j + 1), T(n, j + 1));
-  }
-  return m;
+  return voxcam::planner::heightFieldMesh(f, 0, 16, 0, 12, 32, 24, 0.0);
 }
 
 }  // namespace
