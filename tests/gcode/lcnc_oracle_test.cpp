@@ -20,6 +20,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <regex>
+#include <system_error>
 #include <sstream>
 #include <thread>
 
@@ -143,12 +144,19 @@ struct Job {
 
 int runReference(const fs::path& script, const fs::path& root, const Job& j) {
   const std::string tmp = j.cache.string() + ".tmp";
-  std::string cmd = "python3 " + shellQuote(script.string()) + " " + shellQuote(j.file.string()) +
+  // LinuxCNC 2.9 keeps its tool table in a memory-mapped file, $HOME/.tool.mmap: two rs274 runs
+  // sharing one HOME overwrite each other's table ("Requested tool 1 not found in the tool
+  // table"). Each run gets a HOME of its own.
+  const fs::path home = j.cache.string() + ".home";
+  fs::create_directories(home);
+  std::string cmd = "HOME=" + shellQuote(home.string()) + " python3 " + shellQuote(script.string()) + " " + shellQuote(j.file.string()) +
                     " --mm --machine --lenient --lcnc-root " + shellQuote(root.string());
   if (defaultInch(j.file.filename().string())) cmd += " --preamble G20";
   cmd += " -o " + shellQuote(tmp) + " 2>" + shellQuote(j.cache.string() + ".err") + " </dev/null";
   const int status = std::system(cmd.c_str());
   const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : 99;
+  std::error_code ec;
+  fs::remove_all(home, ec);
   if (rc <= 1) {
     fs::rename(tmp, j.cache);
     std::ofstream(j.cache.string() + ".rc") << rc;
