@@ -1,3 +1,5 @@
+add_subdirectory(scene)
+
 # The voxcam CLI: links every library; each subcommand lives in its own cli/cmd_<name>.cpp.
 add_executable(voxcam
   cli/main.cpp
@@ -12,7 +14,7 @@ add_executable(voxcam
   cli/cmd_mesh.cpp
   cli/cmd_tool.cpp)
 target_link_libraries(voxcam PRIVATE voxcam::core voxcam::gcode voxcam::planner voxcam::simulator
-  voxcam::render voxcam_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
+  voxcam::render voxcam::relief voxcam_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # Benchmarks (tools/bench runs them). Kept off imgcodecs/OSMesa so they travel to the device.
 if(VOXCAM_BENCH)

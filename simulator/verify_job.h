@@ -1,0 +1,49 @@
+#pragma once
+// The `voxcam verify` job as a library call (the CLI and `voxcam run` only map options onto this
+// struct): simulate the program on the blank (simulate_job.h), measure the cut stock against the
+// part (measure.h), apply the spec (acceptance.h) and write into outDir, each file under a
+// temporary name renamed on success:
+//   metrics.json  INTERFACES.md (all keys), plus
+//                 "inputs": {"gcode": abs path, "part": abs path, "blank": BLANK string,
+//                            "tools": [TOOL strings as given], "units_in": "mm"|"inch"},
+//                 "uncertainty_mm": the measurement error bound at this voxel size,
+//                 "deviation_histogram": {"min_mm": .., "bin_mm": .., "counts": [..]},
+//                 "findings" (as simulate writes them);
+//   junit.xml     one testcase per check;
+//   stock.vxs     the cut stock with attribution (stock_io.h);
+//   deviation.bin the part-surface samples: per sample x y z nx ny nz deviation_mm (float32 ×7)
+//                 and the source line that last cut nearest it (int32, 0 = none), little endian,
+//                 after a header "VXDEV1\0\0" + uint64 count. render/ reads it.
+// Rendering and the report are not done here (render/report_job.h does them from outDir).
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/parallel.h"
+
+namespace voxcam::simulator {
+
+struct VerifyJobOptions {
+  std::string gcodePath;
+  std::string partPath;            // part mesh (mm)
+  std::string blank;               // BLANK string
+  std::string outDir;
+  std::vector<std::string> tools;  // as SimulateJobOptions::tools
+  double voxel = 0;                // mm
+  std::string unitsIn = "mm";
+  std::string specPath;            // SPEC.json; empty: defaults of acceptance.h (or `spec`)
+  std::optional<nlohmann::json> spec;  // inline spec (scenes); wins over specPath
+  Backend backend = Backend::Auto;
+  bool progress = true;
+};
+
+struct VerifyResult {
+  nlohmann::json metrics;  // what metrics.json holds
+  bool pass = false;       // metrics["verdict"] == "pass"
+};
+
+// Throws InputError (bad program, part, blank, tool or spec), UsageError, ResourceError.
+VerifyResult runVerifyJob(const VerifyJobOptions& opts);
+
+}  // namespace voxcam::simulator
