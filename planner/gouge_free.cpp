@@ -1,5 +1,6 @@
 #include "planner/gouge_free.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 
@@ -83,6 +84,30 @@ DropKernel makeDropKernel(const Cutter& cutter, double spacing, int sub, double 
       k.setStart.push_back(int(k.rows.size()));
     }
   return k;
+}
+
+HeightMap guardSteepJumps(const HeightMap& map, double minJump) {
+  HeightMap out = map;
+  parallelFor(map.ny, [&](int64_t jj) {
+    const int j = int(jj);
+    for (int i = 0; i < map.nx; ++i) {
+      const float z = map.at(i, j);
+      float up = z;
+      for (int dj = -1; dj <= 1; ++dj)
+        for (int di = -1; di <= 1; ++di) {
+          const int a = i + di, b = j + dj;
+          if ((di == 0 && dj == 0) || a < 0 || b < 0 || a >= map.nx || b >= map.ny) continue;
+          const float n = map.at(a, b);
+          if (std::isnan(n)) continue;
+          if (std::isnan(z))
+            up = std::isnan(up) ? n : std::max(up, n);  // air next to material: its wall
+          else if (n - z > minJump && n > up)
+            up = n;
+        }
+      out.at(i, j) = up;
+    }
+  }, 8);
+  return out;
 }
 
 DropMap::DropMap(const HeightMap& map, const DropKernel& kernel) : kernel_(&kernel) {

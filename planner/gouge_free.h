@@ -23,7 +23,10 @@
 //       surface; first order but ≤ s/√2 at a sharp cutter feature (a flat end's corner, a vee's
 //       tip) — measured ≤ 0.03 mm (ball, bull) and ≤ 0.125 mm (flat, vee) at s = 0.25 mm;
 //   (3) on a vertical wall or a sharp edge between rays, the cutter's side may enter the wall
-//       horizontally by less than one spacing s (use a ray grid finer than the voxel to shrink it).
+//       horizontally by less than one spacing s — unless the map went through guardSteepJumps
+//       (plan_job does): then it stays out of every cell next to a jump, and may enter a wall only
+//       where its footprint circle cuts a cell edge between two guarded samples, by the sagitta
+//       ≤ s²/(8R) (R the cutter radius; 2.6 µm for s = 0.25 mm, R = 3 mm).
 // Tests check (1)–(3) against analytic surfaces and against the CGAL distance to the mesh.
 #include <vector>
 
@@ -49,6 +52,14 @@ struct DropKernel {
   std::vector<detail::KernelRow> rows;
   std::vector<float> h;
 };
+
+// A wall-safe copy of a part height map: a sample whose 8-neighbour is higher by more than
+// `minJump` (a wall or an edge steeper than atan(minJump/s)), or that is NaN (air) next to
+// material, takes that neighbour's height. A wall lies somewhere between two samples; raising the
+// low one keeps the cutter out of the whole cell in between, so it cannot reach into the wall (it
+// leaves at most one spacing of stock beside it instead). Slopes below the threshold are left to
+// guarantee (2).
+HeightMap guardSteepJumps(const HeightMap& map, double minJump);
 
 // Builds the stencil of `cutter` grown by `allowance` (the Minkowski sum with a ball: h_A(r) =
 // min over the profile of h(ρ) − √(A² − (r − ρ)²), so h_A(0) = −A). Throws InputError for sub < 1.

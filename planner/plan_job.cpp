@@ -122,7 +122,9 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   lo.chordTol = o.chordTol;
 
   const DropKernel finishKernel = makeDropKernel(finish, spacing, o.sub);
-  const DropMap finishPart(partTop, finishKernel);
+  // Drops see walls guarded (gouge_free.h, guarantee (3)): steeper than atan(2) ≈ 63°.
+  const HeightMap partSafe = guardSteepJumps(partTop, 2 * spacing);
+  const DropMap finishPart(partSafe, finishKernel);
   // The stock as the finishing tool sees it (lowered by roughing below).
   std::unique_ptr<DropKernel> roughKernel, roughGrownKernel;
   std::unique_ptr<DropMap> roughStock;
@@ -133,7 +135,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
     t = std::chrono::steady_clock::now();
     roughKernel = std::make_unique<DropKernel>(makeDropKernel(*rough, spacing, o.sub));
     roughGrownKernel = std::make_unique<DropKernel>(makeDropKernel(*rough, spacing, o.sub, o.allowance));
-    const DropMap partGrown(partTop, *roughGrownKernel);
+    const DropMap partGrown(partSafe, *roughGrownKernel);
     roughStock = std::make_unique<DropMap>(stockTop, *roughKernel);
     RoughingOptions rop;
     rop.stepdown = o.stepdown;

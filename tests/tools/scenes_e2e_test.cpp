@@ -1,0 +1,129 @@
+// Every bundled scene run end to end with `voxcam run` at a coarse voxel (label e2e): our own
+// plans are gouge-free and meet their scallop target, the pocket's unreachable corners are
+// reported as uncut, the relief is verified against its own target part, and the gouging demo
+// fails naming its lines.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <string>
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+fs::path scenes() { return fs::path(VOXCAM_TEST_DATA).parent_path().parent_path() / "scenes"; }
+
+struct Run {
+  int code = -1;
+  json metrics;
+  fs::path dir;
+  std::string err;
+};
+
+Run runScene(const std::string& name, const std::string& extra) {
+  Run r;
+  r.dir = fs::path(::testing::TempDir()) / ("scene_e2e_" + name);
+  fs::remove_all(r.dir);
+  const std::string e = r.dir.string() + ".err";
+  const std::string cmd = std::string(VOXCAM_EXE) + " --quiet run " +
+                          (scenes() / (name + ".json")).string() + " --out " + r.dir.string() +
+                          " " + extra + " >/dev/null 2>" + e;
+  const int st = std::system(cmd.c_str());
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  r.err = slurp(e);
+  if (fs::exists(r.dir / "metrics.json")) r.metrics = json::parse(slurp(r.dir / "metrics.json"));
+  return r;
+}
+
+double at(const json& m, const char* a, const char* b) { return m.at(a).at(b).get<double>(); }
+
+// A plan of ours: exit 0, no gouge beyond the spec, the report written.
+void expectOwnPlanPasses(const Run& r) {
+  ASSERT_EQ(r.code, 0) << r.err << r.metrics.dump(1).substr(0, 3000);
+  EXPECT_EQ(r.metrics.at("verdict"), "pass");
+  EXPECT_LE(at(r.metrics, "gouge", "max_depth_mm"), 0.02);
+  EXPECT_TRUE(fs::exists(r.dir / "junit.xml"));
+  EXPECT_TRUE(fs::exists(r.dir / "report.html"));
+}
+
+}  // namespace
+
+TEST(ScenesE2e, HemispherePlateMeetsItsScallopTarget) {
+  const Run r = runScene("hemisphere_plate", "--voxel 0.2");
+  expectOwnPlanPasses(r);
+  // Target 0.01 mm: the measured scallop stays within it plus the stated uncertainty.
+  EXPECT_LE(at(r.metrics, "scallop", "p95_mm"),
+            0.01 + r.metrics.at("uncertainty_mm").get<double>() + 0.005);
+}
+
+TEST(ScenesE2e, FreeformMold) {
+  expectOwnPlanPasses(runScene("freeform_mold", "--voxel 0.4"));
+}
+
+TEST(ScenesE2e, CompoundPart) { expectOwnPlanPasses(runScene("compound", "--voxel 0.4")); }
+
+TEST(ScenesE2e, PocketCornersAreUncutNotScallop) {
+  const Run r = runScene("pocket", "--voxel 0.25");
+  expectOwnPlanPasses(r);
+  // Four sharp corners a 6 mm flat cannot reach: each leaves 3²·(1 − π/4) ≈ 1.93 mm² in plan view
+  // on an 8 mm wall, reported as uncut area, and not as scallop.
+  EXPECT_GT(at(r.metrics, "uncut", "area_mm2"), 1.0);
+  EXPECT_GT(at(r.metrics, "uncut", "max_mm"), 0.5);
+  EXPECT_LT(at(r.metrics, "scallop", "max_mm"), 0.05);
+}
+
+TEST(ScenesE2e, CylindricalReliefExactWrapIsGougeFree) {
+  const Run r = runScene("relief_cylinder_exact", "--voxel 0.1 --no-render");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_LE(at(r.metrics, "gouge", "max_depth_mm"), 0.01);
+}
+
+TEST(ScenesE2e, CylindricalReliefPaperWrapIsMeasured) {
+  const Run r = runScene("relief_cylinder_paper", "--voxel 0.1 --no-render");
+  ASSERT_TRUE(r.code == 0 || r.code == 1) << r.err;
+  EXPECT_TRUE(r.metrics.contains("gouge"));
+}
+
+TEST(ScenesE2e, GougeDemoFailsAndNamesItsLines) {
+  const Run r = runScene("gouge_demo", "");
+  ASSERT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(r.metrics.at("verdict"), "fail");
+  // The 0.2 mm pass (lines 20-22) is the worst, the 20 um plunge (line 17) is found too.
+  EXPECT_NEAR(at(r.metrics, "gouge", "max_depth_mm"), 0.2, 0.01);
+  std::set<int> lines;
+  for (const auto& w : r.metrics["gouge"]["worst"])
+    for (const auto& l : w["lines"]) lines.insert(l.get<int>());
+  EXPECT_TRUE(lines.count(17)) << r.metrics["gouge"].dump();
+  EXPECT_TRUE(lines.count(20) || lines.count(21) || lines.count(22)) << r.metrics["gouge"].dump();
+  bool junitFails = slurp(r.dir / "junit.xml").find("<failure") != std::string::npos;
+  EXPECT_TRUE(junitFails);
+}
+
+TEST(ScenesE2e, BadSceneIsExit2WithTheKeyPath) {
+  const fs::path bad = fs::path(::testing::TempDir()) / "scene_e2e_bad.json";
+  std::ofstream(bad) << R"({"part": {"generate": "plate"}, "blank": "box:0,0,0,40,30,11",
+    "tools": {"T1": "flat:6"}, "operations": [{"type": "finish", "tool": "T1", "stepovr": 2}],
+    "simulation": {"voxel": 0.5}})";
+  const fs::path out = fs::path(::testing::TempDir()) / "scene_e2e_bad_out";
+  const std::string e = out.string() + ".err";
+  const int st = std::system((std::string(VOXCAM_EXE) + " run " + bad.string() + " --out " +
+                              out.string() + " >/dev/null 2>" + e)
+                                 .c_str());
+  EXPECT_EQ(WEXITSTATUS(st), 2);
+  EXPECT_NE(slurp(e).find("operations[0].stepovr: unknown key"), std::string::npos) << slurp(e);
+  EXPECT_FALSE(fs::exists(out / "metrics.json"));
+}

@@ -1,0 +1,184 @@
+#include "tools/cli/run_job.h"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "core/errors.h"
+#include "core/mesh.h"
+#include "gcode/post.h"
+#include "planner/plan_job.h"
+#include "planner/relief/relief_job.h"
+#include "render/report_job.h"
+#include "simulator/verify_job.h"
+#include "tools/scene/scene_parts.h"
+
+namespace fs = std::filesystem;
+
+namespace voxcam::scene {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+planner::Milling parseMilling(const std::string& m) {
+  if (m == "climb") return planner::Milling::Climb;
+  if (m == "conventional") return planner::Milling::Conventional;
+  return planner::Milling::Zigzag;
+}
+
+// Plans the rough/finish operations; writes the program to gcodePath.
+void planScene(const Scene& s, const std::string& partPath, Backend backend,
+               const std::string& gcodePath) {
+  const Mesh part = loadMesh(partPath);
+  gcode::Toolpath all;
+  const Operation* rough = nullptr;
+  bool first = true;
+  for (const Operation& op : s.operations) {
+    if (op.type == "rough") {
+      rough = &op;
+      continue;
+    }
+    planner::PlanOptions po;
+    po.voxel = s.planVoxel;
+    po.finishTool = s.tools.at(op.tool);
+    po.stepover = op.stepover;
+    po.scallop = op.scallop;
+    po.angleDeg = op.angleDeg;
+    po.milling = parseMilling(op.milling);
+    po.blank = s.blank;
+    po.safeZ = s.machine.safeZ;
+    po.feed = s.machine.feed;
+    po.plungeFeed = s.machine.plungeFeed;
+    po.spindle = s.machine.spindle;
+    po.backend = backend;
+    po.post = planner::parsePostDialect(s.machine.post);
+    if (first && rough) {
+      po.roughTool = s.tools.at(rough->tool);
+      po.stepdown = rough->stepdown;
+      po.roughStepover = rough->stepover;
+      po.allowance = rough->allowance;
+    }
+    planner::PlanResult r = planner::planMesh(part, po);
+    // Tool numbers as the scene names them (the planner counts 1, 2, ...).
+    for (auto& o : r.toolpath.operations) o.tool = o.name == "rough" ? rough->toolNumber : op.toolNumber;
+    if (first) {
+      all.safeZ = r.toolpath.safeZ;
+    } else {
+      all.safeZ = std::max(all.safeZ, r.toolpath.safeZ);
+    }
+    for (auto& o : r.toolpath.operations) all.operations.push_back(std::move(o));
+    first = false;
+  }
+  all.name = s.name;
+  gcode::PostOptions post;
+  post.dialect = planner::parsePostDialect(s.machine.post);
+  post.programName = s.name;
+  gcode::writeProgramFile(all, post, gcodePath);
+}
+
+void rewriteJson(const std::string& path, const nlohmann::json& j) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::trunc);
+    if (!f) throw ResourceError("cannot write " + path);
+    f << j.dump(2) << "\n";
+    if (!f) throw ResourceError("cannot write " + path);
+  }
+  fs::rename(tmp, path);
+}
+
+}  // namespace
+
+RunResult runScene(const Scene& s, const RunOptions& opts) {
+  RunResult res;
+  res.outDir = opts.outDir.empty() ? (fs::path("out") / s.name).string() : opts.outDir;
+  fs::create_directories(res.outDir);
+  const Backend backend = parseBackend(opts.backend.empty() ? s.backend : opts.backend);
+  const auto t0 = Clock::now();
+
+  // 1. The part.
+  std::string partPath;
+  const std::string partOut = (fs::path(res.outDir) / "part.stl").string();
+  if (s.part.kind == PartSource::MeshFile) {
+    partPath = s.part.mesh;
+  } else if (s.part.kind == PartSource::Generated) {
+    saveStl(generatePart(s.part.generator, std::min(0.25, s.planVoxel)), partOut);
+    partPath = partOut;
+  } else {
+    partPath = partOut;  // written by the relief job below
+  }
+
+  // 2. The program.
+  std::vector<std::string> tools;
+  for (const auto& [key, spec] : s.tools) tools.push_back(key + "=" + spec);
+  std::string unitsIn = "mm";
+  if (!s.gcode.empty()) {
+    res.gcodePath = s.gcode;
+    unitsIn = s.unitsIn;
+  } else {
+    res.gcodePath = (fs::path(res.outDir) / (s.name + ".ngc")).string();
+    const Operation& first = s.operations.front();
+    if (first.type == "relief") {
+      relief::ReliefJobOptions r = first.relief;
+      r.tool = s.tools.at(first.tool);
+      r.outPath = res.gcodePath;
+      r.partOut = partOut;
+      r.post = s.machine.post;
+      r.feed = s.machine.feed;
+      r.plungeFeed = s.machine.plungeFeed;
+      r.rpm = s.machine.spindle;
+      if (!std::isnan(s.machine.safeZ)) r.safeZ = s.machine.safeZ;
+      r.progress = opts.progress;
+      (void)relief::runReliefJob(r);
+      // The relief job numbers its tools itself: a single tool serves every tool number.
+      tools = {s.tools.at(first.tool)};
+      if (!r.roughTool.empty()) tools = {"T1=" + r.roughTool, "T2=" + r.tool};
+    } else {
+      planScene(s, partPath, backend, res.gcodePath);
+    }
+  }
+  const double planS = since(t0);
+
+  // 3. Verify.
+  simulator::VerifyJobOptions vo;
+  vo.gcodePath = res.gcodePath;
+  vo.partPath = partPath;
+  vo.blank = s.blank;
+  vo.outDir = res.outDir;
+  vo.tools = tools;
+  vo.voxel = s.voxel;
+  vo.unitsIn = unitsIn;
+  vo.spec = s.acceptance;
+  vo.backend = backend;
+  vo.progress = opts.progress;
+  simulator::VerifyResult vr = simulator::runVerifyJob(vo);
+  res.metrics = vr.metrics;
+  res.pass = vr.pass;
+  res.metrics["scene"] = {{"name", s.name}, {"file", s.path}, {"description", s.description}};
+  res.metrics["timing_s"]["plan"] = planS;
+  rewriteJson((fs::path(res.outDir) / "metrics.json").string(), res.metrics);
+
+  // 4. Images and report.
+  if (opts.render && s.render) {
+    const auto t = Clock::now();
+    render::ReportJobOptions ro;
+    ro.dir = res.outDir;
+    ro.views = s.views;
+    ro.width = s.width;
+    ro.height = s.height;
+    ro.progress = opts.progress;
+    const auto files = render::runReportJob(ro);
+    if (!files.empty()) res.reportPath = files.back();
+    res.metrics["timing_s"]["render"] = since(t);
+    rewriteJson((fs::path(res.outDir) / "metrics.json").string(), res.metrics);
+  }
+  return res;
+}
+
+}  // namespace voxcam::scene
