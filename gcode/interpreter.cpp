@@ -13,6 +13,7 @@
 #include <unordered_set>
 
 #include "core/errors.h"
+#include "core/progress.h"
 #include "gcode/expression.h"
 #include "gcode/lexer.h"
 #include "gcode/parser.h"
@@ -29,6 +30,13 @@ constexpr double kCenterArcTolMm = 2 * 0.01 * 1.4142135623730951;
 constexpr double kSpiralRelTol = 0.001;
 constexpr int kNumParams = 5603;
 constexpr int kMaxCallDepth = 30;
+// Robustness limits (issue 10). A word beyond kMaxWordValue is a broken program, and the integer
+// conversions of T, H, L, P need values in int range; a coordinate beyond kMaxCoordMm (1 km) is
+// no machine's; loops are capped so that an endless o-word loop ends with an error, not a hang.
+constexpr double kMaxWordValue = 1e9;
+constexpr double kMaxCoordMm = 1e6;
+constexpr uint64_t kMaxLoopIterations = 10'000'000;
+constexpr double kMaxPecks = 1e6;
 
 struct Pos {
   uint64_t offset = 0;
@@ -407,6 +415,7 @@ struct Interpreter::Impl : ParameterSource {
 
   void execute(Block& b) {
     const int L = b.line;
+    checkWordRanges(b);
     // Unsupported axes and words.
     for (char c : {'U', 'V', 'W'})
       if (b.hasWord(c)) fail(std::string(1, c) + " axis words are not supported", L, b.wordCol(c));
@@ -786,6 +795,7 @@ struct Interpreter::Impl : ParameterSource {
     if (b.hasWord('L')) {
       repeat = int(std::llround(b.word('L')));
       if (repeat == 0) fail("cannot do zero repeats of canned cycle", L, b.wordCol('L'));
+      if (repeat < 0) fail("negative L word used in canned cycle", L, b.wordCol('L'));
     }
     if (b.hasWord(kPolarR) || b.hasWord(kPolarA))
       fail("polar coordinates (@ ^) in canned cycles are not supported", L,
@@ -838,6 +848,8 @@ struct Interpreter::Impl : ParameterSource {
     }
     const double clear = retractOldZ ? oldCC : r;
     const double delta = q * k;
+    if ((mv == 730 || mv == 830) && !((r - cc) / delta <= kMaxPecks))
+      fail("Q value gives more than 1000000 pecks per hole", L, b.hasWord('Q') ? b.wordCol('Q') : mvCol);
     for (int i = repeat; i > 0; --i) {
       aa += aaInc;
       bb += bbInc;
@@ -1038,7 +1050,7 @@ struct Interpreter::Impl : ParameterSource {
         if (!ctrls.empty() && ctrls.back().kind == CtrlKind::Do && ctrls.back().label == o.label) {
           const Pos doPos = ctrls.back().pos;
           ctrls.pop_back();
-          if (o.value != 0.0) reader->seek(doPos);
+          if (o.value != 0.0) loopBack(doPos, L, o.col);
           return;
         }
         if (o.value != 0.0) ctrls.push_back(Ctrl{CtrlKind::While, o.label, lineStart, 0, false});
@@ -1050,12 +1062,13 @@ struct Interpreter::Impl : ParameterSource {
           fail("endwhile without a matching while", L, o.col);
         const Pos p = ctrls.back().pos;
         ctrls.pop_back();
-        reader->seek(p);
+        loopBack(p, L, o.col);
         return;
       }
       case OKeyword::Repeat: {
         if (!o.hasValue) fail("repeat needs a [count]", L, o.col);
-        const int n = int(std::llround(o.value));
+        // Clamped: the count only has to exceed the loop limit to end with its error.
+        const int n = o.value > 1e9 ? 1'000'000'000 : o.value > 0 ? int(std::llround(o.value)) : 0;
         if (n <= 0) startSkip(SkipMode::ToEnd, o.label, OKeyword::EndRepeat);
         else ctrls.push_back(Ctrl{CtrlKind::Repeat, o.label, reader->tell(), n, false});
         return;
@@ -1064,7 +1077,7 @@ struct Interpreter::Impl : ParameterSource {
         if (ctrls.empty() || ctrls.back().kind != CtrlKind::Repeat || ctrls.back().label != o.label)
           fail("endrepeat without a matching repeat", L, o.col);
         Ctrl& c = ctrls.back();
-        if (--c.count > 0) reader->seek(c.pos);
+        if (--c.count > 0) loopBack(c.pos, L, o.col);
         else ctrls.pop_back();
         return;
       }
@@ -1083,12 +1096,12 @@ struct Interpreter::Impl : ParameterSource {
           if (loop.count - 1 > 0) {
             ctrls.push_back(loop);
             ctrls.back().count--;
-            reader->seek(loop.pos);
+            loopBack(loop.pos, L, o.col);
           } else {
             startSkip(SkipMode::ToEnd, o.label, OKeyword::EndRepeat);
           }
         } else {
-          reader->seek(loop.pos);
+          loopBack(loop.pos, L, o.col);
         }
         return;
       }
@@ -1096,6 +1109,41 @@ struct Interpreter::Impl : ParameterSource {
   }
 
   Pos lineStart;
+  uint64_t loopIterations = 0;
+
+  // Every word finite and in range; E (a 3D printer's extruder word) has no use in milling.
+  void checkWordRanges(const Block& b) const {
+    const int L = b.line;
+    for (int i = 0; i < 28; ++i) {
+      if (!((b.has >> i) & 1u)) continue;
+      const char c = i < 26 ? char('A' + i) : i == 26 ? '@' : '^';
+      const double v = b.value[size_t(i)];
+      char num[32];
+      std::snprintf(num, sizeof num, "%g", v);
+      if (!(std::fabs(v) <= kMaxWordValue))
+        fail(std::string(1, c) + " value " + num + " is out of range", L, b.col[size_t(i)]);
+      if (std::strchr("XYZIJKR@", c) && !(std::fabs(v) * toMm <= kMaxCoordMm))
+        fail(std::string(1, c) + " value " + num + (inch ? " in" : " mm") +
+                 " is out of range (more than 1 km)",
+             L, b.col[size_t(i)]);
+    }
+    if (b.hasWord('E'))
+      fail("E word with no G70, G76, M66, M67 or M68 to use it (an extruder word? this reads "
+           "milling programs)",
+           L, b.wordCol('E'));
+    if (b.hasWord('F') && b.word('F') < 0) fail("negative F word used", L, b.wordCol('F'));
+    if (b.hasWord('S') && b.word('S') < 0) fail("negative spindle speed used", L, b.wordCol('S'));
+    if (b.hasWord('T') && b.word('T') < 0) fail("negative tool number used", L, b.wordCol('T'));
+  }
+
+  // A jump back to the start of a loop body; counts iterations so an endless loop fails.
+  void loopBack(const Pos& p, int line, int col) {
+    if (++loopIterations > kMaxLoopIterations)
+      fail("more than " + std::to_string(kMaxLoopIterations) +
+               " o-word loop iterations: an endless loop?",
+           line, col);
+    reader->seek(p);
+  }
 
   void run(std::istream& in, const std::string& fileName, MoveSink& s) {
     file = fileName;
@@ -1119,6 +1167,7 @@ struct Interpreter::Impl : ParameterSource {
     int lineNo = 0;
     while (!ended && r.next(text, lineNo, lineStart)) {
       ++linesRead;
+      if ((linesRead & 4095) == 0 && cancelRequested()) throw CancelledError();
       lexer.lex(text, file, lineNo, lexed);
       if (lexed.percent) {
         if (++percentCount >= 2) break;

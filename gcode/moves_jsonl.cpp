@@ -86,7 +86,11 @@ size_t writeMovesJsonlFile(const std::string& gcodePath, const std::string& json
   }
   std::error_code ec;
   fs::rename(tmp, jsonlPath, ec);
-  if (ec) throw InputError("cannot rename moves file: " + ec.message(), SourceLocation{jsonlPath, 0, 0});
+  if (ec) {
+    std::error_code ec2;
+    fs::remove(tmp, ec2);
+    throw InputError("cannot rename moves file: " + ec.message(), SourceLocation{jsonlPath, 0, 0});
+  }
   return count;
 }
 

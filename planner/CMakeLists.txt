@@ -16,3 +16,4 @@ if(VOXCAM_HAVE_CUDA)
   # The kernels' host side sees core/math.h (Eigen, std::numbers): C++20 for CUDA too.
   set_property(TARGET voxcam_planner PROPERTY CUDA_STANDARD 20)
 endif()
+add_subdirectory(relief)

@@ -8,6 +8,10 @@ voxcam_library(simulator
     simulation.cpp
     stock_io.cpp
     simulate_job.cpp
+    job_common.cpp
+    measure.cpp
+    acceptance.cpp
+    verify_job.cpp
   PUBLIC_DEPS voxcam::core voxcam::gcode nlohmann_json::nlohmann_json)
 if(VOXCAM_HAVE_CUDA)
   target_sources(voxcam_simulator PRIVATE removal_cuda.cu)

@@ -1,2 +1,0 @@
-// voxcam_render: placeholder translation unit until its issue lands.
-namespace voxcam::render {}
