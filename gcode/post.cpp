@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <array>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -23,10 +24,12 @@ constexpr double kMaxFitRadius = 5000.0;  // mm: flatter than this is a line, no
 
 // Prints v with `dec` decimals, trailing zeros dropped, never "-0". Fanuc keeps the point ("10.")
 // because a Fanuc control reads a number without one in least increments (10 = 0.010 mm).
+// std::to_chars: the same digits as printf's "%.*f" (correctly rounded), several times faster,
+// which matters for million-point programs.
 std::string fmtNum(double v, int dec, bool keepPoint) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", dec, v);
-  std::string s(buf);
+  char buf[400];  // fixed notation of up to 1e308 with 9 decimals
+  const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, dec);
+  std::string s(buf, r.ec == std::errc() ? r.ptr : buf);
   if (s.find('.') != std::string::npos) {
     while (!s.empty() && s.back() == '0') s.pop_back();
     if (!keepPoint && !s.empty() && s.back() == '.') s.pop_back();
@@ -592,7 +595,8 @@ void writeProgramFile(const Toolpath& tp, const PostOptions& opts, const std::st
   std::error_code ec;
   fs::rename(tmp, target, ec);
   if (ec) {
-    fs::remove(tmp, ec);
+    std::error_code ec2;  // keep ec: its message is the one to report
+    fs::remove(tmp, ec2);
     throw ResourceError("cannot rename " + tmp.string() + " to " + path + ": " + ec.message());
   }
 }

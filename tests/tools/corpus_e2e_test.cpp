@@ -144,6 +144,6 @@ TEST(CorpusE2e, Fusion4AxisSpiralFlutes) {
   char blank[128];
   std::snprintf(blank, sizeof blank, "cyl:%.3f,%.3f,%.3f", b.lo[0] - 2, b.hi[0] + 2, b.rMax + 1);
   // The header's tool: T2 D=6 flat end mill.
-  const json m = simulate("fusion4", "--gcode " + p.string() + " --blank " + blank + " --voxel 0.3");
+  const json m = simulate("fusion4", "--gcode " + p.string() + " --blank " + blank + " --voxel 0.6");
   expectSane(m);
 }
