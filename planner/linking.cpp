@@ -9,6 +9,26 @@ namespace voxcam::planner {
 using gcode::PointKind;
 using gcode::ToolpathPoint;
 
+size_t staircaseSteepSteps(std::vector<Vec3d>& pts, double maxSlope) {
+  if (pts.size() < 2) return 0;
+  std::vector<Vec3d> out;
+  out.reserve(pts.size() + 16);
+  out.push_back(pts[0]);
+  size_t added = 0;
+  for (size_t i = 1; i < pts.size(); ++i) {
+    const Vec3d& a = pts[i - 1];
+    const Vec3d& b = pts[i];
+    const double dz = b.z() - a.z(), dxy = (b.head<2>() - a.head<2>()).norm();
+    if (std::abs(dz) > 1e-6 && std::abs(dz) > maxSlope * dxy && dxy > 0) {
+      out.push_back(dz > 0 ? Vec3d(a.x(), a.y(), b.z()) : Vec3d(b.x(), b.y(), a.z()));
+      ++added;
+    }
+    out.push_back(b);
+  }
+  pts.swap(out);
+  return added;
+}
+
 size_t removeCollinear(std::vector<Vec3d>& pts, double tol) {
   if (pts.size() < 3 || !(tol > 0)) return 0;
   constexpr size_t kWindow = 512;  // bounds the work per kept point

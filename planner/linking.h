@@ -22,6 +22,15 @@ struct LinkOptions {
 // number removed.
 size_t removeCollinear(std::vector<Vec3d>& pts, double tol);
 
+// Replaces each step between neighbouring points that rises or falls steeper than `maxSlope`
+// (|Δz| > maxSlope·|Δxy|) by a vertical and a horizontal move at the higher of the two heights:
+// up first when climbing, over first when descending. Both points are gouge-free, but the straight
+// chord between them is not where the drop height changes abruptly (an edge where the part falls
+// away, a wall): the tool would cut the edge on the way down. The higher level is safe where the
+// gouge-free height is monotone between the points, which a steep step on a lattice means.
+// Returns the number of corners inserted.
+size_t staircaseSteepSteps(std::vector<Vec3d>& pts, double maxSlope);
+
 // Is the straight move a → b clear of the part: at every lattice step along it the line is at or
 // above the gouge-free height (within 1e-6 mm)?
 bool straightMoveClear(const DropRequest& drop, const Vec3d& a, const Vec3d& b);

@@ -1,8 +1,10 @@
 #include "planner/machining_plane.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/errors.h"
+#include "core/mesh_query.h"
 #include "planner/raycast_impl.h"
 
 namespace voxcam::planner {
@@ -106,5 +108,21 @@ HeightMap castHeightMapCuda(const SdfGrid&, const MachiningPlane&, const HeightM
   throw NotImplementedError("ray casting on CUDA: this build has no CUDA kernels");
 }
 #endif
+
+void refineHeightsOnMesh(HeightMap& top, const Mesh& part, double zStart, Backend backend) {
+  const MeshQuery q(part);
+  (void)backend;  // CGAL's tree lives on the host
+  parallelFor(top.ny, [&](int64_t jj) {
+    const int j = int(jj);
+    for (int i = 0; i < top.nx; ++i) {
+      const Vec2d xy = top.position(i, j);
+      const double t = q.rayHit(Vec3d(xy.x(), xy.y(), zStart), Vec3d(0, 0, -1));
+      if (!std::isfinite(t)) continue;
+      const float zm = float(zStart - t);
+      float& z = top.at(i, j);
+      z = std::isnan(z) ? zm : std::max(z, zm);
+    }
+  }, 4);
+}
 
 }  // namespace voxcam::planner

@@ -7,6 +7,7 @@
 // expressed in the plane's parameters s, t (eq. 4.2–4.4), and P0 moved to the minimum (s, t) so
 // the bounded plane spans [0, umax] × [0, vmax]. Rays leave a grid on that rectangle along −n.
 #include "core/height_map.h"
+#include "core/mesh.h"
 #include "core/math.h"
 #include "core/parallel.h"
 #include "core/sdf_grid.h"
@@ -51,6 +52,13 @@ HeightMap castHeightMap(const SdfGrid& grid, const MachiningPlane& plane, const 
 // CUDA twin (raycast_cuda.cu); throws NotImplementedError when CUDA was not built.
 HeightMap castHeightMapCuda(const SdfGrid& grid, const MachiningPlane& plane,
                             const HeightMap& layout, const RaycastOptions& opts = {});
+
+// Makes a voxel height map exact where the part has sharp features: each cell takes the higher of
+// its voxel height and the mesh's own first hit along −z from zStart (CGAL ray query). The voxel
+// model rounds convex edges down by a fraction of a voxel (its trilinear iso-surface cuts the
+// corner), which a drop would turn into a gouge of the real edge; it fills concave corners up,
+// which only leaves stock. Cells the voxel model misses but the mesh hits take the mesh height.
+void refineHeightsOnMesh(HeightMap& top, const Mesh& part, double zStart, Backend backend);
 
 // Per brick column (bx + BX·by) the index of its highest brick that is not uniform-outside, or −1:
 // the raycast's skip table, shared with the CUDA path.

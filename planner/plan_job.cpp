@@ -7,6 +7,7 @@
 #include "core/blank_spec.h"
 #include "core/cutter.h"
 #include "core/errors.h"
+#include "core/mesh_check.h"
 #include "planner/gouge_free.h"
 #include "planner/linking.h"
 #include "planner/machining_plane.h"
@@ -35,6 +36,10 @@ gcode::PostDialect parsePostDialect(const std::string& s) {
   throw UsageError("unknown post '" + s + "' (expected linuxcnc, grbl or fanuc)", "--post");
 }
 
+// Steps between CL points steeper than this (63°) become vertical + horizontal moves
+// (linking.h staircaseSteepSteps): a chord over a drop-off would cut its edge.
+constexpr double kSteepSlope = 2.0;
+
 PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   PlanResult res;
@@ -43,6 +48,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   st.triangles = part.size();
   if (o.finishTool.empty()) throw UsageError("a finishing tool is required", "--finish");
   const Cutter finish = Cutter::parse(o.finishTool);
+  checkPartFitsTool(part.bounds(), finish.diameter(), o.partPath.empty() ? "--part" : o.partPath);
   std::unique_ptr<Cutter> rough;
   if (!o.roughTool.empty()) {
     rough = std::make_unique<Cutter>(Cutter::parse(o.roughTool));
@@ -103,7 +109,8 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   const HeightMap layout = rayGrid(plane, spacing);
   RaycastOptions ro;
   ro.backend = st.backend;
-  const HeightMap partTop = castHeightMap(partGrid, plane, layout, ro);
+  HeightMap partTop = castHeightMap(partGrid, plane, layout, ro);
+  if (o.meshHeights) refineHeightsOnMesh(partTop, part, plane.p0.z() + 1.0, st.backend);
   const HeightMap stockTop = castHeightMap(*stockGrid, plane, layout, ro);
   st.raycastS = seconds(t);
   const double floorZ = pbox.min.z();
@@ -145,6 +152,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
     std::vector<double> entryTops;
     auto passes = roughingPasses(partGrown, *roughStock, floorZ, rop, st.backend, &entryTops);
     for (auto& p : passes) {
+      staircaseSteepSteps(p, kSteepSlope);
       removeCollinear(p, o.chordTol);
       st.roughPoints += p.size();
     }
@@ -178,7 +186,10 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   auto passes = finishingPasses(finishPart, &finishStock, region, floorZ, fo, st.backend);
   st.finishS = seconds(t);
   t = std::chrono::steady_clock::now();
-  parallelFor(int64_t(passes.size()), [&](int64_t k) { removeCollinear(passes[size_t(k)], o.chordTol); }, 4);
+  parallelFor(int64_t(passes.size()), [&](int64_t k) {
+    staircaseSteepSteps(passes[size_t(k)], kSteepSlope);
+    removeCollinear(passes[size_t(k)], o.chordTol);
+  }, 4);
   for (const auto& p : passes) st.finishPoints += p.size();
   DropRequest dr;
   dr.part = &finishPart;

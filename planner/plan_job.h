@@ -19,6 +19,7 @@ struct PlanOptions {
   VoxelizeMethod voxelizeMethod = VoxelizeMethod::NarrowBand;
   double raySpacing = 0;         // mm between rays; 0: the voxel
   int sub = 4;                   // CL lattice points per ray cell per axis
+  bool meshHeights = true;       // part heights also from the mesh (refineHeightsOnMesh)
 
   std::string finishTool;        // TOOL string, required
   double stepover = 0;           // mm; or

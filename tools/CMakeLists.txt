@@ -12,9 +12,10 @@ add_executable(voxcam
   cli/cmd_render.cpp
   cli/cmd_report.cpp
   cli/cmd_mesh.cpp
-  cli/cmd_tool.cpp)
+  cli/cmd_tool.cpp
+  cli/run_job.cpp)
 target_link_libraries(voxcam PRIVATE voxcam::core voxcam::gcode voxcam::planner voxcam::simulator
-  voxcam::render voxcam::relief voxcam_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
+  voxcam::render voxcam::relief voxcam::scene voxcam_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # Benchmarks (tools/bench runs them). Kept off imgcodecs/OSMesa so they travel to the device.
 if(VOXCAM_BENCH)

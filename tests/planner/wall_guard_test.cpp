@@ -7,6 +7,7 @@
 
 #include "core/cutter.h"
 #include "planner/gouge_free.h"
+#include "planner/linking.h"
 
 using namespace voxcam;
 using namespace voxcam::planner;
@@ -77,4 +78,20 @@ TEST(WallGuard, AirNextToMaterialIsGuardedAndGentleSlopesAreUntouched) {
     EXPECT_FLOAT_EQ(g.at(4, j), m.at(5, j));  // air beside the part's edge takes its height
     for (int i = 5; i < m.nx; ++i) EXPECT_FLOAT_EQ(g.at(i, j), m.at(i, j));
   }
+}
+
+TEST(SteepSteps, ChordsOverADropOffBecomeStairs) {
+  // Gouge-free points of a ball rolling off an edge: a chord between the last point on the top
+  // and the first one below dips under the edge; the staircase never does.
+  std::vector<Vec3d> pts = {{0, 0, 5}, {0.1, 0, 5}, {0.2, 0, 2}, {0.3, 0, 1.9}, {0.4, 0, 4}};
+  EXPECT_EQ(staircaseSteepSteps(pts, 2.0), 2u);
+  ASSERT_EQ(pts.size(), 7u);
+  EXPECT_TRUE(pts[2].isApprox(Vec3d(0.2, 0, 5)));    // over first, then down
+  EXPECT_TRUE(pts[3].isApprox(Vec3d(0.2, 0, 2)));
+  EXPECT_TRUE(pts[5].isApprox(Vec3d(0.3, 0, 4)));    // up first, then over
+  EXPECT_TRUE(pts[6].isApprox(Vec3d(0.4, 0, 4)));
+  // Gentle steps stay chords.
+  std::vector<Vec3d> gentle = {{0, 0, 0}, {0.1, 0, 0.15}, {0.2, 0, 0.1}};
+  EXPECT_EQ(staircaseSteepSteps(gentle, 2.0), 0u);
+  EXPECT_EQ(gentle.size(), 3u);
 }

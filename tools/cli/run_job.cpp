@@ -1,5 +1,6 @@
 #include "tools/cli/run_job.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -46,6 +47,10 @@ void planScene(const Scene& s, const std::string& partPath, Backend backend,
     }
     planner::PlanOptions po;
     po.voxel = s.planVoxel;
+    // Rays at half the voxel, two CL lattice points per ray cell: the same CL lattice as the
+    // planner's default (voxel / 4) with a quarter of the between-ray error.
+    po.raySpacing = s.raySpacing > 0 ? s.raySpacing : s.planVoxel / 2;
+    po.sub = std::max(1, int(std::lround(s.planVoxel / (4 * po.raySpacing))));
     po.finishTool = s.tools.at(op.tool);
     po.stepover = op.stepover;
     po.scallop = op.scallop;

@@ -230,6 +230,7 @@ Scene parseScene(const nlohmann::json& j, const std::string& file, const std::st
     JsonObject sim = root.object("simulation");
     s.voxel = sim.positive("voxel");
     s.planVoxel = sim.positive("plan_voxel", s.voxel);
+    s.raySpacing = sim.positive("ray_spacing", 0);
     s.backend = sim.oneOf("backend", {"auto", "cpu", "cuda"}, "auto");
     sim.done();
   }

@@ -23,7 +23,7 @@
 //     "units_in": "mm" | "inch",                 units at program start (gcode)
 //     "machine": {"post": "linuxcnc", "safe_z": 5, "feed": 1000, "plunge_feed": 300,
 //                 "spindle": 10000, "rapid_mm_min": 5000, "accel_mm_s2": 0},
-//     "simulation": {"voxel": 0.25, "plan_voxel": 0.25, "backend": "auto"},
+//     "simulation": {"voxel": 0.25, "plan_voxel": 0.25, "ray_spacing": 0.125, "backend": "auto"},
 //     "acceptance": {"max_gouge_mm": 0.005, "max_scallop_mm": 0.02, ...},   SPEC.json keys
 //     "render": {"enabled": true, "views": ["iso", "top"], "size": [1280, 960]}
 //   }
@@ -75,6 +75,9 @@ struct Scene {
   std::string unitsIn = "mm";
   Machine machine;
   double voxel = 0.25, planVoxel = 0;     // planVoxel 0: voxel
+  // Planner ray spacing (mm); 0: planVoxel / 2. The planner's between-ray tolerance
+  // (planner/gouge_free.h, guarantee (2)) shrinks with its square.
+  double raySpacing = 0;
   std::string backend = "auto";
   nlohmann::json acceptance = nlohmann::json::object();  // SPEC.json keys
   bool render = true;
