@@ -8,7 +8,10 @@ add_executable(voxcam_bench
   bench_mesh.cpp
   bench_sim.cpp
   bench_plan.cpp
+  bench_relief.cpp
+  bench_measure.cpp
 )
 target_link_libraries(voxcam_bench PRIVATE voxcam::core voxcam::gcode voxcam_warnings)
 target_link_libraries(voxcam_bench PRIVATE voxcam::simulator)
 target_link_libraries(voxcam_bench PRIVATE voxcam::planner)
+target_link_libraries(voxcam_bench PRIVATE voxcam::relief_core)  # not voxcam::relief: no imgcodecs

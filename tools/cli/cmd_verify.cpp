@@ -1,4 +1,14 @@
 // voxcam verify: G-code + part + blank + spec -> verdict, metrics, report (issue 6).
+// The job itself is simulator::runVerifyJob (simulator/verify_job.h); images and report.html come
+// from render::runReportJob on the files it leaves in --out, unless --no-render.
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "core/errors.h"
+#include "render/report_job.h"
+#include "simulator/verify_job.h"
 #include "tools/cli/cli.h"
 
 namespace voxcam::cli {
@@ -13,9 +23,48 @@ struct VerifyOptions {
 };
 
 int runVerify(const VerifyOptions& opts, Context& ctx) {
-  (void)opts;
-  (void)ctx;
-  notImplemented("verify", 6);
+  simulator::VerifyJobOptions job;
+  job.gcodePath = opts.gcode;
+  job.partPath = opts.part;
+  job.blank = opts.blank;
+  job.outDir = opts.out;
+  job.tools = opts.tools;
+  job.voxel = opts.voxel;
+  job.unitsIn = opts.unitsIn;
+  job.specPath = opts.spec;
+  job.backend = parseBackend(ctx.backend);
+  job.progress = !ctx.quiet;
+  const simulator::VerifyResult r = simulator::runVerifyJob(job);
+  if (!opts.noRender) {
+    // Render step: images + report.html from the verify directory; its time goes into
+    // metrics.json's timing_s.render.
+    const auto t0 = std::chrono::steady_clock::now();
+    render::ReportJobOptions ro;
+    ro.dir = opts.out;
+    ro.progress = !ctx.quiet;
+    render::runReportJob(ro);
+    const double tRender =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    nlohmann::json m = r.metrics;
+    m["timing_s"]["render"] = tRender;
+    const std::string path = opts.out + "/metrics.json", tmp = path + ".tmp";
+    {
+      std::ofstream f(tmp, std::ios::trunc);
+      if (!f) throw InputError("cannot write", path);
+      f << m.dump(2) << "\n";
+      if (!f) throw ResourceError("cannot write " + path);
+    }
+    std::filesystem::rename(tmp, path);
+  }
+  if (!ctx.quiet) {
+    const nlohmann::json& m = r.metrics;
+    std::cout << "verdict: " << m["verdict"].get<std::string>() << "\n";
+    for (const auto& c : m["checks"])
+      std::cout << "  " << (c["pass"].get<bool>() ? "pass" : "FAIL") << "  "
+                << c["name"].get<std::string>() << ": " << c["value"].get<double>() << " mm (limit "
+                << c["limit"].get<double>() << " mm)\n";
+  }
+  return r.pass ? 0 : 1;
 }
 
 }  // namespace
@@ -26,17 +75,22 @@ void registerVerify(CLI::App& app, Context& ctx) {
       "verify", "Simulate G-code and measure gouge, scallop and residual against the part");
   cmd->add_option("--gcode", o->gcode, "G-code program")->required();
   cmd->add_option("--part", o->part, "Part mesh (STL, OBJ, PLY, 3MF), mm")->required();
-  cmd->add_option("--blank", o->blank, "BLANK: box:x0,y0,z0,x1,y1,z1 | cyl:x0,x1,radius | mesh path")
+  cmd->add_option("--blank", o->blank,
+                  "BLANK: box:x0,y0,z0,x1,y1,z1 | cyl:x0,x1,radius | mesh path")
       ->required();
   cmd->add_option("--tool", o->tools, "TOOL, or T1=TOOL per tool number (repeatable)")
       ->required()
       ->allow_extra_args(false);
   cmd->add_option("--voxel", o->voxel, "Voxel edge, mm")->required()->check(CLI::PositiveNumber);
-  cmd->add_option("--spec", o->spec, "Acceptance limits (SPEC.json)");
+  cmd->add_option("--spec", o->spec,
+                  "Acceptance limits (SPEC.json: max_gouge_mm, max_scallop_mm, max_residual_mm, "
+                  "ignore_uncut); default 0.005 / 0.02 / 0.35 / false");
   cmd->add_option("--units-in", o->unitsIn, "Units at program start (default mm)")
       ->check(CLI::IsMember({"mm", "inch"}));
   cmd->add_flag("--no-render", o->noRender, "Skip images and report.html");
-  cmd->add_option("--out", o->out, "Output directory (metrics.json, junit.xml, report.html, *.png)")
+  cmd->add_option("--out", o->out,
+                  "Output directory (metrics.json, junit.xml, stock.vxs, deviation.bin, "
+                  "report.html, *.png)")
       ->required();
   ctx.on(cmd, [o, &ctx] { return runVerify(*o, ctx); });
 }

@@ -1,0 +1,138 @@
+#include "simulator/job_common.h"
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+
+#include "core/errors.h"
+#include "gcode/cycle_time.h"
+
+namespace voxcam::simulator {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// "T3=ball:6" -> (3, "ball:6"); "ball:6" -> (-1, "ball:6").
+std::pair<int, std::string> splitToolArg(const std::string& arg) {
+  const size_t eq = arg.find('=');
+  if (eq == std::string::npos || (arg[0] != 'T' && arg[0] != 't')) return {-1, arg};
+  try {
+    size_t used = 0;
+    const int n = std::stoi(arg.substr(1, eq - 1), &used);
+    if (used != eq - 1 || n < 0) throw std::invalid_argument("bad");
+    return {n, arg.substr(eq + 1)};
+  } catch (const std::exception&) {
+    throw UsageError("--tool '" + arg + "': expected T<number>=TOOL");
+  }
+}
+
+}  // namespace
+
+void writeJsonFile(const std::string& path, const nlohmann::json& j) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::trunc);
+    if (!f) throw InputError("cannot write", path);
+    f << j.dump(2) << "\n";
+    if (!f) throw ResourceError("cannot write " + path);
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+SimulationRun runSimulation(const std::string& gcodePath, const std::string& unitsIn,
+                            const std::vector<std::string>& toolArgs, const std::string& blank,
+                            double voxel, Backend backend, bool progress) {
+  if (!(voxel > 0)) throw UsageError("--voxel must be > 0");
+  const auto t0 = Clock::now();
+  SimulationRun r;
+
+  gcode::InterpreterOptions io;
+  if (unitsIn == "inch") {
+    io.defaultUnits = gcode::Units::Inch;
+  } else if (unitsIn != "mm") {
+    throw UsageError("--units-in must be mm or inch");
+  }
+  gcode::Interpreter interp(io);
+  gcode::MoveCollector moves;
+  interp.runFile(gcodePath, moves);
+
+  for (const std::string& arg : toolArgs) {
+    const auto [number, spec] = splitToolArg(arg);
+    Cutter c = Cutter::parse(spec);
+    if (number < 0) {
+      if (toolArgs.size() > 1)
+        throw UsageError("with several --tool options each needs T<number>=TOOL ('" + arg + "')");
+      r.tools.emplace(-1, c);
+    } else {
+      r.tools.emplace(number, c);
+    }
+  }
+  if (r.tools.empty()) {
+    for (const auto& [number, def] : interp.headerTools()) {
+      try {
+        r.tools.emplace(number, Cutter::parse(def.spec()));
+      } catch (const InputError& e) {
+        throw InputError(std::string("tool T") + std::to_string(number) +
+                             " from the program's header: " + e.what(),
+                         gcodePath);
+      }
+    }
+    if (r.tools.empty())
+      throw UsageError("no --tool given and the program's header comments name no tool");
+  }
+
+  r.stock = std::make_unique<Stock>(Stock::fromBlank(blank, voxel));
+  const double before = r.stock->insideVolume();
+  r.tLoad = since(t0);
+
+  const auto t1 = Clock::now();
+  SimulationOptions so;
+  so.backend = backend;
+  so.progress = progress;
+  r.sim = std::make_unique<Simulation>(*r.stock, r.tools, so);
+  r.sim->run(moves.moves);
+  r.sim->finish();
+  r.tSimulate = since(t1);
+  r.removedVolume = before - r.stock->insideVolume();
+  r.moves = std::move(moves.moves);
+  return r;
+}
+
+nlohmann::json simulationMetrics(const SimulationRun& r, double voxel) {
+  const gcode::CycleTime ct = gcode::estimateCycleTime(r.moves);
+  nlohmann::json findings = nlohmann::json::array();
+  for (const Finding& f : r.sim->findings())
+    findings.push_back({{"kind", f.kind},
+                        {"line", f.line},
+                        {"at", {f.at.x(), f.at.y(), f.at.z()}},
+                        {"message", f.message}});
+  nlohmann::json counts = nlohmann::json::object();
+  for (const auto& [k, n] : r.sim->findingCounts()) counts[k] = n;
+  nlohmann::json toolsJ = nlohmann::json::object();
+  for (const auto& [n, c] : r.tools)
+    toolsJ[n < 0 ? std::string("all") : "T" + std::to_string(n)] = c.describe();
+
+  nlohmann::json m;
+  m["voxel_mm"] = voxel;
+  m["backend"] = backendName(r.sim->backend());
+  m["moves"] = r.moves.size();
+  m["removed_volume_mm3"] = r.removedVolume;
+  m["cycle_time_s"] = ct.total_s;
+  nlohmann::json perTool = nlohmann::json::object();
+  for (const auto& [n, sec] : ct.perTool_s) perTool["T" + std::to_string(n)] = sec;
+  m["cycle_time"] = {{"total_s", ct.total_s}, {"rapid_s", ct.rapid_s},
+                     {"feed_s", ct.feed_s},   {"tool_change_s", ct.toolChange_s},
+                     {"dwell_s", ct.dwell_s}, {"per_tool_s", perTool}};
+  m["timing_s"] = {{"load", r.tLoad}, {"simulate", r.tSimulate}};
+  m["findings"] = findings;
+  m["findings_count"] = counts;
+  m["tools"] = toolsJ;
+  return m;
+}
+
+}  // namespace voxcam::simulator

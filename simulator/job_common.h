@@ -1,0 +1,44 @@
+#pragma once
+// Pieces shared by the simulate and verify jobs (simulate_job.h, verify_job.h): interpret the
+// program, resolve the tools (--tool arguments or the program's header comments), build the stock
+// from BLANK, cut, and the simulate part of metrics.json.
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "core/cutter.h"
+#include "core/parallel.h"
+#include "gcode/interpreter.h"
+#include "gcode/move.h"
+#include "simulator/simulation.h"
+#include "simulator/stock.h"
+
+namespace voxcam::simulator {
+
+struct SimulationRun {
+  gcode::MoveList moves;
+  std::map<int, Cutter> tools;   // -1: one tool for every number
+  std::unique_ptr<Stock> stock;  // stable address: sim refers to it
+  std::unique_ptr<Simulation> sim;
+  double tLoad = 0, tSimulate = 0;
+  double removedVolume = 0;
+};
+
+// Interprets gcodePath (unitsIn "mm" | "inch"), resolves `toolArgs` ("ball:6" or "T1=ball:6";
+// empty: the program's header), builds the stock from `blank` at `voxel` and cuts it (finished).
+// Throws InputError, UsageError, ResourceError.
+SimulationRun runSimulation(const std::string& gcodePath, const std::string& unitsIn,
+                            const std::vector<std::string>& toolArgs, const std::string& blank,
+                            double voxel, Backend backend, bool progress);
+
+// metrics.json keys of `voxcam simulate` that do not depend on written files: voxel_mm, backend,
+// moves, removed_volume_mm3, cycle_time_s, cycle_time, timing_s{load, simulate}, findings,
+// findings_count, tools.
+nlohmann::json simulationMetrics(const SimulationRun& run, double voxel);
+
+// Writes j (indented) through a temporary name renamed on success.
+void writeJsonFile(const std::string& path, const nlohmann::json& j);
+
+}  // namespace voxcam::simulator

@@ -1,0 +1,1019 @@
+#include "simulator/measure.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <memory>
+#include <numeric>
+#include <unordered_map>
+
+#include "core/blank_spec.h"
+#include "core/errors.h"
+#include "core/mesh_query.h"
+#include "core/parallel.h"
+#include "core/progress.h"
+#include "simulator/removal.h"
+
+namespace voxcam::simulator {
+
+namespace {
+
+constexpr double kBig = 1e30;
+constexpr int kChunk = 16;  // primitives per culling chunk
+
+struct Chunk {
+  uint32_t first, count, rep;
+  double disp;  // bound on how far the chunk's swept bodies lie from the representative's (mm)
+};
+
+// Per-thread scratch of one deviation query.
+// Primitives kept for one query: their swept distance at the centre c, ascending.
+struct Kept {
+  Vec3d c = Vec3d::Zero();
+  std::vector<std::pair<double, uint32_t>> prims;
+};
+
+struct Scratch {
+  std::vector<uint32_t> moves;
+  Kept kept;
+};
+
+Scratch& scratch() {
+  thread_local Scratch s;
+  return s;
+}
+
+double boxSdf(const Aabb& b, const Vec3d& p) {
+  const Vec3d q = (p - b.center()).cwiseAbs() - 0.5 * b.size();
+  return std::min(q.maxCoeff(), 0.0) + q.cwiseMax(0.0).norm();
+}
+
+// Hash -> [0, 1) (splitmix64).
+double hash01(uint64_t x) {
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  x ^= x >> 31;
+  return double(x >> 11) * (1.0 / 9007199254740992.0);
+}
+
+double frac(double x) { return x - std::floor(x); }
+
+}  // namespace
+
+SdfFn blankSdf(const BlankSpec& b) {
+  switch (b.kind) {
+    case BlankSpec::Box: {
+      const Aabb box = b.box;
+      return [box](const Vec3d& p) { return boxSdf(box, p); };
+    }
+    case BlankSpec::Cylinder: {
+      const double x0 = b.x0, x1 = b.x1, r = b.radius;
+      return [x0, x1, r](const Vec3d& p) {
+        const double dr = std::hypot(p.y(), p.z()) - r;
+        const double dx = std::max(x0 - p.x(), p.x() - x1);
+        const double ox = std::max(dr, 0.0), oz = std::max(dx, 0.0);
+        return std::min(std::max(dr, dx), 0.0) + std::hypot(ox, oz);
+      };
+    }
+    case BlankSpec::Mesh:
+      break;
+  }
+  const Mesh m = loadMesh(b.meshPath);
+  auto q = std::make_shared<MeshQuery>(m);
+  return [q](const Vec3d& p) { return q->signedDistance(p); };
+}
+
+struct Measurer::Impl {
+  const Stock& stock;
+  const gcode::MoveList& moves;
+  SdfFn blank;
+  const Mesh& part;
+  MeasureOptions opts;
+  std::unique_ptr<MeshQuery> partQuery;
+  std::map<int, Cutter> tools;
+  std::vector<Cutter> cutters;  // per shape
+  std::vector<ToolShape> shapes;
+  std::vector<int> shapeOfMove;  // -1: the move cuts nothing
+  std::vector<CutPrimitive> prims;
+  std::vector<uint32_t> chunkStart;  // per move, into chunks (size moves + 1)
+  std::vector<Chunk> chunks;
+  // Second level: groups of kChunk chunks (first/count index chunks), per move.
+  std::vector<uint32_t> groupStart;  // per move, into groups (size moves + 1)
+  std::vector<Chunk> groups;
+  SdfGridView view;
+  double v = 0, w = 0;
+  double tMax = 0;  // longest ray march (the grid's diagonal)
+  double rGather = 0, rPrune = 0, rClamp = 0, window = 0;
+  double sweepTol = 0;
+  bool threeAxis = true;
+  double poseFactor = 0.1;  // measurement pose budget relative to the voxel
+
+  Impl(const Stock& s, const gcode::MoveList& m, const std::map<int, Cutter>& t, SdfFn b,
+       const Mesh& p, const MeasureOptions& o)
+      : stock(s), moves(m), blank(std::move(b)), part(p), opts(o), tools(t) {
+    v = s.spec().voxel;
+    w = s.spec().rampHalfWidth();
+    view = s.view();
+    tMax = (s.spec().dims.cast<double>() * v).norm() + v;
+    rGather = 1.5 * v;
+    window = 2.5 * v;
+    rPrune = window + 0.1 * v;
+    rClamp = 3.0 * v;
+    sweepTol = 1e-4 * v;
+    if (opts.gougeTolerance < 0) opts.gougeTolerance = 1e-3 * v;
+    partQuery = std::make_unique<MeshQuery>(part);
+    if (tools.empty()) throw UsageError("measurement needs at least one tool");
+    // Tool shapes exactly as Simulation builds them (same overlap), so the swept bodies match.
+    const double overlap = 4 * w + v;
+    std::map<int, int> shapeOf;
+    for (const auto& [number, cutter] : tools) {
+      shapeOf[number] = int(shapes.size());
+      shapes.push_back(makeToolShape(cutter, overlap));
+      cutters.push_back(cutter);
+    }
+    // Ten times the simulation's pose budget (chords 0.001 voxel, rotary sub-steps 0.005 voxel),
+    // unless that needs more than opts.maxPrimitives primitives (long 4-axis programs: the sub-step
+    // count grows with the budget): then 3×, then the simulation's own (0.05 voxel), and
+    // uncertainty() grows with it.
+    PrimitiveContext ctx;
+    ctx.materialRadius = s.materialRadius();
+    const double rs = s.materialRadius() + rClamp;
+    shapeOfMove.assign(m.size(), -1);
+    chunkStart.assign(m.size() + 1, 0);
+    groupStart.assign(m.size() + 1, 0);
+    auto dispOf = [&](const CutPrimitive& r, uint32_t first, uint32_t count) {
+      double disp = 0;
+      for (uint32_t k = 0; k < count; ++k) {
+        const CutPrimitive& q = prims[first + k];
+        double d0 = 0, d1 = 0;
+        for (int a = 0; a < 3; ++a) {
+          d0 += (q.p0[a] - r.p0[a]) * (q.p0[a] - r.p0[a]);
+          d1 += (q.p1[a] - r.p1[a]) * (q.p1[a] - r.p1[a]);
+        }
+        // Translation of corresponding poses plus the rotation of any body point within rs of
+        // the X axis (only those can be near the material).
+        disp = std::max(disp, std::sqrt(std::max(d0, d1)) + std::abs(q.a - r.a) * rs);
+      }
+      return disp * (1 + 1e-9) + 1e-9;
+    };
+    auto build = [&](double factor) {
+      prims.clear();
+      chunks.clear();
+      groups.clear();
+      threeAxis = true;
+      ctx.voxel = factor * v;
+      for (size_t i = 0; i < m.size(); ++i) {
+        const gcode::Move& mv = m[i];
+        chunkStart[i] = uint32_t(chunks.size());
+        groupStart[i] = uint32_t(groups.size());
+        if (std::abs(mv.to[3]) > 1e-12 || std::abs(mv.from[3]) > 1e-12) threeAxis = false;
+        // Simulation's rules: nothing cut on the way from the unknown start, nor before the first
+        // tool change with several tools; one tool serves every number.
+        if (mv.fromUnknown) continue;
+        int sh = -1;
+        if (shapes.size() == 1) {
+          sh = 0;
+        } else {
+          const auto it = shapeOf.find(mv.tool);
+          if (it == shapeOf.end()) continue;
+          sh = it->second;
+        }
+        shapeOfMove[i] = sh;
+        const size_t first = prims.size();
+        appendPrimitives(mv, uint32_t(i), uint32_t(sh), shapes[size_t(sh)], ctx, prims);
+        if (factor < 1 && prims.size() > opts.maxPrimitives) return false;
+        for (size_t c = first; c < prims.size(); c += kChunk) {
+          Chunk ch{};
+          ch.first = uint32_t(c);
+          ch.count = uint32_t(std::min<size_t>(kChunk, prims.size() - c));
+          ch.rep = uint32_t(c + ch.count / 2);
+          ch.disp = dispOf(prims[ch.rep], ch.first, ch.count);
+          chunks.push_back(ch);
+        }
+        const size_t nch = chunks.size() - chunkStart[i];
+        for (size_t g = 0; g < nch; g += kChunk) {
+          Chunk gr{};
+          gr.first = uint32_t(chunkStart[i] + g);
+          gr.count = uint32_t(std::min<size_t>(kChunk, nch - g));
+          const Chunk& a = chunks[gr.first];
+          const Chunk& b = chunks[gr.first + gr.count - 1];
+          gr.rep = uint32_t((a.first + b.first + b.count) / 2);
+          gr.disp = dispOf(prims[gr.rep], a.first, b.first + b.count - a.first);
+          groups.push_back(gr);
+        }
+      }
+      chunkStart[m.size()] = uint32_t(chunks.size());
+      groupStart[m.size()] = uint32_t(groups.size());
+      return true;
+    };
+    for (const double f : {0.1, 0.3, 1.0})
+      if (build(f)) {
+        poseFactor = f;
+        break;
+      }
+    prims.shrink_to_fit();
+  }
+
+  // The error bound (measure.h): attribution quantisation (one byte of the ramp, w/128), the pose
+  // budget of the regenerated primitives (rotary sub-steps 0.05·factor voxel; chords less), the
+  // swept-distance search (1e-4 voxel).
+  double uncertainty() const {
+    return v * (stock.spec().rampVoxels / 256.0 + 0.05 * poseFactor + 1e-4);
+  }
+
+  double dist(const CutPrimitive& c, const Vec3d& q, double lo, double hi) const {
+    double cut, shank;
+    return detail::sweptDistance(shapes[c.tool], c, c.ca, c.sa, q.x(), q.y(), q.z(), lo, hi,
+                                 sweepTol, &cut, &shank);
+  }
+
+  double voxelDist(const Vec3d& q) const {
+    return (128.0 - double(view.sample(q.x(), q.y(), q.z()))) * w / 128.0;
+  }
+
+  // Where the voxel field puts the crossing along p + t·n (t in mm): march from p in the
+  // direction that leaves its side (outwards from material, inwards from air) in steps no longer
+  // than the clamped distance allows, then bisect the sign change. Marching (rather than one
+  // Newton step from p) keeps rays that graze the cut surface, e.g. a wall just under a floor.
+  double voxelBracket(const Vec3d& p, const Vec3d& n) const {
+    const double d0 = voxelDist(p);
+    const double dir = d0 < 0 ? 1.0 : -1.0;
+    if (d0 == 0) return 0;
+    double t = 0, d = d0;
+    while (std::abs(t) < tMax) {
+      const double step = std::max(0.8 * std::abs(d), 0.25 * v);
+      const double t1 = t + dir * step, d1 = voxelDist(p + t1 * n);
+      if ((d1 >= 0) == (d0 < 0)) {
+        double a = t, b = t1, da = d;
+        for (int it = 0; it < 12; ++it) {
+          const double mid = 0.5 * (a + b), dm = voxelDist(p + mid * n);
+          if ((dm >= 0) == (da >= 0)) {
+            a = mid;
+            da = dm;
+          } else {
+            b = mid;
+          }
+        }
+        return 0.5 * (a + b);
+      }
+      t = t1;
+      d = d1;
+    }
+    return t;
+  }
+
+  // Moves attributed to the voxels of the box within r of c.
+  void gatherMoves(const Vec3d& c, double r, std::vector<uint32_t>& out) const {
+    out.clear();
+    const StockSpec& sp = stock.spec();
+    const Vec3d lo = (c - sp.origin).array() / v - r / v, hi = (c - sp.origin).array() / v + r / v;
+    const int i0 = std::max(0, int(std::floor(lo.x()))),
+              i1 = std::min(sp.dims.x() - 1, int(std::ceil(hi.x())));
+    const int j0 = std::max(0, int(std::floor(lo.y()))),
+              j1 = std::min(sp.dims.y() - 1, int(std::ceil(hi.y())));
+    const int k0 = std::max(0, int(std::floor(lo.z()))),
+              k1 = std::min(sp.dims.z() - 1, int(std::ceil(hi.z())));
+    // Straight from the brick table and the attribution pool (Stock::moveAt per voxel was a
+    // third of the measurement's time).
+    const std::vector<uint32_t>& table = stock.table();
+    const std::vector<uint32_t>& pool = stock.movePool();
+    const Vec3i bd = stock.brickDims();
+    constexpr int B = Stock::kBrick;
+    for (int k = k0; k <= k1; ++k)
+      for (int j = j0; j <= j1; ++j)
+        for (int i = i0; i <= i1;) {
+          const int bi = i / B;
+          const int iEnd = std::min(i1, bi * B + B - 1);
+          const uint32_t t = table[size_t(bi + bd.x() * (j / B + bd.y() * (k / B)))];
+          if (t >= 2) {
+            const uint32_t* row =
+                pool.data() + size_t(t - 2) * B * B * B + B * ((j % B) + B * (k % B));
+            for (int ii = i; ii <= iEnd; ++ii) {
+              const uint32_t m = row[ii % B];
+              if (m == kNoMove || m >= moves.size()) continue;
+              if (std::find(out.begin(), out.end(), m) == out.end()) out.push_back(m);
+            }
+          }
+          i = iEnd + 1;
+        }
+  }
+
+  // Primitives of `ms` whose swept body comes within r of c (exact culling: the swept distance is
+  // 1-Lipschitz, so a primitive farther than r at c cannot hold any point within r - |q - c|).
+  void prune(const Vec3d& c, const std::vector<uint32_t>& ms, double r, Kept& kept) const {
+    auto& out = kept.prims;
+    out.clear();
+    kept.c = c;
+    for (const uint32_t m : ms) {
+      if (shapeOfMove[m] < 0) continue;
+      for (uint32_t gi = groupStart[m]; gi < groupStart[m + 1]; ++gi) {
+        const Chunk& gr = groups[gi];
+        if (gr.count > 1) {
+          const double dr = dist(prims[gr.rep], c, -kBig, r + gr.disp + v);
+          if (dr - gr.disp > r) continue;
+        }
+        for (uint32_t ci = gr.first; ci < gr.first + gr.count; ++ci) {
+          const Chunk& ch = chunks[ci];
+          if (ch.count > 1) {
+            const double dr = dist(prims[ch.rep], c, -kBig, r + ch.disp + v);
+            if (dr - ch.disp > r) continue;
+          }
+          for (uint32_t k = 0; k < ch.count; ++k) {
+            const uint32_t pi = ch.first + k;
+            const double d = dist(prims[pi], c, -kBig, r + v);
+            if (d <= r) out.emplace_back(d, pi);
+          }
+        }
+      }
+    }
+    std::sort(out.begin(), out.end());
+  }
+
+  // Signed distance of the stock (< 0 material) from the blank and the kept primitives, the tool
+  // distances clamped to ±rClamp (the sign and the crossing are all that matter).
+  // Sorted by the distance at c, a primitive with D(c) − |q − c| ≥ the best so far cannot be
+  // closer at q (1-Lipschitz), so the loop stops there: usually after a handful.
+  double stockSdf(const Vec3d& q, const Kept& k, double clamp) const {
+    double dmin = clamp;
+    const double rho = (q - k.c).norm();
+    for (const auto& [dc, pi] : k.prims) {
+      if (dc - rho >= dmin) break;
+      dmin = std::min(dmin, dist(prims[pi], q, -clamp, dmin));
+      if (dmin <= -clamp) break;
+    }
+    return std::max(blank(q), -dmin);
+  }
+
+  // Root of f on [a, b] with f(a) <= 0 <= f(b) (Illinois).
+  template <typename F>
+  static double root(F&& f, double a, double b, double fa, double fb) {
+    int side = 0;
+    for (int it = 0; it < 100; ++it) {
+      if (b - a < 1e-9) break;
+      double c = fb != fa ? b - fb * (b - a) / (fb - fa) : 0.5 * (a + b);
+      if (!(c > a && c < b) || it % 10 == 9) c = 0.5 * (a + b);
+      const double fc = f(c);
+      if (fc == 0) return c;
+      if (fc > 0) {
+        b = c;
+        fb = fc;
+        if (side == 1) fa *= 0.5;
+        side = 1;
+      } else {
+        a = c;
+        fa = fc;
+        if (side == -1) fb *= 0.5;
+        side = -1;
+      }
+    }
+    return fb != fa ? std::clamp(a - fa * (b - a) / (fb - fa), a, b) : 0.5 * (a + b);
+  }
+
+  // The cutting move and whether a tool forms the surface at q.
+  void surfaceAt(const Vec3d& q, const Kept& k, PointDeviation& out) const {
+    thread_local std::vector<std::pair<double, uint32_t>> ds;
+    ds.clear();
+    const double rho = (q - k.c).norm();
+    double best = kBig;
+    for (const auto& [dc, pi] : k.prims) {
+      if (dc - rho > best + 1e-6) break;
+      const double d = dist(prims[pi], q, -rClamp, rClamp);
+      best = std::min(best, d);
+      ds.emplace_back(d, prims[pi].move);
+    }
+    // The earliest move within 1e-6 mm of the closest: the one that first cut the final surface
+    // (a later pass over the same surface only re-touches it).
+    uint32_t mv = kNoMove;
+    for (const auto& [d, m] : ds)
+      if (d <= best + 1e-6 && m < mv) mv = m;
+    out.move = mv;
+    out.touched = mv != kNoMove && best <= 1e-5 + 1e-4 * v;
+  }
+
+  // A gouge's depth is how far the cut reached inside the part: along the normal, but no deeper
+  // than the deepest removed point on that ray lies below the part surface. (A pass 0.2 mm too low
+  // crosses a side wall: along the wall's normal the cut runs right through the part, yet nothing
+  // removed there is more than 0.2 mm inside it.)
+  PointDeviation deviation(const Vec3d& p, const Vec3d& n, Scratch& s) const {
+    PointDeviation d = alongNormal(p, n, s);
+    correctGouge(p, n, d);
+    return d;
+  }
+
+  void correctGouge(const Vec3d& p, const Vec3d& n, PointDeviation& d) const {
+    if (!(d.deviation < -opts.gougeTolerance)) return;
+    // Only removed points inside the part count: stop where the ray leaves it.
+    const double tExit = partQuery->rayHit(p - 1e-6 * n, -n) + 1e-6;
+    const double L = std::min(-d.deviation, tExit);
+    // The cut runs through the part along this ray: the depth no longer depends on where (or
+    // whether) the crossing was found beyond it.
+    if (-d.deviation >= tExit) d.exact = true;
+    const double dEnd = partQuery->unsignedDistance(p - L * n);
+    if (dEnd >= L * (1 - 1e-9) - 1e-9) {  // the usual case: the ray stays deepest at its end
+      d.deviation = -L;
+      return;
+    }
+    const int steps = 64;
+    double best = dEnd, bestT = L;
+    for (int i = 1; i < steps; ++i) {
+      const double t = L * i / steps, dd = partQuery->unsignedDistance(p - t * n);
+      if (dd > best) {
+        best = dd;
+        bestT = t;
+      }
+    }
+    // Golden section around the best sample (the distance along the ray is 1-Lipschitz).
+    double a = std::max(0.0, bestT - L / steps), b = std::min(L, bestT + L / steps);
+    const double g = 0.6180339887498949;
+    for (int it = 0; it < 40 && b - a > 1e-9; ++it) {
+      const double c = b - g * (b - a), e = a + g * (b - a);
+      const double fc = partQuery->unsignedDistance(p - c * n),
+                   fe = partQuery->unsignedDistance(p - e * n);
+      best = std::max(best, std::max(fc, fe));
+      if (fc > fe)
+        b = e;
+      else
+        a = c;
+    }
+    d.deviation = -std::min(L, best);
+  }
+
+  PointDeviation alongNormal(const Vec3d& p, const Vec3d& n, Scratch& s) const {
+    PointDeviation out;
+    double tv = voxelBracket(p, n);
+    for (int pass = 0; pass < 3; ++pass) {
+      const Vec3d c = p + tv * n;
+      gatherMoves(c, rGather, s.moves);
+      prune(c, s.moves, rPrune, s.kept);
+      auto f = [&](double t) { return stockSdf(p + t * n, s.kept, rClamp); };
+      double ta = tv - 1.5 * v, tb = tv + 1.5 * v;
+      double fa = f(ta), fb = f(tb);
+      while (fa > 0 && ta > tv - window) {
+        ta = std::max(tv - window, ta - 0.5 * v);
+        fa = f(ta);
+      }
+      while (fb < 0 && tb < tv + window) {
+        tb = std::min(tv + window, tb + 0.5 * v);
+        fb = f(tb);
+      }
+      if (fa <= 0 && fb >= 0) {
+        const double t = root(f, ta, tb, fa, fb);
+        if (std::abs(t - tv) <= 1.0 * v || pass == 2) {
+          out.deviation = t;
+          surfaceAt(p + t * n, s.kept, out);
+          return out;
+        }
+        tv = t;  // re-centre the gathered neighbourhood on the crossing
+      } else {
+        if (pass == 2) break;
+        tv = fa > 0 ? ta - v : tb + v;
+      }
+    }
+    out.deviation = voxelBracket(p, n);
+    out.exact = false;
+    return out;
+  }
+
+  PointDeviation exactDeviation(const Vec3d& p, const Vec3d& n, double range) const {
+    PointDeviation d = exactAlongNormal(p, n, range);
+    correctGouge(p, n, d);
+    return d;
+  }
+
+  PointDeviation exactAlongNormal(const Vec3d& p, const Vec3d& n, double range) const {
+    // All primitives whose swept body comes within range of p.
+    std::vector<uint32_t> all(moves.size());
+    std::iota(all.begin(), all.end(), 0u);
+    Kept ps;
+    prune(p, all, range + v, ps);
+    const double clamp = range + 2 * v;
+    auto f = [&](double t) { return stockSdf(p + t * n, ps, clamp); };
+    PointDeviation out;
+    const double step = 0.02 * v;
+    const double f0 = f(0);
+    double a = 0, fa = f0, t = 0;
+    bool found = false;
+    if (f0 <= 0) {  // material at p: the first exit outwards
+      while (t < range) {
+        const double t1 = std::min(range, t + step), f1 = f(t1);
+        if (f1 >= 0) {
+          t = root(f, t, t1, fa, f1);
+          found = true;
+          break;
+        }
+        t = t1;
+        fa = f1;
+      }
+    } else {  // air at p: the first material inwards
+      while (t > -range) {
+        const double t1 = std::max(-range, t - step), f1 = f(t1);
+        if (f1 <= 0) {
+          t = root(f, t1, t, f1, fa);
+          found = true;
+          break;
+        }
+        t = t1;
+        fa = f1;
+      }
+    }
+    (void)a;
+    out.deviation = t;
+    out.exact = found;
+    surfaceAt(p + t * n, ps, out);
+    return out;
+  }
+
+  std::vector<SurfaceSample> sampleSurface(double* spacingOut) const {
+    const size_t nt = part.triangles.size();
+    std::vector<double> area(nt);
+    double total = 0;
+    for (size_t t = 0; t < nt; ++t) {
+      area[t] = 0.5 * (part.corner(t, 1) - part.corner(t, 0))
+                          .cross(part.corner(t, 2) - part.corner(t, 0))
+                          .norm();
+      total += area[t];
+    }
+    double h = opts.spacing > 0 ? opts.spacing : v;
+    if (total / (h * h) > double(opts.maxSamples)) h = std::sqrt(total / double(opts.maxSamples));
+    if (spacingOut) *spacingOut = h;
+    // Per triangle area/h² samples, the fraction rounded by a hash (unbiased, deterministic).
+    std::vector<uint64_t> start(nt + 1, 0);
+    for (size_t t = 0; t < nt; ++t) {
+      const double e = area[t] / (h * h);
+      start[t + 1] = start[t] + uint64_t(std::floor(e + hash01(opts.seed * 1000003ull + t)));
+    }
+    std::vector<SurfaceSample> out(start[nt]);
+    double covered = 0;
+    for (size_t t = 0; t < nt; ++t)
+      if (start[t + 1] > start[t]) covered += area[t];
+    const double scale = covered > 0 ? total / covered : 1.0;
+    parallelFor(
+        int64_t(nt),
+        [&](int64_t ti) {
+          const size_t t = size_t(ti);
+          const uint64_t cnt = start[t + 1] - start[t];
+          if (cnt == 0) return;
+          const Vec3d a = part.corner(t, 0), b = part.corner(t, 1), c = part.corner(t, 2);
+          const Vec3d nrm = (b - a).cross(c - a).normalized();
+          // R2 low-discrepancy points with a per-triangle offset, folded area-uniformly onto the
+          // triangle (stratified: no clumps, no holes at the sample scale).
+          const double o1 = hash01(opts.seed * 7919ull + 2 * t),
+                       o2 = hash01(opts.seed * 7919ull + 2 * t + 1);
+          for (uint64_t k = 0; k < cnt; ++k) {
+            const double u = frac(o1 + double(k) * 0.7548776662466927);
+            const double vv = frac(o2 + double(k) * 0.5698402909980532);
+            const double su = std::sqrt(u);
+            SurfaceSample& s = out[start[t] + k];
+            s.p = (1 - su) * a + su * (1 - vv) * b + su * vv * c;
+            s.n = nrm;
+            s.tri = uint32_t(t);
+            s.weight = area[t] / double(cnt) * scale;
+          }
+        },
+        64);
+    return out;
+  }
+
+  bool inTriangle(uint32_t t, const Vec3d& q) const {
+    const Vec3d a = part.corner(t, 0), b = part.corner(t, 1), c = part.corner(t, 2);
+    const Vec3d n = (b - a).cross(c - a);
+    const double n2 = n.squaredNorm();
+    const double l1 = (c - b).cross(q - b).dot(n) / n2, l2 = (a - c).cross(q - c).dot(n) / n2;
+    const double l3 = 1 - l1 - l2;
+    const double eps = -1e-9;
+    return l1 >= eps && l2 >= eps && l3 >= eps;
+  }
+
+  // Pattern search in the sample's tangent plane for the local maximum of sign·deviation; steps
+  // that leave its triangle are projected on the mesh and kept only where it is coplanar.
+  std::pair<Vec3d, double> refine(const SurfaceSample& s, double sign, double h,
+                                  size_t& evals) const {
+    Scratch& sc = scratch();
+    Vec3d e1 = (part.corner(s.tri, 1) - part.corner(s.tri, 0)).normalized();
+    Vec3d e2 = s.n.cross(e1).normalized();
+    Vec3d pos = s.p;
+    double best = sign * s.deviation;
+    double step = 0.5 * h;
+    const double minStep = 1e-4 * v;
+    int budget = 400;
+    while (step > minStep && budget > 0) {
+      Vec3d bestQ = pos;
+      double bestV = best;
+      for (int k = 0; k < 8; ++k) {
+        const double ang = k * kPi / 4;
+        Vec3d q = pos + step * (std::cos(ang) * e1 + std::sin(ang) * e2);
+        // A peak between samples lies within a spacing of one; staying there also keeps the
+        // search out of neighbouring regions (e.g. uncut material next to a scallop).
+        if ((q - s.p).norm() > h) continue;
+        if (!inTriangle(s.tri, q)) {
+          const Vec3d pr = partQuery->closestPoint(q);
+          if (std::abs((pr - s.p).dot(s.n)) > 1e-7 || (pr - q).norm() > 1e-7) continue;
+          q = pr;
+        }
+        const double val = sign * deviation(q, s.n, sc).deviation;
+        ++evals;
+        --budget;
+        if (val > bestV) {
+          bestV = val;
+          bestQ = q;
+        }
+      }
+      if (bestV > best) {
+        best = bestV;
+        pos = bestQ;
+      } else {
+        step *= 0.5;
+      }
+    }
+    return {pos, sign * best};
+  }
+
+  // Can the tool of move `mv` touch the part at p with normal n without cutting into it elsewhere?
+  // A ball (or a bull's corner) tangent at p has its centre at p + R·n; it fits iff that centre is
+  // at least R from the part. 3-axis only; flat ends are taken as always reaching.
+  bool accessible(const Vec3d& p, const Vec3d& n, uint32_t mv) const {
+    if (!threeAxis || mv == kNoMove || shapeOfMove[mv] < 0) return true;
+    const Cutter& c = cutters[size_t(shapeOfMove[mv])];
+    const double R = c.params().R2;
+    if (!(R > 0)) return true;
+    const Vec3d centre = p + R * n;
+    return partQuery->signedDistance(centre) >= R - (0.05 * v + 1e-4 * R);
+  }
+
+  Measurement run() const;
+};
+
+namespace {
+
+DeviationStats weightedStats(std::vector<std::pair<double, double>>& vw) {
+  DeviationStats s;
+  if (vw.empty()) return s;
+  double sw = 0, sv = 0;
+  for (const auto& [val, wt] : vw) {
+    sw += wt;
+    sv += wt * val;
+    s.max = std::max(s.max, val);
+  }
+  s.mean = sw > 0 ? sv / sw : 0;
+  std::sort(vw.begin(), vw.end());
+  double acc = 0;
+  s.p95 = vw.back().first;
+  for (const auto& [val, wt] : vw) {
+    acc += wt;
+    if (acc >= 0.95 * sw) {
+      s.p95 = val;
+      break;
+    }
+  }
+  return s;
+}
+
+// Connected components of the samples idx (links up to `link` mm) through a sorted cell grid;
+// comp[k] is the component of idx[k]. Returns the component count.
+int components(const std::vector<SurfaceSample>& S, const std::vector<size_t>& idx, double link,
+               std::vector<int>& comp) {
+  const double cell = link;
+  auto key = [&](const Vec3i& c) {
+    return (uint64_t(uint32_t(c.x()) & 0x1fffff) << 42) |
+           (uint64_t(uint32_t(c.y()) & 0x1fffff) << 21) | uint64_t(uint32_t(c.z()) & 0x1fffff);
+  };
+  auto cellOf = [&](const Vec3d& p) -> Vec3i { return (p / cell).array().floor().cast<int>(); };
+  std::vector<std::pair<uint64_t, uint32_t>> grid(idx.size());
+  for (size_t k = 0; k < idx.size(); ++k) grid[k] = {key(cellOf(S[idx[k]].p)), uint32_t(k)};
+  std::sort(grid.begin(), grid.end());
+  comp.assign(idx.size(), -1);
+  int nc = 0;
+  std::vector<size_t> stack;
+  for (size_t k0 = 0; k0 < idx.size(); ++k0) {
+    if (comp[k0] >= 0) continue;
+    comp[k0] = nc;
+    stack.assign(1, k0);
+    while (!stack.empty()) {
+      const size_t k = stack.back();
+      stack.pop_back();
+      const Vec3d& p = S[idx[k]].p;
+      const Vec3i c = cellOf(p);
+      for (int dz = -1; dz <= 1; ++dz)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const uint64_t kk = key(c + Vec3i(dx, dy, dz));
+            auto it = std::lower_bound(grid.begin(), grid.end(), std::make_pair(kk, uint32_t(0)));
+            for (; it != grid.end() && it->first == kk; ++it) {
+              const size_t o = it->second;
+              if (comp[o] >= 0) continue;
+              if ((S[idx[o]].p - p).norm() > link) continue;
+              comp[o] = nc;
+              stack.push_back(o);
+            }
+          }
+    }
+    ++nc;
+  }
+  return nc;
+}
+
+// Samples in a sorted cell grid for neighbourhood queries.
+struct SampleGrid {
+  double cell;
+  std::vector<std::pair<uint64_t, uint32_t>> keys;
+  static uint64_t key(const Vec3i& c) {
+    return (uint64_t(uint32_t(c.x()) & 0x1fffff) << 42) |
+           (uint64_t(uint32_t(c.y()) & 0x1fffff) << 21) | uint64_t(uint32_t(c.z()) & 0x1fffff);
+  }
+  Vec3i cellOf(const Vec3d& p) const { return (p / cell).array().floor().cast<int>(); }
+  SampleGrid(const std::vector<SurfaceSample>& S, double c) : cell(c), keys(S.size()) {
+    for (size_t i = 0; i < S.size(); ++i) keys[i] = {key(cellOf(S[i].p)), uint32_t(i)};
+    std::sort(keys.begin(), keys.end());
+  }
+  // f(sample index) for the samples in the 27 cells around p; stops when f returns true.
+  template <typename F>
+  bool any(const Vec3d& p, F&& f) const {
+    const Vec3i c = cellOf(p);
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const uint64_t kk = key(c + Vec3i(dx, dy, dz));
+          auto it = std::lower_bound(keys.begin(), keys.end(), std::make_pair(kk, uint32_t(0)));
+          for (; it != keys.end() && it->first == kk; ++it)
+            if (f(size_t(it->second))) return true;
+        }
+    return false;
+  }
+};
+
+// Greedy non-maximum suppression: up to k sample indices of the largest deviation, each farther
+// than `sep` from those chosen before.
+std::vector<size_t> pickSeeds(const std::vector<SurfaceSample>& s, const std::vector<size_t>& cand,
+                              int k, double sep) {
+  std::vector<std::pair<double, size_t>> v(cand.size());
+  for (size_t i = 0; i < cand.size(); ++i) v[i] = {-s[cand[i]].deviation, cand[i]};
+  const size_t top = std::min<size_t>(v.size(), 20000);
+  std::partial_sort(v.begin(), v.begin() + std::ptrdiff_t(top), v.end());
+  std::vector<size_t> out;
+  for (size_t i = 0; i < top && int(out.size()) < k; ++i) {
+    bool far = true;
+    for (const size_t o : out)
+      if ((s[o].p - s[v[i].second].p).squaredNorm() < sep * sep) {
+        far = false;
+        break;
+      }
+    if (far) out.push_back(v[i].second);
+  }
+  return out;
+}
+
+}  // namespace
+
+Measurement Measurer::Impl::run() const {
+  Measurement m;
+  m.uncertainty = uncertainty();
+  m.samples = sampleSurface(&m.spacing);
+  std::vector<SurfaceSample>& S = m.samples;
+  const double h = m.spacing;
+  for (const SurfaceSample& s : S) m.partArea += s.weight;
+
+  // Deviation of every sample.
+  std::unique_ptr<Progress> prog;
+  if (opts.progress && S.size() > 200000) prog = std::make_unique<Progress>("measure", S.size());
+  std::atomic<bool> cancelled{false};
+  parallelFor(
+      int64_t(S.size()),
+      [&](int64_t i) {
+        if (cancelled.load(std::memory_order_relaxed)) return;
+        if (prog && (i & 1023) == 0 && !prog->step(1024)) cancelled = true;
+        SurfaceSample& s = S[size_t(i)];
+        const PointDeviation d = deviation(s.p, s.n, scratch());
+        s.deviation = d.deviation;
+        s.move = d.move;
+        s.flags = uint8_t((d.touched ? kSampleTouched : 0) | (d.exact ? 0 : kSampleInexact));
+      },
+      256);
+  if (prog) {
+    prog->check();
+    prog->finish();
+  }
+
+  // Uncut: residual beyond the scallop limit that no pass reached. Samples above the limit form
+  // connected regions; a region that holds any sample whose surface is still the blank's (no tool
+  // formed it) was not reached, all of it (e.g. the floor beyond the last pass, up the side of
+  // that pass's tube). In the other regions (bounded by finished surface, like the strips along
+  // scallop ridges) a sample is uncut where the tool could not touch it (accessible(): inner
+  // corners tighter than the ball). The rest is scallop.
+  {
+    std::vector<size_t> above;
+    for (size_t i = 0; i < S.size(); ++i)
+      if (S[i].deviation > opts.scallopLimit) above.push_back(i);
+    std::vector<int> comp;
+    const int nc = components(S, above, 2.0 * h, comp);
+    std::vector<uint8_t> unreached(size_t(nc), 0);
+    for (size_t k = 0; k < above.size(); ++k)
+      if (!(S[above[k]].flags & kSampleTouched)) unreached[size_t(comp[k])] = 1;
+    parallelFor(
+        int64_t(above.size()),
+        [&](int64_t k) {
+          SurfaceSample& s = S[above[size_t(k)]];
+          if (unreached[size_t(comp[size_t(k)])] || !accessible(s.p, s.n, s.move))
+            s.flags |= kSampleUncut;
+        },
+        256);
+  }
+  for (const SurfaceSample& s : S) {
+    if (s.flags & kSampleInexact) ++m.inexactSamples;
+    if (s.flags & kSampleUncut) {
+      m.uncutArea += s.weight;
+      m.uncutMax = std::max(m.uncutMax, s.deviation);
+    }
+  }
+
+  // Gouge regions: connected components of gouging samples (links up to 2 spacings).
+  std::vector<size_t> gouging;
+  for (size_t i = 0; i < S.size(); ++i)
+    if (S[i].deviation < -opts.gougeTolerance) gouging.push_back(i);
+  {
+    std::vector<int> comp;
+    const int nc = components(S, gouging, 2.0 * h, comp);
+    m.gouges.resize(static_cast<size_t>(nc));
+    std::vector<std::map<uint32_t, double>> movesOf(static_cast<size_t>(nc));
+    std::vector<size_t> deepest(static_cast<size_t>(nc), 0);
+    for (size_t g = 0; g < gouging.size(); ++g) {
+      const SurfaceSample& s = S[gouging[g]];
+      GougeRegion& r = m.gouges[size_t(comp[g])];
+      const double d = -s.deviation;
+      r.area += s.weight;
+      r.volume += s.weight * d;
+      ++r.samples;
+      if (d > r.depth) {
+        r.depth = d;
+        r.at = s.p;
+        r.normal = s.n;
+        deepest[size_t(comp[g])] = gouging[g];
+      }
+      if (s.move != kNoMove) {
+        double& md = movesOf[size_t(comp[g])][s.move];
+        md = std::max(md, d);
+      }
+    }
+    // Refine the deepest regions' bottoms (a dimple between samples).
+    std::vector<size_t> order(static_cast<size_t>(nc));
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(),
+              [&](size_t a, size_t b) { return m.gouges[a].depth > m.gouges[b].depth; });
+    std::vector<std::pair<Vec3d, double>> refined(static_cast<size_t>(nc));
+    std::atomic<size_t> evals{0};
+    const int64_t nRef = std::min<int64_t>(int64_t(order.size()), opts.refineGouges);
+    parallelFor(
+        nRef,
+        [&](int64_t k) {
+          size_t e = 0;
+          refined[order[size_t(k)]] = refine(S[deepest[order[size_t(k)]]], -1.0, h, e);
+          evals += e;
+        },
+        1);
+    for (int64_t k = 0; k < nRef; ++k) {
+      const size_t r = order[size_t(k)];
+      const double d = -refined[r].second;
+      if (d > m.gouges[r].depth) {
+        m.gouges[r].depth = d;
+        m.gouges[r].at = refined[r].first;
+        const PointDeviation pd = deviation(refined[r].first, m.gouges[r].normal, scratch());
+        if (pd.move != kNoMove) {
+          double& md = movesOf[r][pd.move];
+          md = std::max(md, d);
+        }
+      }
+    }
+    m.refinedEvaluations += evals;
+    for (size_t r = 0; r < size_t(nc); ++r) {
+      std::vector<std::pair<double, uint32_t>> ms;
+      for (const auto& [mv, d] : movesOf[r]) ms.emplace_back(-d, mv);
+      std::sort(ms.begin(), ms.end());
+      for (const auto& [d, mv] : ms) {
+        m.gouges[r].moves.push_back(mv);
+        const int line = moves[mv].line;
+        if (std::find(m.gouges[r].lines.begin(), m.gouges[r].lines.end(), line) ==
+            m.gouges[r].lines.end())
+          m.gouges[r].lines.push_back(line);
+      }
+    }
+    std::sort(m.gouges.begin(), m.gouges.end(),
+              [](const GougeRegion& a, const GougeRegion& b) { return a.depth > b.depth; });
+    for (const GougeRegion& r : m.gouges) {
+      m.gougeMax = std::max(m.gougeMax, r.depth);
+      m.gougeVolume += r.volume;
+    }
+  }
+  // Exact confirmation of the worst findings, voxel-free.
+  for (size_t r = 0; r < m.gouges.size() && int(r) < opts.confirmWorst; ++r) {
+    GougeRegion& g = m.gouges[r];
+    const PointDeviation e = exactDeviation(g.at, g.normal, g.depth + 4 * v);
+    g.exactDepth = std::max(0.0, -e.deviation);
+    // Not finding material along the whole range is fine when the depth below the surface (the
+    // correction) is what bounds it.
+    const double range = g.depth + 4 * v;
+    g.confirmed =
+        (e.exact || g.exactDepth < range - v) && std::abs(g.exactDepth - g.depth) <= m.uncertainty;
+  }
+
+  // Residual and scallop, scallop peaks refined.
+  {
+    std::vector<size_t> cand;
+    for (size_t i = 0; i < S.size(); ++i)
+      if (S[i].deviation > 0 && !(S[i].flags & kSampleUncut)) cand.push_back(i);
+    const auto seeds = pickSeeds(S, cand, opts.refinePeaks, 3 * h);
+    std::vector<std::pair<Vec3d, double>> ref(seeds.size());
+    std::atomic<size_t> evals{0};
+    parallelFor(
+        int64_t(seeds.size()),
+        [&](int64_t k) {
+          size_t e = 0;
+          ref[size_t(k)] = refine(S[seeds[size_t(k)]], 1.0, h, e);
+          evals += e;
+        },
+        1);
+    m.refinedEvaluations += evals;
+    std::vector<std::pair<double, double>> all, fin;
+    all.reserve(S.size());
+    fin.reserve(S.size());
+    for (const SurfaceSample& s : S) {
+      const double r = std::max(0.0, s.deviation);
+      all.emplace_back(r, s.weight);
+      m.residualVolume += r * s.weight;
+      if (!(s.flags & kSampleUncut)) fin.emplace_back(r, s.weight);
+    }
+    double rawMax = 0;
+    for (const SurfaceSample& s : S)
+      if (s.deviation > rawMax) {
+        rawMax = s.deviation;
+        m.residualPeakAt = s.p;
+      }
+    m.residual = weightedStats(all);
+    m.scallop = weightedStats(fin);
+    double scMax = m.scallop.max;
+    for (const size_t sd : seeds)
+      if (S[sd].deviation >= scMax) m.scallopPeakAt = S[sd].p;
+    // A refined peak beyond the limit next to uncut samples belongs to that uncut region (the
+    // search climbed out of the finished surface), not to the scallop.
+    std::unique_ptr<SampleGrid> grid;
+    for (size_t k = 0; k < ref.size(); ++k) {
+      const auto& [p, val] = ref[k];
+      if (!(val > scMax)) continue;
+      if (val > opts.scallopLimit) {
+        if (!grid) grid = std::make_unique<SampleGrid>(S, 2 * h);
+        const Vec3d q = p;
+        const bool nearUncut = grid->any(q, [&](size_t i) {
+          return (S[i].flags & kSampleUncut) && (S[i].p - q).norm() <= 2 * h;
+        });
+        if (nearUncut) continue;
+      }
+      scMax = val;
+      m.scallopPeakAt = p;
+    }
+    m.scallop.max = scMax;
+    if (scMax > m.residual.max) {
+      m.residual.max = scMax;
+      m.residualPeakAt = m.scallopPeakAt;
+    }
+  }
+
+  // Histogram.
+  if (!S.empty()) {
+    double lo = kBig, hi = -kBig;
+    for (const SurfaceSample& s : S) {
+      lo = std::min(lo, s.deviation);
+      hi = std::max(hi, s.deviation);
+    }
+    const int bins = 64;
+    m.histMin = lo;
+    m.histBin = hi > lo ? (hi - lo) / bins : 1e-6;
+    m.histCounts.assign(bins, 0);
+    for (const SurfaceSample& s : S)
+      ++m.histCounts[size_t(std::clamp(int((s.deviation - lo) / m.histBin), 0, bins - 1))];
+  }
+  return m;
+}
+
+Measurer::Measurer(const Stock& stock, const gcode::MoveList& moves,
+                   const std::map<int, Cutter>& tools, SdfFn blank, const Mesh& part,
+                   const MeasureOptions& opts)
+    : impl_(std::make_unique<Impl>(stock, moves, tools, std::move(blank), part, opts)) {}
+
+Measurer::~Measurer() = default;
+
+PointDeviation Measurer::deviation(const Vec3d& p, const Vec3d& n) const {
+  return impl_->deviation(p, n, scratch());
+}
+
+PointDeviation Measurer::exactDeviation(const Vec3d& p, const Vec3d& n, double range) const {
+  return impl_->exactDeviation(p, n, range);
+}
+
+std::vector<SurfaceSample> Measurer::sampleSurface(double* spacing) const {
+  return impl_->sampleSurface(spacing);
+}
+
+Measurement Measurer::run() const { return impl_->run(); }
+
+double Measurer::uncertainty() const { return impl_->uncertainty(); }
+
+}  // namespace voxcam::simulator

@@ -1,0 +1,154 @@
+#pragma once
+// Measurement of a cut stock against the part (issue 6): gouge, residual, scallop and uncut
+// material from area-uniform samples of the part surface, each measured along its outward normal.
+//
+// Why it is exact and not a voxel reading: the voxel field (Stock) only says roughly where the cut
+// surface is (a trilinear reading is off by up to half a voxel times the surface slope at a crease)
+// and which moves cut there (attribution). The value itself comes from the tool geometry: material
+// at q = inside the blank (exact box / cylinder SDF, CGAL for mesh blanks) and outside the swept
+// tool body of every move attributed to the voxels around the surface crossing. The swept distances
+// are the simulator's own exact element math (removal_impl.h), regenerated per move with a ten
+// times finer chord / rotary sub-step budget than the simulation used; the crossing along p + t·n
+// is root-found (Illinois) to 1e-9 mm. So a scallop ridge or a dimple between grid nodes is
+// measured at its true height, and peaks between samples are found by a pattern search around the
+// worst samples.
+//
+// Error bound (uncertainty()): (rampVoxels/256 + 0.05·f + 1e-4) voxel, 0.0207 voxel at the default
+// ramp of 4 voxels and pose budget f = 0.1. The voxel-dependent term is the attribution: a move
+// that never lowered a voxel byte near the surface (it stayed within one byte, w/128, of an earlier
+// move) is not a candidate there. The moves are regenerated with f = 0.1 of the simulation's pose
+// budget (rotary sub-steps 0.05·f voxel, arc chords less; f grows to 0.3 or 1 when that would take
+// more than 4M primitives, and the bound with it); the swept-distance search takes 1e-4 voxel.
+// tests/simulator/measure_accuracy_test.cpp checks the bound on analytic cases.
+//
+// Sign convention: deviation > 0 residual stock above the part surface, < 0 gouge (reported as a
+// positive depth). Units mm.
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/cutter.h"
+#include "core/math.h"
+#include "core/mesh.h"
+#include "gcode/move.h"
+#include "simulator/stock.h"
+
+namespace voxcam {
+struct BlankSpec;
+}
+
+namespace voxcam::simulator {
+
+// Signed distance of the blank (mm, < 0 inside, 1-Lipschitz).
+using SdfFn = std::function<double(const Vec3d&)>;
+// Exact SDF of a BLANK: box and cylinder analytic, a mesh through the CGAL MeshQuery (loaded here;
+// throws InputError for a bad mesh).
+SdfFn blankSdf(const BlankSpec& blank);
+
+struct MeasureOptions {
+  double spacing = 0;             // mm between surface samples; 0: one sample per voxel² of area
+  size_t maxSamples = 8'000'000;  // the spacing grows to stay under this
+  uint64_t seed = 1;              // deterministic sample placement
+  double scallopLimit = 0.02;     // mm: residual beyond this where no pass reached is "uncut"
+  int refinePeaks = 32;           // scallop peaks refined by the pattern search
+  int refineGouges = 32;          // gouge regions refined (deepest first)
+  int confirmWorst = 3;           // gouge regions confirmed by the voxel-free exact check
+  double gougeTolerance = -1;     // mm; a sample gouges below −this (default 0.001 voxel)
+  size_t maxPrimitives = 4'000'000;  // regenerated primitives (80 B each) before the pose budget
+                                     // coarsens (uncertainty() grows)
+  bool progress = false;
+};
+
+// Per-sample flags.
+constexpr uint8_t kSampleTouched = 1;  // the cut surface there is a tool surface (not the blank)
+constexpr uint8_t kSampleUncut = 2;    // residual > scallopLimit that no pass reached
+constexpr uint8_t kSampleInexact = 4;  // no exact crossing found; the voxel estimate is used
+
+struct SurfaceSample {
+  Vec3d p = Vec3d::Zero();  // on the part surface (mm)
+  Vec3d n = Vec3d::Zero();  // outward unit normal (the triangle's)
+  double weight = 0;        // area it stands for (mm²); the weights sum to the part's area
+  uint32_t tri = 0;
+  double deviation = 0;     // mm, > 0 residual, < 0 gouge
+  uint32_t move = kNoMove;  // the move that cut the surface there (earliest reaching it)
+  uint8_t flags = 0;
+};
+
+struct PointDeviation {
+  double deviation = 0;
+  uint32_t move = kNoMove;
+  bool touched = false;
+  bool exact = true;
+};
+
+struct DeviationStats {
+  double max = 0, mean = 0, p95 = 0;  // area weighted
+};
+
+struct GougeRegion {
+  double depth = 0;  // mm, positive (refined)
+  Vec3d at = Vec3d::Zero();
+  Vec3d normal = Vec3d::Zero();
+  double area = 0;              // mm²
+  double volume = 0;            // mm³: Σ sample area × depth
+  std::vector<int> lines;       // source lines of the moves that cut it, deepest first
+  std::vector<uint32_t> moves;  // the same as move indices
+  double exactDepth = -1;       // the voxel-free check (-1: not run)
+  bool confirmed = false;       // |exactDepth − depth| ≤ uncertainty
+  size_t samples = 0;
+};
+
+struct Measurement {
+  std::vector<SurfaceSample> samples;
+  double spacing = 0;
+  double uncertainty = 0;  // mm
+  double partArea = 0;
+  // Gouge (depths positive).
+  double gougeMax = 0, gougeVolume = 0;
+  std::vector<GougeRegion> gouges;  // worst first
+  // Residual on the whole part; scallop on finished samples (not uncut).
+  DeviationStats residual;
+  double residualVolume = 0;
+  DeviationStats scallop;
+  Vec3d residualPeakAt = Vec3d::Zero(), scallopPeakAt = Vec3d::Zero();
+  double uncutArea = 0, uncutMax = 0;
+  // Deviation histogram of the samples.
+  double histMin = 0, histBin = 0;
+  std::vector<uint64_t> histCounts;
+  size_t refinedEvaluations = 0;
+  size_t inexactSamples = 0;
+};
+
+class Measurer {
+ public:
+  // `tools` as Simulation takes them (one entry serves every tool number); `moves` the program as
+  // simulated (Simulation::moves(), indices as in the stock's attribution). Keeps references to
+  // stock, moves and part. Throws InputError for a part without area.
+  Measurer(const Stock& stock, const gcode::MoveList& moves, const std::map<int, Cutter>& tools,
+           SdfFn blank, const Mesh& part, const MeasureOptions& opts = {});
+  ~Measurer();
+  Measurer(const Measurer&) = delete;
+  Measurer& operator=(const Measurer&) = delete;
+
+  // Deviation at surface point p with outward unit normal n: voxel bracket, attributed moves,
+  // exact crossing. Thread-safe.
+  PointDeviation deviation(const Vec3d& p, const Vec3d& n) const;
+  // The voxel-free reference: every move of the program (no attribution, no voxel field) and the
+  // blank, the first crossing from p along ±n within `range` mm found by a fine march then a root
+  // search. Slow (one pass over all primitives); for checks and tests.
+  PointDeviation exactDeviation(const Vec3d& p, const Vec3d& n, double range) const;
+  // Area-uniform samples of the part surface (deterministic), deviations not yet measured.
+  std::vector<SurfaceSample> sampleSurface(double* spacing = nullptr) const;
+  // The whole measurement.
+  Measurement run() const;
+  double uncertainty() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace voxcam::simulator

@@ -1,0 +1,174 @@
+#include "simulator/verify_job.h"
+
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "core/blank_spec.h"
+#include "core/errors.h"
+#include "core/mesh.h"
+#include "simulator/acceptance.h"
+#include "simulator/job_common.h"
+#include "simulator/measure.h"
+#include "simulator/stock_io.h"
+
+namespace voxcam::simulator {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+std::string absPath(const std::string& p) {
+  std::error_code ec;
+  const auto a = std::filesystem::absolute(p, ec);
+  return ec ? p : a.lexically_normal().string();
+}
+
+nlohmann::json vec(const Vec3d& v) { return {v.x(), v.y(), v.z()}; }
+
+// deviation.bin (verify_job.h): "VXDEV1\0\0", u64 count, then per sample 7 × f32 + i32 line.
+void writeDeviationBin(const std::string& path, const Measurement& m,
+                       const gcode::MoveList& moves) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw InputError("cannot write", path);
+    const char magic[8] = {'V', 'X', 'D', 'E', 'V', '1', 0, 0};
+    f.write(magic, 8);
+    const uint64_t n = m.samples.size();
+    f.write(reinterpret_cast<const char*>(&n), 8);  // little endian hosts only (x86-64, aarch64)
+    std::vector<char> buf;
+    buf.reserve(32 * 4096);
+    for (size_t i = 0; i < m.samples.size(); ++i) {
+      const SurfaceSample& s = m.samples[i];
+      const float v[7] = {float(s.p.x()), float(s.p.y()), float(s.p.z()),    float(s.n.x()),
+                          float(s.n.y()), float(s.n.z()), float(s.deviation)};
+      const int32_t line = s.move != kNoMove && s.move < moves.size() ? moves[s.move].line : 0;
+      const size_t at = buf.size();
+      buf.resize(at + 32);
+      std::memcpy(buf.data() + at, v, 28);
+      std::memcpy(buf.data() + at + 28, &line, 4);
+      if (buf.size() >= 32 * 4096 || i + 1 == m.samples.size()) {
+        f.write(buf.data(), std::streamsize(buf.size()));
+        buf.clear();
+      }
+    }
+    if (!f) throw ResourceError("cannot write " + path);
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+}  // namespace
+
+VerifyResult runVerifyJob(const VerifyJobOptions& o) {
+  if (!(o.voxel > 0)) throw UsageError("--voxel must be > 0");
+  if (o.outDir.empty()) throw UsageError("--out is required");
+  if (o.partPath.empty()) throw UsageError("--part is required");
+  const auto t0 = Clock::now();
+
+  // The spec first: a typo there should not cost a simulation.
+  AcceptanceSpec spec;
+  if (o.spec) {
+    spec = parseSpec(*o.spec, "spec");
+  } else if (!o.specPath.empty()) {
+    spec = loadSpec(o.specPath);
+  }
+  const BlankSpec blank = BlankSpec::parse(o.blank);
+  const Mesh part = loadMesh(o.partPath);
+  if (!(part.volume() > 0))
+    throw InputError("part mesh is not a closed outward-oriented solid (volume <= 0)", o.partPath);
+  const double tPart = since(t0);
+
+  SimulationRun run =
+      runSimulation(o.gcodePath, o.unitsIn, o.tools, o.blank, o.voxel, o.backend, o.progress);
+
+  const auto t1 = Clock::now();
+  MeasureOptions mo;
+  mo.scallopLimit = spec.maxScallopMm;
+  mo.progress = o.progress;
+  std::map<int, Cutter> tools = run.tools;
+  const Measurer measurer(*run.stock, run.sim->moves(), tools, blankSdf(blank), part, mo);
+  const Measurement ms = measurer.run();
+  const double tMeasure = since(t1);
+
+  CheckInputs ci;
+  ci.gougeMax = ms.gougeMax;
+  ci.scallopMax = ms.scallop.max;
+  ci.residualMax = ms.residual.max;
+  ci.residualMaxFinished = ms.scallop.max;
+  ci.uncutMax = ms.uncutMax;
+  ci.uncutArea = ms.uncutArea;
+  const std::vector<Check> checks = runChecks(spec, ci);
+  const bool pass = verdict(checks);
+
+  nlohmann::json m = simulationMetrics(run, o.voxel);
+  const gcode::MoveList& moves = run.sim->moves();
+  nlohmann::json worst = nlohmann::json::array();
+  for (size_t r = 0; r < ms.gouges.size() && r < 10; ++r) {
+    const GougeRegion& g = ms.gouges[r];
+    nlohmann::json e = {{"depth_mm", g.depth}, {"at", vec(g.at)},        {"lines", g.lines},
+                        {"area_mm2", g.area},  {"volume_mm3", g.volume}, {"normal", vec(g.normal)}};
+    if (g.exactDepth >= 0) {
+      e["exact_depth_mm"] = g.exactDepth;
+      e["confirmed"] = g.confirmed;
+    }
+    worst.push_back(e);
+  }
+  m["gouge"] = {{"max_depth_mm", ms.gougeMax},
+                {"volume_mm3", ms.gougeVolume},
+                {"count", ms.gouges.size()},
+                {"worst", worst}};
+  m["residual"] = {{"max_mm", ms.residual.max},
+                   {"mean_mm", ms.residual.mean},
+                   {"p95_mm", ms.residual.p95},
+                   {"volume_mm3", ms.residualVolume},
+                   {"at", vec(ms.residualPeakAt)}};
+  m["scallop"] = {{"max_mm", ms.scallop.max},
+                  {"mean_mm", ms.scallop.mean},
+                  {"p95_mm", ms.scallop.p95},
+                  {"at", vec(ms.scallopPeakAt)}};
+  m["uncut"] = {{"area_mm2", ms.uncutArea}, {"max_mm", ms.uncutMax}};
+  m["timing_s"]["load"] = m["timing_s"]["load"].get<double>() + tPart;
+  m["timing_s"]["measure"] = tMeasure;
+  m["timing_s"]["render"] = 0.0;
+  m["verdict"] = pass ? "pass" : "fail";
+  m["checks"] = checksJson(checks);
+  m["spec"] = specJson(spec);
+  m["uncertainty_mm"] = ms.uncertainty;
+  m["deviation_histogram"] = {
+      {"min_mm", ms.histMin}, {"bin_mm", ms.histBin}, {"counts", ms.histCounts}};
+  m["measure"] = {{"backend", "cpu"},
+                  {"samples", ms.samples.size()},
+                  {"sample_spacing_mm", ms.spacing},
+                  {"part_area_mm2", ms.partArea},
+                  {"refined_evaluations", ms.refinedEvaluations},
+                  {"inexact_samples", ms.inexactSamples}};
+  m["inputs"] = {{"gcode", absPath(o.gcodePath)},
+                 {"part", absPath(o.partPath)},
+                 {"blank", o.blank},
+                 {"tools", o.tools},
+                 {"units_in", o.unitsIn}};
+  m["stock"] = {{"file", "stock.vxs"},
+                {"allocated_bricks", run.stock->allocatedBricks()},
+                {"memory_bytes", run.stock->memoryBytes()},
+                {"primitives", run.sim->primitives()}};
+  m["deviation_file"] = "deviation.bin";
+
+  std::filesystem::create_directories(o.outDir);
+  const std::string dir = o.outDir + "/";
+  saveStock(*run.stock, dir + "stock.vxs");
+  writeDeviationBin(dir + "deviation.bin", ms, moves);
+  writeJunit(dir + "junit.xml", checks, since(t0));
+  writeJsonFile(dir + "metrics.json", m);
+  VerifyResult res;
+  res.metrics = std::move(m);
+  res.pass = pass;
+  return res;
+}
+
+}  // namespace voxcam::simulator

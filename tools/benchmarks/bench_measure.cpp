@@ -1,0 +1,104 @@
+// Measurement (issue 6): 1M part-surface samples measured on the CPU (target ≤ 3 s on 2 cores).
+// A 10×10×0.2 mm plate finished by a ball 4 at stepover 0.5 (scallop 0.0157 mm) at 0.05 mm
+// voxels, plus a 20 µm plunge (one gouge region); the spacing is chosen so the plate's surface
+// gets 1M samples (VOXCAM_BENCH_MEASURE_SAMPLES overrides). Timed: Measurer::run (sampling,
+// every sample's exact deviation, uncut classification, gouge regions, refinement, statistics);
+// the simulation and the Measurer set-up (primitives regenerated per move) are reported apart.
+#include <chrono>
+#include <cstdlib>
+
+#include "core/blank_spec.h"
+#include "core/cutter.h"
+#include "core/mesh.h"
+#include "simulator/measure.h"
+#include "simulator/simulation.h"
+#include "simulator/stock.h"
+#include "tools/benchmarks/bench.h"
+
+namespace {
+
+using namespace voxcam;
+using namespace voxcam::simulator;
+
+Mesh plate() {
+  Mesh m;
+  const Aabb b{Vec3d(0, 0, -0.2), Vec3d(10, 10, 0)};
+  for (int k = 0; k < 8; ++k)
+    m.vertices.emplace_back(k & 1 ? b.max.x() : b.min.x(), k & 2 ? b.max.y() : b.min.y(),
+                            k & 4 ? b.max.z() : b.min.z());
+  const int f[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                       {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& q : f) {
+    m.triangles.emplace_back(q[0], q[1], q[2]);
+    m.triangles.emplace_back(q[0], q[2], q[3]);
+  }
+  return m;
+}
+
+gcode::MoveList program() {
+  gcode::MoveList moves;
+  Vec4d p(-3, -0.5, 2, 0);
+  int line = 1;
+  auto add = [&](gcode::MoveKind k, const Vec4d& to) {
+    gcode::Move m;
+    m.kind = k;
+    m.from = p;
+    m.to = to;
+    m.feed = 1000;
+    m.tool = 1;
+    m.line = ++line;
+    m.fromUnknown = moves.empty();
+    moves.push_back(m);
+    p = to;
+  };
+  add(gcode::MoveKind::Rapid, Vec4d(-3, -0.5, 2, 0));
+  for (int k = -1; k <= 21; ++k) {
+    const double y = 0.5 * k;
+    add(gcode::MoveKind::Rapid, Vec4d(-3, y, 2, 0));
+    add(gcode::MoveKind::Feed, Vec4d(-3, y, 0, 0));
+    add(gcode::MoveKind::Feed, Vec4d(13, y, 0, 0));
+    add(gcode::MoveKind::Rapid, Vec4d(13, y, 2, 0));
+  }
+  add(gcode::MoveKind::Rapid, Vec4d(5.1, 4.9, 2, 0));
+  add(gcode::MoveKind::Feed, Vec4d(5.1, 4.9, -0.02, 0));
+  add(gcode::MoveKind::Feed, Vec4d(5.1, 4.9, 2, 0));
+  return moves;
+}
+
+}  // namespace
+
+VOXCAM_BENCH("measure/1M samples ball4 0.05mm cpu") {
+  using Clock = std::chrono::steady_clock;
+  bench::BenchResult r;
+  const double voxel = 0.05;
+  const std::string blankStr = "box:0,0,-0.2,10,10,0.3";
+  const Mesh part = plate();
+  const auto t0 = Clock::now();
+  Stock stock = Stock::fromBlank(blankStr, voxel);
+  std::map<int, Cutter> tools{{-1, Cutter::ball(4)}};
+  SimulationOptions so;
+  so.backend = Backend::Cpu;
+  so.progress = false;
+  Simulation sim(stock, tools, so);
+  sim.run(program());
+  sim.finish();
+  const auto t1 = Clock::now();
+  size_t target = 1'000'000;
+  if (const char* e = std::getenv("VOXCAM_BENCH_MEASURE_SAMPLES")) target = size_t(std::atoll(e));
+  MeasureOptions mo;
+  mo.spacing = 1e-9;  // grown to fit maxSamples
+  mo.maxSamples = target;
+  const Measurer meas(stock, sim.moves(), tools, blankSdf(BlankSpec::parse(blankStr)), part, mo);
+  const auto t2 = Clock::now();
+  Measurement m;
+  r.seconds = bench::timeMedian([&] { m = meas.run(); }, 3);
+  const double n = double(m.samples.size());
+  r.metrics = {{"samples", n},
+               {"samples/s", n / r.seconds},
+               {"simulate_s", std::chrono::duration<double>(t1 - t0).count()},
+               {"setup_s", std::chrono::duration<double>(t2 - t1).count()},
+               {"scallop_max_mm", m.scallop.max},
+               {"gouge_max_mm", m.gougeMax},
+               {"threads", double(cpuThreads())}};
+  return r;
+}
