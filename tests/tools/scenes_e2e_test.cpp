@@ -6,12 +6,15 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -62,12 +65,52 @@ void expectOwnPlanPasses(const Run& r) {
 
 }  // namespace
 
+namespace {
+
+// deviation.bin (simulator/verify_job.h): "VXDEV1\0\0", uint64 count, then per sample
+// x y z nx ny nz deviation (float32) and a source line (int32).
+struct Sample {
+  float p[3], n[3], dev;
+  int32_t line;
+};
+std::vector<Sample> readDeviation(const fs::path& file) {
+  std::ifstream f(file, std::ios::binary);
+  char magic[8];
+  uint64_t count = 0;
+  f.read(magic, 8);
+  f.read(reinterpret_cast<char*>(&count), 8);
+  EXPECT_EQ(std::string(magic, 6), "VXDEV1");
+  std::vector<Sample> out(count);
+  for (auto& s : out) {
+    f.read(reinterpret_cast<char*>(s.p), 12);
+    f.read(reinterpret_cast<char*>(s.n), 12);
+    f.read(reinterpret_cast<char*>(&s.dev), 4);
+    f.read(reinterpret_cast<char*>(&s.line), 4);
+  }
+  EXPECT_TRUE(f.good());
+  return out;
+}
+
+}  // namespace
+
 TEST(ScenesE2e, HemispherePlateMeetsItsScallopTarget) {
   const Run r = runScene("hemisphere_plate", "--voxel 0.2");
   expectOwnPlanPasses(r);
-  // Target 0.01 mm: the measured scallop stays within it plus the stated uncertainty.
-  EXPECT_LE(at(r.metrics, "scallop", "p95_mm"),
-            0.01 + r.metrics.at("uncertainty_mm").get<double>() + 0.005);
+  // On the plate (z = 10, away from the hemisphere's base and the outer edges) the 4 mm ball's
+  // raster at the planner's interval for a 0.01 mm target leaves R − √(R² − s²/4) = 0.01 mm.
+  const double u = r.metrics.at("uncertainty_mm").get<double>();
+  double worst = -1;
+  size_t n = 0;
+  for (const Sample& s : readDeviation(r.dir / "deviation.bin")) {
+    const double dx = s.p[0] - 30, dy = s.p[1] - 30;
+    if (std::abs(s.p[2] - 10) > 1e-3 || s.n[2] < 0.99 || std::hypot(dx, dy) < 26 || s.p[0] < 3 ||
+        s.p[0] > 57 || s.p[1] < 3 || s.p[1] > 57)
+      continue;
+    worst = std::max(worst, double(s.dev));
+    ++n;
+  }
+  EXPECT_GT(n, 1000u);
+  EXPECT_NEAR(worst, 0.01, std::max(0.001, u));
 }
 
 TEST(ScenesE2e, FreeformMold) {
