@@ -7,13 +7,17 @@ voxcam_library(render
     views.cpp
     report_html.cpp
     report_job.cpp
+    render_job.cpp
+    job_common.cpp
   PUBLIC_DEPS voxcam::core)
 # imgcodecs and OSMesa belong here only (DESIGN.md dependency boundary). opencv_core is public:
 # images cross the API as cv::Mat.
 target_link_libraries(voxcam_render PUBLIC voxcam::simulator voxcam::gcode opencv_core
-  nlohmann_json::nlohmann_json PRIVATE opencv_imgcodecs opencv_imgproc PkgConfig::OSMESA)
+  nlohmann_json::nlohmann_json PRIVATE opencv_imgcodecs opencv_imgproc PkgConfig::OSMESA CGAL::CGAL)
 
 # voxcam_render_bench: the render benchmark, its own executable because voxcam_bench must not link
 # OSMesa/imgcodecs (it travels to the device machine). Usage: voxcam_render_bench [TRIANGLES [WxH]]
-add_executable(voxcam_render_bench render_bench.cpp)
-target_link_libraries(voxcam_render_bench PRIVATE voxcam::render voxcam_warnings)
+if(VOXCAM_BENCH)
+  add_executable(voxcam_render_bench render_bench.cpp)
+  target_link_libraries(voxcam_render_bench PRIVATE voxcam::render voxcam_warnings)
+endif()

@@ -84,8 +84,10 @@ TEST(Cli, EverySubcommandHasHelpListingItsOptions) {
       {{"verify"},
        {"--gcode", "--part", "--blank", "--tool", "--voxel", "--spec", "--out", "--no-render"}},
       {{"run"}, {"SCENE", "--out"}},
-      {{"render"}, {"DIR"}},
-      {{"report"}, {"DIR"}},
+      {{"render"},
+       {"DIR", "--stock", "--part", "--gcode", "--view", "--size", "--color", "--tolerance",
+        "--ghost", "--toolpath", "-o"}},
+      {{"report"}, {"DIR", "--dir", "--views", "--size", "--closeups", "-o"}},
       {{"mesh", "check"}, {"PART", "--repair", "-o"}},
       {{"tool", "describe"}, {"TOOL"}},
       {{"gcode"}, {"moves"}},
@@ -145,8 +147,6 @@ TEST(Cli, NotImplementedCommandsExit2) {
       {"verify", "--gcode", "/nonexistent/a.ngc", "--part", "/nonexistent/p.stl", "--blank",
        "box:0,0,0,1,1,1", "--tool", "ball:6", "--voxel", "0.1", "--out", "/nonexistent/out"},
       {"run", "/nonexistent/scene.json"},
-      {"render", "/nonexistent/dir"},
-      {"report", "/nonexistent/dir"},
   };
   int notImplemented = 0;
   for (const auto& c : cmds) {
