@@ -40,7 +40,7 @@ struct ReliefJobOptions {
   double gridSpacing = 0;               // mm, fine grid for the inverse offset; 0: the pixel size
   std::string surfaceGrid;              // B-spline control grid "NUxNV"; empty: one per pixel
   double roughStepover = 0;             // mm; 0: 40 % of the roughing tool's diameter
-  bool inverseTime = false;             // G93 feeds for moves that turn A
+  bool inverseTime = false;             // G93 feeds for moves that turn A (on anyway for v passes on a cylinder)
   double baseThickness = 2;             // mm of block below the deepest point (flat --part-out)
 };
 

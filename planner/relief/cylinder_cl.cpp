@@ -1,0 +1,113 @@
+#include "planner/relief/cylinder_cl.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/errors.h"
+
+namespace voxcam::relief {
+
+WrapMode parseWrap(const std::string& s) {
+  if (s == "paper") return WrapMode::Paper;
+  if (s == "exact") return WrapMode::Exact;
+  throw UsageError("unknown wrap '" + s + "' (expected paper or exact)", "--wrap");
+}
+
+double cylinderTipRadius(const FieldGrid& f, double R, const Cutter& cutter, double x, double s,
+                         WrapMode mode, double shrink) {
+  const double rt = cutter.radius() + shrink, rt2 = rt * rt;
+  const double rhoMin = R + std::min(0.0, double(f.minZ()));
+  double half;  // arc length either side of s that the footprint can reach
+  if (mode == WrapMode::Paper) {
+    half = rt;
+  } else {
+    const double dphi = rhoMin > rt ? std::asin(rt / rhoMin) : kPi / 2;
+    half = R * dphi;
+  }
+  const int j0 = int(std::floor((s - half - f.v0) / f.sv)),
+            j1 = int(std::ceil((s + half - f.v0) / f.sv));
+  const int i0 = std::max(0, int(std::ceil((x - rt - f.x0) / f.sx - 1e-9)));
+  const int i1 = std::min(f.nx - 1, int(std::floor((x + rt - f.x0) / f.sx + 1e-9)));
+  double best = -kInf;
+  for (int j = j0; j <= j1; ++j) {
+    const double sj = f.v(j);
+    const double ds = sj - s;
+    const float* row = nullptr;  // null: the blank's radius R (outside a partial wrap)
+    if (f.periodicV) {
+      const int jj = ((j % f.nv) + f.nv) % f.nv;
+      row = &f.z[size_t(f.nx) * size_t(jj)];
+    } else if (j >= 0 && j < f.nv) {
+      row = &f.z[size_t(f.nx) * size_t(j)];
+    }
+    double sn = 0, cs = 1;
+    if (mode == WrapMode::Exact) {
+      const double dphi = ds / R;
+      if (std::abs(dphi) >= kPi / 2) continue;
+      sn = std::sin(dphi);
+      cs = std::cos(dphi);
+    } else if (std::abs(ds) > rt) {
+      continue;
+    }
+    for (int i = i0; i <= i1; ++i) {
+      const double dx = f.x(i) - x;
+      const double rho = R + (row ? double(row[i]) : 0.0);
+      const double lat = mode == WrapMode::Exact ? rho * sn : ds;
+      const double r2 = dx * dx + lat * lat;
+      if (r2 > rt2) continue;
+      const double h = cutter.heightAt(std::clamp(std::sqrt(r2) - shrink, 0.0, cutter.radius()));
+      const double zt = rho * cs - h;
+      if (zt > best) best = zt;
+    }
+  }
+  return std::isfinite(best) ? best : R + f.minZ();
+}
+
+std::vector<std::vector<Vec3d>> cylinderClPasses(const FieldGrid& f, double R, const Cutter& cutter,
+                                                 const PassOptions& o, WrapMode mode) {
+  if (!(R > 0)) throw UsageError("cylinder radius must be positive", "--cylinder-radius");
+  const bool alongU = o.dir == PassDir::U;
+  std::vector<double> across;
+  if (alongU) {
+    across = passPositions(f.v0, f.vEnd(), o.stepover);
+    if (f.periodicV) across.pop_back();  // s = 2πR is s = 0 again
+  } else {
+    across = passPositions(f.x0, f.xEnd(), o.stepover);
+  }
+  const int along = alongU ? f.nx : (f.periodicV ? f.nv + 1 : f.nv);
+  std::vector<std::vector<Vec3d>> passes(across.size(), std::vector<Vec3d>(size_t(along)));
+  const int64_t total = int64_t(across.size()) * along;
+  parallelFor(
+      total,
+      [&](int64_t n) {
+        if (o.progress && !o.progress->step()) return;
+        const size_t p = size_t(n / along);
+        const int k = int(n % along);
+        const double x = alongU ? f.x(k) : across[p];
+        const double s = alongU ? across[p] : f.v(k);
+        passes[p][size_t(k)] = Vec3d(x, s, cylinderTipRadius(f, R, cutter, x, s, mode));
+      },
+      256);
+  if (o.progress) o.progress->check();
+  // Straight moves across jumps of the CL curve: raise the lower end to the bound of both ends
+  // with the profile shrunk by one step (as flat_cl.cpp). In (x, s, Z) joint space the move is
+  // linear, and every pose on it is within one step of both ends.
+  const double step = alongU ? f.sx : f.sv;
+  parallelFor(
+      int64_t(passes.size()),
+      [&](int64_t p) {
+        auto& pass = passes[size_t(p)];
+        for (size_t k = 0; k + 1 < pass.size(); ++k) {
+          Vec3d& a = pass[k];
+          Vec3d& b = pass[k + 1];
+          if (std::abs(a.z() - b.z()) <= 0.5 * step) continue;
+          const double bound = std::min(cylinderTipRadius(f, R, cutter, a.x(), a.y(), mode, step),
+                                        cylinderTipRadius(f, R, cutter, b.x(), b.y(), mode, step));
+          Vec3d& low = a.z() < b.z() ? a : b;
+          if (low.z() < bound) low.z() = bound;
+        }
+      },
+      4);
+  return passes;
+}
+
+}  // namespace voxcam::relief

@@ -1,0 +1,106 @@
+#include "planner/relief/grid_drop.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/errors.h"
+
+namespace voxcam::relief {
+
+GridDrop::GridDrop(const FieldGrid& f, const Cutter& c, double shrink) : f_(f) {
+  if (std::abs(f.sx - f.sv) > 1e-9 * f.sx) throw InternalError("GridDrop needs square cells");
+  const double s = f.sx, rt = c.radius() + shrink;
+  rc_ = int(std::floor(rt / s + 1e-9));
+  const int w = 2 * rc_ + 1;
+  h_.assign(size_t(w) * size_t(w), std::numeric_limits<float>::infinity());
+  halfW_.assign(size_t(w), -1);
+  for (int dj = -rc_; dj <= rc_; ++dj)
+    for (int di = -rc_; di <= rc_; ++di) {
+      const double r = std::hypot(di * s, dj * s);
+      if (r > rt * (1 + 1e-12)) continue;
+      const double hv = c.heightAt(std::clamp(r - shrink, 0.0, c.radius()));
+      float hf = float(hv);
+      if (double(hf) > hv) hf = std::nextafter(hf, -std::numeric_limits<float>::infinity());
+      h_[size_t(di + rc_) + size_t(w) * size_t(dj + rc_)] = hf;
+      halfW_[size_t(dj + rc_)] = std::max(halfW_[size_t(dj + rc_)], std::abs(di));
+    }
+  hw_ = w + 2 * kB;
+  hpad_.assign(size_t(hw_) * size_t(w), std::numeric_limits<float>::infinity());
+  for (int dj = 0; dj < w; ++dj)
+    for (int di = 0; di < w; ++di)
+      hpad_[size_t(di + kB) + size_t(hw_) * size_t(dj)] = h_[size_t(di) + size_t(w) * size_t(dj)];
+  bx_ = (f.nx + kB - 1) / kB;
+  by_ = (f.nv + kB - 1) / kB;
+  bmax_.assign(size_t(bx_) * size_t(by_), -std::numeric_limits<float>::infinity());
+  pitch_ = bx_ * kB;
+  zpad_.assign(size_t(pitch_) * size_t(f.nv), -1e30f);
+  for (int j = 0; j < f.nv; ++j)
+    for (int i = 0; i < f.nx; ++i) {
+      float& b = bmax_[size_t(i / kB) + size_t(bx_) * size_t(j / kB)];
+      b = std::max(b, f.at(i, j));
+      zpad_[size_t(i) + size_t(pitch_) * size_t(j)] = f.at(i, j);
+    }
+}
+
+float GridDrop::tipZ(int ci, int cj, int& hi, int& hj) const {
+  constexpr float kNone = -1e30f;
+  float best = kNone;
+  int bestI = hi, bestJ = hj;
+  auto tryCell = [&](int i, int j) {
+    const int di = i - ci, dj = j - cj;
+    if (i < 0 || j < 0 || i >= f_.nx || j >= f_.nv || std::abs(di) > rc_ || std::abs(dj) > rc_)
+      return;
+    const float v = f_.at(i, j) - h(di, dj);
+    if (v > best) {
+      best = v;
+      bestI = i;
+      bestJ = j;
+    }
+  };
+  tryCell(ci, cj);
+  tryCell(hi, hj);
+  const int i0 = std::max(0, ci - rc_), i1 = std::min(f_.nx - 1, ci + rc_);
+  const int j0 = std::max(0, cj - rc_), j1 = std::min(f_.nv - 1, cj + rc_);
+  if (i0 > i1 || j0 > j1) return kNone;
+  for (int bj = j0 / kB; bj <= j1 / kB; ++bj) {
+    const int y0 = bj * kB, y1 = std::min(f_.nv - 1, y0 + kB - 1);
+    const int ny = std::clamp(cj, y0, y1);  // nearest row of the block
+    for (int bi = i0 / kB; bi <= i1 / kB; ++bi) {
+      const int x0 = bi * kB, x1 = std::min(f_.nx - 1, x0 + kB - 1);
+      const int nx = std::clamp(ci, x0, x1);
+      if (std::abs(nx - ci) > rc_ || std::abs(ny - cj) > rc_) continue;
+      const float hn = h(nx - ci, ny - cj);  // smallest cutter height over the block
+      const float top = bmax_[size_t(bi) + size_t(bx_) * size_t(bj)];
+      if (!(top - hn > best)) continue;
+      // 8 lanes per row: the padded stencil is +inf outside the radius, the padded field kNone
+      // beyond its edge, so no row needs clipping; one horizontal max per block.
+      float lane[kB];
+      for (int k = 0; k < kB; ++k) lane[k] = kNone;
+      const int ja = std::max(y0, j0), jb = std::min(y1, j1);
+      for (int j = ja; j <= jb; ++j) {
+        const float* z = &zpad_[size_t(pitch_) * size_t(j) + size_t(x0)];
+        const float* hr = &hpad_[size_t(x0 - ci + rc_ + kB) + size_t(hw_) * size_t(j - cj + rc_)];
+        for (int k = 0; k < kB; ++k) lane[k] = std::max(lane[k], z[k] - hr[k]);
+      }
+      float m = lane[0];
+      for (int k = 1; k < kB; ++k) m = std::max(m, lane[k]);
+      if (m > best) {
+        best = m;
+        for (int j = ja; j <= jb; ++j) {
+          const float* z = &zpad_[size_t(pitch_) * size_t(j) + size_t(x0)];
+          const float* hr = &hpad_[size_t(x0 - ci + rc_ + kB) + size_t(hw_) * size_t(j - cj + rc_)];
+          for (int k = 0; k < kB; ++k)
+            if (z[k] - hr[k] == m) {
+              bestI = x0 + k;
+              bestJ = j;
+            }
+        }
+      }
+    }
+  }
+  hi = bestI;
+  hj = bestJ;
+  return best;
+}
+
+}  // namespace voxcam::relief

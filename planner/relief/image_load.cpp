@@ -1,0 +1,52 @@
+#include "planner/relief/image_load.h"
+
+#include <fstream>
+#include <opencv2/core/utils/logger.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "core/errors.h"
+#include "core/memory.h"
+#include "planner/relief/gray.h"
+#include "planner/relief/image_header.h"
+
+namespace voxcam::relief {
+
+LoadedImage decodeGrayImage(const std::vector<uint8_t>& bytes, const std::string& where) {
+  const ImageHeader h = parseImageHeader(bytes.data(), bytes.size(), where);
+  // Decoded (≤ 4 × 16 bit) + gray float + heights + spline fit (doubles) + fine grid: ~48 B/pixel.
+  checkMemory(size_t(h.width * h.height) * 48,
+              "image " + std::to_string(h.width) + " x " + std::to_string(h.height));
+  // OpenCV's decoders print warnings of their own for bad data; our error line says it once.
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+  cv::Mat decoded;
+  try {
+    decoded = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    throw InputError("cannot decode " + h.format + " image: " + e.msg, where);
+  }
+  if (decoded.empty())
+    throw InputError("cannot decode " + h.format + " image (corrupt or truncated)", where);
+  if (decoded.cols != h.width || decoded.rows != h.height)
+    throw InputError("decoded size differs from the header", where);
+  LoadedImage out;
+  out.format = h.format;
+  out.channels = decoded.channels();
+  out.bitDepth = decoded.depth() == CV_16U ? 16 : decoded.depth() == CV_32F ? 32 : 8;
+  out.gray = grayFromDecoded(decoded, where);
+  return out;
+}
+
+LoadedImage loadGrayImage(const std::string& path) {
+  std::ifstream f(path, std::ios::binary | std::ios::ate);
+  if (!f) throw InputError("cannot open image", path);
+  const std::streamoff size = f.tellg();
+  if (size < 0) throw InputError("cannot read image", path);
+  // The whole file (its size on disk, not what its header claims), then the header is checked.
+  std::vector<uint8_t> bytes(static_cast<size_t>(size));
+  f.seekg(0);
+  f.read(reinterpret_cast<char*>(bytes.data()), size);
+  if (!f) throw InputError("cannot read image", path);
+  return decodeGrayImage(bytes, path);
+}
+
+}  // namespace voxcam::relief
