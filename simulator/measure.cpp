@@ -94,7 +94,8 @@ struct Measurer::Impl {
   std::map<int, Cutter> tools;
   std::vector<Cutter> cutters;  // per shape
   std::vector<ToolShape> shapes;
-  std::vector<int> shapeOfMove;  // -1: the move cuts nothing
+  std::vector<int> shapeOfMove;          // -1: the move cuts nothing
+  std::vector<int64_t> lastMoveOfShape;  // per shape, the last move that uses it (-1: none)
   std::vector<CutPrimitive> prims;
   std::vector<uint32_t> chunkStart;  // per move, into chunks (size moves + 1)
   std::vector<Chunk> chunks;
@@ -106,6 +107,7 @@ struct Measurer::Impl {
   double tMax = 0;  // longest ray march (the grid's diagonal)
   double rGather = 0, rPrune = 0, rClamp = 0, window = 0;
   double sweepTol = 0;
+  double residualCheckFrom = 0;  // residuals above this are checked by correctResidual (mm)
   bool threeAxis = true;
   double poseFactor = 0.1;  // measurement pose budget relative to the voxel
 
@@ -122,6 +124,9 @@ struct Measurer::Impl {
     rClamp = 3.0 * v;
     sweepTol = 1e-4 * v;
     if (opts.gougeTolerance < 0) opts.gougeTolerance = 1e-3 * v;
+    // Within the tolerance below, a residual cannot be cut short; checking only longer ones keeps
+    // the mesh distance query off the scallop-sized majority.
+    residualCheckFrom = 0.1 * v + 1e-6;
     partQuery = std::make_unique<MeshQuery>(part);
     if (tools.empty()) throw UsageError("measurement needs at least one tool");
     // Tool shapes exactly as Simulation builds them (same overlap), so the swept bodies match.
@@ -212,6 +217,9 @@ struct Measurer::Impl {
         poseFactor = f;
         break;
       }
+    lastMoveOfShape.assign(shapes.size(), -1);
+    for (size_t i = 0; i < m.size(); ++i)
+      if (shapeOfMove[i] >= 0) lastMoveOfShape[size_t(shapeOfMove[i])] = int64_t(i);
     prims.shrink_to_fit();
   }
 
@@ -398,7 +406,56 @@ struct Measurer::Impl {
   PointDeviation deviation(const Vec3d& p, const Vec3d& n, Scratch& s) const {
     PointDeviation d = alongNormal(p, n, s);
     correctGouge(p, n, d);
+    correctResidual(p, n, d, s);
     return d;
+  }
+
+  // A residual is the stock above this surface point, not above another. Along the normal, but
+  // (1) no farther than where the ray leaves the point's own Voronoi cell of the part, i.e. where
+  // another part of the surface becomes nearer than p, and (2) never less than the distance from
+  // p to the nearest air (taken as the shortest exit over a fan of rays tilted 30° to 70° from the
+  // normal in 10° steps, 12 azimuths each; an upper bound on that distance):
+  //     residual = min(T, max(tCell, dAir)).
+  // Why: a wall sample next to a band of stock left along the adjacent wall has its normal running
+  // inside that band all the way across (pocket read 40 mm); (1) cuts it to the distance to the
+  // adjacent wall and (2) keeps it no thinner than the stock actually around p (in a corner
+  // tighter than the ball the corner point reads the classic R(√2 − 1), not 0). Chosen over a
+  // plain fan because over a flat or convex surface the nearest part point of p + t·n is p itself
+  // for any t, so tCell = T and every reading there stays exactly as it was: floors, allowances
+  // and scallops, the tall ones on steep convex flanks included; the bound only acts inside
+  // concave corners. g(t) = t − dPart(p + t·n) is nondecreasing (dPart is 1-Lipschitz) and 0 at
+  // t = 0, so the first t where it exceeds the tolerance (facets of a tessellated concave surface)
+  // is found by bisection.
+  void correctResidual(const Vec3d& p, const Vec3d& n, PointDeviation& d, Scratch& s) const {
+    const double T = d.deviation;
+    if (!(T > residualCheckFrom)) return;
+    const double tol = 1e-6 + 0.1 * v;
+    auto g = [&](double t) { return t - partQuery->unsignedDistance(p + t * n); };
+    if (g(T) <= tol) return;
+    double a = 0, b = T;
+    for (int it = 0; it < 60 && b - a > 1e-9; ++it) {
+      const double mid = 0.5 * (a + b);
+      if (g(mid) > tol)
+        b = mid;
+      else
+        a = mid;
+    }
+    const double tCell = std::max(a, 0.0);
+    // The fan (only here, in concave corners: 60 rays).
+    const Vec3d e1 =
+        (std::abs(n.x()) < 0.9 ? Vec3d::UnitX() : Vec3d::UnitY()).cross(n).normalized();
+    const Vec3d e2 = n.cross(e1);
+    double dAir = T;
+    for (const double tilt : {30.0, 40.0, 50.0, 60.0, 70.0}) {
+      const double ct = std::cos(tilt * kPi / 180), st = std::sin(tilt * kPi / 180);
+      for (int k = 0; k < 12; ++k) {
+        const double az = k * kPi / 6;
+        const Vec3d dir = ct * n + st * (std::cos(az) * e1 + std::sin(az) * e2);
+        const PointDeviation r = alongNormal(p, dir, s);
+        if (r.deviation > 0) dAir = std::min(dAir, r.deviation);
+      }
+    }
+    d.deviation = std::min(T, std::max(tCell, dAir));
   }
 
   void correctGouge(const Vec3d& p, const Vec3d& n, PointDeviation& d) const {
@@ -439,12 +496,48 @@ struct Measurer::Impl {
     d.deviation = -std::min(L, best);
   }
 
+  // The crossing near p first, the way exactDeviation defines it: the exact stock SDF at p (moves
+  // attributed to the voxels around p) says material or air, then the first exit outwards /
+  // first material inwards within the window. Only when there is none near p does the voxel
+  // bracket say where to look. Why not the voxel bracket first: at a sharp convex edge of the
+  // part whose side wall is the blank's wall, the trilinear field rounds the edge (it reads air
+  // at the top face's edge samples) and the bracket started on the wrong crossing, deep below,
+  // where no move cut; the gouge then read the distance to the side wall (~0.045 mm false gouges
+  // along the edges of freeform_mold, no source line).
+  bool localCrossing(const Vec3d& p, const Vec3d& n, Scratch& s, PointDeviation& out) const {
+    gatherMoves(p, rGather, s.moves);
+    prune(p, s.moves, rPrune, s.kept);
+    auto f = [&](double t) { return stockSdf(p + t * n, s.kept, rClamp); };
+    const double f0 = f(0);
+    const double step = 0.25 * v, lim = 1.0 * v;  // the gathered voxels cover 1.5 v
+    double t = 0, ft = f0;
+    const double dir = f0 <= 0 ? 1.0 : -1.0;
+    while (std::abs(t) < lim) {
+      const double t1 = t + dir * step, f1 = f(t1);
+      if (dir > 0 ? f1 >= 0 : f1 <= 0) {
+        out.deviation = dir > 0 ? root(f, t, t1, ft, f1) : root(f, t1, t, f1, ft);
+        surfaceAt(p + out.deviation * n, s.kept, out);
+        return true;
+      }
+      t = t1;
+      ft = f1;
+    }
+    return false;
+  }
+
   PointDeviation alongNormal(const Vec3d& p, const Vec3d& n, Scratch& s) const {
     PointDeviation out;
+    if (localCrossing(p, n, s, out)) return out;
     double tv = voxelBracket(p, n);
+    thread_local std::vector<uint32_t> nearP;
+    gatherMoves(p, rGather, nearP);
     for (int pass = 0; pass < 3; ++pass) {
       const Vec3d c = p + tv * n;
       gatherMoves(c, rGather, s.moves);
+      // The moves around p too (a crossing in a brick that holds no cut voxel has no attribution
+      // of its own); more moves only make the stock SDF more exact.
+      for (const uint32_t m : nearP)
+        if (std::find(s.moves.begin(), s.moves.end(), m) == s.moves.end()) s.moves.push_back(m);
       prune(c, s.moves, rPrune, s.kept);
       auto f = [&](double t) { return stockSdf(p + t * n, s.kept, rClamp); };
       double ta = tv - 1.5 * v, tb = tv + 1.5 * v;
@@ -632,13 +725,43 @@ struct Measurer::Impl {
   // Can the tool of move `mv` touch the part at p with normal n without cutting into it elsewhere?
   // A ball (or a bull's corner) tangent at p has its centre at p + R·n; it fits iff that centre is
   // at least R from the part. 3-axis only; flat ends are taken as always reaching.
+  //
+  // Which tool: the surface may have been formed by a roughing tool that stopped at its allowance
+  // (hemisphere_plate: the flat's 0.3 mm layer in the corner around the sphere's base, which the
+  // finishing ball cannot enter). Whether THAT tool could reach says nothing about finishing, so
+  // where other tools cut after move `mv`, the point counts as reachable iff one of them reaches
+  // it; only the last tool used there is judged by itself.
   bool accessible(const Vec3d& p, const Vec3d& n, uint32_t mv) const {
     if (!threeAxis || mv == kNoMove || shapeOfMove[mv] < 0) return true;
-    const Cutter& c = cutters[size_t(shapeOfMove[mv])];
-    const double R = c.params().R2;
-    if (!(R > 0)) return true;
-    const Vec3d centre = p + R * n;
-    return partQuery->signedDistance(centre) >= R - (0.05 * v + 1e-4 * R);
+    const int own = shapeOfMove[mv];
+    bool anyLater = false;
+    for (size_t sh = 0; sh < shapes.size(); ++sh) {
+      if (int(sh) == own || lastMoveOfShape[sh] <= int64_t(mv)) continue;
+      anyLater = true;
+      if (reaches(cutters[sh], p, n)) return true;
+    }
+    return anyLater ? false : reaches(cutters[size_t(own)], p, n);
+  }
+
+  // Can `c` (3-axis) touch the part at p with normal n without cutting it elsewhere? The corner
+  // torus (a ball's sphere) tangent at p has its tube centre at p + R2·n: it fits iff that centre
+  // is at least R2 from the part. A flat end (and a bull's flat radius R1 + R2) against a steep
+  // wall: its side tangent at p has the axis at p + Rt·n_xy; the body at one radius above p must
+  // be Rt clear of the part (one radius up so the floor under a wall sample does not count: the
+  // end face sits on it). Flat ends on shallow surfaces reach (a disk edge reaches into any corner
+  // of a floor).
+  bool reaches(const Cutter& c, const Vec3d& p, const Vec3d& n) const {
+    const double R2 = c.params().R2, Rt = c.params().R1 + R2;
+    if (R2 > 0) {
+      const Vec3d centre = p + R2 * n;
+      if (partQuery->signedDistance(centre) < R2 - (0.05 * v + 1e-4 * R2)) return false;
+    }
+    const Vec3d nh(n.x(), n.y(), 0);
+    if (Rt > 0 && std::abs(n.z()) < 0.5 && nh.norm() > 1e-9 && c.params().R1 > 0) {
+      const Vec3d axis = p + Rt * nh.normalized() + Vec3d(0, 0, Rt);
+      if (partQuery->signedDistance(axis) < Rt - (0.05 * v + 1e-4 * Rt)) return false;
+    }
+    return true;
   }
 
   Measurement run() const;
@@ -902,6 +1025,13 @@ Measurement Measurer::Impl::run() const {
       m.gougeMax = std::max(m.gougeMax, r.depth);
       m.gougeVolume += r.volume;
     }
+    // The list holds the regions deeper than max(gougeTolerance, uncertainty) only: shallower ones
+    // (thousands of 0.0003 mm planner dips) cannot be told from measurement error and would flood
+    // the report. gougeMax and gougeVolume still count them.
+    const double listFrom = std::max(opts.gougeTolerance, m.uncertainty);
+    m.gouges.erase(std::find_if(m.gouges.begin(), m.gouges.end(),
+                                [&](const GougeRegion& r) { return !(r.depth > listFrom); }),
+                   m.gouges.end());
   }
   // Exact confirmation of the worst findings, voxel-free.
   for (size_t r = 0; r < m.gouges.size() && int(r) < opts.confirmWorst; ++r) {
@@ -965,6 +1095,9 @@ Measurement Measurer::Impl::run() const {
           return (S[i].flags & kSampleUncut) && (S[i].p - q).norm() <= 2 * h;
         });
         if (nearUncut) continue;
+        // Nor one the tool that cut it cannot reach (it climbed into an inner corner).
+        const Vec3d& sn = S[seeds[k]].n;
+        if (!accessible(p, sn, deviation(p, sn, scratch()).move)) continue;
       }
       scMax = val;
       m.scallopPeakAt = p;

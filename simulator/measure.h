@@ -23,6 +23,18 @@
 //
 // Sign convention: deviation > 0 residual stock above the part surface, < 0 gouge (reported as a
 // positive depth). Units mm.
+//
+// Bounds on the along-normal reading T: a gouge is no deeper than the deepest removed point on
+// the ray lies inside the part; a residual is min(T, max(tCell, dAir)): no longer than the ray
+// stays in the sample's own Voronoi cell of the part (nearer to p than to any other part of the
+// surface), never less than the distance to the nearest air (a fan of tilted rays). Over flat and
+// convex surfaces tCell = T (readings unchanged); it acts only in concave corners, where the
+// normal can run along a band of stock left on the adjacent wall.
+//
+// Uncut: residual beyond scallopLimit in a region no pass reached, or where the tool cannot touch
+// the part (a ball's / bull's corner torus does not fit, a flat's side cannot reach a steep wall
+// in a corner); where a later tool cut after the move that formed the surface (a roughing
+// allowance), the later tools are the ones asked.
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -108,7 +120,9 @@ struct Measurement {
   double partArea = 0;
   // Gouge (depths positive).
   double gougeMax = 0, gougeVolume = 0;
-  std::vector<GougeRegion> gouges;  // worst first
+  // Worst first; only the regions deeper than max(gougeTolerance, uncertainty) (shallower ones
+  // are within the measurement error; gougeMax and gougeVolume still include them).
+  std::vector<GougeRegion> gouges;
   // Residual on the whole part; scallop on finished samples (not uncut).
   DeviationStats residual;
   double residualVolume = 0;

@@ -196,7 +196,10 @@ TEST(Measure, InnerCornerTighterThanTheBallIsUncut) {
   for (const SurfaceSample& q : m.samples)
     if (q.n.z() > 0.99 && q.p.y() > 0.5 && q.p.y() < 2.8) inner = std::max(inner, q.deviation);
   EXPECT_NEAR(inner, h, 0.1 * h);
-  EXPECT_GT(m.uncutMax, 0.8);
+  // The fillet is up to R = 1 high along the floor's normal, but that stock lies over the wall
+  // too: measured as the stock over each point (measure.h), the deepest is the corner's
+  // R(√2 − 1) along the bisector.
+  EXPECT_NEAR(m.uncutMax, std::sqrt(2.0) - 1, 0.05);
   for (const SurfaceSample& q : m.samples)
     if (q.deviation > 0.03) EXPECT_TRUE(q.flags & kSampleUncut) << q.p.transpose();
   // Floor strip and wall strip, each 6 long and 1 − u wide where the fillet 1 − √(1 − u²) > 0.02.
@@ -291,6 +294,161 @@ TEST(Measure, CoarserPoseBudgetWidensTheBound) {
     const PointDeviation d = cut.measurer->deviation(Vec3d(0.75, 0, 0) + Rc * n, n);
     EXPECT_NEAR(d.deviation, h, cut.measurer->uncertainty()) << a;
   }
+}
+
+}  // namespace
+}  // namespace voxcam::simulator
+
+namespace voxcam::simulator {
+namespace {
+
+// A plate whose side walls are the blank's side walls, finished over all four top edges by a ball
+// whose tip never goes below the top: no gouge anywhere (exactly 0). At the edges the voxel field
+// rounds the convex corner; the samples there (top face within a spacing of the edge, walls just
+// below it) must still read the exact value, not a false gouge. Both grid-aligned and shifted by a
+// fraction of a voxel.
+TEST(Measure, ConvexEdgeOnTheBlankWallHasNoFalseGouge) {
+  for (const double off : {0.0, 0.037}) {
+    Program p;
+    p.rapid(-2 + off, -1.3 + off, 2);
+    for (int k = 0; k <= 43; ++k) {
+      const double y = -1.3 + off + 0.2 * k;
+      p.rapid(-2 + off, y, 2);
+      p.feed(-2 + off, y, 0);
+      p.feed(8 + off, y, 0);
+      p.rapid(8 + off, y, 2);
+    }
+    Aabb b;
+    b.extend(Vec3d(off, off, -1));
+    b.extend(Vec3d(6 + off, 6 + off, 0));
+    char blank[128];
+    std::snprintf(blank, sizeof blank, "box:%g,%g,-1,%g,%g,0.3", off, off, 6 + off, 6 + off);
+    const double voxel = 0.1;
+    Cut cut(p, "ball:2", blank, voxel, testutil::boxMesh(b));
+    const Measurement m = cut.measurer->run();
+    const double unc = cut.measurer->uncertainty();
+    EXPECT_LE(m.gougeMax, unc) << off;
+    EXPECT_TRUE(m.gouges.empty()) << off;
+    // Near the edges: the attributed reading against the voxel-free one.
+    int compared = 0, candidates = 0;
+    double worst = 0;
+    for (const SurfaceSample& q : m.samples) {
+      const Vec3d r = q.p - Vec3d(off, off, 0);
+      const double edge = std::min({r.x(), 6 - r.x(), r.y(), 6 - r.y()});
+      const bool nearEdge = q.n.z() > 0.99 ? edge < 0.15 : (q.n.z() > -0.5 && r.z() > -0.3);
+      if (!nearEdge || compared >= 400 || candidates++ % 3) continue;
+      const PointDeviation e = cut.measurer->exactDeviation(q.p, q.n, 0.5);
+      worst = std::max(worst, std::abs(q.deviation - e.deviation));
+      EXPECT_NEAR(q.deviation, e.deviation, unc) << q.p.transpose() << " n " << q.n.transpose();
+      ++compared;
+    }
+    EXPECT_GT(compared, 100);
+    std::printf(
+        "edge on blank wall (offset %.3f): gouge %.2e, worst |attributed - exact| %.2e "
+        "over %d edge samples\n",
+        off, m.gougeMax, worst, compared);
+  }
+}
+
+// A floor-and-wall corner (lPart: floor z = 0 for y < 4, wall y = 4) with stock left along both:
+// a flat at z = 0.3 whose side stops 0.4 from the wall leaves a 0.3 layer on the floor and a 0.4
+// layer on the wall. Along the normal, a floor sample inside the wall's band runs up the whole
+// band (2 mm) and a wall sample inside the floor's band across the whole floor (4 mm); the stock
+// over them is at most the corner's √(0.3² + 0.4²) = 0.5. Away from the corner the readings stay
+// exact.
+TEST(Measure, ResidualInAnLBandIsItsThicknessNotTheBandsLength) {
+  Program p;
+  p.rapid(-2, -1, 3);
+  for (int k = 0; k <= 8; ++k) {
+    const double y = std::min(-1 + 0.5 * k, 2.6);  // side at y + 1 ≤ 3.6
+    p.rapid(-2, y, 3);
+    p.feed(-2, y, 0.3);
+    p.feed(8, y, 0.3);
+    p.rapid(8, y, 3);
+  }
+  Cut cut(p, "flat:2", "box:0,0,-1,6,6,2", 0.1, lPart());
+  const Measurement m = cut.measurer->run();
+  double floorFar = 0, floorFarMin = 1, wallHigh = 0, wallHighMin = 1, corner = 0;
+  for (const SurfaceSample& q : m.samples) {
+    // The x faces are the blank's, and beyond them is air: stay farther than the corner's 0.5.
+    if (q.p.x() < 0.6 || q.p.x() > 5.4) continue;
+    if (q.n.z() > 0.99 && q.p.z() < 0.5) {  // the floor
+      if (q.p.y() < 3.5) {
+        floorFar = std::max(floorFar, q.deviation);
+        floorFarMin = std::min(floorFarMin, q.deviation);
+      } else {
+        corner = std::max(corner, q.deviation);
+        // Never less than the stock around it: the distance to the nearest air.
+        const double dy = std::max(0.0, q.p.y() - 3.6);
+        EXPECT_GE(q.deviation, std::hypot(0.3, dy) - 1e-6) << q.p.transpose();
+      }
+    } else if (q.n.y() < -0.99 && q.p.y() > 3.9) {  // the wall
+      if (q.p.z() > 0.5) {
+        wallHigh = std::max(wallHigh, q.deviation);
+        wallHighMin = std::min(wallHighMin, q.deviation);
+      } else {
+        corner = std::max(corner, q.deviation);
+        EXPECT_GE(q.deviation, std::hypot(0.4, std::max(0.0, 0.3 - q.p.z())) - 1e-6)
+            << q.p.transpose();
+      }
+    }
+  }
+  EXPECT_NEAR(floorFar, 0.3, 1e-6);
+  EXPECT_NEAR(floorFarMin, 0.3, 1e-6);
+  EXPECT_NEAR(wallHigh, 0.4, 1e-6);
+  EXPECT_NEAR(wallHighMin, 0.4, 1e-6);
+  EXPECT_GE(corner, 0.45);
+  EXPECT_LE(corner, 0.5 * 1.08);  // the fan's directions overestimate the nearest air slightly
+  EXPECT_LE(m.residual.max, 0.5 * 1.08);
+  std::printf("L band: floor %.6f wall %.6f corner max %.4f (truth 0.5; along the normal 2 / 4)\n",
+              floorFar, wallHigh, corner);
+}
+
+// Roughing (flat, 0.3 mm on the floor, right up to the wall) then a ball R = 1 finishing the
+// floor: in the corner the surface is the flat's 0.3 plateau and the ball's fillet, neither of
+// which the ball can reach: uncut. The floor between passes is scallop.
+TEST(Measure, RoughingAllowanceTheFinishingBallCannotReachIsUncut) {
+  Program p;
+  p.rapid(-2, -1, 3);
+  for (int k = 0; k <= 8; ++k) {
+    const double y = -1 + 0.5 * k;  // the flat's side reaches the wall (centre 3)
+    p.rapid(-2, y, 3);
+    p.feed(-2, y, 0.3);
+    p.feed(8, y, 0.3);
+    p.rapid(8, y, 3);
+  }
+  p.tool = 2;
+  for (int k = -1; k <= 15; ++k) {
+    const double y = 0.2 * k;
+    p.rapid(-2, y, 3);
+    p.feed(-2, y, 0);
+    p.feed(8, y, 0);
+    p.rapid(8, y, 3);
+  }
+  MeasureOptions mo;
+  mo.scallopLimit = 0.02;
+  Cut cut(p, {{1, "flat:2"}, {2, "ball:2"}}, "box:0,0,-1,6,6,2", 0.1, lPart(), mo);
+  const Measurement m = cut.measurer->run();
+  const double h = 1 - std::sqrt(1 - 0.01);
+  EXPECT_LE(m.scallop.max, mo.scallopLimit + 1e-12);
+  double inner = 0;
+  int plateau = 0;
+  for (const SurfaceSample& q : m.samples) {
+    if (q.n.z() > 0.99 && q.p.y() > 0.5 && q.p.y() < 2.8) {
+      inner = std::max(inner, q.deviation);
+      EXPECT_FALSE(q.flags & kSampleUncut) << q.p.transpose();
+    }
+    if (q.deviation > 0.03) EXPECT_TRUE(q.flags & kSampleUncut) << q.p.transpose();
+    // Where the plateau is nearer than the ball's sweep (y > 3 + √0.69): its 0.3 exactly.
+    if (q.n.z() > 0.99 && q.p.y() > 3.86 && q.p.y() < 3.98 && q.p.x() > 0.3 && q.p.x() < 5.7) {
+      ++plateau;
+      EXPECT_NEAR(q.deviation, 0.3, 1e-6) << q.p.transpose();  // the flat's plateau
+    }
+  }
+  EXPECT_GT(plateau, 20);
+  EXPECT_NEAR(inner, h, 0.1 * h);
+  EXPECT_GT(m.uncutMax, 0.29);
+  EXPECT_EQ(m.gougeMax, 0.0);
 }
 
 }  // namespace

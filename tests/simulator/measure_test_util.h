@@ -84,13 +84,14 @@ struct Program {
   gcode::MoveList moves;
   Vec4d pos = Vec4d(0, 0, 10, 0);
   int line = 1;
+  int tool = 1;  // the tool number of the moves added next
   int add(gcode::MoveKind k, const Vec4d& to) {
     gcode::Move m;
     m.kind = k;
     m.from = pos;
     m.to = to;
     m.feed = 1000;
-    m.tool = 1;
+    m.tool = tool;
     m.line = ++line;
     m.fromUnknown = moves.empty();
     moves.push_back(m);
@@ -113,7 +114,7 @@ struct Program {
     m.plane = gcode::Plane::XY;
     m.cw = cw;
     m.feed = 1000;
-    m.tool = 1;
+    m.tool = tool;
     m.line = ++line;
     m.fromUnknown = moves.empty();
     moves.push_back(m);
@@ -133,10 +134,14 @@ struct Cut {
 
   Cut(const Program& prog, const std::string& tool, const std::string& blankStr, double voxel,
       const Mesh& partMesh, const MeasureOptions& mo = {})
+      : Cut(prog, std::map<int, std::string>{{-1, tool}}, blankStr, voxel, partMesh, mo) {}
+  // Several tools by number (Program::tool), e.g. a roughing flat and a finishing ball.
+  Cut(const Program& prog, const std::map<int, std::string>& toolStrs, const std::string& blankStr,
+      double voxel, const Mesh& partMesh, const MeasureOptions& mo = {})
       : part(partMesh) {
     blank = BlankSpec::parse(blankStr);
     stock = std::make_unique<Stock>(Stock::fromBlank(blankStr, voxel));
-    tools.emplace(-1, Cutter::parse(tool));
+    for (const auto& [number, str] : toolStrs) tools.emplace(number, Cutter::parse(str));
     SimulationOptions so;
     so.backend = Backend::Cpu;
     so.progress = false;
