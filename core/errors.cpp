@@ -23,6 +23,9 @@ std::string Error::line() const {
   std::string s = "voxcam: error: ";
   s += what();
   if (!where_.empty()) s += " (" + where_ + ")";
+  // One line, always: messages from libraries (assimp, nlohmann) may carry line breaks.
+  for (char& c : s)
+    if (c == '\n' || c == '\r') c = ' ';
   return s;
 }
 

@@ -448,4 +448,17 @@ RepairResult repairMesh(Mesh& mesh) {
   return res;
 }
 
+void checkPartFitsTool(const Aabb& partBox, double toolDiameter, const std::string& where) {
+  if (partBox.empty()) return;
+  const Vec3d size = partBox.size();
+  if (std::max(size.x(), size.y()) >= toolDiameter) return;
+  char msg[256];
+  std::snprintf(msg, sizeof msg,
+                "part is %.4g x %.4g mm in XY, smaller than the finishing tool (D %.4g mm): nothing "
+                "of its shape can be cut; is it modelled in inches? meshes are read as mm (scale "
+                "it by 25.4)",
+                size.x(), size.y(), toolDiameter);
+  throw InputError(msg, where);
+}
+
 }  // namespace voxcam

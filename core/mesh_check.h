@@ -51,4 +51,9 @@ struct RepairResult {
 // one face across ab is split at m, which closes the crack exactly. Does not fill holes.
 RepairResult repairMesh(Mesh& mesh);
 
+// Refuses a part smaller in X and Y than the finishing tool's diameter: none of its shape can be
+// cut, and the usual cause is a part modelled in inches (meshes are read as mm). Throws
+// InputError "part is 2 x 1 mm in XY, smaller than the finishing tool (D 3 mm) ..." at `where`.
+void checkPartFitsTool(const Aabb& partBox, double toolDiameter, const std::string& where);
+
 }  // namespace voxcam

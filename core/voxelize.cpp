@@ -272,14 +272,40 @@ void validate(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opt
                        "voxelize");
   }
   const double area = mesh.area();
-  const size_t grid = SdfGrid::estimateBytes(spec, area);
-  const size_t bv = size_t(kBV);
-  // The voxelizer's own pool (bricks within the band) and its triangle bins come on top.
-  const double brickEdge = kB * spec.voxel;
-  const double bandBricks = area / (brickEdge * brickEdge) * 3.0;
+  // Bytes at voxel v on a grid over the same box: the grid, the voxelizer's own pool (bricks
+  // within the band) and its triangle bins.
+  const auto need = [&](const GridSpec& g) {
+    const double brickEdge = kB * g.voxel;
+    const double bandBricks = area / (brickEdge * brickEdge) * 3.0;
+    return double(SdfGrid::estimateBytes(g, area)) + bandBricks * double(kBV) +
+           double(mesh.triangles.size() * (sizeof(vox::Tri) + 32));
+  };
+  const double needed = need(spec);
+  if (needed <= double(memoryBudget())) return;
   char what[96];
   std::snprintf(what, sizeof what, "voxelizing %zu triangles at %.4g mm", mesh.triangles.size(), spec.voxel);
-  checkMemory(grid + size_t(bandBricks * bv) + mesh.triangles.size() * (sizeof(vox::Tri) + 32), what);
+  // Bytes fall with the voxel: bisect for the finest voxel that fits (issue 10: say what fits).
+  const Aabb box = spec.bounds();
+  const auto fits = [&](double v) {
+    try {
+      return need(GridSpec::covering(box, v, 0.0, spec.rampVoxels)) <= double(memoryBudget());
+    } catch (const Error&) {
+      return false;
+    }
+  };
+  std::string hint;
+  double lo = spec.voxel, hi = spec.voxel * 2;
+  while (!fits(hi) && hi < 1e6) hi *= 2;
+  if (fits(hi)) {
+    for (int it = 0; it < 60; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (fits(mid) ? hi : lo) = mid;
+    }
+    char h[64];
+    std::snprintf(h, sizeof h, "the finest voxel that fits is %.4g mm", std::ceil(hi * 1e4) / 1e4);
+    hint = h;
+  }
+  checkMemory(size_t(std::min(needed, 0x1p62)), what, hint);
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <unordered_map>
@@ -32,11 +33,12 @@ constexpr int kNumParams = 5603;
 constexpr int kMaxCallDepth = 30;
 // Robustness limits (issue 10). A word beyond kMaxWordValue is a broken program, and the integer
 // conversions of T, H, L, P need values in int range; a coordinate beyond kMaxCoordMm (1 km) is
-// no machine's; loops are capped so that an endless o-word loop ends with an error, not a hang.
+// no machine's; loops are capped (InterpreterOptions::maxLoopIterations) so that an endless
+// o-word loop ends with an error, not a hang.
 constexpr double kMaxWordValue = 1e9;
 constexpr double kMaxCoordMm = 1e6;
-constexpr uint64_t kMaxLoopIterations = 10'000'000;
 constexpr double kMaxPecks = 1e6;
+constexpr size_t kMaxLineBytes = size_t(16) << 20;
 
 struct Pos {
   uint64_t offset = 0;
@@ -46,7 +48,7 @@ struct Pos {
 // Buffered line reader over a seekable istream: lines are views into a reused buffer.
 class LineReader {
  public:
-  explicit LineReader(std::istream& in) : in_(in), buf_(1 << 20) {}
+  LineReader(std::istream& in, const std::string& file) : in_(in), file_(file), buf_(1 << 20) {}
 
   // Next line (without '\n'; a '\r' before it stays and the lexer ignores it).
   bool next(std::string_view& line, int& lineNo, Pos& start) {
@@ -95,7 +97,14 @@ class LineReader {
       end_ -= begin_;
       begin_ = 0;
     }
-    if (end_ == buf_.size()) buf_.resize(buf_.size() * 2);  // a line longer than the buffer
+    if (end_ == buf_.size()) {  // a line longer than the buffer
+      // Bounded, so a file without line breaks (binary, a minified dump) cannot take all memory.
+      if (buf_.size() >= kMaxLineBytes)
+        throw InputError("line longer than " + std::to_string(kMaxLineBytes >> 20) +
+                             " MiB: not a G-code program?",
+                         SourceLocation{file_, line_, 0});
+      buf_.resize(buf_.size() * 2);
+    }
     in_.read(buf_.data() + end_, std::streamsize(buf_.size() - end_));
     std::streamsize got = in_.gcount();
     end_ += size_t(got);
@@ -103,6 +112,7 @@ class LineReader {
   }
 
   std::istream& in_;
+  const std::string& file_;
   std::vector<char> buf_;
   size_t begin_ = 0, end_ = 0;
   uint64_t base_ = 0;
@@ -1138,8 +1148,8 @@ struct Interpreter::Impl : ParameterSource {
 
   // A jump back to the start of a loop body; counts iterations so an endless loop fails.
   void loopBack(const Pos& p, int line, int col) {
-    if (++loopIterations > kMaxLoopIterations)
-      fail("more than " + std::to_string(kMaxLoopIterations) +
+    if (++loopIterations > opts.maxLoopIterations)
+      fail("more than " + std::to_string(opts.maxLoopIterations) +
                " o-word loop iterations: an endless loop?",
            line, col);
     reader->seek(p);
@@ -1147,7 +1157,7 @@ struct Interpreter::Impl : ParameterSource {
 
   void run(std::istream& in, const std::string& fileName, MoveSink& s) {
     file = fileName;
-    LineReader r(in);
+    LineReader r(in, file);
     reader = &r;
     sink = &s;
     inch = opts.defaultUnits == Units::Inch;
@@ -1216,8 +1226,14 @@ void Interpreter::run(std::istream& in, const std::string& fileName, MoveSink& s
 }
 
 void Interpreter::runFile(const std::string& path, MoveSink& sink) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError("G-code path is a directory, not a file", SourceLocation{path, 0, 0});
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError("cannot open G-code file", SourceLocation{path, 0, 0});
+  // A 0-byte file is no program (a failed download or export), not one with nothing to do.
+  if (in.peek() == std::char_traits<char>::eof())
+    throw InputError("G-code file is empty", SourceLocation{path, 0, 0});
   impl_->run(in, path, sink);
 }
 

@@ -2,6 +2,7 @@
 // RS-274/NGC interpreter: text -> lexer -> parser (blocks) -> modal state -> canonical Moves.
 // Streams into a MoveSink so memory does not grow with the file. LinuxCNC is the reference;
 // `Dialect::Fanuc` switches the places where Fanuc and LinuxCNC disagree.
+#include <cstdint>
 #include <functional>
 #include <istream>
 #include <map>
@@ -43,6 +44,9 @@ struct InterpreterOptions {
   // Where the tool is before the first move (machine start state), program frame, mm.
   Vec4d startPosition = Vec4d::Zero();
   std::function<void(const Diagnostic&)> onWarning;  // default: print to stderr
+  // o-word loop iterations (while/do/repeat jumps back) in the whole program before it is
+  // refused as an endless loop (LinuxCNC itself would hang).
+  uint64_t maxLoopIterations = 10'000'000;
 };
 
 // Machine start state (documented contract):

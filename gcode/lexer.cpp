@@ -101,12 +101,18 @@ void Lexer::lex(std::string_view line, const std::string& file, int lineNo, Lexe
     out.tokens.push_back(Token{k, code, cols_[at], 0.0, {}});
     return out.tokens.back();
   };
+  size_t runEnd = 0;  // end of the letter run last scanned: a run is scanned once, not per letter
   while (i < m) {
     const char c = s[i];
     const size_t start = i;
     if (isUpper(c)) {
       size_t j = i;
-      while (j < m && isUpper(s[j])) ++j;
+      if (i < runEnd) {
+        j = runEnd;
+      } else {
+        while (j < m && isUpper(s[j])) ++j;
+        runEnd = j;
+      }
       std::string_view run(s.data() + i, j - i);
       if (depth > 0) {
         int op = lookup(kOps, run);
@@ -134,7 +140,9 @@ void Lexer::lex(std::string_view line, const std::string& file, int lineNo, Lexe
       if (j < m && s[j] == '[' && run.size() > 1) {
         // A unary function as a word value outside brackets ("X SIN[30]"), as LinuxCNC allows;
         // the letter before it is the word.
-        for (size_t k = 1; k < run.size(); ++k) {
+        // Only the last 6 letters can start a function name (EXISTS is the longest): linear
+        // time on a long run of letters.
+        for (size_t k = run.size() > 7 ? run.size() - 6 : 1; k < run.size(); ++k) {
           int fn = lookup(kFuncs, run.substr(k));
           if (fn >= 0) {
             for (size_t w = 0; w < k; ++w) push(TokenKind::Word, uint8_t(s[i + w]), i + w);

@@ -25,6 +25,17 @@ struct PlanOptions {
 };
 
 int runPlan(const PlanOptions& opts, Context& ctx) {
+  // Options CLI11 checks for sign only, or not at all, still must be finite (nan is a double).
+  const std::pair<const char*, double> numbers[] = {
+      {"--voxel", opts.voxel},         {"--stepover", opts.stepover},
+      {"--scallop", opts.scallop},     {"--stepdown", opts.stepdown},
+      {"--allowance", opts.allowance}, {"--angle", opts.angle},
+      {"--safe-z", opts.safeZ},        {"--rough-stepover", opts.roughStepover},
+      {"--feed", opts.feed},           {"--rough-feed", opts.roughFeed},
+      {"--plunge-feed", opts.plungeFeed}, {"--spindle", opts.spindle},
+      {"--ramp", opts.ramp}};
+  for (const auto& [name, v] : numbers)
+    if (!std::isfinite(v)) throw UsageError(std::string(name) + " must be a finite number", "plan");
   planner::PlanOptions p;
   p.partPath = opts.part;
   p.voxel = opts.voxel;

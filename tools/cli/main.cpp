@@ -2,8 +2,11 @@
 // every error to one line on stderr and the exit codes of INTERFACES.md (caught once, here):
 //   0 ok/pass, 1 verdict fail, 2 bad input or usage (CLI11 parse errors too), 3 internal error,
 //   130 interrupted (Ctrl-C).
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
+#include <regex>
 #include <string>
 
 #include "core/errors.h"
@@ -49,6 +52,29 @@ std::string oneLine(std::string s) {
   return s;
 }
 
+// CLI11's PositiveNumber / NonNegativeNumber checks print DBL_MAX in full ("Value abc not in range
+// 0.000000 to 1797…368.000000"), even for text that is no number: say what is wrong instead.
+std::string plainRange(const std::string& what) {
+  static const std::regex re("Value (.*) not in range -?[0-9.]+ to 1797[0-9]{100,}\\.0+");
+  std::smatch m;
+  if (!std::regex_search(what, m, re)) return what;
+  const std::string v = m[1];
+  char* end = nullptr;
+  const double d = std::strtod(v.c_str(), &end);
+  std::string plain;
+  if (v.empty() || end != v.c_str() + v.size())
+    plain = "'" + v + "' is not a number";
+  else if (!std::isfinite(d))
+    plain = v + " is not a finite number";
+  else if (d < 0)
+    plain = v + " must not be negative";
+  else if (d == 0)
+    plain = v + " must be positive";
+  else
+    plain = v + " is out of range";
+  return std::string(m.prefix()) + plain + std::string(m.suffix());
+}
+
 // A CLI11 parse error as our one-line UsageError, naming the command whose --help applies.
 UsageError usageErrorOf(const CLI::App& app, const CLI::ParseError& e) {
   const CLI::App* leaf = &app;
@@ -57,10 +83,21 @@ UsageError usageErrorOf(const CLI::App& app, const CLI::ParseError& e) {
     leaf = leaf->get_subcommands().front();
     path += " " + leaf->get_name();
   }
-  std::string what = oneLine(e.what());
+  std::string what = plainRange(oneLine(e.what()));
   // "voxcam frob", "voxcam simulate --frob": CLI11 reports a missing requirement first, but the
   // unknown word is the real problem.
   const auto rest = app.remaining(true);
+  // "The following argument was not expected: --frob": an unknown option, said as such.
+  if (const auto* x = dynamic_cast<const CLI::ExtrasError*>(&e)) {
+    (void)x;
+    static const std::regex extra("not expected: (\\S+)");
+    std::smatch m;
+    if (std::regex_search(what, m, extra)) {
+      const std::string word = m[1];
+      what = word.rfind("-", 0) == 0 ? "unknown option '" + word + "'"
+                                     : "unexpected argument '" + word + "'";
+    }
+  }
   if (!rest.empty() && dynamic_cast<const CLI::RequiredError*>(&e)) {
     if (rest.front().rfind("-", 0) == 0)
       what = "unknown option '" + rest.front() + "'";

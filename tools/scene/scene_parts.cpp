@@ -52,7 +52,7 @@ Mesh generatePart(const std::string& name, double res) {
     return planner::heightFieldMesh(f, 0, 80, 0, 60, cells(80, res), cells(60, res), 0);
   }
   if (name == "pocket") return pocketBlockMesh(0, 0, 50, 40, 20, 10, 10, 40, 30, 8);
-  if (name == "plate") return planner::boxMesh(Aabb(Vec3d(0, 0, 0), Vec3d(40, 30, 10)));
+  if (name == "plate") return planner::boxMesh(Aabb{Vec3d(0, 0, 0), Vec3d(40, 30, 10)});
   throw InputError("unknown generated part '" + name + "'", "part.generate");
 }
 
