@@ -82,7 +82,6 @@ void parseRelief(JsonObject& o, const std::string& dir, relief::ReliefJobOptions
   r.gamma = o.positive("gamma", 1.0);
   r.stepover = o.positive("stepover", 0);
   if (o.has("scallop")) r.scallop = o.positive("scallop");
-  if (r.stepover <= 0 && !r.scallop) o.fail("stepover", "a number > 0 (or give \"scallop\")");
   if (o.has("cylinder_radius")) r.cylinderRadius = o.positive("cylinder_radius");
   r.fullWrap = o.boolean("full_wrap", false);
   r.smooth = o.string("smooth", "paper");
@@ -152,15 +151,17 @@ Scene parseScene(const nlohmann::json& j, const std::string& file, const std::st
       } else if (op.type == "finish") {
         op.stepover = o.positive("stepover", 0);
         op.scallop = o.positive("scallop", 0);
-        if ((op.stepover > 0) == (op.scallop > 0))
-          throw InputError(o.path() + ": give exactly one of \"stepover\" and \"scallop\"",
-                           SourceLocation{file});
         op.angleDeg = o.number("angle", 0);
         op.milling = o.oneOf("milling", {"zigzag", "climb", "conventional"}, "zigzag");
       } else {
         parseRelief(o, dir, op.relief);
       }
-      o.done();
+      o.done();  // a misspelt key first: it explains a "missing" one
+      if (op.type == "relief" && op.relief.stepover <= 0 && !op.relief.scallop)
+        o.fail("stepover", "a number > 0 (or give \"scallop\")");
+      if (op.type == "finish" && (op.stepover > 0) == (op.scallop > 0))
+        throw InputError(o.path() + ": give exactly one of \"stepover\" and \"scallop\"",
+                         SourceLocation{file});
       s.operations.push_back(std::move(op));
     }
   }
@@ -280,6 +281,10 @@ Scene loadScene(const std::string& path) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(ss.str());
+  } catch (const nlohmann::json::out_of_range& e) {
+    // e.g. a number beyond double range (1e999)
+    (void)e;
+    throw InputError("invalid JSON: a number out of range (beyond ±1.8e308)", SourceLocation{path});
   } catch (const nlohmann::json::parse_error& e) {
     // Byte offset → line:col.
     const std::string text = ss.str();
@@ -298,7 +303,12 @@ Scene loadScene(const std::string& path) {
                      SourceLocation{path, line, col});
   }
   const fs::path abs = fs::absolute(path).lexically_normal();
-  return parseScene(j, abs.string(), abs.parent_path().string());
+  try {
+    return parseScene(j, abs.string(), abs.parent_path().string());
+  } catch (const nlohmann::json::exception& e) {
+    // Every value is type-checked before it is read; this is the net under that rule.
+    throw InputError(std::string("invalid scene value: ") + e.what(), SourceLocation{path});
+  }
 }
 
 }  // namespace voxcam::scene
