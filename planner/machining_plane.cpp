@@ -112,9 +112,36 @@ HeightMap castHeightMapCuda(const SdfGrid&, const MachiningPlane&, const HeightM
 void refineHeightsOnMesh(HeightMap& top, const Mesh& part, double zStart, Backend backend) {
   const MeshQuery q(part);
   (void)backend;  // CGAL's tree lives on the host
+  // Only cells near a sharp feature need the mesh: next to air (a silhouette edge), next to a
+  // step steeper than 45°, or where the surface bends by more than a quarter spacing across one
+  // cell (a crease). Smooth stretches keep the voxel height, which is accurate there, and a CGAL
+  // ray per cell of a million-triangle part would cost seconds.
+  const HeightMap src = top;
+  const double s = top.spacing;
+  auto sharp = [&](int i, int j) {
+    const float z = src.at(i, j);
+    for (int dj = -1; dj <= 1; ++dj)
+      for (int di = -1; di <= 1; ++di) {
+        const int a = i + di, b = j + dj;
+        if (a < 0 || b < 0 || a >= src.nx || b >= src.ny) continue;
+        const float n = src.at(a, b);
+        if (std::isnan(n) != std::isnan(z)) return true;
+        if (!std::isnan(n) && std::abs(n - z) > s * std::max(std::abs(di), std::abs(dj)) * 1.0)
+          return true;
+      }
+    if (std::isnan(z)) return false;
+    for (const auto [di, dj] : {std::pair{1, 0}, std::pair{0, 1}, std::pair{1, 1}, std::pair{1, -1}}) {
+      const int a0 = i - di, b0 = j - dj, a1 = i + di, b1 = j + dj;
+      if (a0 < 0 || b0 < 0 || a1 >= src.nx || b1 >= src.ny || b0 >= src.ny || b1 < 0) continue;
+      const float z0 = src.at(a0, b0), z1 = src.at(a1, b1);
+      if (!std::isnan(z0) && !std::isnan(z1) && std::abs(z0 + z1 - 2 * z) > 0.25 * s) return true;
+    }
+    return false;
+  };
   parallelFor(top.ny, [&](int64_t jj) {
     const int j = int(jj);
     for (int i = 0; i < top.nx; ++i) {
+      if (!sharp(i, j)) continue;
       const Vec2d xy = top.position(i, j);
       const double t = q.rayHit(Vec3d(xy.x(), xy.y(), zStart), Vec3d(0, 0, -1));
       if (!std::isfinite(t)) continue;

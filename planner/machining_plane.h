@@ -58,6 +58,8 @@ HeightMap castHeightMapCuda(const SdfGrid& grid, const MachiningPlane& plane,
 // model rounds convex edges down by a fraction of a voxel (its trilinear iso-surface cuts the
 // corner), which a drop would turn into a gouge of the real edge; it fills concave corners up,
 // which only leaves stock. Cells the voxel model misses but the mesh hits take the mesh height.
+// Only cells at sharp features are re-cast (next to air, a step over 45° or a crease; see the
+// code): elsewhere the voxel height is accurate and the CGAL ray would only cost time.
 void refineHeightsOnMesh(HeightMap& top, const Mesh& part, double zStart, Backend backend);
 
 // Per brick column (bx + BX·by) the index of its highest brick that is not uniform-outside, or −1:
