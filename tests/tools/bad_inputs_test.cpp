@@ -29,7 +29,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::string kSuiteDir = std::string(VOXCAM_TEST_DATA) + "/../bad_inputs";
+// Lexically: tests/data itself may not exist in a clone (git keeps no empty folders).
+const std::string kSuiteDir =
+    std::filesystem::path(VOXCAM_TEST_DATA).parent_path().append("bad_inputs").string();
 const std::string kCorpus = VOXCAM_CORPUS;
 
 struct Case {
