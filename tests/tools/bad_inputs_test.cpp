@@ -439,7 +439,8 @@ TEST(CtrlC, GcodeMovesLeavesNoOutputs) {
   fs::create_directories(dir);
   // An endless loop with motion: only Ctrl-C (or the loop limit, much later) stops it.
   spit(dir / "loop.ngc",
-       "G21 G90\nG0 X0 Y0 Z5\n#1=0\no100 while [1]\nG1 X[#1] F100\n#1=[#1+1]\n"
+       // X stays within 0..999 mm (the interpreter refuses coordinates beyond 1 km).
+       "G21 G90\nG0 X0 Y0 Z5\n#1=0\no100 while [1]\nG1 X[#1 MOD 1000] F100\n#1=[#1+1]\n"
        "o100 endwhile\nM2\n");
   expectInterruptedCleanly({VOXCAM_EXE, "gcode", "moves", "loop.ngc", "--jsonl", "moves.jsonl"},
                            dir, {"loop.ngc"}, 2500);
