@@ -4,7 +4,11 @@
 #include <cstdio>
 #include <sstream>
 
+#include "simulator/acceptance.h"
+
 namespace voxcam::render {
+
+using simulator::xmlEscape;  // junit.xml and report.html escape alike
 
 namespace {
 
@@ -107,33 +111,6 @@ std::string base64(const std::vector<uint8_t>& b) {
   return s;
 }
 
-std::string escapeHtml(const std::string& s) {
-  std::string o;
-  o.reserve(s.size());
-  for (char c : s) {
-    switch (c) {
-      case '&':
-        o += "&amp;";
-        break;
-      case '<':
-        o += "&lt;";
-        break;
-      case '>':
-        o += "&gt;";
-        break;
-      case '"':
-        o += "&quot;";
-        break;
-      case '\'':
-        o += "&#39;";
-        break;
-      default:
-        o += c;
-    }
-  }
-  return o;
-}
-
 std::string histogramSvg(const nlohmann::json& h, const DeviationScale& scale) {
   if (!h.is_object() || !h.contains("counts") || !h["counts"].is_array() || h["counts"].empty() ||
       !h.contains("min_mm") || !h.contains("bin_mm"))
@@ -167,7 +144,7 @@ std::string histogramSvg(const nlohmann::json& h, const DeviationScale& scale) {
     s << "<line x1=\"" << numText(xOf(d)) << "\" y1=\"" << T << "\" x2=\"" << numText(xOf(d))
       << "\" y2=\"" << T + ph << "\" stroke=\"#333\" stroke-dasharray=\"4 3\"/>";
     s << "<text x=\"" << numText(xOf(d)) << "\" y=\"" << H - 22
-      << "\" font-size=\"11\" text-anchor=\"middle\">" << escapeHtml(formatMm(d)) << "</text>";
+      << "\" font-size=\"11\" text-anchor=\"middle\">" << xmlEscape(formatMm(d)) << "</text>";
   }
   s << "<text x=\"" << L << "\" y=\"" << H - 6 << "\" font-size=\"12\">" << numText(min)
     << " mm</text>";
@@ -195,12 +172,12 @@ std::string reportHtml(const ReportContent& c) {
       at(m, "verdict").is_string() ? at(m, "verdict").get<std::string>() : "";
   if (!verdict.empty())
     h << "<p><span class=\"verdict " << (verdict == "pass" ? "pass" : "fail") << "\">"
-      << escapeHtml(verdict == "pass" ? "PASS" : "FAIL") << "</span></p>\n";
+      << xmlEscape(verdict == "pass" ? "PASS" : "FAIL") << "</span></p>\n";
 
   // Scene and tools.
   h << "<h2>Scene and tools</h2>\n<table>\n";
   auto row = [&](const std::string& k, const std::string& v) {
-    h << "<tr><th>" << escapeHtml(k) << "</th><td>" << escapeHtml(v) << "</td></tr>\n";
+    h << "<tr><th>" << xmlEscape(k) << "</th><td>" << xmlEscape(v) << "</td></tr>\n";
   };
   for (const char* k : {"part", "gcode", "blank", "units_in"})
     if (at(in, k).is_string()) row(k, at(in, k).get<std::string>());
@@ -217,13 +194,13 @@ std::string reportHtml(const ReportContent& c) {
   h << "<h2>Cycle time</h2>\n";
   if (at(m, "cycle_time_s").is_number())
     h << "<p>cycle_time_s: <b>" << numText(at(m, "cycle_time_s").get<double>()) << " s</b> ("
-      << escapeHtml(duration(at(m, "cycle_time_s").get<double>())) << ")</p>\n";
+      << xmlEscape(duration(at(m, "cycle_time_s").get<double>())) << ")</p>\n";
   if (at(m, "cycle_time").is_object()) {
     h << "<table><tr><th>part</th><th>seconds</th></tr>\n";
     std::vector<std::pair<std::string, std::string>> ct;
     flatten(at(m, "cycle_time"), "cycle_time", ct);
     for (const auto& [k, v] : ct)
-      h << "<tr><td>" << escapeHtml(k) << "</td><td class=\"num\">" << escapeHtml(v)
+      h << "<tr><td>" << xmlEscape(k) << "</td><td class=\"num\">" << xmlEscape(v)
         << "</td></tr>\n";
     h << "</table>\n";
   }
@@ -234,9 +211,9 @@ std::string reportHtml(const ReportContent& c) {
     h << "<table><tr><th>check</th><th>limit</th><th>value</th><th>result</th></tr>\n";
     for (const auto& ck : at(m, "checks")) {
       const bool pass = ck.is_object() && ck.value("pass", false);
-      h << "<tr><td>" << escapeHtml(valueText(at(ck, "name"))) << "</td><td class=\"num\">"
-        << escapeHtml(valueText(at(ck, "limit"))) << "</td><td class=\"num\">"
-        << escapeHtml(valueText(at(ck, "value"))) << "</td><td class=\"" << (pass ? "pass" : "fail")
+      h << "<tr><td>" << xmlEscape(valueText(at(ck, "name"))) << "</td><td class=\"num\">"
+        << xmlEscape(valueText(at(ck, "limit"))) << "</td><td class=\"num\">"
+        << xmlEscape(valueText(at(ck, "value"))) << "</td><td class=\"" << (pass ? "pass" : "fail")
         << "\">" << (pass ? "pass" : "fail") << "</td></tr>\n";
     }
     h << "</table>\n";
@@ -250,8 +227,8 @@ std::string reportHtml(const ReportContent& c) {
 
   // Images: views and toolpath first, then developed map; close-ups with the gouge list.
   auto figure = [&](const ReportImage& im) {
-    h << "<figure><img alt=\"" << escapeHtml(im.title) << "\" src=\"data:image/png;base64,"
-      << base64(im.png) << "\"><figcaption>" << escapeHtml(im.file) << ": " << escapeHtml(im.title)
+    h << "<figure><img alt=\"" << xmlEscape(im.title) << "\" src=\"data:image/png;base64,"
+      << base64(im.png) << "\"><figcaption>" << xmlEscape(im.file) << ": " << xmlEscape(im.title)
       << "</figcaption></figure>\n";
   };
   auto isCloseup = [&](size_t i) {
@@ -260,8 +237,8 @@ std::string reportHtml(const ReportContent& c) {
   h << "<h2>Views</h2>\n";
   if (c.hasScale)
     h << "<p>Stock coloured by deviation from the part: red gouge (beyond "
-      << escapeHtml(formatMm(c.scale.gougeLimit)) << " mm into the part), green within tolerance, "
-      << "blue residual stock (beyond " << escapeHtml(formatMm(c.scale.residualLimit))
+      << xmlEscape(formatMm(c.scale.gougeLimit)) << " mm into the part), green within tolerance, "
+      << "blue residual stock (beyond " << xmlEscape(formatMm(c.scale.residualLimit))
       << " mm).</p>\n";
   for (size_t i = 0; i < c.images.size(); ++i)
     if (!isCloseup(i)) figure(c.images[i]);
@@ -273,10 +250,9 @@ std::string reportHtml(const ReportContent& c) {
     h << "<table><tr><th>#</th><th>depth_mm</th><th>at (mm)</th><th>lines</th></tr>\n";
     int k = 0;
     for (const auto& g : worst)
-      h << "<tr><td>" << ++k << "</td><td class=\"num\">"
-        << escapeHtml(valueText(at(g, "depth_mm"))) << "</td><td>"
-        << escapeHtml(valueText(at(g, "at"))) << "</td><td>"
-        << escapeHtml(valueText(at(g, "lines"))) << "</td></tr>\n";
+      h << "<tr><td>" << ++k << "</td><td class=\"num\">" << xmlEscape(valueText(at(g, "depth_mm")))
+        << "</td><td>" << xmlEscape(valueText(at(g, "at"))) << "</td><td>"
+        << xmlEscape(valueText(at(g, "lines"))) << "</td></tr>\n";
     h << "</table>\n";
     for (int i : c.closeupOf) figure(c.images[size_t(i)]);
   } else {
@@ -286,9 +262,9 @@ std::string reportHtml(const ReportContent& c) {
   if (at(m, "findings").is_array() && !at(m, "findings").empty()) {
     h << "<h2>Findings</h2>\n<table><tr><th>kind</th><th>line</th><th>message</th></tr>\n";
     for (const auto& f : at(m, "findings"))
-      h << "<tr><td>" << escapeHtml(valueText(at(f, "kind"))) << "</td><td>"
-        << escapeHtml(valueText(at(f, "line"))) << "</td><td>"
-        << escapeHtml(valueText(at(f, "message"))) << "</td></tr>\n";
+      h << "<tr><td>" << xmlEscape(valueText(at(f, "kind"))) << "</td><td>"
+        << xmlEscape(valueText(at(f, "line"))) << "</td><td>"
+        << xmlEscape(valueText(at(f, "message"))) << "</td></tr>\n";
     h << "</table>\n";
   }
 
@@ -297,10 +273,9 @@ std::string reportHtml(const ReportContent& c) {
   std::vector<std::pair<std::string, std::string>> all;
   flatten(m, "", all);
   for (const auto& [k, v] : all)
-    h << "<tr><td>" << escapeHtml(k) << "</td><td class=\"num\">" << escapeHtml(v)
-      << "</td></tr>\n";
+    h << "<tr><td>" << xmlEscape(k) << "</td><td class=\"num\">" << xmlEscape(v) << "</td></tr>\n";
   h << "</table>\n";
-  h << "<p style=\"color:#888;font-size:12px\">Rendered off-screen by " << escapeHtml(c.glRenderer)
+  h << "<p style=\"color:#888;font-size:12px\">Rendered off-screen by " << xmlEscape(c.glRenderer)
     << " in " << numText(c.renderSeconds) << " s.</p>\n";
   h << "</body>\n</html>\n";
   return h.str();

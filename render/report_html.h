@@ -30,7 +30,6 @@ struct ReportContent {
 std::string reportHtml(const ReportContent& c);
 
 std::string base64(const std::vector<uint8_t>& bytes);
-std::string escapeHtml(const std::string& s);
 // The histogram of metrics "deviation_histogram" {min_mm, bin_mm, counts} as an SVG element
 // (bars coloured like the deviation map); empty string when absent.
 std::string histogramSvg(const nlohmann::json& hist, const DeviationScale& scale);

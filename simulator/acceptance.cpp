@@ -23,32 +23,6 @@ double number(const nlohmann::json& v, const std::string& key, const std::string
   return x;
 }
 
-std::string xmlEscape(const std::string& s) {
-  std::string o;
-  for (const char c : s) {
-    switch (c) {
-      case '&':
-        o += "&amp;";
-        break;
-      case '<':
-        o += "&lt;";
-        break;
-      case '>':
-        o += "&gt;";
-        break;
-      case '"':
-        o += "&quot;";
-        break;
-      case '\'':
-        o += "&apos;";
-        break;
-      default:
-        o += c;
-    }
-  }
-  return o;
-}
-
 std::string fmt(double x) {
   char b[64];
   std::snprintf(b, sizeof b, "%.6g", x);
@@ -182,6 +156,32 @@ void writeJunit(const std::string& path, const std::vector<Check>& checks, doubl
     if (!f) throw ResourceError("cannot write " + path);
   }
   std::filesystem::rename(tmp, path);
+}
+
+std::string xmlEscape(const std::string& s) {
+  std::string o;
+  for (const char c : s) {
+    switch (c) {
+      case '&':
+        o += "&amp;";
+        break;
+      case '<':
+        o += "&lt;";
+        break;
+      case '>':
+        o += "&gt;";
+        break;
+      case '"':
+        o += "&quot;";
+        break;
+      case '\'':
+        o += "&#39;";  // the numeric form: valid in XML and in HTML
+        break;
+      default:
+        o += c;
+    }
+  }
+  return o;
 }
 
 }  // namespace voxcam::simulator

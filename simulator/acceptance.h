@@ -52,4 +52,8 @@ std::string junitXml(const std::vector<Check>& checks, double seconds,
                      const std::string& suite = "voxcam.verify");
 void writeJunit(const std::string& path, const std::vector<Check>& checks, double seconds);
 
+// Text for XML or HTML attribute and element content: & < > " ' as entities. Used by junit.xml
+// here and by render/'s report.html.
+std::string xmlEscape(const std::string& s);
+
 }  // namespace voxcam::simulator
