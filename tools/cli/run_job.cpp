@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 
 #include "core/errors.h"
 #include "core/mesh.h"
@@ -12,6 +11,7 @@
 #include "planner/plan_job.h"
 #include "planner/relief/relief_job.h"
 #include "render/report_job.h"
+#include "simulator/job_common.h"
 #include "simulator/verify_job.h"
 #include "tools/scene/scene_parts.h"
 
@@ -87,16 +87,6 @@ void planScene(const Scene& s, const std::string& partPath, Backend backend,
   gcode::writeProgramFile(all, post, gcodePath);
 }
 
-void rewriteJson(const std::string& path, const nlohmann::json& j) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::trunc);
-    if (!f) throw ResourceError("cannot write " + path);
-    f << j.dump(2) << "\n";
-    if (!f) throw ResourceError("cannot write " + path);
-  }
-  fs::rename(tmp, path);
-}
 
 }  // namespace
 
@@ -167,7 +157,7 @@ RunResult runScene(const Scene& s, const RunOptions& opts) {
   res.pass = vr.pass;
   res.metrics["scene"] = {{"name", s.name}, {"file", s.path}, {"description", s.description}};
   res.metrics["timing_s"]["plan"] = planS;
-  rewriteJson((fs::path(res.outDir) / "metrics.json").string(), res.metrics);
+  simulator::writeJsonFile((fs::path(res.outDir) / "metrics.json").string(), res.metrics);
 
   // 4. Images and report.
   if (opts.render && s.render) {
@@ -178,10 +168,11 @@ RunResult runScene(const Scene& s, const RunOptions& opts) {
     ro.width = s.width;
     ro.height = s.height;
     ro.progress = opts.progress;
+    ro.updateMetricsTiming = false;  // written once below, with the scene block
     const auto files = render::runReportJob(ro);
     if (!files.empty()) res.reportPath = files.back();
     res.metrics["timing_s"]["render"] = since(t);
-    rewriteJson((fs::path(res.outDir) / "metrics.json").string(), res.metrics);
+    simulator::writeJsonFile((fs::path(res.outDir) / "metrics.json").string(), res.metrics);
   }
   return res;
 }
