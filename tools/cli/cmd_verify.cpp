@@ -2,12 +2,11 @@
 // The job itself is simulator::runVerifyJob (simulator/verify_job.h); images and report.html come
 // from render::runReportJob on the files it leaves in --out, unless --no-render.
 #include <chrono>
-#include <filesystem>
-#include <fstream>
 #include <iostream>
 
 #include "core/errors.h"
 #include "render/report_job.h"
+#include "simulator/job_common.h"
 #include "simulator/verify_job.h"
 #include "tools/cli/cli.h"
 
@@ -42,19 +41,13 @@ int runVerify(const VerifyOptions& opts, Context& ctx) {
     render::ReportJobOptions ro;
     ro.dir = opts.out;
     ro.progress = !ctx.quiet;
+    ro.updateMetricsTiming = false;  // written once below
     render::runReportJob(ro);
     const double tRender =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     nlohmann::json m = r.metrics;
     m["timing_s"]["render"] = tRender;
-    const std::string path = opts.out + "/metrics.json", tmp = path + ".tmp";
-    {
-      std::ofstream f(tmp, std::ios::trunc);
-      if (!f) throw InputError("cannot write", path);
-      f << m.dump(2) << "\n";
-      if (!f) throw ResourceError("cannot write " + path);
-    }
-    std::filesystem::rename(tmp, path);
+    simulator::writeJsonFile(opts.out + "/metrics.json", m);
   }
   if (!ctx.quiet) {
     const nlohmann::json& m = r.metrics;
