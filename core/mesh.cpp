@@ -91,7 +91,74 @@ uintmax_t precheckStl(const std::string& path, uintmax_t size) {
   return 0;
 }
 
+// Ear clipping is O(n^2) per polygon and worse on adversarial input; polygons larger than this
+// (no real CAD exporter writes them) are fan-triangulated instead, which is right when convex.
+constexpr size_t kEarClipMaxCorners = 512;
+
+double cross2(const Vec2d& o, const Vec2d& a, const Vec2d& b) {
+  return (a - o).x() * (b - o).y() - (a - o).y() * (b - o).x();
+}
+
 }  // namespace
+
+void triangulatePolygon(const std::vector<Vec3d>& corners, std::vector<Eigen::Vector3i>& out) {
+  const size_t n = corners.size();
+  if (n < 3) return;
+  auto fan = [&] {
+    for (size_t i = 1; i + 1 < n; ++i)
+      out.emplace_back(0, static_cast<int>(i), static_cast<int>(i + 1));
+  };
+  if (n == 3 || n > kEarClipMaxCorners) return fan();
+  // Newell's normal: robust for non-planar and non-convex polygons; its sign carries the winding.
+  Vec3d normal = Vec3d::Zero();
+  for (size_t i = 0; i < n; ++i) {
+    const Vec3d& a = corners[i];
+    const Vec3d& b = corners[(i + 1) % n];
+    normal += Vec3d((a.y() - b.y()) * (a.z() + b.z()), (a.z() - b.z()) * (a.x() + b.x()),
+                    (a.x() - b.x()) * (a.y() + b.y()));
+  }
+  if (!normal.allFinite() || normal.squaredNorm() == 0) return fan();  // degenerate: reported
+  // Project on the plane of the largest normal component, flipped so the polygon turns
+  // counter-clockwise in 2D; convex corners then have a positive cross product.
+  int axis = 0;
+  normal.cwiseAbs().maxCoeff(&axis);
+  const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+  const double flip = normal[axis] > 0 ? 1.0 : -1.0;
+  std::vector<Vec2d> p(n);
+  for (size_t i = 0; i < n; ++i) p[i] = Vec2d(corners[i][u], flip * corners[i][v]);
+
+  std::vector<int> ring(n);
+  for (size_t i = 0; i < n; ++i) ring[i] = static_cast<int>(i);
+  const size_t before = out.size();
+  while (ring.size() > 3) {
+    const size_t m = ring.size();
+    bool clipped = false;
+    for (size_t i = 0; i < m && !clipped; ++i) {
+      const int ia = ring[(i + m - 1) % m], ib = ring[i], ic = ring[(i + 1) % m];
+      const Vec2d &a = p[ia], &b = p[ib], &c = p[ic];
+      if (cross2(a, b, c) <= 0) continue;  // reflex or flat corner: not an ear
+      bool empty = true;
+      for (size_t j = 0; j < m && empty; ++j) {
+        const int k = ring[j];
+        if (k == ia || k == ib || k == ic) continue;
+        const Vec2d& q = p[k];
+        if (q == a || q == b || q == c) continue;  // a repeated corner does not block the ear
+        empty = !(cross2(a, b, q) >= 0 && cross2(b, c, q) >= 0 && cross2(c, a, q) >= 0);
+      }
+      if (!empty) continue;
+      out.emplace_back(ia, ib, ic);
+      ring.erase(ring.begin() + static_cast<std::ptrdiff_t>(i));
+      clipped = true;
+    }
+    if (!clipped) {
+      // Self-intersecting or collinear remainder: no ear left. Fall back to a fan over the whole
+      // polygon so the face's area is still covered; the mesh checks report what is wrong.
+      out.resize(before);
+      return fan();
+    }
+  }
+  out.emplace_back(ring[0], ring[1], ring[2]);
+}
 
 Mesh loadMesh(const std::string& path, const MeshLoadOptions& opts) {
   const SourceLocation where{path};
@@ -122,9 +189,10 @@ Mesh loadMesh(const std::string& path, const MeshLoadOptions& opts) {
       aiComponent_NORMALS | aiComponent_TANGENTS_AND_BITANGENTS | aiComponent_COLORS |
           aiComponent_TEXCOORDS | aiComponent_BONEWEIGHTS | aiComponent_ANIMATIONS |
           aiComponent_TEXTURES | aiComponent_LIGHTS | aiComponent_CAMERAS | aiComponent_MATERIALS);
+  // No aiProcess_Triangulate: assimp 5.2 aborts (ai_assert) in it on malformed PLY faces, so
+  // polygons are triangulated below. ValidateDataStructure stays: it reports, not asserts.
   const unsigned flags = aiProcess_RemoveComponent | aiProcess_JoinIdenticalVertices |
-                         aiProcess_Triangulate | aiProcess_PreTransformVertices |
-                         aiProcess_ValidateDataStructure;
+                         aiProcess_PreTransformVertices | aiProcess_ValidateDataStructure;
   const aiScene* scene = nullptr;
   if (stlBytes > 0) {
     std::string bytes(static_cast<size_t>(stlBytes), '\0');
@@ -155,17 +223,26 @@ Mesh loadMesh(const std::string& path, const MeshLoadOptions& opts) {
       }
       mesh.vertices.push_back(p * opts.scale);
     }
+    if (!am->mFaces) continue;
+    std::vector<Vec3d> corners;
+    std::vector<Eigen::Vector3i> local;
     for (unsigned f = 0; f < am->mNumFaces; ++f) {
       const aiFace& face = am->mFaces[f];
-      if (face.mNumIndices != 3) continue;  // points and lines carry no surface
-      Eigen::Vector3i t;
-      for (int k = 0; k < 3; ++k) {
+      if (face.mNumIndices < 3 || !face.mIndices) continue;  // points and lines carry no surface
+      corners.clear();
+      for (unsigned k = 0; k < face.mNumIndices; ++k) {
         if (face.mIndices[k] >= am->mNumVertices) {
-          throw InputError("mesh face refers to a missing vertex", where);
+          throw InputError("mesh face " + std::to_string(f) + " refers to a missing vertex", where);
         }
-        t[k] = base + static_cast<int>(face.mIndices[k]);
+        corners.push_back(mesh.vertices[base + face.mIndices[k]]);
       }
-      mesh.triangles.push_back(t);
+      local.clear();
+      triangulatePolygon(corners, local);
+      for (const auto& t : local) {
+        mesh.triangles.emplace_back(base + static_cast<int>(face.mIndices[t[0]]),
+                                    base + static_cast<int>(face.mIndices[t[1]]),
+                                    base + static_cast<int>(face.mIndices[t[2]]));
+      }
     }
   }
   if (mesh.triangles.empty()) throw InputError("mesh has no triangles", where);

@@ -25,14 +25,21 @@ struct MeshLoadOptions {
   double scale = 1.0;            // applied after loading (e.g. 25.4 for inch files)
 };
 
-// Loads a mesh file (format from the extension, else the content): all triangles of all parts,
-// node transforms applied, then welded with mergeVertices(opts.mergeTolerance).
+// Loads a mesh file (format from the extension, else the content): all triangles of all parts
+// (polygon faces triangulated with triangulatePolygon, points and lines dropped), node
+// transforms applied, then welded with mergeVertices(opts.mergeTolerance).
 // Units: coordinates are taken as millimetres times opts.scale. loadMesh never guesses inches
 // from the size of the part, and a 3MF `unit` attribute is not applied: an inch file needs an
 // explicit scale of 25.4. Throws InputError naming the file for a missing/unreadable, empty,
 // garbage or truncated file (a binary STL shorter than its declared triangle count), a file
 // with no triangles, and non-finite (NaN/Inf) coordinates.
 Mesh loadMesh(const std::string& path, const MeshLoadOptions& opts = {});
+
+// Splits one planar polygon (corners in order, counter-clockwise = outward) into triangles that
+// keep its winding, appending corner-index triples (0..n-1) to out: ear clipping on the polygon
+// projected on its plane, so non-convex faces are right. Fewer than 3 corners: nothing; a
+// degenerate (zero-area or self-intersecting) polygon, or one of more than 512 corners: a fan.
+void triangulatePolygon(const std::vector<Vec3d>& corners, std::vector<Eigen::Vector3i>& out);
 
 // Writes binary STL (through a temporary name, renamed on success).
 void saveStl(const Mesh& mesh, const std::string& path);

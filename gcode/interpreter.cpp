@@ -48,7 +48,7 @@ struct Pos {
 // Buffered line reader over a seekable istream: lines are views into a reused buffer.
 class LineReader {
  public:
-  LineReader(std::istream& in, const std::string& file) : in_(in), file_(file), buf_(1 << 20) {}
+  LineReader(std::istream& in, const std::string& file) : in_(in), file_(file), buf_(1 << 16) {}  // grows by doubling for longer lines
 
   // Next line (without '\n'; a '\r' before it stays and the lexer ignores it).
   bool next(std::string_view& line, int& lineNo, Pos& start) {

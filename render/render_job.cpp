@@ -5,6 +5,7 @@
 #include "core/blank_spec.h"
 #include "core/errors.h"
 #include "core/mesh.h"
+#include "core/progress.h"
 #include "render/job_common.h"
 #include "render/views.h"
 #include "simulator/stock_io.h"
@@ -103,6 +104,9 @@ std::vector<std::string> runRenderJob(const RenderJobOptions& o) {
     throw UsageError("no output: give -o OUT.png", "-o");
   }
   for (const auto& v : views) {
+    // Ctrl-C: a view takes seconds at poster sizes (llvmpipe), so look between views; the CLI
+    // removes what was written (removingOutputsOnCancel).
+    if (cancelRequested()) throw CancelledError();
     cv::Mat img;
     if (v.name == "developed") {
       const std::string blank = detail::jsonString(inputs, "blank");
@@ -128,6 +132,7 @@ std::vector<std::string> runRenderJob(const RenderJobOptions& o) {
                   v.name + " view";
       img = renderView(renderer, c, v, o.width, o.height);
     }
+    if (cancelRequested()) throw CancelledError();
     const fs::path p = single ? (o.output.empty() ? dir / (v.name + ".png") : fs::path(o.output))
                               : outDir / (v.name + ".png");
     writePng(img, p.string());

@@ -149,6 +149,91 @@ TEST(Mesh, ObjAndPlyLoad) {
   }
 }
 
+// Signed area of a triangulation about the polygon's normal axis z, and every triangle's sign.
+double signedAreaZ(const std::vector<Vec3d>& c, const std::vector<Eigen::Vector3i>& tris,
+                   bool* allPositive) {
+  double a = 0;
+  *allPositive = true;
+  for (const auto& t : tris) {
+    const double z = 0.5 * (c[t[1]] - c[t[0]]).cross(c[t[2]] - c[t[0]]).z();
+    if (!(z > 0)) *allPositive = false;
+    a += z;
+  }
+  return a;
+}
+
+TEST(Mesh, TriangulatePolygonHandlesNonConvexFaces) {
+  // An L (area 3) and a comb with three teeth (area 5*1 + 3*1*1 = 8), counter-clockwise: a fan
+  // from corner 0 would put triangles outside them (wrong sign or overlapping), ear clipping not.
+  const std::vector<Vec3d> ell = {{0, 0, 0}, {2, 0, 0}, {2, 1, 0}, {1, 1, 0}, {1, 2, 0}, {0, 2, 0}};
+  const std::vector<Vec3d> comb = {{0, 0, 0}, {5, 0, 0}, {5, 2, 0}, {4, 2, 0},
+                                   {4, 1, 0}, {3, 1, 0}, {3, 2, 0}, {2, 2, 0},
+                                   {2, 1, 0}, {1, 1, 0}, {1, 2, 0}, {0, 2, 0}};
+  for (const auto& [poly, area] : {std::pair{ell, 3.0}, std::pair{comb, 8.0}}) {
+    // Rotate the start corner so the reflex corners meet the fan's apex in every position.
+    for (size_t r = 0; r < poly.size(); ++r) {
+      std::vector<Vec3d> c(poly.begin() + r, poly.end());
+      c.insert(c.end(), poly.begin(), poly.begin() + r);
+      std::vector<Eigen::Vector3i> tris;
+      triangulatePolygon(c, tris);
+      ASSERT_EQ(tris.size(), c.size() - 2);
+      bool positive = false;
+      EXPECT_NEAR(signedAreaZ(c, tris, &positive), area, 1e-12);
+      EXPECT_TRUE(positive) << "a triangle is inverted or flat, start " << r;
+      double abs = 0;
+      for (const auto& t : tris) abs += 0.5 * (c[t[1]] - c[t[0]]).cross(c[t[2]] - c[t[0]]).norm();
+      EXPECT_NEAR(abs, area, 1e-12) << "triangles overlap, start " << r;
+    }
+  }
+  // Clockwise in the projection (normal -z): the winding is kept, so every triangle is negative.
+  std::vector<Vec3d> cw(ell.rbegin(), ell.rend());
+  std::vector<Eigen::Vector3i> tris;
+  triangulatePolygon(cw, tris);
+  bool positive = true;
+  EXPECT_NEAR(signedAreaZ(cw, tris, &positive), -3.0, 1e-12);
+  // Fewer than three corners: nothing; collinear corners: a (degenerate) fan, not a hang.
+  tris.clear();
+  triangulatePolygon({{0, 0, 0}, {1, 0, 0}}, tris);
+  EXPECT_TRUE(tris.empty());
+  triangulatePolygon({{0, 0, 0}, {1, 0, 0}, {2, 0, 0}, {3, 0, 0}}, tris);
+  EXPECT_EQ(tris.size(), 2u);
+}
+
+TEST(Mesh, NonConvexObjFacesLoadWithTheirVolume) {
+  // An L-shaped prism (L of area 3, height 2: volume 6, area 2*3 + 2*8 = 22) with the two L caps
+  // as single hexagon faces and the sides as quads.
+  TempDir dir("mesh_test");
+  {
+    std::ofstream obj(dir.file("ell.obj"));
+    const double xy[6][2] = {{0, 0}, {2, 0}, {2, 1}, {1, 1}, {1, 2}, {0, 2}};
+    for (double z : {0.0, 2.0})
+      for (const auto& p : xy) obj << "v " << p[0] << " " << p[1] << " " << z << "\n";
+    obj << "f 6 5 4 3 2 1\nf 7 8 9 10 11 12\n";  // bottom faces -z (clockwise seen from +z)
+    for (int i = 0; i < 6; ++i) {
+      const int a = i + 1, b = (i + 1) % 6 + 1;
+      obj << "f " << a << " " << b << " " << b + 6 << " " << a + 6 << "\n";
+    }
+  }
+  const Mesh m = loadMesh(dir.file("ell.obj"));
+  EXPECT_EQ(m.vertices.size(), 12u);
+  EXPECT_EQ(m.size(), 2u * 4 + 6 * 2);
+  EXPECT_NEAR(m.volume(), 6.0, 1e-12);
+  EXPECT_NEAR(m.area(), 22.0, 1e-12);
+}
+
+TEST(Mesh, MalformedPlyFacesAreNotACrash) {
+  // tools/fuzz (fuzz_mesh) found this: binary bytes inside an ASCII PLY face list made assimp
+  // 5.2's Triangulate step abort; loading must either work or throw InputError.
+  const std::string path = std::filesystem::path(VOXCAM_TEST_DATA).parent_path() / "bad_inputs" /
+                           "inputs" / "fuzz_assimp_triangulate_abort.ply";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " absent";
+  try {
+    const Mesh m = loadMesh(path);
+    EXPECT_GT(m.size(), 0u);
+  } catch (const InputError&) {
+  }
+}
+
 // A 3MF package is a zip; this writes one with stored (uncompressed) entries.
 void writeStoredZip(const std::string& path,
                     const std::vector<std::pair<std::string, std::string>>& files) {

@@ -447,4 +447,87 @@ TEST(CtrlC, GcodeMovesLeavesNoOutputs) {
   fs::remove_all(dir);
 }
 
+// A 24-bit BMP of w × h with a smooth grey ramp: relief input.
+std::string bmp(uint32_t w, uint32_t h) {
+  std::string s = bmpHeader(w, h);
+  const uint32_t row = (w * 3 + 3) / 4 * 4;
+  for (uint32_t y = 0; y < h; ++y) {
+    std::string r(row, '\0');
+    for (uint32_t x = 0; x < w; ++x)
+      r[3 * x] = r[3 * x + 1] = r[3 * x + 2] = char((x * 7 + y * 3) % 256);
+    s += r;
+  }
+  return s;
+}
+
+// A fresh scratch folder for one Ctrl-C test holding `files` (name -> bytes).
+fs::path ctrlcDir(const std::string& name, const std::map<std::string, std::string>& files) {
+  const fs::path dir = scratchRoot() / ("ctrlc_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  for (const auto& [f, bytes] : files) spit(dir / f, bytes);
+  return dir;
+}
+
+std::vector<std::string> namesOf(const std::map<std::string, std::string>& files) {
+  std::vector<std::string> v;
+  for (const auto& kv : files) v.push_back(kv.first);
+  return v;  // std::map: sorted, as filesUnder
+}
+
+const std::string kCube10 = kSuiteDir + "/inputs/cube10.stl";
+
+TEST(CtrlC, PlanLeavesNoOutputs) {
+  const std::map<std::string, std::string> in = {{"part.stl", slurp(kCube10)}};
+  const fs::path dir = ctrlcDir("plan", in);
+  expectInterruptedCleanly({VOXCAM_EXE, "plan", "--part", "part.stl", "--voxel", "0.04", "--finish",
+                            "ball:3", "--stepover", "0.05", "--rough", "flat:4", "--stepdown",
+                            "0.5", "-o", "out.ngc", "--progress", "none"},
+                           dir, namesOf(in), 2000);
+  fs::remove_all(dir);
+}
+
+TEST(CtrlC, VerifyLeavesNoOutputs) {
+  const std::map<std::string, std::string> in = {{"long.ngc", zigzag(4000)},
+                                                 {"part.stl", slurp(kCube10)}};
+  const fs::path dir = ctrlcDir("verify", in);
+  expectInterruptedCleanly({VOXCAM_EXE, "verify", "--gcode", "long.ngc", "--part", "part.stl",
+                            "--blank", "box:0,0,-5,100,100,0", "--tool", "flat:3", "--voxel", "0.2",
+                            "--out", "out", "--progress", "none"},
+                           dir, namesOf(in), 3000);
+  fs::remove_all(dir);
+}
+
+TEST(CtrlC, RunLeavesNoOutputs) {
+  const std::map<std::string, std::string> in = {
+      {"scene.json",
+       R"({"part": {"generate": "pocket"}, "blank": "box:0,0,0,50,40,21", )"
+       R"("tools": {"T1": "flat:6:@25"}, "operations": [{"type": "finish", "tool": "T1", )"
+       R"("stepover": 0.2}], "simulation": {"voxel": 0.1}})"}};
+  const fs::path dir = ctrlcDir("run", in);
+  expectInterruptedCleanly({VOXCAM_EXE, "run", "scene.json", "--out", "out", "--progress", "none"},
+                           dir, namesOf(in), 3000);
+  fs::remove_all(dir);
+}
+
+TEST(CtrlC, ReliefLeavesNoOutputs) {
+  const std::map<std::string, std::string> in = {{"img.bmp", bmp(1500, 1500)}};
+  const fs::path dir = ctrlcDir("relief", in);
+  expectInterruptedCleanly({VOXCAM_EXE, "relief", "--image", "img.bmp", "--width", "200", "--depth",
+                            "2", "--tool", "ball:1", "--stepover", "0.05", "--part-out", "part.stl",
+                            "-o", "out.ngc", "--progress", "none"},
+                           dir, namesOf(in), 2000);
+  fs::remove_all(dir);
+}
+
+TEST(CtrlC, RenderLeavesNoOutputs) {
+  const std::map<std::string, std::string> in = {{"long.ngc", zigzag(200000)}};
+  const fs::path dir = ctrlcDir("render", in);
+  expectInterruptedCleanly(
+      {VOXCAM_EXE, "render", "--gcode", "long.ngc", "--toolpath-only", "--size", "4000x4000",
+       "--view", "iso", "--view", "top", "--view", "front", "-o", "views", "--progress", "none"},
+      dir, namesOf(in), 1500);
+  fs::remove_all(dir);
+}
+
 }  // namespace

@@ -5,11 +5,15 @@
 // exit code (0 ok/pass, 1 verdict fail) and throw core/errors.h types for everything else.
 #include <CLI/CLI.hpp>
 
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <memory>
 #include <string>
+#include <system_error>
+#include <vector>
 
+#include "core/errors.h"
 #include "core/parallel.h"
 
 namespace voxcam::cli {
@@ -27,6 +31,31 @@ struct Context {
   void on(const CLI::App* sub, std::function<int()> action) { actions[sub] = std::move(action); }
   std::map<const CLI::App*, std::function<int()>> actions;
 };
+
+// Ctrl-C leaves no partial outputs (issue 10): runs `action`; when it is interrupted
+// (CancelledError), removes those of `outputs` (files or folders the command writes) that did not
+// exist before it started, then rethrows. Single files are written to a temporary name and
+// renamed, so this matters for commands with several outputs (relief -o + --part-out) and result
+// folders (verify, run, render of several views). Outputs that existed before are left as they
+// are; empty paths are ignored.
+inline int removingOutputsOnCancel(const std::vector<std::string>& outputs,
+                                   const std::function<int()>& action) {
+  std::vector<std::filesystem::path> fresh;
+  for (const auto& o : outputs) {
+    std::error_code ec;
+    if (!o.empty() && !std::filesystem::exists(std::filesystem::symlink_status(o, ec)))
+      fresh.emplace_back(o);
+  }
+  try {
+    return action();
+  } catch (const CancelledError&) {
+    for (const auto& p : fresh) {
+      std::error_code ec;
+      std::filesystem::remove_all(p, ec);
+    }
+    throw;
+  }
+}
 
 // Throws NotImplementedError "'<name>' is not implemented yet (issue N)".
 [[noreturn]] void notImplemented(const std::string& name, int issue);

@@ -119,7 +119,9 @@ void registerPlan(CLI::App& app, Context& ctx) {
                   "Voxelizer: exact (narrow-band distance, default) or paper (8x supersampled)")
       ->check(CLI::IsMember({"exact", "paper"}));
   cmd->add_option("-o,--output", o->out, "Output G-code file")->required();
-  ctx.on(cmd, [o, &ctx] { return runPlan(*o, ctx); });
+  ctx.on(cmd, [o, &ctx] {
+    return removingOutputsOnCancel({o->out}, [&] { return runPlan(*o, ctx); });
+  });
 }
 
 }  // namespace voxcam::cli

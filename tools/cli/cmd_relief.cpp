@@ -139,7 +139,10 @@ void registerRelief(CLI::App& app, Context& ctx) {
   cmd->add_flag("--summary", o->summaryJson,
                 "Print a JSON summary (sizes, points, timings) on stdout");
   cmd->add_option("-o,--output", j.outPath, "Output G-code file")->required();
-  ctx.on(cmd, [o, &ctx] { return runRelief(*o, ctx); });
+  ctx.on(cmd, [o, &ctx] {
+    return removingOutputsOnCancel({o->job.outPath, o->job.partOut},
+                                   [&] { return runRelief(*o, ctx); });
+  });
 }
 
 }  // namespace voxcam::cli

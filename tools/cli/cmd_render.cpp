@@ -64,7 +64,9 @@ void registerRender(CLI::App& app, Context& ctx) {
   cmd->add_flag("--toolpath-only", o->job.toolpathOnly, "Draw the toolpath alone, without stock");
   cmd->add_option("-o,--out", o->job.output,
                   "Output PNG (one view; default DIR/<view>.png) or folder (several views)");
-  ctx.on(cmd, [o, &ctx] { return runRender(*o, ctx); });
+  ctx.on(cmd, [o, &ctx] {
+    return removingOutputsOnCancel({o->job.output}, [&] { return runRender(*o, ctx); });
+  });
 }
 
 }  // namespace voxcam::cli

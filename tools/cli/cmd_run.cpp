@@ -71,7 +71,11 @@ void registerRun(CLI::App& app, Context& ctx) {
   cmd->add_option("--plan-voxel", o->planVoxel, "Override simulation.plan_voxel, mm")
       ->check(CLI::PositiveNumber);
   cmd->add_flag("--no-render", o->noRender, "Skip images and report.html");
-  ctx.on(cmd, [o, &ctx] { return runCmd(*o, ctx); });
+  ctx.on(cmd, [o, &ctx] {
+    // Without --out the results go to out/<scene name>: guard out/ (removed only if created now).
+    return removingOutputsOnCancel({o->out.empty() ? std::string("out") : o->out},
+                                   [&] { return runCmd(*o, ctx); });
+  });
 }
 
 }  // namespace voxcam::cli

@@ -85,7 +85,9 @@ void registerVerify(CLI::App& app, Context& ctx) {
                   "Output directory (metrics.json, junit.xml, stock.vxs, deviation.bin, "
                   "report.html, *.png)")
       ->required();
-  ctx.on(cmd, [o, &ctx] { return runVerify(*o, ctx); });
+  ctx.on(cmd, [o, &ctx] {
+    return removingOutputsOnCancel({o->out}, [&] { return runVerify(*o, ctx); });
+  });
 }
 
 }  // namespace voxcam::cli
