@@ -11,7 +11,13 @@
 // inside a brick 4³ sub-blocks are tested the same way before their voxels are.
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
+#include "core/progress.h"
 #include "simulator/removal.h"
 
 #if defined(VOXCAM_HAVE_OPENMP)
@@ -25,6 +31,147 @@ namespace {
 using namespace detail;
 
 constexpr int kS = kB / 2;  // sub-block edge (voxels)
+constexpr int kSV = kS * kS * kS;
+
+// The voxel loop's fast path for ball ends (ToolShape::ball): below the lowest ball centre (and
+// out of the shank's reach) the swept distance of removal_impl.h is the capsule around the centre
+// segment, for ball == 1 and ball == 2 alike. This evaluates it for the 64 voxels of one 4³
+// sub-block without the general function's branches and rejections (which only ever return
+// bytes of 255 where the capsule gives 255 too), four voxels at a time with AVX2 where the CPU has it.
+struct BallArgs {
+  double ox, oy, oz, voxel;  // grid
+  int i0, j0, k0;            // first voxel of the sub-block
+  double ca, sa;             // the primitive's frame
+  double p0x, p0y, p0z, dx, dy, dz, vv, zlow;
+  double R, lo, hi, w;
+  int ball;                  // 1 or 2 (ToolShape::ball)
+  double shankBottom;        // 1e300: no shank
+};
+
+// One row of 4 voxels (li = 0..3 at fixed y, z): whether it needs the general path (above the
+// lowest centre, or within reach of the shank), from its tool-frame height qz.
+inline bool ballRowBad(const BallArgs& a, double qz) {
+  const double rz = qz - a.R;
+  // ball 2: the capsule branch needs rz <= min(0, dz); ball 1: its flank is skipped when
+  // qz - zlow - R <= -hi. The shank piece is skipped when qz - zlow - shankBottom <= -hi.
+  const bool capsule = a.ball == 2 ? rz <= a.zlow : qz - a.zlow - a.R <= -a.hi;
+  return !capsule || qz - a.zlow - a.shankBottom > -a.hi;
+}
+
+// The fast path's result for one sub-block: the voxels (bit l = li + 4·(lj + 4·lk)) whose byte
+// may go down, with their exact new byte in nv[l]; the caller keeps those with nv < old.
+struct BallOut {
+  uint64_t mask = 0;
+  uint8_t nv[kSV];
+};
+
+// Scalar version: every voxel, exactly as sweptDistance and encodeCut compute it. `vox` is the
+// brick's bytes, (si, sj, sk) the sub-block's first voxel in the brick. False: a voxel needs the
+// general path (nothing is written).
+bool ballSubBlockScalar(const BallArgs& a, const uint8_t*, int, int, int, BallOut& out) {
+  for (int r = 0; r < kS * kS; ++r) {
+    const int lj = r & 3, lk = r >> 2;
+    const double y = a.oy + a.voxel * double(a.j0 + lj);
+    const double z = a.oz + a.voxel * double(a.k0 + lk);
+    const double py = a.ca * y + a.sa * z, pz = -a.sa * y + a.ca * z;
+    const double qy = py - a.p0y, qz = pz - a.p0z, rz = qz - a.R;
+    if (ballRowBad(a, qz)) return false;
+    for (int li = 0; li < kS; ++li) {
+      const double qx = (a.ox + a.voxel * double(a.i0 + li)) - a.p0x;
+      double t = (qx * a.dx + qy * a.dy + rz * a.dz) / a.vv;
+      t = dclamp(t, 0.0, 1.0);
+      const double ex = qx - t * a.dx, ey = qy - t * a.dy, ez = rz - t * a.dz;
+      const double d = dclamp(sqrt(ex * ex + ey * ey + ez * ez) - a.R, a.lo, a.hi);
+      out.nv[li + kS * r] = encodeCut(d, a.w);
+    }
+  }
+  out.mask = ~uint64_t(0);
+  return true;
+}
+
+#if defined(__x86_64__)
+// AVX2, a row of 4 voxels per vector, in two steps:
+//   (1) a conservative test without division or square root: a voxel's byte can only go down
+//       when d < T(old) = w·(old − 128.5)/128 (encodeCut is monotone; d ≥ −R always), i.e. when
+//       |p − segment|² < (R + T + ε)²; the closest point's parameter from a reciprocal is off by
+//       ulps, which moves |p − segment|² by far less than ε (10⁻⁶ voxel) does;
+//   (2) rows with a candidate get the exact bytes: min/max_pd(a, b) are exactly a < b ? a : b and
+//       a > b ? a : b (dmin, dmax), floor_pd is floor, div_pd/sqrt_pd are correctly rounded and
+//       there is no FMA, so every lane rounds as the scalar code does: the bytes are identical.
+__attribute__((target("avx2"))) bool ballSubBlockAvx2(const BallArgs& a, const uint8_t* vox,
+                                                      int si, int sj, int sk, BallOut& out) {
+  const __m256d dx = _mm256_set1_pd(a.dx), dy = _mm256_set1_pd(a.dy), dz = _mm256_set1_pd(a.dz);
+  const __m256d vv = _mm256_set1_pd(a.vv), R = _mm256_set1_pd(a.R);
+  const __m256d lo = _mm256_set1_pd(a.lo), hi = _mm256_set1_pd(a.hi), w = _mm256_set1_pd(a.w);
+  const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0);
+  const __m256d c128 = _mm256_set1_pd(128.0), half = _mm256_set1_pd(0.5);
+  const __m256d c255 = _mm256_set1_pd(255.0);
+  const __m256d inv = _mm256_set1_pd(1.0 / a.vv);
+  // R + T(old) + ε = old·(w/128) + (R − 128.5·w/128 + ε)
+  const __m256d tk = _mm256_set1_pd(a.w / 128.0);
+  const __m256d t0 = _mm256_set1_pd(a.R - 128.5 * a.w / 128.0 + 1e-6 * a.voxel);
+  double xs[kS];
+  for (int li = 0; li < kS; ++li) xs[li] = (a.ox + a.voxel * double(a.i0 + li)) - a.p0x;
+  const __m256d qx = _mm256_loadu_pd(xs);
+  const __m256d qxdx = _mm256_mul_pd(qx, dx);
+  uint64_t mask = 0;
+  for (int r = 0; r < kS * kS; ++r) {
+    const int lj = r & 3, lk = r >> 2;
+    uint32_t old4;
+    std::memcpy(&old4, vox + si + kB * (sj + lj + kB * (sk + lk)), 4);
+    if (!old4) continue;  // all air already
+    const double y = a.oy + a.voxel * double(a.j0 + lj);
+    const double z = a.oz + a.voxel * double(a.k0 + lk);
+    const double py = a.ca * y + a.sa * z, pz = -a.sa * y + a.ca * z;
+    const double qy = py - a.p0y, qz = pz - a.p0z, rz = qz - a.R;
+    if (ballRowBad(a, qz)) return false;
+    const __m256d vqy = _mm256_set1_pd(qy), vrz = _mm256_set1_pd(rz);
+    const __m256d tq = _mm256_add_pd(_mm256_add_pd(qxdx, _mm256_set1_pd(qy * a.dy)),
+                                     _mm256_set1_pd(rz * a.dz));
+    // (1) the test
+    {
+      __m256d t = _mm256_min_pd(_mm256_max_pd(_mm256_mul_pd(tq, inv), zero), one);
+      const __m256d ex = _mm256_sub_pd(qx, _mm256_mul_pd(t, dx));
+      const __m256d ey = _mm256_sub_pd(vqy, _mm256_mul_pd(t, dy));
+      const __m256d ez = _mm256_sub_pd(vrz, _mm256_mul_pd(t, dz));
+      const __m256d s2 = _mm256_add_pd(
+          _mm256_add_pd(_mm256_mul_pd(ex, ex), _mm256_mul_pd(ey, ey)), _mm256_mul_pd(ez, ez));
+      const __m256d o = _mm256_cvtepi32_pd(_mm_cvtepu8_epi32(_mm_cvtsi32_si128(int(old4))));
+      __m256d th = _mm256_add_pd(_mm256_mul_pd(o, tk), t0);
+      th = _mm256_max_pd(th, zero);
+      const int m = _mm256_movemask_pd(_mm256_cmp_pd(s2, _mm256_mul_pd(th, th), _CMP_LT_OQ));
+      if (!m) continue;
+      mask |= uint64_t(m) << (kS * r);
+    }
+    // (2) the exact bytes of the row
+    __m256d t = _mm256_div_pd(tq, vv);
+    t = _mm256_min_pd(_mm256_max_pd(t, zero), one);
+    const __m256d ex = _mm256_sub_pd(qx, _mm256_mul_pd(t, dx));
+    const __m256d ey = _mm256_sub_pd(vqy, _mm256_mul_pd(t, dy));
+    const __m256d ez = _mm256_sub_pd(vrz, _mm256_mul_pd(t, dz));
+    const __m256d s2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ex, ex), _mm256_mul_pd(ey, ey)),
+                                     _mm256_mul_pd(ez, ez));
+    __m256d d = _mm256_sub_pd(_mm256_sqrt_pd(s2), R);
+    d = _mm256_min_pd(_mm256_max_pd(d, lo), hi);
+    __m256d e = _mm256_add_pd(c128, _mm256_div_pd(_mm256_mul_pd(c128, d), w));
+    e = _mm256_floor_pd(_mm256_add_pd(e, half));
+    e = _mm256_min_pd(_mm256_max_pd(e, zero), c255);
+    alignas(16) int32_t iv[kS];
+    _mm_store_si128(reinterpret_cast<__m128i*>(iv), _mm256_cvttpd_epi32(e));
+    for (int li = 0; li < kS; ++li) out.nv[li + kS * r] = uint8_t(iv[li]);
+  }
+  out.mask = mask;
+  return true;
+}
+#endif
+
+bool ballSubBlock(const BallArgs& a, const uint8_t* vox, int si, int sj, int sk, BallOut& out) {
+#if defined(__x86_64__)
+  static const bool avx2 = __builtin_cpu_supports("avx2") && !std::getenv("VOXCAM_NO_AVX2");
+  if (avx2) return ballSubBlockAvx2(a, vox, si, sj, sk, out);
+#endif
+  return ballSubBlockScalar(a, vox, si, sj, sk, out);
+}
 
 struct PairOut {
   uint32_t flags = 0;
@@ -82,6 +229,7 @@ class CpuRemoval final : public RemovalBackend {
       std::vector<uint64_t>& mine = per[size_t(me)];
 #pragma omp for schedule(dynamic, 8)
       for (int64_t p = 0; p < int64_t(n); ++p) {
+        if (cancelRequested()) continue;  // Ctrl-C: the batch is abandoned
         const CutPrimitive& c = prims[p];
         const ToolShape& s = tools_[c.tool];
         const BrickRange r = primBricks(g, s, c, mlo_, mhi_, mr_);
@@ -103,10 +251,16 @@ class CpuRemoval final : public RemovalBackend {
             }
       }
     }
+    // Sort each thread's keys in parallel, then merge (the keys are distinct).
+#pragma omp parallel for schedule(static, 1) num_threads(nt)
+    for (int t = 0; t < nt; ++t) std::sort(per[size_t(t)].begin(), per[size_t(t)].end());
     keys_.clear();
-    for (auto& m : per) keys_.insert(keys_.end(), m.begin(), m.end());
+    for (auto& m : per) {
+      const size_t mid = keys_.size();
+      keys_.insert(keys_.end(), m.begin(), m.end());
+      std::inplace_merge(keys_.begin(), keys_.begin() + std::ptrdiff_t(mid), keys_.end());
+    }
     if (keys_.empty()) return;
-    std::sort(keys_.begin(), keys_.end());
 
     // (2) group by brick; allocate uniform-inside bricks whose first pair is not a full cut.
     groups_.clear();
@@ -138,6 +292,8 @@ class CpuRemoval final : public RemovalBackend {
     std::vector<std::vector<std::pair<size_t, PairOut>>> flagged(static_cast<size_t>(nt));
 #pragma omp parallel for schedule(dynamic, 4) num_threads(nt)
     for (int64_t gi = 0; gi < int64_t(groups_.size()); ++gi) {
+      // Ctrl-C: skip the rest of the batch (Simulation::flush throws CancelledError after it).
+      if (cancelRequested()) continue;
       int me = 0;
 #if defined(VOXCAM_HAVE_OPENMP)
       me = omp_get_thread_num();
@@ -182,20 +338,21 @@ class CpuRemoval final : public RemovalBackend {
           break;  // nothing left for later primitives
         }
         const double ca = c.ca, sa = c.sa;
+        BallArgs ba;
+        const bool ballOk = s.ball != 0 && setBallArgs(g, s, c, ba);
         // Sub-blocks of 4³ voxels first: one swept distance at the centre decides "no voxel
         // changes" or "all go to 0" exactly as the voxel loop would (the distance is 1-Lipschitz).
         uint8_t* vox = g.pool + size_t(slot) * kBV;
         uint32_t* mv = g.moves + size_t(slot) * kBV;
         for (int sb = 0; sb < 8; ++sb) {
           const int si = (sb & 1) * kS, sj = ((sb >> 1) & 1) * kS, sk = ((sb >> 2) & 1) * kS;
-          bool any = false;
-          for (int lk = sk; lk < sk + kS && !any; ++lk)
-            for (int lj = sj; lj < sj + kS && !any; ++lj)
-              for (int li = si; li < si + kS; ++li)
-                if (vox[li + kB * (lj + kB * lk)]) {
-                  any = true;
-                  break;
-                }
+          uint32_t any = 0;  // a row of 4 voxels at a time
+          for (int lk = sk; lk < sk + kS; ++lk)
+            for (int lj = sj; lj < sj + kS; ++lj) {
+              uint32_t row;
+              std::memcpy(&row, vox + si + kB * (lj + kB * lk), 4);
+              any |= row;
+            }
           if (!any) continue;
           const double x = g.ox + v * (bi * kB + si + 0.5 * (kS - 1));
           const double y = g.oy + v * (bj * kB + sj + 0.5 * (kS - 1));
@@ -226,6 +383,31 @@ class CpuRemoval final : public RemovalBackend {
               if (dsh <= lo4 && dsh < dc) out.flags |= kFlagShank;
             }
             continue;
+          }
+          if (ballOk) {
+            ba.i0 = bi * kB + si;
+            ba.j0 = bj * kB + sj;
+            ba.k0 = bk * kB + sk;
+            BallOut bo;
+            if (ba.i0 + kS <= g.nx && ba.j0 + kS <= g.ny && ba.k0 + kS <= g.nz &&
+                ballSubBlock(ba, vox, si, sj, sk, bo)) {
+              for (uint64_t m = bo.mask; m; m &= m - 1) {
+                const int l = __builtin_ctzll(m);
+                const int li = si + (l & 3), lj = sj + ((l >> 2) & 3), lk = sk + (l >> 4);
+                const int idx = li + kB * (lj + kB * lk);
+                const uint8_t old = vox[idx], nv = bo.nv[l];
+                if (nv >= old) continue;  // also old == 0
+                vox[idx] = nv;
+                mv[idx] = c.move;
+                if (int(old) - int(nv) >= kFindingBytes && !(out.flags & kFlagChanged)) {
+                  out.flags |= kFlagChanged;
+                  out.at[0] = float(g.ox + g.voxel * (bi * kB + li));
+                  out.at[1] = float(g.oy + g.voxel * (bj * kB + lj));
+                  out.at[2] = float(g.oz + g.voxel * (bk * kB + lk));
+                }
+              }
+              continue;
+            }
           }
           for (int lk = sk; lk < sk + kS; ++lk)
             for (int lj = sj; lj < sj + kS; ++lj)
@@ -261,6 +443,32 @@ class CpuRemoval final : public RemovalBackend {
   }
 
  private:
+  // The per-primitive part of BallArgs; false for a primitive of zero length (general path).
+  static bool setBallArgs(const StockView& g, const ToolShape& s, const CutPrimitive& c,
+                          BallArgs& a) {
+    a.ox = g.ox;
+    a.oy = g.oy;
+    a.oz = g.oz;
+    a.voxel = g.voxel;
+    a.ca = c.ca;
+    a.sa = c.sa;
+    a.p0x = c.p0[0];
+    a.p0y = c.p0[1];
+    a.p0z = c.p0[2];
+    a.dx = c.p1[0] - c.p0[0];
+    a.dy = c.p1[1] - c.p0[1];
+    a.dz = c.p1[2] - c.p0[2];
+    a.vv = a.dx * a.dx + a.dy * a.dy + a.dz * a.dz;
+    a.zlow = dmin(0.0, a.dz);
+    a.R = s.r2;
+    a.w = g.w;
+    a.lo = -g.w;
+    a.hi = g.w;
+    a.ball = s.ball;
+    a.shankBottom = s.shankR > 0 ? s.shankBottom : 1e300;
+    return a.vv > 0;
+  }
+
   // A uniform-inside brick wholly inside the tool: a finding at its centre.
   void flagBrickCentre(const StockView& g, int b, const CutPrimitive& c, PrimResult& r) {
     const double v = g.voxel, w = g.w;

@@ -63,6 +63,9 @@ void Simulation::run(const gcode::MoveList& moves) {
     progress = std::make_unique<Progress>("simulate", moves.size());
   size_t ticked = 0;
   for (size_t i = first; i < moves_.size(); ++i) {
+    // Ctrl-C (core/progress.h) with or without a progress display; the backends also stop a
+    // long batch early (the stock is then partly cut and the run abandoned).
+    if (cancelRequested()) throw CancelledError();
     const gcode::Move& m = moves_[i];
     if (m.fromUnknown) continue;  // the assumed start: nothing known to cut along the way
     // With several tools, motion before the first tool change has no tool in the spindle.
@@ -85,6 +88,7 @@ void Simulation::flush() {
   if (pending_.empty()) return;
   results_.resize(pending_.size());
   backend_->apply(pending_.data(), pending_.size(), results_.data());
+  if (cancelRequested()) throw CancelledError();
   primitives_ += pending_.size();
   for (size_t p = 0; p < pending_.size(); ++p) {
     const PrimResult& r = results_[p];

@@ -51,7 +51,9 @@ class Simulation {
   Simulation& operator=(const Simulation&) = delete;
 
   // Cuts the moves in order (they are appended to moves()). Throws InputError (line) for a move
-  // whose tool number has no cutter. CancelledError through the progress interrupter.
+  // whose tool number has no cutter, CancelledError once Ctrl-C was pressed (cancelRequested,
+  // core/progress.h; polled per move and inside a batch, so within a fraction of a second; the
+  // stock is then partly cut).
   void run(const gcode::MoveList& moves);
   // Brings the stock up to date on the host and compacts it; call before reading the stock.
   void finish();

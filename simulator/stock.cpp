@@ -10,6 +10,7 @@
 #include "core/errors.h"
 #include "core/memory.h"
 #include "core/mesh.h"
+#include "core/mesh_check.h"
 #include "core/sdf_grid.h"
 #include "core/mesh_query.h"
 
@@ -206,6 +207,15 @@ Stock Stock::fromBlank(const std::string& blank, double voxel) {
       break;
   }
   const Mesh m = loadMesh(spec.meshPath);
+  // An open blank has no inside: its signed distance would be garbage near the holes.
+  MeshCheckOptions mo;
+  mo.selfIntersections = false;
+  const MeshReport rep = checkMesh(m, mo);
+  if (!rep.closed())
+    throw InputError("mesh blank is not closed: " + std::to_string(rep.boundaryEdges) +
+                         " open (boundary) edges, " + std::to_string(rep.nonManifoldEdges) +
+                         " non-manifold edges; a blank must be a watertight solid",
+                     spec.meshPath);
   if (!(m.volume() > 0))
     throw InputError("mesh blank is not a closed outward-oriented solid", spec.meshPath);
   return fromMesh(m, voxel);
@@ -256,8 +266,12 @@ void Stock::rebuildFreeList() {
 }
 
 size_t Stock::compact() {
-  size_t freed = 0;
-  for (size_t b = 0; b < table_.size(); ++b) {
+  // Classify the allocated bricks in parallel (0 keep, 1 all outside, 2 all inside and never cut),
+  // then free them in table order, so the free list is the same for any thread count.
+  std::vector<uint8_t> verdict(table_.size(), 0);
+#pragma omp parallel for schedule(dynamic, 1024)
+  for (int64_t bb = 0; bb < int64_t(table_.size()); ++bb) {
+    const size_t b = size_t(bb);
     const uint32_t t = table_[b];
     if (t < 2) continue;
     const uint8_t* v = pool_.data() + size_t(t - 2) * kBV;
@@ -277,13 +291,13 @@ size_t Stock::compact() {
           all255 = all255 && v[idx] == 255;
           cut = cut || m[idx] != kNoMove;
         }
-    if (all0) {
-      freeBrick(int(b), kTagOutside);
-      ++freed;
-    } else if (all255 && !cut) {
-      freeBrick(int(b), kTagInside);
-      ++freed;
-    }
+    verdict[b] = all0 ? 1 : (all255 && !cut) ? 2 : 0;
+  }
+  size_t freed = 0;
+  for (size_t b = 0; b < table_.size(); ++b) {
+    if (!verdict[b]) continue;
+    freeBrick(int(b), verdict[b] == 1 ? kTagOutside : kTagInside);
+    ++freed;
   }
   return freed;
 }

@@ -1,12 +1,18 @@
 // The `voxcam simulate` job end to end through the library: program text -> metrics.json and files.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <future>
+#include <thread>
 
 #include "core/errors.h"
+#include "core/mesh.h"
+#include "core/progress.h"
 #include "simulator/simulate_job.h"
+#include "simulator/stock.h"
 #include "simulator/stock_io.h"
 
 namespace voxcam::simulator {
@@ -100,6 +106,65 @@ TEST(SimulateJob, BadInputsAreErrorsWithoutOutputs) {
   o.tools = {"T1=ball:4", "flat:3"};
   EXPECT_THROW(runSimulateJob(o), UsageError);
   EXPECT_FALSE(fs::exists(tmp.path / "out" / "metrics.json"));
+}
+
+// Ctrl-C (the cancel flag SIGINT sets, core/progress.h) stops the cut within half a second,
+// also without a progress display and for programs of fewer moves than the progress threshold,
+// and nothing is written.
+TEST(SimulateJob, CtrlCStopsTheCutWithoutOutputs) {
+  TempDir tmp;
+  const std::string prog = (tmp.path / "long.ngc").string();
+  {
+    std::ofstream f(prog);
+    f << "G21 G90\nG0 Z5\nG0 X1 Y1\nG1 Z-1 F1000\n";
+    for (int i = 0; i < 4000; ++i) f << "G1 X" << (i % 2 ? 1 : 29) << " Y" << 1 + 0.005 * i << "\n";
+    f << "M30\n";
+  }
+  SimulateJobOptions o;
+  o.gcodePath = prog;
+  o.blank = "box:0,0,-3,30,25,0";
+  o.tools = {"flat:3"};
+  o.voxel = 0.05;
+  o.outDir = (tmp.path / "out").string();
+  o.backend = Backend::Cpu;
+  o.progress = false;
+  resetCancel();
+  auto job = std::async(std::launch::async, [&] { runSimulateJob(o); });
+  // Let it get into the cut (building the stock takes a moment), then "press Ctrl-C".
+  ASSERT_EQ(job.wait_for(std::chrono::milliseconds(1500)), std::future_status::timeout)
+      << "the program finished before the interrupt: make it longer";
+  requestCancel();
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::future_status st = job.wait_for(std::chrono::seconds(20));
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  resetCancel();
+  ASSERT_EQ(st, std::future_status::ready);
+  EXPECT_THROW(job.get(), CancelledError);
+  // 0.5 s on an idle machine; the shared test machine gets some slack.
+  EXPECT_LT(waited, 2.0);
+  EXPECT_FALSE(fs::exists(tmp.path / "out" / "metrics.json"));
+  EXPECT_FALSE(fs::exists(tmp.path / "out" / "stock.vxs"));
+}
+
+// A mesh blank with a hole has no inside: refused, naming what is wrong.
+TEST(SimulateJob, OpenMeshBlankIsRefused) {
+  TempDir tmp;
+  // A unit cube missing its top face (two triangles).
+  Mesh m;
+  m.vertices = {{0, 0, 0}, {10, 0, 0}, {10, 10, 0}, {0, 10, 0},
+                {0, 0, 10}, {10, 0, 10}, {10, 10, 10}, {0, 10, 10}};
+  m.triangles = {{0, 2, 1}, {0, 3, 2}, {0, 1, 5}, {0, 5, 4}, {1, 2, 6}, {1, 6, 5},
+                 {2, 3, 7}, {2, 7, 6}, {3, 0, 4}, {3, 4, 7}};
+  const std::string stl = (tmp.path / "open.stl").string();
+  saveStl(m, stl);
+  try {
+    Stock::fromBlank(stl, 0.5);
+    FAIL() << "an open mesh blank was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("mesh blank is not closed"), std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

@@ -1,7 +1,16 @@
 // Material removal (issue 5): a 3-axis finishing program of short moves (0.1 mm) with a 6 mm ball
 // on a roughed 100×100×50 mm blank at 0.1 mm voxels, and a roughing program clearing a pocket,
 // on the CPU (moves/s; the finishing move count is scaled down for 2 cores) and on CUDA when a
-// device is present. Host memory is the stock's (table + byte pool + attribution pool).
+// device is present. Host memory is the stock's (table + byte pool + attribution pool) and the
+// process's peak resident set (getrusage ru_maxrss: the peak of the whole run so far, so a case
+// run after a bigger one reports that one's peak; run a case alone for its own).
+// The CPU finishing cases run fewer moves than 1M (VOXCAM_BENCH_SIM_MOVES overrides) and scale:
+// the moves of the raster are alike (0.1 mm steps along X at 0.5 mm stepover over the same
+// gentle surface), so time per move is flat along the program. "cpu s" is the process CPU time
+// of the measured region (user + system, all threads): on a shared machine wall time also counts
+// other people's work, while cpu s / threads is what an idle machine of this size would take.
+#include <sys/resource.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -100,8 +109,23 @@ gcode::MoveList roughing() {
   return moves;
 }
 
+double cpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec) +
+         double(u.ru_stime.tv_sec) + 1e-6 * double(u.ru_stime.tv_usec);
+}
+
+double peakRssMb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_maxrss) / 1024.0;  // KiB on Linux
+}
+
 struct Timed {
   double seconds = 0;
+  double cpu = 0;
+  double setup = 0, run = 0, finish = 0;  // construction, run(), finish()
   double removed = 0;
   size_t memory = 0;
 };
@@ -111,40 +135,61 @@ Timed runOn(Backend b, Stock stock, const gcode::MoveList& moves, const Cutter& 
   o.backend = b;
   o.progress = false;
   const double before = stock.insideVolume();
-  const auto t0 = std::chrono::steady_clock::now();
-  {
-    Simulation sim(stock, {{1, c}}, o);
-    sim.run(moves);
-    sim.finish();
-  }
+  using Clock = std::chrono::steady_clock;
+  const auto since = [](Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+  };
+  const auto t0 = Clock::now();
+  const double c0 = cpuSeconds();
   Timed t;
-  t.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  {
+    Simulation sim(stock, {{1, c}}, o);  // CUDA: uploads the stock
+    t.setup = since(t0);
+    const auto t1 = Clock::now();
+    sim.run(moves);
+    t.run = since(t1);
+    const auto t2 = Clock::now();
+    sim.finish();  // CUDA: downloads the stock; compacts on the host
+    t.finish = since(t2);
+  }
+  t.seconds = since(t0);
+  t.cpu = cpuSeconds() - c0;
   t.removed = before - stock.insideVolume();
   t.memory = stock.memoryBytes();
   return t;
 }
 
-size_t finishMoves(bool gpu) {
+size_t finishMoves(bool gpu, double voxel) {
   if (const char* e = std::getenv("VOXCAM_BENCH_SIM_MOVES")) return size_t(std::atoll(e));
-  return gpu ? 1000000 : 50000;
+  if (gpu) return 1000000;
+  return voxel < 0.075 ? 20000 : 50000;
 }
 
-bench::BenchResult finishCase(Backend b) {
+bench::BenchResult finishCase(Backend b, double voxel) {
   bench::BenchResult r;
   if (b == Backend::Cuda && !cudaAvailable()) {
     r.skipped = true;
     r.note = cudaBuilt() ? "no CUDA device" : "built without CUDA";
     return r;
   }
-  const size_t n = finishMoves(b == Backend::Cuda);
+  const size_t n = finishMoves(b == Backend::Cuda, voxel);
   const gcode::MoveList moves = finishing(n);
-  const Timed t = runOn(b, roughedBlank(0.1), moves, Cutter::ball(6));
+  const Timed t = runOn(b, roughedBlank(voxel), moves, Cutter::ball(6));
+  const double perMove = t.seconds / double(n);
   r.seconds = t.seconds;
   r.metrics = {{"moves", double(n)},
                {"moves/s", double(n) / t.seconds},
-               {"s per 1M moves", 1e6 / (double(n) / t.seconds)},
+               {"s per 1M moves", 1e6 * perMove},
                {"stock MB", double(t.memory) / 1048576.0},
-               {"removed mm3", t.removed}};
+               {"peak RSS MB", peakRssMb()},
+               {"removed mm3", t.removed},
+               {"setup s", t.setup},
+               {"run s", t.run},
+               {"finish s", t.finish}};
+  if (b == Backend::Cpu) {
+    r.metrics.push_back({"cpu s", t.cpu});
+    r.metrics.push_back({"cpu s per 1M / threads", 1e6 * t.cpu / double(n) / cpuThreads()});
+  }
   r.note = b == Backend::Cuda ? cudaDeviceName() : std::to_string(cpuThreads()) + " threads";
   return r;
 }
@@ -164,14 +209,18 @@ bench::BenchResult roughCase(Backend b) {
   r.seconds = t.seconds;
   r.metrics = {{"moves", double(moves.size())},
                {"removed mm3", t.removed},
-               {"stock MB", double(t.memory) / 1048576.0}};
+               {"stock MB", double(t.memory) / 1048576.0},
+               {"peak RSS MB", peakRssMb()}};
+  if (b == Backend::Cpu) r.metrics.push_back({"cpu s", t.cpu});
   r.note = b == Backend::Cuda ? cudaDeviceName() : std::to_string(cpuThreads()) + " threads";
   return r;
 }
 
 }  // namespace
 
-VOXCAM_BENCH("sim/finish ball6 0.1mm cpu") { return finishCase(Backend::Cpu); }
-VOXCAM_BENCH("sim/finish ball6 0.1mm cuda") { return finishCase(Backend::Cuda); }
+VOXCAM_BENCH("sim/finish ball6 0.1mm cpu") { return finishCase(Backend::Cpu, 0.1); }
+VOXCAM_BENCH("sim/finish ball6 0.1mm cuda") { return finishCase(Backend::Cuda, 0.1); }
+VOXCAM_BENCH("sim/finish ball6 0.05mm cpu") { return finishCase(Backend::Cpu, 0.05); }
+VOXCAM_BENCH("sim/finish ball6 0.05mm cuda") { return finishCase(Backend::Cuda, 0.05); }
 VOXCAM_BENCH("sim/rough flat10 0.1mm cpu") { return roughCase(Backend::Cpu); }
 VOXCAM_BENCH("sim/rough flat10 0.1mm cuda") { return roughCase(Backend::Cuda); }
