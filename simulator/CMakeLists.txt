@@ -18,3 +18,9 @@ if(VOXCAM_HAVE_CUDA)
   # No FMA contraction, so the kernel's arithmetic matches the CPU reference.
   set_source_files_properties(removal_cuda.cu PROPERTIES COMPILE_OPTIONS --fmad=false)
 endif()
+if(VOXCAM_HAVE_CUDA)
+  # The measurement's per-sample kernel (measure_impl.h shared with measure.cpp); no FMA
+  # contraction, so its arithmetic matches the CPU reference bit for bit.
+  target_sources(voxcam_simulator PRIVATE measure_cuda.cu)
+  set_source_files_properties(measure_cuda.cu PROPERTIES COMPILE_OPTIONS --fmad=false)
+endif()

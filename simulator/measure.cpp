@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <memory>
+#include <mutex>
 #include <numeric>
+#include <stdexcept>
 #include <unordered_map>
 
 #include "core/blank_spec.h"
@@ -12,6 +15,10 @@
 #include "core/mesh_query.h"
 #include "core/parallel.h"
 #include "core/progress.h"
+#include "simulator/measure_impl.h"
+#if defined(VOXCAM_HAVE_CUDA)
+#include "simulator/measure_cuda.h"
+#endif
 #include "simulator/removal.h"
 
 namespace voxcam::simulator {
@@ -19,23 +26,34 @@ namespace voxcam::simulator {
 namespace {
 
 constexpr double kBig = 1e30;
-constexpr int kChunk = 16;  // primitives per culling chunk
+constexpr int kChunk = detail::kMeasureChunk;  // primitives per culling chunk
+using Chunk = detail::MeasureChunk;
 
-struct Chunk {
-  uint32_t first, count, rep;
-  double disp;  // bound on how far the chunk's swept bodies lie from the representative's (mm)
-};
-
-// Per-thread scratch of one deviation query.
-// Primitives kept for one query: their swept distance at the centre c, ascending.
-struct Kept {
-  Vec3d c = Vec3d::Zero();
-  std::vector<std::pair<double, uint32_t>> prims;
-};
-
+// Per-thread scratch of one deviation query: the lists of measure_impl.h as vectors (the
+// device's are fixed arrays; the host's never overflow).
 struct Scratch {
-  std::vector<uint32_t> moves;
-  Kept kept;
+  struct Moves {
+    std::vector<uint32_t> m;
+    bool* overflow = nullptr;
+    void clear() { m.clear(); }
+    int size() const { return int(m.size()); }
+    uint32_t operator[](int i) const { return m[size_t(i)]; }
+    bool contains(uint32_t x) const { return std::find(m.begin(), m.end(), x) != m.end(); }
+    void push(uint32_t x) { m.push_back(x); }
+  };
+  struct List {  // (distance, index) pairs
+    std::vector<std::pair<double, uint32_t>> v;
+    void clear() { v.clear(); }
+    int size() const { return int(v.size()); }
+    double dAt(int i) const { return v[size_t(i)].first; }
+    uint32_t pAt(int i) const { return v[size_t(i)].second; }
+    void push(double d, uint32_t p) { v.emplace_back(d, p); }
+    void sort() { std::sort(v.begin(), v.end()); }
+  };
+  bool overflow = false;
+  Moves moves, nearP;
+  List kept, ds;
+  detail::V3 keptC{0, 0, 0};
 };
 
 Scratch& scratch() {
@@ -43,10 +61,17 @@ Scratch& scratch() {
   return s;
 }
 
-double boxSdf(const Aabb& b, const Vec3d& p) {
-  const Vec3d q = (p - b.center()).cwiseAbs() - 0.5 * b.size();
-  return std::min(q.maxCoeff(), 0.0) + q.cwiseMax(0.0).norm();
-}
+// A non-analytic blank (mesh) through its SdfFn.
+struct HostBlank {
+  const SdfFn* f;
+  double operator()(double x, double y, double z) const { return (*f)(Vec3d(x, y, z)); }
+};
+
+// The analytic blanks as SdfFn targets, so the measurer (and the kernel) can recover the shape.
+struct BlankShapeFn {
+  detail::BlankShape s;
+  double operator()(const Vec3d& p) const { return s(p.x(), p.y(), p.z()); }
+};
 
 // Hash -> [0, 1) (splitmix64).
 double hash01(uint64_t x) {
@@ -62,20 +87,22 @@ double frac(double x) { return x - std::floor(x); }
 }  // namespace
 
 SdfFn blankSdf(const BlankSpec& b) {
+  detail::BlankShape sh;
   switch (b.kind) {
     case BlankSpec::Box: {
-      const Aabb box = b.box;
-      return [box](const Vec3d& p) { return boxSdf(box, p); };
+      sh.kind = detail::kBlankBox;
+      for (int a = 0; a < 3; ++a) {
+        sh.c[a] = b.box.center()[a];
+        sh.h[a] = 0.5 * b.box.size()[a];
+      }
+      return BlankShapeFn{sh};
     }
-    case BlankSpec::Cylinder: {
-      const double x0 = b.x0, x1 = b.x1, r = b.radius;
-      return [x0, x1, r](const Vec3d& p) {
-        const double dr = std::hypot(p.y(), p.z()) - r;
-        const double dx = std::max(x0 - p.x(), p.x() - x1);
-        const double ox = std::max(dr, 0.0), oz = std::max(dx, 0.0);
-        return std::min(std::max(dr, dx), 0.0) + std::hypot(ox, oz);
-      };
-    }
+    case BlankSpec::Cylinder:
+      sh.kind = detail::kBlankCylinder;
+      sh.x0 = b.x0;
+      sh.x1 = b.x1;
+      sh.r = b.radius;
+      return BlankShapeFn{sh};
     case BlankSpec::Mesh:
       break;
   }
@@ -109,7 +136,13 @@ struct Measurer::Impl {
   double sweepTol = 0;
   double residualCheckFrom = 0;  // residuals above this are checked by correctResidual (mm)
   bool threeAxis = true;
-  double poseFactor = 0.1;  // measurement pose budget relative to the voxel
+  double poseFactor = 0.1;        // measurement pose budget relative to the voxel
+  detail::BlankShape blankShape;  // kind kBlankOther: a mesh blank (host only)
+  detail::MeasureView mview{};    // the shared evaluation's view of the data above
+#if defined(VOXCAM_HAVE_CUDA)
+  mutable std::mutex cudaMutex;
+  mutable std::unique_ptr<detail::CudaMeasureCore> cuda;  // uploaded on the first CUDA run
+#endif
 
   Impl(const Stock& s, const gcode::MoveList& m, const std::map<int, Cutter>& t, SdfFn b,
        const Mesh& p, const MeasureOptions& o)
@@ -201,10 +234,10 @@ struct Measurer::Impl {
           Chunk gr{};
           gr.first = uint32_t(chunkStart[i] + g);
           gr.count = uint32_t(std::min<size_t>(kChunk, nch - g));
-          const Chunk& a = chunks[gr.first];
-          const Chunk& b = chunks[gr.first + gr.count - 1];
-          gr.rep = uint32_t((a.first + b.first + b.count) / 2);
-          gr.disp = dispOf(prims[gr.rep], a.first, b.first + b.count - a.first);
+          const Chunk& c0 = chunks[gr.first];
+          const Chunk& c1 = chunks[gr.first + gr.count - 1];
+          gr.rep = uint32_t((c0.first + c1.first + c1.count) / 2);
+          gr.disp = dispOf(prims[gr.rep], c0.first, c1.first + c1.count - c0.first);
           groups.push_back(gr);
         }
       }
@@ -221,6 +254,30 @@ struct Measurer::Impl {
     for (size_t i = 0; i < m.size(); ++i)
       if (shapeOfMove[i] >= 0) lastMoveOfShape[size_t(shapeOfMove[i])] = int64_t(i);
     prims.shrink_to_fit();
+    if (const BlankShapeFn* bs = blank.target<BlankShapeFn>()) blankShape = bs->s;
+    mview.prims = prims.data();
+    mview.shapes = shapes.data();
+    mview.chunks = chunks.data();
+    mview.chunkStart = chunkStart.data();
+    mview.groups = groups.data();
+    mview.groupStart = groupStart.data();
+    mview.shapeOfMove = shapeOfMove.data();
+    mview.nMoves = uint32_t(m.size());
+    mview.table = stock.table().data();
+    mview.movePool = stock.movePool().data();
+    const Vec3i bd = stock.brickDims();
+    mview.bdx = bd.x();
+    mview.bdy = bd.y();
+    mview.bdz = bd.z();
+    mview.grid = view;
+    mview.v = v;
+    mview.w = w;
+    mview.tMax = tMax;
+    mview.rGather = rGather;
+    mview.rPrune = rPrune;
+    mview.rClamp = rClamp;
+    mview.window = window;
+    mview.sweepTol = sweepTol;
   }
 
   // The error bound (measure.h): attribution quantisation (one byte of the ramp, w/128), the pose
@@ -230,179 +287,28 @@ struct Measurer::Impl {
     return v * (stock.spec().rampVoxels / 256.0 + 0.05 * poseFactor + 1e-4);
   }
 
-  double dist(const CutPrimitive& c, const Vec3d& q, double lo, double hi) const {
-    double cut, shank;
-    return detail::sweptDistance(shapes[c.tool], c, c.ca, c.sa, q.x(), q.y(), q.z(), lo, hi,
-                                 sweepTol, &cut, &shank);
-  }
-
-  double voxelDist(const Vec3d& q) const {
-    return (128.0 - double(view.sample(q.x(), q.y(), q.z()))) * w / 128.0;
-  }
-
-  // Where the voxel field puts the crossing along p + t·n (t in mm): march from p in the
-  // direction that leaves its side (outwards from material, inwards from air) in steps no longer
-  // than the clamped distance allows, then bisect the sign change. Marching (rather than one
-  // Newton step from p) keeps rays that graze the cut surface, e.g. a wall just under a floor.
-  double voxelBracket(const Vec3d& p, const Vec3d& n) const {
-    const double d0 = voxelDist(p);
-    const double dir = d0 < 0 ? 1.0 : -1.0;
-    if (d0 == 0) return 0;
-    double t = 0, d = d0;
-    while (std::abs(t) < tMax) {
-      const double step = std::max(0.8 * std::abs(d), 0.25 * v);
-      const double t1 = t + dir * step, d1 = voxelDist(p + t1 * n);
-      if ((d1 >= 0) == (d0 < 0)) {
-        double a = t, b = t1, da = d;
-        for (int it = 0; it < 12; ++it) {
-          const double mid = 0.5 * (a + b), dm = voxelDist(p + mid * n);
-          if ((dm >= 0) == (da >= 0)) {
-            a = mid;
-            da = dm;
-          } else {
-            b = mid;
-          }
-        }
-        return 0.5 * (a + b);
-      }
-      t = t1;
-      d = d1;
+  // The shared per-sample math (measure_impl.h) on this measurer's data, with the blank either
+  // analytic (the same functor the kernel runs) or the host SdfFn (mesh blanks).
+  template <class F>
+  decltype(auto) withEval(F&& f) const {
+    if (blankShape.kind != detail::kBlankOther) {
+      const detail::MeasureEval<detail::BlankShape> e{mview, blankShape};
+      return f(e);
     }
-    return t;
+    const HostBlank hb{&blank};
+    const detail::MeasureEval<HostBlank> e{mview, hb};
+    return f(e);
   }
 
-  // Moves attributed to the voxels of the box within r of c.
-  void gatherMoves(const Vec3d& c, double r, std::vector<uint32_t>& out) const {
-    out.clear();
-    const StockSpec& sp = stock.spec();
-    const Vec3d lo = (c - sp.origin).array() / v - r / v, hi = (c - sp.origin).array() / v + r / v;
-    const int i0 = std::max(0, int(std::floor(lo.x()))),
-              i1 = std::min(sp.dims.x() - 1, int(std::ceil(hi.x())));
-    const int j0 = std::max(0, int(std::floor(lo.y()))),
-              j1 = std::min(sp.dims.y() - 1, int(std::ceil(hi.y())));
-    const int k0 = std::max(0, int(std::floor(lo.z()))),
-              k1 = std::min(sp.dims.z() - 1, int(std::ceil(hi.z())));
-    // Straight from the brick table and the attribution pool (Stock::moveAt per voxel was a
-    // third of the measurement's time).
-    const std::vector<uint32_t>& table = stock.table();
-    const std::vector<uint32_t>& pool = stock.movePool();
-    const Vec3i bd = stock.brickDims();
-    constexpr int B = Stock::kBrick;
-    for (int k = k0; k <= k1; ++k)
-      for (int j = j0; j <= j1; ++j)
-        for (int i = i0; i <= i1;) {
-          const int bi = i / B;
-          const int iEnd = std::min(i1, bi * B + B - 1);
-          const uint32_t t = table[size_t(bi + bd.x() * (j / B + bd.y() * (k / B)))];
-          if (t >= 2) {
-            const uint32_t* row =
-                pool.data() + size_t(t - 2) * B * B * B + B * ((j % B) + B * (k % B));
-            for (int ii = i; ii <= iEnd; ++ii) {
-              const uint32_t m = row[ii % B];
-              if (m == kNoMove || m >= moves.size()) continue;
-              if (std::find(out.begin(), out.end(), m) == out.end()) out.push_back(m);
-            }
-          }
-          i = iEnd + 1;
-        }
+  static PointDeviation toPoint(const detail::MeasureResult& r) {
+    PointDeviation d;
+    d.deviation = r.deviation;
+    d.move = r.move;
+    d.touched = r.touched != 0;
+    d.exact = r.exact != 0;
+    return d;
   }
 
-  // Primitives of `ms` whose swept body comes within r of c (exact culling: the swept distance is
-  // 1-Lipschitz, so a primitive farther than r at c cannot hold any point within r - |q - c|).
-  void prune(const Vec3d& c, const std::vector<uint32_t>& ms, double r, Kept& kept) const {
-    auto& out = kept.prims;
-    out.clear();
-    kept.c = c;
-    for (const uint32_t m : ms) {
-      if (shapeOfMove[m] < 0) continue;
-      for (uint32_t gi = groupStart[m]; gi < groupStart[m + 1]; ++gi) {
-        const Chunk& gr = groups[gi];
-        if (gr.count > 1) {
-          const double dr = dist(prims[gr.rep], c, -kBig, r + gr.disp + v);
-          if (dr - gr.disp > r) continue;
-        }
-        for (uint32_t ci = gr.first; ci < gr.first + gr.count; ++ci) {
-          const Chunk& ch = chunks[ci];
-          if (ch.count > 1) {
-            const double dr = dist(prims[ch.rep], c, -kBig, r + ch.disp + v);
-            if (dr - ch.disp > r) continue;
-          }
-          for (uint32_t k = 0; k < ch.count; ++k) {
-            const uint32_t pi = ch.first + k;
-            const double d = dist(prims[pi], c, -kBig, r + v);
-            if (d <= r) out.emplace_back(d, pi);
-          }
-        }
-      }
-    }
-    std::sort(out.begin(), out.end());
-  }
-
-  // Signed distance of the stock (< 0 material) from the blank and the kept primitives, the tool
-  // distances clamped to ±rClamp (the sign and the crossing are all that matter).
-  // Sorted by the distance at c, a primitive with D(c) − |q − c| ≥ the best so far cannot be
-  // closer at q (1-Lipschitz), so the loop stops there: usually after a handful.
-  double stockSdf(const Vec3d& q, const Kept& k, double clamp) const {
-    double dmin = clamp;
-    const double rho = (q - k.c).norm();
-    for (const auto& [dc, pi] : k.prims) {
-      if (dc - rho >= dmin) break;
-      dmin = std::min(dmin, dist(prims[pi], q, -clamp, dmin));
-      if (dmin <= -clamp) break;
-    }
-    return std::max(blank(q), -dmin);
-  }
-
-  // Root of f on [a, b] with f(a) <= 0 <= f(b) (Illinois).
-  template <typename F>
-  static double root(F&& f, double a, double b, double fa, double fb) {
-    int side = 0;
-    for (int it = 0; it < 100; ++it) {
-      if (b - a < 1e-9) break;
-      double c = fb != fa ? b - fb * (b - a) / (fb - fa) : 0.5 * (a + b);
-      if (!(c > a && c < b) || it % 10 == 9) c = 0.5 * (a + b);
-      const double fc = f(c);
-      if (fc == 0) return c;
-      if (fc > 0) {
-        b = c;
-        fb = fc;
-        if (side == 1) fa *= 0.5;
-        side = 1;
-      } else {
-        a = c;
-        fa = fc;
-        if (side == -1) fb *= 0.5;
-        side = -1;
-      }
-    }
-    return fb != fa ? std::clamp(a - fa * (b - a) / (fb - fa), a, b) : 0.5 * (a + b);
-  }
-
-  // The cutting move and whether a tool forms the surface at q.
-  void surfaceAt(const Vec3d& q, const Kept& k, PointDeviation& out) const {
-    thread_local std::vector<std::pair<double, uint32_t>> ds;
-    ds.clear();
-    const double rho = (q - k.c).norm();
-    double best = kBig;
-    for (const auto& [dc, pi] : k.prims) {
-      if (dc - rho > best + 1e-6) break;
-      const double d = dist(prims[pi], q, -rClamp, rClamp);
-      best = std::min(best, d);
-      ds.emplace_back(d, prims[pi].move);
-    }
-    // The earliest move within 1e-6 mm of the closest: the one that first cut the final surface
-    // (a later pass over the same surface only re-touches it).
-    uint32_t mv = kNoMove;
-    for (const auto& [d, m] : ds)
-      if (d <= best + 1e-6 && m < mv) mv = m;
-    out.move = mv;
-    out.touched = mv != kNoMove && best <= 1e-5 + 1e-4 * v;
-  }
-
-  // A gouge's depth is how far the cut reached inside the part: along the normal, but no deeper
-  // than the deepest removed point on that ray lies below the part surface. (A pass 0.2 mm too low
-  // crosses a side wall: along the wall's normal the cut runs right through the part, yet nothing
-  // removed there is more than 0.2 mm inside it.)
   PointDeviation deviation(const Vec3d& p, const Vec3d& n, Scratch& s) const {
     PointDeviation d = alongNormal(p, n, s);
     correctGouge(p, n, d);
@@ -497,75 +403,21 @@ struct Measurer::Impl {
   }
 
   // The crossing near p first, the way exactDeviation defines it: the exact stock SDF at p (moves
+
+  // The crossing near p first, the way exactDeviation defines it: the exact stock SDF at p (moves
   // attributed to the voxels around p) says material or air, then the first exit outwards /
   // first material inwards within the window. Only when there is none near p does the voxel
   // bracket say where to look. Why not the voxel bracket first: at a sharp convex edge of the
   // part whose side wall is the blank's wall, the trilinear field rounds the edge (it reads air
   // at the top face's edge samples) and the bracket started on the wrong crossing, deep below,
   // where no move cut; the gouge then read the distance to the side wall (~0.045 mm false gouges
-  // along the edges of freeform_mold, no source line).
-  bool localCrossing(const Vec3d& p, const Vec3d& n, Scratch& s, PointDeviation& out) const {
-    gatherMoves(p, rGather, s.moves);
-    prune(p, s.moves, rPrune, s.kept);
-    auto f = [&](double t) { return stockSdf(p + t * n, s.kept, rClamp); };
-    const double f0 = f(0);
-    const double step = 0.25 * v, lim = 1.0 * v;  // the gathered voxels cover 1.5 v
-    double t = 0, ft = f0;
-    const double dir = f0 <= 0 ? 1.0 : -1.0;
-    while (std::abs(t) < lim) {
-      const double t1 = t + dir * step, f1 = f(t1);
-      if (dir > 0 ? f1 >= 0 : f1 <= 0) {
-        out.deviation = dir > 0 ? root(f, t, t1, ft, f1) : root(f, t1, t, f1, ft);
-        surfaceAt(p + out.deviation * n, s.kept, out);
-        return true;
-      }
-      t = t1;
-      ft = f1;
-    }
-    return false;
-  }
-
+  // along the edges of freeform_mold, no source line). measure_impl.h: MeasureEval::alongNormal.
   PointDeviation alongNormal(const Vec3d& p, const Vec3d& n, Scratch& s) const {
-    PointDeviation out;
-    if (localCrossing(p, n, s, out)) return out;
-    double tv = voxelBracket(p, n);
-    thread_local std::vector<uint32_t> nearP;
-    gatherMoves(p, rGather, nearP);
-    for (int pass = 0; pass < 3; ++pass) {
-      const Vec3d c = p + tv * n;
-      gatherMoves(c, rGather, s.moves);
-      // The moves around p too (a crossing in a brick that holds no cut voxel has no attribution
-      // of its own); more moves only make the stock SDF more exact.
-      for (const uint32_t m : nearP)
-        if (std::find(s.moves.begin(), s.moves.end(), m) == s.moves.end()) s.moves.push_back(m);
-      prune(c, s.moves, rPrune, s.kept);
-      auto f = [&](double t) { return stockSdf(p + t * n, s.kept, rClamp); };
-      double ta = tv - 1.5 * v, tb = tv + 1.5 * v;
-      double fa = f(ta), fb = f(tb);
-      while (fa > 0 && ta > tv - window) {
-        ta = std::max(tv - window, ta - 0.5 * v);
-        fa = f(ta);
-      }
-      while (fb < 0 && tb < tv + window) {
-        tb = std::min(tv + window, tb + 0.5 * v);
-        fb = f(tb);
-      }
-      if (fa <= 0 && fb >= 0) {
-        const double t = root(f, ta, tb, fa, fb);
-        if (std::abs(t - tv) <= 1.0 * v || pass == 2) {
-          out.deviation = t;
-          surfaceAt(p + t * n, s.kept, out);
-          return out;
-        }
-        tv = t;  // re-centre the gathered neighbourhood on the crossing
-      } else {
-        if (pass == 2) break;
-        tv = fa > 0 ? ta - v : tb + v;
-      }
-    }
-    out.deviation = voxelBracket(p, n);
-    out.exact = false;
-    return out;
+    s.overflow = false;
+    return withEval([&](const auto& e) {
+      return toPoint(
+          e.alongNormal(detail::V3{p.x(), p.y(), p.z()}, detail::V3{n.x(), n.y(), n.z()}, s));
+    });
   }
 
   PointDeviation exactDeviation(const Vec3d& p, const Vec3d& n, double range) const {
@@ -576,45 +428,49 @@ struct Measurer::Impl {
 
   PointDeviation exactAlongNormal(const Vec3d& p, const Vec3d& n, double range) const {
     // All primitives whose swept body comes within range of p.
-    std::vector<uint32_t> all(moves.size());
-    std::iota(all.begin(), all.end(), 0u);
-    Kept ps;
-    prune(p, all, range + v, ps);
-    const double clamp = range + 2 * v;
-    auto f = [&](double t) { return stockSdf(p + t * n, ps, clamp); };
-    PointDeviation out;
-    const double step = 0.02 * v;
-    const double f0 = f(0);
-    double a = 0, fa = f0, t = 0;
-    bool found = false;
-    if (f0 <= 0) {  // material at p: the first exit outwards
-      while (t < range) {
-        const double t1 = std::min(range, t + step), f1 = f(t1);
-        if (f1 >= 0) {
-          t = root(f, t, t1, fa, f1);
-          found = true;
-          break;
+    Scratch ps;
+    ps.moves.m.resize(moves.size());
+    std::iota(ps.moves.m.begin(), ps.moves.m.end(), 0u);
+    const detail::V3 P{p.x(), p.y(), p.z()}, N{n.x(), n.y(), n.z()};
+    return withEval([&](const auto& e) {
+      e.prune(P, ps.moves, range + v, ps.kept, ps.keptC);
+      const double clamp = range + 2 * v;
+      auto f = [&](double t) {
+        return e.stockSdf(detail::along(P, t, N), ps.kept, ps.keptC, clamp);
+      };
+      detail::MeasureResult out{0, kNoMove, 0, 1};
+      const double step = 0.02 * v;
+      const double f0 = f(0);
+      double fa = f0, t = 0;
+      bool found = false;
+      if (f0 <= 0) {  // material at p: the first exit outwards
+        while (t < range) {
+          const double t1 = std::min(range, t + step), f1 = f(t1);
+          if (f1 >= 0) {
+            t = e.root(f, t, t1, fa, f1);
+            found = true;
+            break;
+          }
+          t = t1;
+          fa = f1;
         }
-        t = t1;
-        fa = f1;
-      }
-    } else {  // air at p: the first material inwards
-      while (t > -range) {
-        const double t1 = std::max(-range, t - step), f1 = f(t1);
-        if (f1 <= 0) {
-          t = root(f, t1, t, f1, fa);
-          found = true;
-          break;
+      } else {  // air at p: the first material inwards
+        while (t > -range) {
+          const double t1 = std::max(-range, t - step), f1 = f(t1);
+          if (f1 <= 0) {
+            t = e.root(f, t1, t, f1, fa);
+            found = true;
+            break;
+          }
+          t = t1;
+          fa = f1;
         }
-        t = t1;
-        fa = f1;
       }
-    }
-    (void)a;
-    out.deviation = t;
-    out.exact = found;
-    surfaceAt(p + t * n, ps, out);
-    return out;
+      out.deviation = t;
+      out.exact = found;
+      e.surfaceAt(detail::along(P, t, N), ps.kept, ps.keptC, ps.ds, out);
+      return toPoint(out);
+    });
   }
 
   std::vector<SurfaceSample> sampleSurface(double* spacingOut) const {
@@ -764,28 +620,107 @@ struct Measurer::Impl {
     return true;
   }
 
+  // The per-sample pass on the device (alongNormal of every sample), then the mesh corrections
+  // on the host; samples the device could not hold are measured whole on the host.
+  void evaluateOnDevice(Measurement& m) const {
+#if defined(VOXCAM_HAVE_CUDA)
+    std::vector<SurfaceSample>& S = m.samples;
+    std::vector<double> pn(6 * S.size());
+    for (size_t i = 0; i < S.size(); ++i)
+      for (int a = 0; a < 3; ++a) {
+        pn[6 * i + size_t(a)] = S[i].p[a];
+        pn[6 * i + 3 + size_t(a)] = S[i].n[a];
+      }
+    std::vector<detail::MeasureResult> res(S.size());
+    std::vector<uint8_t> host(S.size());
+    detail::MeasureDeviceTiming t;
+    try {
+      std::lock_guard<std::mutex> lock(cudaMutex);
+      if (!cuda) {
+        detail::MeasureDeviceData d;
+        d.view = mview;
+        d.blank = blankShape;
+        d.nPrims = prims.size();
+        d.nShapes = shapes.size();
+        d.nChunks = chunks.size();
+        d.nGroups = groups.size();
+        d.nTable = stock.table().size();
+        d.nMovePool = stock.movePool().size();
+        d.nBytePool = stock.pool().size();
+        cuda = std::make_unique<detail::CudaMeasureCore>(d);
+      }
+      cuda->evaluate(pn.data(), S.size(), res.data(), host.data(), &t);
+    } catch (const std::runtime_error& e) {
+      throw ResourceError(e.what(), "measure --backend cuda");
+    }
+    m.kernelSeconds = t.kernelS;
+    m.transferSeconds = t.uploadS + t.downloadS;
+    m.deviceTier2Samples = t.tier2;
+    m.hostFallbackSamples = t.host;
+    parallelFor(
+        int64_t(S.size()),
+        [&](int64_t i) {
+          SurfaceSample& s = S[size_t(i)];
+          PointDeviation d;
+          if (host[size_t(i)]) {
+            d = deviation(s.p, s.n, scratch());
+          } else {
+            d = toPoint(res[size_t(i)]);
+            correctGouge(s.p, s.n, d);
+            correctResidual(s.p, s.n, d, scratch());
+          }
+          s.deviation = d.deviation;
+          s.move = d.move;
+          s.flags = uint8_t((d.touched ? kSampleTouched : 0) | (d.exact ? 0 : kSampleInexact));
+        },
+        256);
+#else
+    (void)m;
+    throw UsageError("this voxcam was built without CUDA", "measure --backend cuda");
+#endif
+  }
+
   Measurement run() const;
 };
 
 namespace {
 
+// Area-weighted max, mean and p95 (the smallest value whose cumulative weight in ascending order
+// reaches 95 %). The p95 by weighted quickselect (nth_element halving, O(n)) rather than a full
+// sort: the sort of 1M samples was the largest host cost of a measurement run on CUDA. Reorders vw.
 DeviationStats weightedStats(std::vector<std::pair<double, double>>& vw) {
   DeviationStats s;
   if (vw.empty()) return s;
-  double sw = 0, sv = 0;
+  double sw = 0, sv = 0, maxVal = vw.front().first;
   for (const auto& [val, wt] : vw) {
     sw += wt;
     sv += wt * val;
     s.max = std::max(s.max, val);
+    maxVal = std::max(maxVal, val);
   }
   s.mean = sw > 0 ? sv / sw : 0;
-  std::sort(vw.begin(), vw.end());
-  double acc = 0;
-  s.p95 = vw.back().first;
-  for (const auto& [val, wt] : vw) {
-    acc += wt;
-    if (acc >= 0.95 * sw) {
-      s.p95 = val;
+  const double target = 0.95 * sw;
+  s.p95 = maxVal;
+  size_t lo = 0, hi = vw.size();
+  double acc = 0;  // weight of the values ranked below lo
+  while (hi - lo > 64) {
+    const size_t mid = lo + (hi - lo) / 2;
+    std::nth_element(vw.begin() + std::ptrdiff_t(lo), vw.begin() + std::ptrdiff_t(mid),
+                     vw.begin() + std::ptrdiff_t(hi));
+    double wsum = 0;
+    for (size_t i = lo; i < mid; ++i) wsum += vw[i].second;
+    if (acc + wsum >= target) {
+      hi = mid;
+    } else {
+      acc += wsum;
+      lo = mid;
+    }
+  }
+  std::sort(vw.begin() + std::ptrdiff_t(lo), vw.begin() + std::ptrdiff_t(hi));
+  for (size_t i = lo; i < hi; ++i) {
+    acc += vw[i].second;
+    if (acc >= target) {
+      s.p95 = vw[i].first;
       break;
     }
   }
@@ -872,7 +807,9 @@ std::vector<size_t> pickSeeds(const std::vector<SurfaceSample>& s, const std::ve
   std::vector<std::pair<double, size_t>> v(cand.size());
   for (size_t i = 0; i < cand.size(); ++i) v[i] = {-s[cand[i]].deviation, cand[i]};
   const size_t top = std::min<size_t>(v.size(), 20000);
-  std::partial_sort(v.begin(), v.begin() + std::ptrdiff_t(top), v.end());
+  // The top `top` in order (as partial_sort would give them, in O(n + top log top)).
+  if (top < v.size()) std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(top), v.end());
+  std::sort(v.begin(), v.begin() + std::ptrdiff_t(top));
   std::vector<size_t> out;
   for (size_t i = 0; i < top && int(out.size()) < k; ++i) {
     bool far = true;
@@ -897,25 +834,37 @@ Measurement Measurer::Impl::run() const {
   for (const SurfaceSample& s : S) m.partArea += s.weight;
 
   // Deviation of every sample.
+  const auto tEval = std::chrono::steady_clock::now();
+  Backend be = resolveBackend(opts.backend);
+  if (be == Backend::Cuda && blankShape.kind == detail::kBlankOther) be = Backend::Cpu;
+  m.backend = be;
   std::unique_ptr<Progress> prog;
   if (opts.progress && S.size() > 200000) prog = std::make_unique<Progress>("measure", S.size());
   std::atomic<bool> cancelled{false};
-  parallelFor(
-      int64_t(S.size()),
-      [&](int64_t i) {
-        if (cancelled.load(std::memory_order_relaxed)) return;
-        if (prog && (i & 1023) == 0 && !prog->step(1024)) cancelled = true;
-        SurfaceSample& s = S[size_t(i)];
-        const PointDeviation d = deviation(s.p, s.n, scratch());
-        s.deviation = d.deviation;
-        s.move = d.move;
-        s.flags = uint8_t((d.touched ? kSampleTouched : 0) | (d.exact ? 0 : kSampleInexact));
-      },
-      256);
+  auto store = [](SurfaceSample& s, const PointDeviation& d) {
+    s.deviation = d.deviation;
+    s.move = d.move;
+    s.flags = uint8_t((d.touched ? kSampleTouched : 0) | (d.exact ? 0 : kSampleInexact));
+  };
+  if (be == Backend::Cuda) {
+    evaluateOnDevice(m);
+  } else {
+    parallelFor(
+        int64_t(S.size()),
+        [&](int64_t i) {
+          if (cancelled.load(std::memory_order_relaxed)) return;
+          if (prog && (i & 1023) == 0 && !prog->step(1024)) cancelled = true;
+          SurfaceSample& s = S[size_t(i)];
+          store(s, deviation(s.p, s.n, scratch()));
+        },
+        256);
+  }
   if (prog) {
     prog->check();
     prog->finish();
   }
+  m.evaluateSeconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - tEval).count();
 
   // Uncut: residual beyond the scallop limit that no pass reached. Samples above the limit form
   // connected regions; a region that holds any sample whose surface is still the blank's (no tool
@@ -1135,6 +1084,24 @@ Measurer::~Measurer() = default;
 
 PointDeviation Measurer::deviation(const Vec3d& p, const Vec3d& n) const {
   return impl_->deviation(p, n, scratch());
+}
+
+PointDeviation Measurer::alongNormal(const Vec3d& p, const Vec3d& n) const {
+  return impl_->alongNormal(p, n, scratch());
+}
+
+PointDeviation Measurer::alongNormalBounded(const Vec3d& p, const Vec3d& n, int maxMoves,
+                                            int maxPrims, bool* overflow) const {
+  std::vector<uint32_t> mv(2 * size_t(maxMoves));
+  std::vector<double> d(2 * size_t(maxPrims));
+  std::vector<uint32_t> pi(2 * size_t(maxPrims));
+  detail::SpanScratch s;
+  detail::bindScratch(s, mv.data(), maxMoves, d.data(), pi.data(), maxPrims);
+  const detail::V3 P{p.x(), p.y(), p.z()}, N{n.x(), n.y(), n.z()};
+  const PointDeviation r = impl_->withEval(
+      [&](const auto& e) { return Impl::toPoint(e.alongNormal(P, N, s)); });
+  if (overflow) *overflow = s.overflow;
+  return r;
 }
 
 PointDeviation Measurer::exactDeviation(const Vec3d& p, const Vec3d& n, double range) const {

@@ -45,6 +45,7 @@
 #include "core/cutter.h"
 #include "core/math.h"
 #include "core/mesh.h"
+#include "core/parallel.h"
 #include "gcode/move.h"
 #include "simulator/stock.h"
 
@@ -72,6 +73,11 @@ struct MeasureOptions {
   size_t maxPrimitives = 4'000'000;  // regenerated primitives (80 B each) before the pose budget
                                      // coarsens (uncertainty() grows)
   bool progress = false;
+  // Where the per-sample evaluation runs (measure_impl.h, the same function on both): Auto takes
+  // CUDA when built and a device is present. The CUDA path needs an analytic blank (box or
+  // cylinder; a mesh blank is measured on the CPU) and leaves the mesh corrections, refinement
+  // and statistics to the host. Cuda without a device throws UsageError.
+  Backend backend = Backend::Auto;
 };
 
 // Per-sample flags.
@@ -134,6 +140,12 @@ struct Measurement {
   std::vector<uint64_t> histCounts;
   size_t refinedEvaluations = 0;
   size_t inexactSamples = 0;
+  // Where the samples were evaluated and how long it took (s): the whole per-sample pass
+  // (device evaluation + host corrections), the kernels alone, samples to and results from the
+  // device; samples the device re-ran with large lists, and those it left to the host.
+  Backend backend = Backend::Cpu;
+  double evaluateSeconds = 0, kernelSeconds = 0, transferSeconds = 0;
+  size_t deviceTier2Samples = 0, hostFallbackSamples = 0;
 };
 
 class Measurer {
@@ -150,6 +162,13 @@ class Measurer {
   // Deviation at surface point p with outward unit normal n: voxel bracket, attributed moves,
   // exact crossing. Thread-safe.
   PointDeviation deviation(const Vec3d& p, const Vec3d& n) const;
+  // The along-normal reading alone (before the gouge / residual corrections of deviation()), and
+  // the same with the device's bounded lists (measure_impl.h: at most maxMoves gathered moves and
+  // maxPrims kept primitives; *overflow set when they do not suffice, the result then void): the
+  // CUDA kernel's list discipline run on the host, for tests. Thread-safe.
+  PointDeviation alongNormal(const Vec3d& p, const Vec3d& n) const;
+  PointDeviation alongNormalBounded(const Vec3d& p, const Vec3d& n, int maxMoves, int maxPrims,
+                                    bool* overflow) const;
   // The voxel-free reference: every move of the program (no attribution, no voxel field) and the
   // blank, the first crossing from p along ±n within `range` mm found by a fine march then a root
   // search. Slow (one pass over all primitives); for checks and tests.

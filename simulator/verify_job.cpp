@@ -91,6 +91,7 @@ VerifyResult runVerifyJob(const VerifyJobOptions& o) {
   MeasureOptions mo;
   mo.scallopLimit = spec.maxScallopMm;
   mo.progress = o.progress;
+  mo.backend = o.backend;
   std::map<int, Cutter> tools = run.tools;
   const Measurer measurer(*run.stock, run.sim->moves(), tools, blankSdf(blank), part, mo);
   const Measurement ms = measurer.run();
@@ -142,7 +143,7 @@ VerifyResult runVerifyJob(const VerifyJobOptions& o) {
   m["uncertainty_mm"] = ms.uncertainty;
   m["deviation_histogram"] = {
       {"min_mm", ms.histMin}, {"bin_mm", ms.histBin}, {"counts", ms.histCounts}};
-  m["measure"] = {{"backend", "cpu"},
+  m["measure"] = {{"backend", backendName(ms.backend)},
                   {"samples", ms.samples.size()},
                   {"sample_spacing_mm", ms.spacing},
                   {"part_area_mm2", ms.partArea},

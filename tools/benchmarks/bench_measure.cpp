@@ -1,11 +1,16 @@
-// Measurement (issue 6): 1M part-surface samples measured on the CPU (target ≤ 3 s on 2 cores).
+// Measurement (issue 6): 1M part-surface samples measured on the CPU (target ≤ 3 s on 2 cores)
+// and on CUDA (target ≤ 20 ms on one H100 for the per-sample evaluation: kernel_ms).
 // A 10×10×0.2 mm plate finished by a ball 4 at stepover 0.5 (scallop 0.0157 mm) at 0.05 mm
 // voxels, plus a 20 µm plunge (one gouge region); the spacing is chosen so the plate's surface
 // gets 1M samples (VOXCAM_BENCH_MEASURE_SAMPLES overrides). Timed: Measurer::run (sampling,
 // every sample's exact deviation, uncut classification, gouge regions, refinement, statistics);
 // the simulation and the Measurer set-up (primitives regenerated per move) are reported apart.
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "core/blank_spec.h"
 #include "core/cutter.h"
@@ -65,11 +70,17 @@ gcode::MoveList program() {
   return moves;
 }
 
-}  // namespace
-
-VOXCAM_BENCH("measure/1M samples ball4 0.05mm cpu") {
+// The whole case on one backend. Timed: Measurer::run (median of 3); on CUDA the kernels alone
+// (kernel_ms), the sample / result transfers (transfer_ms) and the per-sample pass with the host's
+// mesh corrections (evaluate_ms) are reported as metrics of the same (median) run.
+bench::BenchResult measureCase(Backend b) {
   using Clock = std::chrono::steady_clock;
   bench::BenchResult r;
+  if (b == Backend::Cuda && !cudaAvailable()) {
+    r.skipped = true;
+    r.note = cudaBuilt() ? "no CUDA device" : "built without CUDA";
+    return r;
+  }
   const double voxel = 0.05;
   const std::string blankStr = "box:0,0,-0.2,10,10,0.3";
   const Mesh part = plate();
@@ -88,17 +99,43 @@ VOXCAM_BENCH("measure/1M samples ball4 0.05mm cpu") {
   MeasureOptions mo;
   mo.spacing = 1e-9;  // grown to fit maxSamples
   mo.maxSamples = target;
+  mo.backend = b;
   const Measurer meas(stock, sim.moves(), tools, blankSdf(BlankSpec::parse(blankStr)), part, mo);
   const auto t2 = Clock::now();
-  Measurement m;
-  r.seconds = bench::timeMedian([&] { m = meas.run(); }, 3);
+  // Three runs; the metrics come from the run whose time is the median (the first CUDA run also
+  // uploads the measurer's data, so it is usually the slowest, not the median).
+  std::vector<std::pair<double, Measurement>> runs;
+  for (int k = 0; k < 3; ++k) {
+    const auto a = Clock::now();
+    Measurement m = meas.run();
+    runs.emplace_back(std::chrono::duration<double>(Clock::now() - a).count(), std::move(m));
+  }
+  std::sort(runs.begin(), runs.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  const Measurement& m = runs[1].second;
+  r.seconds = runs[1].first;
   const double n = double(m.samples.size());
   r.metrics = {{"samples", n},
                {"samples/s", n / r.seconds},
+               {"evaluate_ms", 1e3 * m.evaluateSeconds},
                {"simulate_s", std::chrono::duration<double>(t1 - t0).count()},
                {"setup_s", std::chrono::duration<double>(t2 - t1).count()},
                {"scallop_max_mm", m.scallop.max},
-               {"gouge_max_mm", m.gougeMax},
-               {"threads", double(cpuThreads())}};
+               {"gouge_max_mm", m.gougeMax}};
+  if (b == Backend::Cuda) {
+    r.metrics.push_back({"kernel_ms", 1e3 * m.kernelSeconds});
+    r.metrics.push_back({"transfer_ms", 1e3 * m.transferSeconds});
+    r.metrics.push_back({"tier2_samples", double(m.deviceTier2Samples)});
+    r.metrics.push_back({"host_samples", double(m.hostFallbackSamples)});
+    r.note = cudaDeviceName();
+  } else {
+    r.metrics.push_back({"threads", double(cpuThreads())});
+    r.note = std::to_string(cpuThreads()) + " threads";
+  }
   return r;
 }
+
+}  // namespace
+
+VOXCAM_BENCH("measure/1M samples ball4 0.05mm cpu") { return measureCase(Backend::Cpu); }
+VOXCAM_BENCH("measure/1M samples ball4 0.05mm cuda") { return measureCase(Backend::Cuda); }
