@@ -28,7 +28,11 @@ endif()
 add_library(voxcam_cuda_flags INTERFACE)
 if(VOXCAM_HAVE_CUDA)
   target_compile_definitions(voxcam_cuda_flags INTERFACE VOXCAM_HAVE_CUDA=1)
+  # Line info only where someone debugs or profiles (it made the measurement kernel's fatbin
+  # 8.5 MB instead of 0.5 MB, and the device bundle is limited to 60 MB); fatbins compressed for
+  # size either way.
   target_compile_options(voxcam_cuda_flags INTERFACE
-    $<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr --extended-lambda -lineinfo>)
+    $<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr --extended-lambda --compress-mode=size>
+    $<$<AND:$<COMPILE_LANGUAGE:CUDA>,$<CONFIG:Debug,RelWithDebInfo>>:-lineinfo>)
   target_link_libraries(voxcam_cuda_flags INTERFACE CUDA::cudart_static)
 endif()

@@ -241,6 +241,25 @@ SdfGrid SdfGrid::fromSdf(const GridSpec& spec, const std::function<double(const 
   return g;
 }
 
+SdfGrid SdfGrid::fromLayout(const GridSpec& spec, std::vector<uint32_t> table,
+                            std::vector<uint8_t> pool) {
+  SdfGrid g;
+  g.spec_ = spec;
+  g.brickDims_ = validatedBrickDims(spec);
+  const size_t tb = tableBytes(g.brickDims_);
+  if (table.size() * sizeof(uint32_t) != tb || pool.size() % size_t(kBV) != 0)
+    throw InputError("brick layout does not match a " + dimsText(spec.dims) + " voxel grid");
+  const size_t nAlloc = pool.size() / kBV;
+  for (uint32_t t : table)
+    if (t >= 2 && size_t(t - 2) >= nAlloc)
+      throw InputError("brick layout names a pool brick it does not hold");
+  checkMemory(tb + pool.size(), "a " + dimsText(spec.dims) + " voxel grid at " + formatMm(spec.voxel),
+              largestVoxelHint(spec.voxel, double(tb), double(pool.size())));
+  g.table_ = std::move(table);
+  g.pool_ = std::move(pool);
+  return g;
+}
+
 uint8_t SdfGrid::get(int i, int j, int k) const { return view().get(i, j, k); }
 
 void SdfGrid::set(int i, int j, int k, uint8_t v) {

@@ -52,6 +52,11 @@ class SdfGrid {
   // uniform are not allocated, and the build is deterministic (same bytes for any thread count).
   // Throws InputError (invalid spec) or ResourceError (over the budget, naming the bytes needed).
   static SdfGrid fromSdf(const GridSpec& spec, const std::function<double(const Vec3d&)>& sdf);
+  // Adopts a finished table/pool layout as is (the voxelizer builds it directly). Validates the
+  // spec, the table size and every pool index; checks the memory budget. Throws InputError on a
+  // mismatch, ResourceError over the budget.
+  static SdfGrid fromLayout(const GridSpec& spec, std::vector<uint32_t> table,
+                            std::vector<uint8_t> pool);
 
   const GridSpec& spec() const { return spec_; }
   Vec3i brickDims() const { return brickDims_; }

@@ -40,45 +40,56 @@ vox::Setup prepare(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions
 
   const size_t nt = mesh.triangles.size();
   s.tris.resize(nt);
-  for (size_t t = 0; t < nt; ++t) {
-    const Vec3d a = mesh.corner(t, 0), b = mesh.corner(t, 1), c = mesh.corner(t, 2);
-    for (int k = 0; k < 3; ++k) {
-      s.tris[t].a[k] = a[k];
-      s.tris[t].b[k] = b[k];
-      s.tris[t].c[k] = c[k];
-    }
-  }
+  // Per triangle: its brick-column range and brick-layer range (ci0, ci1, cj0, cj1, cz0, cz1),
+  // ci1 < ci0 when it is nowhere near a voxel. Parallel; the binning below is a cheap serial pass
+  // in triangle order (deterministic lists).
+  std::vector<int> range(nt * 6);
+  parallelFor(
+      int64_t(nt),
+      [&](int64_t tt) {
+        const size_t t = size_t(tt);
+        vox::Tri& tr = s.tris[t];
+        const Vec3d a = mesh.corner(t, 0), b = mesh.corner(t, 1), c = mesh.corner(t, 2);
+        for (int k = 0; k < 3; ++k) {
+          tr.a[k] = a[k];
+          tr.b[k] = b[k];
+          tr.c[k] = c[k];
+        }
+        double lo[3], hi[3];
+        for (int k = 0; k < 3; ++k) {
+          lo[k] = std::min({tr.a[k], tr.b[k], tr.c[k]}) - s.band;
+          hi[k] = std::max({tr.a[k], tr.b[k], tr.c[k]}) + s.band;
+        }
+        int i0, i1, j0, j1, k0, k1;
+        vox::voxelRange(lo[0], hi[0], s.ox, s.voxel, s.nx, i0, i1);
+        vox::voxelRange(lo[1], hi[1], s.oy, s.voxel, s.ny, j0, j1);
+        vox::voxelRange(lo[2], hi[2], s.oz, s.voxel, s.nz, k0, k1);
+        int* r = &range[t * 6];
+        if (i1 < i0 || j1 < j0 || k1 < k0) {
+          r[0] = 1;
+          r[1] = 0;
+          return;
+        }
+        r[0] = i0 / kB;
+        r[1] = i1 / kB;
+        r[2] = j0 / kB;
+        r[3] = j1 / kB;
+        r[4] = k0 / kB;
+        r[5] = k1 / kB;
+      },
+      4096);
   // CSR binning by brick column: count, prefix, fill.
   const size_t ncol = size_t(s.bx) * s.by;
   std::vector<uint32_t> count(ncol + 1, 0);
-  std::vector<int> range(nt * 4);
   const size_t nbricks = ncol * s.bz;
   s.alloc.assign(nbricks, 0);
   for (size_t t = 0; t < nt; ++t) {
-    const vox::Tri& tr = s.tris[t];
-    double lo[3], hi[3];
-    for (int k = 0; k < 3; ++k) {
-      lo[k] = std::min({tr.a[k], tr.b[k], tr.c[k]}) - s.band;
-      hi[k] = std::max({tr.a[k], tr.b[k], tr.c[k]}) + s.band;
-    }
-    int i0, i1, j0, j1, k0, k1;
-    vox::voxelRange(lo[0], hi[0], s.ox, s.voxel, s.nx, i0, i1);
-    vox::voxelRange(lo[1], hi[1], s.oy, s.voxel, s.ny, j0, j1);
-    vox::voxelRange(lo[2], hi[2], s.oz, s.voxel, s.nz, k0, k1);
-    int* r = &range[t * 4];
-    if (i1 < i0 || j1 < j0 || k1 < k0) {
-      r[0] = 1;
-      r[1] = 0;
-      continue;
-    }
-    r[0] = i0 / kB;
-    r[1] = i1 / kB;
-    r[2] = j0 / kB;
-    r[3] = j1 / kB;
+    const int* r = &range[t * 6];
+    if (r[1] < r[0]) continue;
     for (int cj = r[2]; cj <= r[3]; ++cj)
       for (int ci = r[0]; ci <= r[1]; ++ci) {
         ++count[size_t(ci) + size_t(s.bx) * cj];
-        for (int cz = k0 / kB; cz <= k1 / kB; ++cz)
+        for (int cz = r[4]; cz <= r[5]; ++cz)
           s.alloc[size_t(ci) + size_t(s.bx) * (cj + size_t(s.by) * cz)] = 1;
       }
   }
@@ -87,7 +98,7 @@ vox::Setup prepare(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions
   s.colTris.resize(s.colStart[ncol]);
   std::vector<uint32_t> fill(s.colStart.begin(), s.colStart.end() - 1);
   for (size_t t = 0; t < nt; ++t) {
-    const int* r = &range[t * 4];
+    const int* r = &range[t * 6];
     for (int cj = r[2]; cj <= r[3] && r[0] <= r[1]; ++cj)
       for (int ci = r[0]; ci <= r[1]; ++ci) s.colTris[fill[size_t(ci) + size_t(s.bx) * cj]++] = uint32_t(t);
   }
@@ -147,13 +158,76 @@ void columnCrossings(const vox::Setup& s, int cbx, int cby, ColumnCrossings& out
   for (int c = 0; c < ncols; ++c) out.start[c + 1] += out.start[c];
 }
 
+// A column triangle with what every brick of the column needs: its band-grown box and voxel
+// ranges, unit normal, and bounding sphere (centroid, radius rounded up).
+struct ColTri {
+  const vox::Tri* t;
+  double lo[3], hi[3], nrm[3], ctr[3], r;
+  double invNz, halfG;  // 1/n_z; band/|n_z| in voxels (the band's z half-height on a column)
+  int i0, i1, j0, j1, k0, k1;
+  bool planar, steep;
+};
+
+// The column's triangles, nearest (centroid to column centre, in xy) first: the early best
+// distances are then small and the plane / sphere bounds skip most exact queries.
+void prepareColumnTris(const vox::Setup& s, int cbx, int cby, std::vector<ColTri>& out) {
+  const size_t col = size_t(cbx) + size_t(s.bx) * cby;
+  out.clear();
+  out.reserve(s.colStart[col + 1] - s.colStart[col]);
+  for (uint32_t q = s.colStart[col]; q < s.colStart[col + 1]; ++q) {
+    const vox::Tri& t = s.tris[s.colTris[q]];
+    ColTri c;
+    c.t = &t;
+    for (int k = 0; k < 3; ++k) {
+      c.lo[k] = std::min({t.a[k], t.b[k], t.c[k]}) - s.band;
+      c.hi[k] = std::max({t.a[k], t.b[k], t.c[k]}) + s.band;
+    }
+    vox::voxelRange(c.lo[0], c.hi[0], s.ox, s.voxel, s.nx, c.i0, c.i1);
+    vox::voxelRange(c.lo[1], c.hi[1], s.oy, s.voxel, s.ny, c.j0, c.j1);
+    vox::voxelRange(c.lo[2], c.hi[2], s.oz, s.voxel, s.nz, c.k0, c.k1);
+    if (c.j1 < c.j0 || c.k1 < c.k0) c.i1 = c.i0 - 1;  // empty: skipped by every brick
+    // The distance to the triangle's plane bounds the distance to the triangle from below:
+    // voxels farther than the band or than their current best skip the exact query.
+    c.nrm[0] = (t.b[1] - t.a[1]) * (t.c[2] - t.a[2]) - (t.b[2] - t.a[2]) * (t.c[1] - t.a[1]);
+    c.nrm[1] = (t.b[2] - t.a[2]) * (t.c[0] - t.a[0]) - (t.b[0] - t.a[0]) * (t.c[2] - t.a[2]);
+    c.nrm[2] = (t.b[0] - t.a[0]) * (t.c[1] - t.a[1]) - (t.b[1] - t.a[1]) * (t.c[0] - t.a[0]);
+    const double nl = std::sqrt(vox::dot3(c.nrm, c.nrm));
+    c.planar = nl > 0;
+    if (c.planar)
+      for (double& v : c.nrm) v /= nl;
+    // Columns cross the band around the plane over a z-range of ±band/|n_z|: loop over it only
+    // (voxels outside are skipped by the plane test anyway).
+    c.steep = !c.planar || std::abs(c.nrm[2]) < 0.05;
+    c.invNz = c.steep ? 0 : 1.0 / c.nrm[2];
+    c.halfG = c.steep ? 0 : s.band / std::abs(c.nrm[2]) / s.voxel;
+    double r2 = 0;
+    for (int k = 0; k < 3; ++k) c.ctr[k] = (t.a[k] + t.b[k] + t.c[k]) / 3;
+    for (const double* v : {t.a, t.b, t.c}) {
+      const double dx = v[0] - c.ctr[0], dy = v[1] - c.ctr[1], dz = v[2] - c.ctr[2];
+      r2 = std::max(r2, dx * dx + dy * dy + dz * dz);
+    }
+    c.r = std::sqrt(r2) * (1 + 1e-9) + 1e-12;
+    out.push_back(c);
+  }
+  const double cx = s.ox + s.voxel * (cbx * kB + 0.5 * (kB - 1)), cy = s.oy + s.voxel * (cby * kB + 0.5 * (kB - 1));
+  auto key = [&](const ColTri& c) {
+    return (c.ctr[0] - cx) * (c.ctr[0] - cx) + (c.ctr[1] - cy) * (c.ctr[1] - cy);
+  };
+  std::sort(out.begin(), out.end(), [&](const ColTri& a, const ColTri& b) {
+    const double ka = key(a), kb = key(b);
+    return ka < kb || (ka == kb && a.t < b.t);
+  });
+}
+
 void brickColumn(const vox::Setup& s, int cbx, int cby, std::vector<uint32_t>& table,
                  std::vector<uint8_t>& pool) {
   ColumnCrossings cc;
   columnCrossings(s, cbx, cby, cc);
   const int S = s.sub, side = kB * S;
   const size_t col = size_t(cbx) + size_t(s.bx) * cby;
-  std::vector<double> d2(kBV);
+  std::vector<double> d2(kBV), dl(kBV);
+  std::vector<ColTri> ct;
+  bool prepped = false;
   for (int cbz = 0; cbz < s.bz; ++cbz) {
     const size_t b = col + size_t(s.bx) * s.by * cbz;
     if (!s.alloc[b]) {
@@ -166,55 +240,51 @@ void brickColumn(const vox::Setup& s, int cbx, int cby, std::vector<uint32_t>& t
     table[b] = s.poolIndex[b] + 2;
     uint8_t* out = pool.data() + size_t(s.poolIndex[b]) * kBV;
     if (S == 1) {
+      if (!prepped) {
+        prepareColumnTris(s, cbx, cby, ct);
+        prepped = true;
+      }
       std::fill(d2.begin(), d2.end(), kInf);
+      std::fill(dl.begin(), dl.end(), kInf);
       const double zlo = s.oz + s.voxel * (cbz * kB), zhi = zlo + s.voxel * (kB - 1);
-      for (uint32_t q = s.colStart[col]; q < s.colStart[col + 1]; ++q) {
-        const vox::Tri& t = s.tris[s.colTris[q]];
-        double lo[3], hi[3];
-        for (int k = 0; k < 3; ++k) {
-          lo[k] = std::min({t.a[k], t.b[k], t.c[k]}) - s.band;
-          hi[k] = std::max({t.a[k], t.b[k], t.c[k]}) + s.band;
-        }
-        if (hi[2] < zlo || lo[2] > zhi) continue;
-        int i0, i1, j0, j1, k0, k1;
-        vox::voxelRange(lo[0], hi[0], s.ox, s.voxel, s.nx, i0, i1);
-        vox::voxelRange(lo[1], hi[1], s.oy, s.voxel, s.ny, j0, j1);
-        vox::voxelRange(lo[2], hi[2], s.oz, s.voxel, s.nz, k0, k1);
-        i0 = std::max(i0, cbx * kB), i1 = std::min(i1, cbx * kB + kB - 1);
-        j0 = std::max(j0, cby * kB), j1 = std::min(j1, cby * kB + kB - 1);
-        k0 = std::max(k0, cbz * kB), k1 = std::min(k1, cbz * kB + kB - 1);
-        // The distance to the triangle's plane bounds the distance to the triangle from below:
-        // voxels farther than the band or than their current best skip the exact query.
-        double nrm[3] = {(t.b[1] - t.a[1]) * (t.c[2] - t.a[2]) - (t.b[2] - t.a[2]) * (t.c[1] - t.a[1]),
-                         (t.b[2] - t.a[2]) * (t.c[0] - t.a[0]) - (t.b[0] - t.a[0]) * (t.c[2] - t.a[2]),
-                         (t.b[0] - t.a[0]) * (t.c[1] - t.a[1]) - (t.b[1] - t.a[1]) * (t.c[0] - t.a[0])};
-        const double nl = std::sqrt(vox::dot3(nrm, nrm));
-        const bool planar = nl > 0;
-        if (planar)
-          for (double& c : nrm) c /= nl;
-        const double band2 = s.band * s.band;
-        // Columns cross the band around the plane over a z-range of ±band/|n_z|: loop over it only
-        // (voxels outside are skipped by the plane test anyway).
-        const bool steep = !planar || std::abs(nrm[2]) < 0.05;
+      const double band2 = s.band * s.band, invVoxel = 1.0 / s.voxel;
+      for (const ColTri& c : ct) {
+        if (c.hi[2] < zlo || c.lo[2] > zhi || c.i1 < c.i0) continue;
+        const vox::Tri& t = *c.t;
+        const int i0 = std::max(c.i0, cbx * kB), i1 = std::min(c.i1, cbx * kB + kB - 1);
+        const int j0 = std::max(c.j0, cby * kB), j1 = std::min(c.j1, cby * kB + kB - 1);
+        const int k0 = std::max(c.k0, cbz * kB), k1 = std::min(c.k1, cbz * kB + kB - 1);
+        const double* nrm = c.nrm;
         for (int j = j0; j <= j1; ++j)
           for (int i = i0; i <= i1; ++i) {
             int ka = k0, kb = k1;
-            if (!steep) {
+            if (!c.steep) {
+              // Loop bounds only (the plane test below decides): reciprocals instead of
+              // divisions, widened by 1e-6 voxel against their rounding.
               const double x = s.ox + s.voxel * i, y = s.oy + s.voxel * j;
-              const double zc = t.a[2] - (nrm[0] * (x - t.a[0]) + nrm[1] * (y - t.a[1])) / nrm[2];
-              const double half = s.band / std::abs(nrm[2]);
-              ka = std::max(k0, int(std::floor((zc - half - s.oz) / s.voxel)));
-              kb = std::min(k1, int(std::ceil((zc + half - s.oz) / s.voxel)));
+              const double zg = (t.a[2] - (nrm[0] * (x - t.a[0]) + nrm[1] * (y - t.a[1])) * c.invNz - s.oz) * invVoxel;
+              ka = std::max(k0, int(std::floor(zg - c.halfG - 1e-6)));
+              kb = std::min(k1, int(std::ceil(zg + c.halfG + 1e-6)));
             }
             for (int k = ka; k <= kb; ++k) {
               const double p[3] = {s.ox + s.voxel * i, s.oy + s.voxel * j, s.oz + s.voxel * k};
               const int l = (i - cbx * kB) + kB * ((j - cby * kB) + kB * (k - cbz * kB));
-              if (planar) {
+              if (c.planar) {
                 const double pd = nrm[0] * (p[0] - t.a[0]) + nrm[1] * (p[1] - t.a[1]) + nrm[2] * (p[2] - t.a[2]);
                 const double pd2 = pd * pd;
                 if (pd2 > band2 || pd2 >= d2[l]) continue;
               }
-              d2[l] = std::min(d2[l], vox::pointTriangleDist2(p, t));
+              // Bounding-sphere bound: dist ≥ |p − centre| − r. Skipped only when that bound
+              // beats the current best by a relative 1e-9 (far above rounding), so the minimum
+              // is the same as without the test.
+              const double ex = p[0] - c.ctr[0], ey = p[1] - c.ctr[1], ez = p[2] - c.ctr[2];
+              const double rc = c.r + dl[l];
+              if (ex * ex + ey * ey + ez * ez > rc * rc * (1 + 1e-9)) continue;
+              const double q = vox::pointTriangleDist2(p, t);
+              if (q < d2[l]) {
+                d2[l] = q;
+                dl[l] = std::sqrt(q);
+              }
             }
           }
       }
@@ -311,23 +381,72 @@ void validate(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opt
 }  // namespace
 
 EdgeCounts countOpenEdges(const Mesh& mesh) {
-  std::vector<uint64_t> edges;
-  edges.reserve(mesh.triangles.size() * 3);
-  for (const auto& t : mesh.triangles)
-    for (int k = 0; k < 3; ++k) {
-      uint64_t a = uint32_t(t[k]), b = uint32_t(t[(k + 1) % 3]);
-      if (a > b) std::swap(a, b);
-      edges.push_back((a << 32) | b);
-    }
-  std::sort(edges.begin(), edges.end());
+  // Edges bucketed by their smaller vertex (CSR), then each vertex's short list sorted: O(n) and
+  // parallel, where one sort of all 3n edges took most of a 1M-triangle voxelization.
+  const size_t nv = mesh.vertices.size(), nt = mesh.triangles.size();
+  bool valid = nv < size_t(UINT32_MAX);
+  for (size_t t = 0; t < nt && valid; ++t)
+    for (int k = 0; k < 3; ++k)
+      if (mesh.triangles[t][k] < 0 || size_t(mesh.triangles[t][k]) >= nv) valid = false;
   EdgeCounts c;
-  for (size_t i = 0; i < edges.size();) {
-    size_t j = i;
-    while (j < edges.size() && edges[j] == edges[i]) ++j;
-    if (j - i == 1) ++c.boundary;
-    if (j - i > 2) ++c.nonManifold;
-    i = j;
+  if (!valid) {  // indices outside the vertex array: count them as given (the old sort)
+    std::vector<uint64_t> edges;
+    edges.reserve(nt * 3);
+    for (const auto& t : mesh.triangles)
+      for (int k = 0; k < 3; ++k) {
+        uint64_t a = uint32_t(t[k]), b = uint32_t(t[(k + 1) % 3]);
+        if (a > b) std::swap(a, b);
+        edges.push_back((a << 32) | b);
+      }
+    std::sort(edges.begin(), edges.end());
+    for (size_t i = 0; i < edges.size();) {
+      size_t j = i;
+      while (j < edges.size() && edges[j] == edges[i]) ++j;
+      if (j - i == 1) ++c.boundary;
+      if (j - i > 2) ++c.nonManifold;
+      i = j;
+    }
+    return c;
   }
+  std::vector<uint32_t> start(nv + 1, 0);
+  for (const auto& t : mesh.triangles)
+    for (int k = 0; k < 3; ++k) ++start[size_t(std::min(t[k], t[(k + 1) % 3])) + 1];
+  for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
+  std::vector<uint32_t> other(start[nv]);
+  {
+    std::vector<uint32_t> cur(start.begin(), start.end() - 1);
+    for (const auto& t : mesh.triangles)
+      for (int k = 0; k < 3; ++k) {
+        const int a = t[k], b = t[(k + 1) % 3];
+        other[cur[size_t(std::min(a, b))]++] = uint32_t(std::max(a, b));
+      }
+  }
+  constexpr int64_t kChunk = 4096;
+  const int64_t chunks = (int64_t(nv) + kChunk - 1) / kChunk;
+  std::atomic<size_t> boundary{0}, nonManifold{0};
+  parallelFor(
+      chunks,
+      [&](int64_t ch) {
+        size_t bd = 0, nm = 0;
+        const size_t v1 = std::min(nv, size_t(ch + 1) * kChunk);
+        for (size_t v = size_t(ch) * kChunk; v < v1; ++v) {
+          uint32_t* b = other.data() + start[v];
+          uint32_t* e = other.data() + start[v + 1];
+          std::sort(b, e);
+          for (uint32_t* i = b; i < e;) {
+            uint32_t* j = i;
+            while (j < e && *j == *i) ++j;
+            if (j - i == 1) ++bd;
+            if (j - i > 2) ++nm;
+            i = j;
+          }
+        }
+        boundary += bd;
+        nonManifold += nm;
+      },
+      2);
+  c.boundary = boundary;
+  c.nonManifold = nonManifold;
   return c;
 }
 
@@ -355,49 +474,80 @@ VoxelBricks voxelizeBricksCuda(const Mesh& mesh, const GridSpec& spec, const Vox
 #endif
 }
 
-SdfGrid sdfGridFromBricks(const GridSpec& spec, const VoxelBricks& bricks) {
-  // Goes through SdfGrid::fromSdf, which probes super-brick centres, then brick centres (grid
-  // coordinate 8b + 3.5), then voxel centres of the bricks left undecided. Answers: 0 ("near,
-  // look closer") at any probe but a brick centre; ±1e9 at the centre of a uniform brick, 0 at an
-  // allocated one; the exact byte at voxel centres (decode∘encode is the identity on bytes).
-  // A direct table/pool constructor on SdfGrid would avoid the probes and the second copy.
-  const int bxn = (spec.dims.x() + kB - 1) / kB, byn = (spec.dims.y() + kB - 1) / kB;
-  const double w = spec.rampHalfWidth();
-  const double ox = spec.origin.x(), oy = spec.origin.y(), oz = spec.origin.z(), iv = 1.0 / spec.voxel;
-  const int dims[3] = {spec.dims.x(), spec.dims.y(), spec.dims.z()};
-  auto sdf = [&](const Vec3d& p) -> double {
-    const double g[3] = {(p.x() - ox) * iv, (p.y() - oy) * iv, (p.z() - oz) * iv};
-    int ijk[3];
-    bool centre = true, brickCentre = true;
-    for (int a = 0; a < 3; ++a) {
-      const double f = std::floor(g[a]);
-      const double frac = g[a] - f;
-      if (frac > 1e-3 && frac < 1 - 1e-3) centre = false;
-      const double m = g[a] - kB * std::floor(g[a] * (1.0 / kB));
-      if (std::abs(m - 0.5 * (kB - 1)) > 1e-3) brickCentre = false;
-      const int idx = brickCentre && !centre ? int(f) : int(frac < 0.5 ? f : f + 1);
-      ijk[a] = std::clamp(idx, 0, dims[a] - 1);
+namespace {
+
+// The layout as SdfGrid::fromSdf would have built it from these bytes (it did, through probes,
+// until the probing took most of the time): voxels of the far-face bricks outside the grid are 0,
+// an allocated brick whose in-grid voxels are all 0 or all 255 becomes a tag, and the pool keeps
+// brick order. Parallel per brick; the pool is compacted in place (ranks only move down).
+SdfGrid adoptBricks(const GridSpec& spec, VoxelBricks&& bricks) {
+  const int nx = spec.dims.x(), ny = spec.dims.y(), nz = spec.dims.z();
+  const int bxn = (nx + kB - 1) / kB, byn = (ny + kB - 1) / kB;
+  const size_t nb = bricks.table.size();
+  const size_t nAlloc = bricks.pool.size() / kBV;
+  std::vector<int64_t> owner(nAlloc, -1);
+  for (size_t b = 0; b < nb; ++b)
+    if (bricks.table[b] >= 2 && size_t(bricks.table[b] - 2) < nAlloc) owner[bricks.table[b] - 2] = int64_t(b);
+  std::vector<uint8_t> keep(nAlloc, 0);
+  parallelFor(
+      int64_t(nAlloc),
+      [&](int64_t p) {
+        const int64_t b = owner[size_t(p)];
+        if (b < 0) return;
+        uint8_t* src = bricks.pool.data() + size_t(p) * kBV;
+        const int bi = int(b % bxn), bj = int((b / bxn) % byn), bk = int(b / (int64_t(bxn) * byn));
+        const int cx = std::min(kB, nx - kB * bi), cy = std::min(kB, ny - kB * bj),
+                  cz = std::min(kB, nz - kB * bk);
+        if (cx < kB || cy < kB || cz < kB)
+          for (int k = 0; k < kB; ++k)
+            for (int j = 0; j < kB; ++j)
+              for (int i = 0; i < kB; ++i)
+                if (i >= cx || j >= cy || k >= cz) src[i + kB * (j + kB * k)] = 0;
+        const uint8_t first = src[0];
+        bool uniform = first == 0 || first == 255;
+        for (int l = 0; l < kBV && uniform; ++l) uniform = src[l] == first || (l % kB) >= cx ||
+                                                           (l / kB) % kB >= cy || l / (kB * kB) >= cz;
+        keep[size_t(p)] = uniform ? (first == 255 ? 2 : 1) : 0;  // 0: keep; 1/2: outside/inside
+      },
+      256);
+  size_t kept = 0;
+  std::vector<uint32_t> rank(nAlloc, 0);
+  for (size_t p = 0; p < nAlloc; ++p) {
+    if (owner[p] < 0) continue;
+    if (keep[p] == 0) {
+      rank[p] = uint32_t(kept++);
+      bricks.table[size_t(owner[p])] = rank[p] + 2;
+    } else {
+      bricks.table[size_t(owner[p])] = keep[p] == 2 ? kSdfBrickInside : kSdfBrickOutside;
     }
-    if (!centre && !brickCentre) return 0.0;
-    if (brickCentre && !centre)
-      for (int a = 0; a < 3; ++a) ijk[a] = std::clamp(int(std::floor(g[a])), 0, dims[a] - 1);
-    const size_t b = size_t(ijk[0] / kB) + size_t(bxn) * (ijk[1] / kB + size_t(byn) * (ijk[2] / kB));
-    const uint32_t t = bricks.table[b];
-    if (t == kSdfBrickOutside) return 1e9;
-    if (t == kSdfBrickInside) return -1e9;
-    if (!centre) return 0.0;
-    const int l = ijk[0] % kB + kB * (ijk[1] % kB + kB * (ijk[2] % kB));
-    return (128.0 - double(bricks.pool[size_t(t - 2) * kBV + l])) * w / 128.0;  // SdfGrid::decode
-  };
-  return SdfGrid::fromSdf(spec, sdf);
+  }
+  if (kept != nAlloc) {
+    std::vector<uint8_t> pool(kept * kBV);
+    parallelFor(
+        int64_t(nAlloc),
+        [&](int64_t p) {
+          if (owner[size_t(p)] < 0 || keep[size_t(p)] != 0) return;
+          std::copy_n(bricks.pool.data() + size_t(p) * kBV, kBV, pool.data() + size_t(rank[size_t(p)]) * kBV);
+        },
+        256);
+    bricks.pool.swap(pool);
+  }
+  return SdfGrid::fromLayout(spec, std::move(bricks.table), std::move(bricks.pool));
+}
+
+}  // namespace
+
+SdfGrid sdfGridFromBricks(const GridSpec& spec, const VoxelBricks& bricks) {
+  VoxelBricks copy = bricks;
+  return adoptBricks(spec, std::move(copy));
 }
 
 SdfGrid voxelize(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts) {
   validate(mesh, spec, opts);
   const Backend b = resolveBackend(opts.backend);
-  const VoxelBricks bricks =
+  VoxelBricks bricks =
       b == Backend::Cuda ? voxelizeBricksCuda(mesh, spec, opts) : voxelizeBricksCpu(mesh, spec, opts);
-  return sdfGridFromBricks(spec, bricks);
+  return adoptBricks(spec, std::move(bricks));
 }
 
 SdfGrid voxelize(const Mesh& mesh, const VoxelizeOptions& opts) {

@@ -80,9 +80,15 @@ __global__ void crossingsKernel(Params p, const Tri* tris, const uint32_t* colSt
   cn[g] = n;
 }
 
+// Triangles staged in shared memory per chunk, with their band-grown boxes, so the 512 voxel
+// threads of a brick read each one once from global memory instead of 512 times.
+constexpr int kChunk = 64;
+
 __global__ void brickKernel(Params p, const Tri* tris, const uint32_t* colStart,
                             const uint32_t* colTris, const uint32_t* bricks, const double* cz,
                             const int* cn, uint8_t* pool) {
+  __shared__ Tri sTri[kChunk];
+  __shared__ double sBox[kChunk][6];
   const uint32_t b = bricks[blockIdx.x];
   const int l = threadIdx.x;  // voxel in the brick
   const int li = l % kB, lj = (l / kB) % kB, lk = l / (kB * kB);
@@ -94,15 +100,24 @@ __global__ void brickKernel(Params p, const Tri* tris, const uint32_t* colStart,
   if (p.sub == 1) {
     const double pt[3] = {p.ox + p.voxel * i, p.oy + p.voxel * j, p.oz + p.voxel * k};
     double d2 = 1e300;
-    for (uint32_t q = colStart[col]; q < colStart[col + 1]; ++q) {
-      const Tri& t = tris[colTris[q]];
-      bool inBox = true;
-      for (int a = 0; a < 3; ++a) {
-        const double lo = fmin(fmin(t.a[a], t.b[a]), t.c[a]) - p.band;
-        const double hi = fmax(fmax(t.a[a], t.b[a]), t.c[a]) + p.band;
-        inBox = inBox && pt[a] >= lo && pt[a] <= hi;
+    const uint32_t q0 = colStart[col], q1 = colStart[col + 1];
+    for (uint32_t base = q0; base < q1; base += kChunk) {
+      const int nChunk = int(q1 - base < kChunk ? q1 - base : kChunk);
+      __syncthreads();  // the previous chunk is done with
+      if (l < nChunk) {
+        const Tri t = tris[colTris[base + l]];
+        sTri[l] = t;
+        for (int a = 0; a < 3; ++a) {
+          sBox[l][a] = fmin(fmin(t.a[a], t.b[a]), t.c[a]) - p.band;
+          sBox[l][3 + a] = fmax(fmax(t.a[a], t.b[a]), t.c[a]) + p.band;
+        }
       }
-      if (inBox) d2 = fmin(d2, pointTriangleDist2(pt, t));
+      __syncthreads();
+      for (int q = 0; q < nChunk; ++q) {
+        const bool inBox = pt[0] >= sBox[q][0] && pt[0] <= sBox[q][3] && pt[1] >= sBox[q][1] &&
+                           pt[1] <= sBox[q][4] && pt[2] >= sBox[q][2] && pt[2] <= sBox[q][5];
+        if (inBox) d2 = fmin(d2, pointTriangleDist2(pt, sTri[q]));
+      }
     }
     const long long c = col * side * side + li + side * lj;
     const double d = fmin(sqrt(d2), p.band);
@@ -167,11 +182,8 @@ void voxelizeBricksDevice(const Setup& s, std::vector<uint32_t>& table, std::vec
     crossingsKernel<<<unsigned((ncols + 255) / 256), 256>>>(p, tris.d, colStart.d, colTris.d, cz.d,
                                                            cn.d, overflow.d);
   check(cudaGetLastError(), "voxelize crossings");
-  int of = 0;
-  check(cudaMemcpy(&of, overflow.d, sizeof(int), cudaMemcpyDeviceToHost), "download");
-  if (of)
-    throw InternalError("voxelize on CUDA: a column crosses the surface more than " +
-                        std::to_string(kMaxCross) + " times; use --backend cpu");
+  // The overflow flag is read after the last kernel (one sync): an overflowing column keeps its
+  // first kMaxCross crossings, so the later kernels stay in bounds, and the result is thrown away.
   if (!list.empty())
     brickKernel<<<unsigned(list.size()), kB * kB * kB>>>(p, tris.d, colStart.d, colTris.d, bricks.d,
                                                           cz.d, cn.d, dPool.d);
@@ -179,6 +191,11 @@ void voxelizeBricksDevice(const Setup& s, std::vector<uint32_t>& table, std::vec
   if (nb) uniformKernel<<<unsigned((nb + 255) / 256), 256>>>(p, alloc.d, poolIndex.d, cz.d, cn.d, dTable.d);
   check(cudaGetLastError(), "voxelize tags");
   check(cudaDeviceSynchronize(), "voxelize");
+  int of = 0;
+  check(cudaMemcpy(&of, overflow.d, sizeof(int), cudaMemcpyDeviceToHost), "download");
+  if (of)
+    throw InternalError("voxelize on CUDA: a column crosses the surface more than " +
+                        std::to_string(kMaxCross) + " times; use --backend cpu");
   table.resize(nb);
   pool.resize(dPool.n);
   if (nb) check(cudaMemcpy(table.data(), dTable.d, nb * sizeof(uint32_t), cudaMemcpyDeviceToHost), "download");

@@ -6,6 +6,7 @@
 
 #include "core/errors.h"
 #include "core/memory.h"
+#include "planner/raycast_device.h"
 
 namespace voxcam::planner {
 
@@ -217,7 +218,46 @@ void stampPoints(DropMap& blank, const std::vector<Vec3d>& pts, Backend backend)
       256);
 }
 
+namespace detail {
+
+std::vector<long long> latticeIndices(const DropMap& m, const std::vector<Vec3d>& pts) {
+  std::vector<long long> ab(2 * pts.size());
+  parallelFor(
+      int64_t(pts.size()),
+      [&](int64_t k) { m.latticeOf(pts[size_t(k)].x(), pts[size_t(k)].y(), ab[2 * k], ab[2 * k + 1]); },
+      4096);
+  return ab;
+}
+
+void finishDrops(const DropRequest& req, const std::vector<long long>& ab, const float* zp,
+                 const float* zb, std::vector<Vec3d>& pts) {
+  const bool limit = zb && req.blank && std::isfinite(req.depthOfCut);
+  parallelFor(
+      int64_t(pts.size()),
+      [&](int64_t kk) {
+        const size_t k = size_t(kk);
+        const Vec2d q = req.part->positionOf(ab[2 * k], ab[2 * k + 1]);
+        double z = zp[k];
+        if (limit && zb[k] > 0.5f * kNoMaterial) z = std::max(z, double(zb[k]) - req.depthOfCut);
+        z = std::max(z, req.floorZ);
+        pts[k] = Vec3d(q.x(), q.y(), z);
+      },
+      4096);
+}
+
+}  // namespace detail
+
 #if !defined(VOXCAM_HAVE_CUDA)
+// DeviceSdfGrid (raycast_device.h) has no host fallback: without CUDA it cannot be made.
+struct DeviceSdfGrid::Impl {};
+DeviceSdfGrid::DeviceSdfGrid(const SdfGrid&) {
+  throw NotImplementedError("ray casting on CUDA: this build has no CUDA kernels");
+}
+DeviceSdfGrid::~DeviceSdfGrid() = default;
+HeightMap DeviceSdfGrid::cast(const MachiningPlane&, const HeightMap&, const RaycastOptions&) const {
+  throw NotImplementedError("ray casting on CUDA: this build has no CUDA kernels");
+}
+
 void dropPointsCuda(const DropRequest&, std::vector<Vec3d>&) {
   throw NotImplementedError("the gouge-free update on CUDA: this build has no CUDA kernels");
 }

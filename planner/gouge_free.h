@@ -107,4 +107,13 @@ void dropPointsCuda(const DropRequest& req, std::vector<Vec3d>& pts);
 void stampPointsCuda(DropMap& blank, const std::vector<Vec3d>& pts);
 void stampPoints(DropMap& blank, const std::vector<Vec3d>& pts, Backend backend = Backend::Cpu);
 
+namespace detail {
+// Host halves of the CUDA twin, here so they run on OpenMP threads (.cu host code is serial):
+// lattice indices (a, b) per point, and the final z = max(part drop, blank drop − depth of cut,
+// floor) with the snapped xy, exactly as dropPoints computes them. zb may be null (no blank).
+std::vector<long long> latticeIndices(const DropMap& m, const std::vector<Vec3d>& pts);
+void finishDrops(const DropRequest& req, const std::vector<long long>& ab, const float* zp,
+                 const float* zb, std::vector<Vec3d>& pts);
+}  // namespace detail
+
 }  // namespace voxcam::planner

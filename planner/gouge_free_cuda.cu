@@ -57,12 +57,6 @@ __global__ void stampKernel(detail::DropView v, float* map, const long long* ab,
   }
 }
 
-std::vector<long long> latticeIndices(const DropMap& m, const std::vector<Vec3d>& pts) {
-  std::vector<long long> ab(2 * pts.size());
-  for (size_t k = 0; k < pts.size(); ++k) m.latticeOf(pts[k].x(), pts[k].y(), ab[2 * k], ab[2 * k + 1]);
-  return ab;
-}
-
 std::vector<float> dropOnDevice(const DropMap& m, const cuda::DeviceBuffer<long long>& ab, size_t n) {
   DeviceDrop d(m);
   cuda::DeviceBuffer<float> z(n);
@@ -79,24 +73,18 @@ std::vector<float> dropOnDevice(const DropMap& m, const cuda::DeviceBuffer<long 
 }  // namespace
 
 void dropPointsCuda(const DropRequest& req, std::vector<Vec3d>& pts) {
-  const std::vector<long long> ab = latticeIndices(*req.part, pts);
+  const std::vector<long long> ab = detail::latticeIndices(*req.part, pts);
   cuda::DeviceBuffer<long long> dab(ab);
   const std::vector<float> zp = dropOnDevice(*req.part, dab, pts.size());
   const bool limit = req.blank && std::isfinite(req.depthOfCut);
   std::vector<float> zb;
   if (limit) zb = dropOnDevice(*req.blank, dab, pts.size());
-  for (size_t k = 0; k < pts.size(); ++k) {
-    const Vec2d q = req.part->positionOf(ab[2 * k], ab[2 * k + 1]);
-    double z = zp[k];
-    if (limit && zb[k] > 0.5f * detail::kNoMaterial) z = std::max(z, double(zb[k]) - req.depthOfCut);
-    z = std::max(z, req.floorZ);
-    pts[k] = Vec3d(q.x(), q.y(), z);
-  }
+  detail::finishDrops(req, ab, zp.data(), limit ? zb.data() : nullptr, pts);
 }
 
 void stampPointsCuda(DropMap& blank, const std::vector<Vec3d>& pts) {
   if (pts.empty()) return;
-  const std::vector<long long> ab = latticeIndices(blank, pts);
+  const std::vector<long long> ab = detail::latticeIndices(blank, pts);
   std::vector<float> z(pts.size());
   for (size_t k = 0; k < pts.size(); ++k) z[k] = float(pts[k].z());
   DeviceDrop d(blank);

@@ -8,6 +8,7 @@
 #include "core/voxelize.h"
 #include "planner/gouge_free.h"
 #include "planner/machining_plane.h"
+#include "planner/raycast_device.h"
 #include "planner/test_parts.h"
 
 using namespace voxcam;
@@ -73,6 +74,46 @@ TEST(PlannerGpu, RaycastMatchesCpu) {
     }
     ASSERT_NEAR(a.z[k], b.z[k], 1e-5) << k;
   }
+}
+
+TEST(PlannerGpu, ResidentGridCastsMatchCpu) {
+  REQUIRE_DEVICE();
+  const Mesh m = randomPart(9);
+  VoxelizeOptions o;
+  o.voxel = 0.15;
+  const SdfGrid g = voxelize(m, o);
+  const MachiningPlane plane = MachiningPlane::above(m.bounds(), 1.0, 2.0);
+  const DeviceSdfGrid d(g);
+  for (double spacing : {0.07, 0.15}) {  // two casts on one upload
+    const HeightMap layout = rayGrid(plane, spacing);
+    RaycastOptions ro;
+    ro.maxDepth = spacing < 0.1 ? -1 : 4.0;
+    const HeightMap a = castHeightMap(g, plane, layout, ro), b = d.cast(plane, layout, ro);
+    ASSERT_EQ(a.z.size(), b.z.size());
+    for (size_t k = 0; k < a.z.size(); ++k) {
+      if (std::isnan(a.z[k])) {
+        EXPECT_TRUE(std::isnan(b.z[k])) << k;
+        continue;
+      }
+      ASSERT_NEAR(a.z[k], b.z[k], 1e-5) << k;
+    }
+  }
+}
+
+// The voxelizer on both backends into whole SdfGrids (uniform bricks folded into tags).
+TEST(PlannerGpu, VoxelizeGridsMatchCpu) {
+  REQUIRE_DEVICE();
+  const Mesh m = randomPart(5, 120);
+  VoxelizeOptions o;
+  o.voxel = 0.1;
+  const SdfGrid a = voxelize(m, o);
+  o.backend = Backend::Cuda;
+  const SdfGrid b = voxelize(m, o);
+  ASSERT_EQ(a.table(), b.table());
+  ASSERT_EQ(a.pool().size(), b.pool().size());
+  int maxDiff = 0;
+  for (size_t k = 0; k < a.pool().size(); ++k) maxDiff = std::max(maxDiff, std::abs(int(a.pool()[k]) - int(b.pool()[k])));
+  EXPECT_LE(maxDiff, 1);
 }
 
 TEST(PlannerGpu, DropAndStampMatchCpu) {

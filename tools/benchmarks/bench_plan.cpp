@@ -3,6 +3,7 @@
 // Steps: voxelize, ray cast the part height map, gouge-free update, whole plan to G-code text; CPU
 // (OpenMP) and CUDA when a device exists. VOXCAM_BENCH_PLAN_VOXEL and VOXCAM_BENCH_PLAN_CELLS
 // (top-grid cells per side, 500 → 1M triangles) scale it down on small machines.
+#include <algorithm>
 #include <cstdlib>
 #include <memory>
 #include <sstream>
@@ -13,6 +14,7 @@
 #include "planner/gouge_free.h"
 #include "planner/machining_plane.h"
 #include "planner/plan_job.h"
+#include "planner/raycast_device.h"
 #include "planner/roughing.h"
 #include "planner/test_parts.h"
 #include "tools/benchmarks/bench.h"
@@ -101,6 +103,19 @@ bench::BenchResult raycastCase(Backend b) {
   return r;
 }
 
+// The cast alone with the model already in GPU memory (the paper's setting; DeviceSdfGrid).
+bench::BenchResult raycastResidentCase() {
+  if (!cudaAvailable()) return skipNoDevice();
+  Ctx& c = ctx();
+  const DeviceSdfGrid d(*c.grid);
+  d.cast(c.plane, c.layout);  // warm-up
+  bench::BenchResult r;
+  r.seconds = bench::timeMedian([&] { d.cast(c.plane, c.layout); }, 9);
+  r.metrics = {{"rays", double(c.layout.z.size())}, {"rays/s", c.layout.z.size() / r.seconds}};
+  r.note = card(Backend::Cuda) + ", grid resident";
+  return r;
+}
+
 bench::BenchResult gougeCase(Backend b) {
   if (b == Backend::Cuda && !cudaAvailable()) return skipNoDevice();
   Ctx& c = ctx();
@@ -109,10 +124,14 @@ bench::BenchResult gougeCase(Backend b) {
   req.floorZ = 0;
   std::vector<Vec3d> pts;
   bench::BenchResult r;
-  r.seconds = bench::timeMedian([&] {
+  // The input copy (24 MB) is not part of the step: time dropPoints alone, median of 3.
+  std::vector<double> t;
+  for (int rep = 0; rep < 3; ++rep) {
     pts = c.pts;
-    dropPoints(req, pts, b);
-  }, 3);
+    t.push_back(bench::timeMedian([&] { dropPoints(req, pts, b); }, 1));
+  }
+  std::sort(t.begin(), t.end());
+  r.seconds = t[1];
   r.metrics = {{"CL points", double(pts.size())},
                {"stencil cells", double(c.kernel->h.size()) / (c.kernel->sub * c.kernel->sub)},
                {"points/s", pts.size() / r.seconds}};
@@ -150,6 +169,7 @@ VOXCAM_BENCH("plan/voxelize cpu") { return voxelizeCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/voxelize cuda") { return voxelizeCase(Backend::Cuda); }
 VOXCAM_BENCH("plan/raycast cpu") { return raycastCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/raycast cuda") { return raycastCase(Backend::Cuda); }
+VOXCAM_BENCH("plan/raycast cuda resident") { return raycastResidentCase(); }
 VOXCAM_BENCH("plan/gouge-free cpu") { return gougeCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/gouge-free cuda") { return gougeCase(Backend::Cuda); }
 VOXCAM_BENCH("plan/whole cpu") { return wholeCase(Backend::Cpu); }
