@@ -6,6 +6,7 @@ voxcam_library(planner
     gouge_free.cpp
     roughing.cpp
     linking.cpp
+    mesh_drop.cpp
     plan_job.cpp
     test_parts.cpp
   PUBLIC_DEPS voxcam::core)

@@ -66,7 +66,8 @@ size_t removeCollinear(std::vector<Vec3d>& pts, double tol) {
   return removed;
 }
 
-bool straightMoveClear(const DropRequest& drop, const Vec3d& a, const Vec3d& b) {
+bool straightMoveClear(const DropRequest& drop, const Vec3d& a, const Vec3d& b,
+                       const MeshDrop* mesh) {
   const double step = drop.part->latticeStep();
   const double len = (b - a).head<2>().norm();
   const int n = std::max(1, int(std::ceil(len / step)));
@@ -82,6 +83,9 @@ bool straightMoveClear(const DropRequest& drop, const Vec3d& a, const Vec3d& b) 
     const double s = ab.squaredNorm() > 0 ? std::clamp((q - a.head<2>()).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
     if (a.z() + s * (b.z() - a.z()) < dropped[k].z() - 1e-6) return false;
   }
+  if (mesh)
+    for (const Vec3d& p : probe)
+      if (mesh->dropZ(p.x(), p.y(), p.z()) > p.z() + 1e-6) return false;
   return true;
 }
 
@@ -105,7 +109,7 @@ std::vector<ToolpathPoint> linkPasses(const std::vector<std::vector<Vec3d>>& pas
     bool connected = false;
     if (down) {
       const double gap = (first - last).head<2>().norm();
-      if (gap <= opts.maxStayDown && straightMoveClear(drop, last, first)) {
+      if (gap <= opts.maxStayDown && straightMoveClear(drop, last, first, opts.mesh)) {
         emit(first, PointKind::Feed);
         connected = true;
       } else {
@@ -131,7 +135,7 @@ std::vector<ToolpathPoint> linkPasses(const std::vector<std::vector<Vec3d>>& pas
           d.normalize();
           const double L = (approach - first.z()) / std::tan(degToRad(opts.rampAngleDeg));
           const Vec3d s(first.x() - L * d.x(), first.y() - L * d.y(), approach);
-          if (straightMoveClear(drop, s, first)) start = s;
+          if (straightMoveClear(drop, s, first, opts.mesh)) start = s;
         }
       }
       emit(Vec3d(start.x(), start.y(), opts.safeZ), PointKind::Rapid);

@@ -6,6 +6,7 @@
 
 #include "gcode/toolpath.h"
 #include "planner/gouge_free.h"
+#include "planner/mesh_drop.h"
 
 namespace voxcam::planner {
 
@@ -15,6 +16,9 @@ struct LinkOptions {
   double maxStayDown = 0;     // mm: connections longer than this always retract
   double rampAngleDeg = 0;    // entry ramp angle from the horizontal; 0: straight plunge
   double chordTol = 0.001;    // mm, collinear removal tolerance
+  // Optional: connections and ramps are also checked on the mesh (a stay-down move crossing a
+  // ridge between rays is clear on the height map yet cuts the ridge).
+  const MeshDrop* mesh = nullptr;
 };
 
 // Removes interior points lying within `tol` of the chord between their kept neighbours and not
@@ -32,8 +36,9 @@ size_t removeCollinear(std::vector<Vec3d>& pts, double tol);
 size_t staircaseSteepSteps(std::vector<Vec3d>& pts, double maxSlope);
 
 // Is the straight move a → b clear of the part: at every lattice step along it the line is at or
-// above the gouge-free height (within 1e-6 mm)?
-bool straightMoveClear(const DropRequest& drop, const Vec3d& a, const Vec3d& b);
+// above the gouge-free height (within 1e-6 mm), on the mesh too when `mesh` is given?
+bool straightMoveClear(const DropRequest& drop, const Vec3d& a, const Vec3d& b,
+                       const MeshDrop* mesh = nullptr);
 
 // The operation's points: for each pass an entry (rapid above, plunge or ramp), the pass as feed
 // moves, a connection to the next pass (feed if clear and short, otherwise retract), and a final

@@ -1,5 +1,6 @@
 #include "planner/plan_job.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -11,6 +12,7 @@
 #include "planner/gouge_free.h"
 #include "planner/linking.h"
 #include "planner/machining_plane.h"
+#include "planner/mesh_drop.h"
 #include "planner/roughing.h"
 
 namespace voxcam::planner {
@@ -184,6 +186,22 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   fo.milling = o.milling;
   fo.maxDepth = o.finishMaxDepth;
   auto passes = finishingPasses(finishPart, &finishStock, region, floorZ, fo, st.backend);
+  std::unique_ptr<MeshDrop> meshDrop;
+  if (o.meshDrop && MeshDrop::supports(finish)) {
+    // Guarantee (2) of gouge_free.h is first order at a ridge between rays: the exact drop on
+    // the triangles closes it for the CL points whose cutter reaches a sharp cell.
+    const auto tm = std::chrono::steady_clock::now();
+    const std::vector<uint8_t> sharp = sharpCells(partTop, o.sharpTol);
+    if (std::find(sharp.begin(), sharp.end(), uint8_t(1)) != sharp.end()) {
+      meshDrop = std::make_unique<MeshDrop>(part, finish);
+      const MeshLiftStats ls = liftOnMesh(*meshDrop, partTop, sharp, passes, o.chordTol);
+      st.meshChecked = ls.checked;
+      st.meshLifted = ls.lifted;
+      st.meshInserted = ls.inserted;
+      st.meshMaxLift = ls.maxLift;
+    }
+    st.meshDropS = seconds(tm);
+  }
   st.finishS = seconds(t);
   t = std::chrono::steady_clock::now();
   parallelFor(int64_t(passes.size()), [&](int64_t k) {
@@ -195,6 +213,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   dr.part = &finishPart;
   dr.floorZ = floorZ;
   lo.maxStayDown = 2 * interval;
+  lo.mesh = meshDrop.get();
   gcode::Operation op;
   op.name = "finish";
   op.tool = toolNo;

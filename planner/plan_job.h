@@ -20,6 +20,10 @@ struct PlanOptions {
   double raySpacing = 0;         // mm between rays; 0: the voxel
   int sub = 4;                   // CL lattice points per ray cell per axis
   bool meshHeights = true;       // part heights also from the mesh (refineHeightsOnMesh)
+  // Finishing CL points near sharp features re-dropped on the mesh itself (mesh_drop.h; ball and
+  // flat end mills): the height map misses a ridge between its rays by up to its rise above them.
+  bool meshDrop = true;
+  double sharpTol = 0.005;       // mm: kink (second difference beyond the smooth bend) that marks a ridge
 
   std::string finishTool;        // TOOL string, required
   double stepover = 0;           // mm; or
@@ -46,7 +50,11 @@ struct PlanOptions {
 
 struct PlanStats {
   double voxelizeS = 0, raycastS = 0, roughS = 0, finishS = 0, linkS = 0, postS = 0, totalS = 0;
+  double meshDropS = 0;          // part of finishS: sharp cells + exact drops on the mesh
   size_t triangles = 0, roughPoints = 0, finishPoints = 0;
+  size_t meshChecked = 0, meshLifted = 0;  // finishing CL points re-dropped / raised on the mesh
+  size_t meshInserted = 0;       // points added where a chord sagged into the mesh
+  double meshMaxLift = 0;        // mm
   double finishInterval = 0;
   Backend backend = Backend::Cpu;
 };

@@ -1,0 +1,84 @@
+#pragma once
+// Exact drop-cutter on the part's triangles (OpenCAMLib's vocabulary): the lowest tip z at which
+// a cutter moving down the tool axis (+z) at (x, y) touches the mesh, from the closed-form
+// contacts of its profile with each triangle's facet, its edges and its corners. Ball and flat end
+// mills have closed forms (sphere / disc against a plane, a line and a point); other cutters are
+// not supported here (supports() is false) and keep the height-map drop.
+//
+// The height-map drop (gouge_free.h) is exact only at the rays: where the part has a sharp
+// feature between two rays (a convex ridge where two patches meet, a silhouette edge), the
+// cutter touches the feature itself, which no ray sampled, and the map lifts it short by up to
+// the feature's rise above its nearest rays (first order in the spacing). liftOnMesh re-drops the
+// CL points near such features on the mesh: after it those points are gouge-free on the mesh to
+// float rounding (~1e-9 mm) and touch it where the mesh is what holds them up. Points farther
+// from a flagged feature keep the height map's bounds (gouge_free.h (1)-(2): the voxel model's
+// error, ≤ voxel/64 quantisation on planes, plus a kink below sharpTol); tests/planner/
+// mesh_drop_test.cpp checks both on a ridge and a V groove between rays.
+#include <cstdint>
+#include <vector>
+
+#include "core/cutter.h"
+#include "core/height_map.h"
+#include "core/mesh.h"
+#include "core/parallel.h"
+
+namespace voxcam::planner {
+
+class MeshDrop {
+ public:
+  // Buckets the mesh's triangles (those not facing down) in plan view. Throws InputError when
+  // the cutter has no closed form here (see supports).
+  MeshDrop(const Mesh& mesh, const Cutter& cutter);
+  static bool supports(const Cutter& cutter);
+
+  // Lowest gouge-free tip z at (x, y), or `atLeast` when that is higher (-inf when no triangle
+  // lies under the cutter): a known lower bound lets most triangles be skipped unvisited.
+  double dropZ(double x, double y, double atLeast = -kInf) const;
+  double radius() const { return radius_; }
+
+ private:
+  struct Tri {
+    Vec3d a, b, c;
+    Vec3d n;  // unit normal, n.z() > 0 (facet contact); zero for a vertical triangle
+    double x0, y0, x1, y1, zmax;
+  };
+  double triDrop(const Tri& t, double x, double y, double best) const;
+  // Is a point at height `top`, plan distance² d2 from the axis, on or below the cutter's
+  // surface with the tip at `tip`?
+  bool below(double top, double tip, double d2) const;
+  double planeDrop(const Tri& t, double x, double y) const;  // on the triangle's plane
+
+  bool ball_ = true;
+  double radius_ = 0;
+  Vec2d origin_ = Vec2d::Zero();
+  double bucket_ = 1;
+  int nbx_ = 0, nby_ = 0;
+  std::vector<Tri> tris_;
+  std::vector<int> start_, items_;  // CSR: triangles per bucket, highest first
+};
+
+// Cells of a part height map (NaN = air) where a sharp feature may lie between rays: a convex
+// kink whose second difference across one cell exceeds the smooth curvature around it by more
+// than `tol` (mm), a step steeper than 45°, or the silhouette next to air. A kink below `tol`
+// rises at most `tol` above its nearest ray.
+std::vector<uint8_t> sharpCells(const HeightMap& top, double tol);
+
+struct MeshLiftStats {
+  size_t checked = 0;   // CL points re-dropped on the mesh
+  size_t lifted = 0;    // of those, raised by more than 1e-6 mm
+  size_t inserted = 0;  // points added where a chord cut the mesh
+  double maxLift = 0;   // mm
+};
+
+// Raises each point whose cutter footprint (radius + one cell) covers a cell of `sharp` (a mask
+// over `layout`'s cells) to the mesh drop when that is higher; points are not lowered and not
+// moved in xy (a lower bound such as the floor stays kept). `layout` is the ray grid the passes
+// were dropped on. Then, next to such points, halves each chord whose midpoint is more than
+// `chordTol` below the mesh drop there (up to 4 times): rolling over a ridge the CL path bends
+// with the cutter's radius, and a chord between two gouge-free points sags into the ridge by
+// δ²(1 + slope²)^{3/2}/(8R) (13 µm for δ = 0.2 mm, slope 1, R = 1.5 mm).
+MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
+                         const std::vector<uint8_t>& sharp, std::vector<std::vector<Vec3d>>& passes,
+                         double chordTol = 0.001);
+
+}  // namespace voxcam::planner
