@@ -14,6 +14,7 @@ voxcam_library(relief_core
     chord_step.cpp
     flat_cl.cpp
     cylinder_cl.cpp
+    cylinder_mesh.cpp
     relief_roughing.cpp
     relief_link.cpp
     relief_part.cpp

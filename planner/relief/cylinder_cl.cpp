@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "core/errors.h"
 
@@ -62,9 +63,21 @@ double cylinderTipRadius(const FieldGrid& f, double R, const Cutter& cutter, dou
   return std::isfinite(best) ? best : R + f.minZ();
 }
 
+bool usesMeshDrop(const Cutter& cutter, WrapMode mode) {
+  return mode == WrapMode::Exact && cutter.kind() == CutterKind::Ball;
+}
+
 std::vector<std::vector<Vec3d>> cylinderClPasses(const FieldGrid& f, double R, const Cutter& cutter,
-                                                 const PassOptions& o, WrapMode mode) {
+                                                 const PassOptions& o, WrapMode mode,
+                                                 const CylinderBallDrop* drop) {
   if (!(R > 0)) throw UsageError("cylinder radius must be positive", "--cylinder-radius");
+  std::optional<CylinderBallDrop> own;
+  if (usesMeshDrop(cutter, mode) && !drop) {
+    own.emplace(cylinderSurface(f, R), cutter.radius());
+    drop = &*own;
+  }
+  if (drop && std::abs(drop->radius() - cutter.radius()) > 1e-12)
+    throw InternalError("cylinderClPasses: the mesh drop is for another ball");
   const bool alongU = o.dir == PassDir::U;
   std::vector<double> across;
   if (alongU) {
@@ -84,10 +97,13 @@ std::vector<std::vector<Vec3d>> cylinderClPasses(const FieldGrid& f, double R, c
         const int k = int(n % along);
         const double x = alongU ? f.x(k) : across[p];
         const double s = alongU ? across[p] : f.v(k);
-        passes[p][size_t(k)] = Vec3d(x, s, cylinderTipRadius(f, R, cutter, x, s, mode));
+        const double z =
+            drop ? drop->tipRadius(x, s / R) : cylinderTipRadius(f, R, cutter, x, s, mode);
+        passes[p][size_t(k)] = Vec3d(x, s, z);
       },
       256);
   if (o.progress) o.progress->check();
+  if (drop) return passes;  // the moves are refined after thinning (refineCylinderPass)
   // Straight moves across jumps of the CL curve: raise the lower end to the bound of both ends
   // with the profile shrunk by one step (as flat_cl.cpp). In (x, s, Z) joint space the move is
   // linear, and every pose on it is within one step of both ends.

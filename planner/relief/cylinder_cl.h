@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/cutter.h"
+#include "planner/relief/cylinder_mesh.h"
 #include "planner/relief/field_grid.h"
 #include "planner/relief/flat_cl.h"
 
@@ -30,7 +31,13 @@ double cylinderTipRadius(const FieldGrid& f, double R, const Cutter& cutter, dou
 
 // Dense CL passes (x, s, Z) along U (x, at constant s) or V (s, at constant x); on a periodic field
 // V passes run over the full turn (first point repeated at s = 2πR).
+// Exact mode with a ball: the tip comes from `drop` (the exact ball drop onto the --part-out mesh,
+// cylinder_mesh.h; built here when null) and the moves are refined afterwards by
+// refineCylinderPass, so the jump guard below is left out.
 std::vector<std::vector<Vec3d>> cylinderClPasses(const FieldGrid& f, double R, const Cutter& cutter,
-                                                 const PassOptions& o, WrapMode mode);
+                                                 const PassOptions& o, WrapMode mode,
+                                                 const CylinderBallDrop* drop = nullptr);
+// Whether exact mode uses the mesh drop for this cutter (ball cutters; others use the samples).
+bool usesMeshDrop(const Cutter& cutter, WrapMode mode);
 
 }  // namespace voxcam::relief

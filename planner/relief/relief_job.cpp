@@ -1,6 +1,7 @@
 #include "planner/relief/relief_job.h"
 
 #include <chrono>
+#include <future>
 
 #include "core/errors.h"
 #include "gcode/cycle_time.h"
@@ -21,22 +22,33 @@ nlohmann::json runReliefJob(const ReliefJobOptions& o) {
   const double loadS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
   ReliefPlan plan = planRelief(img.gray, o);
 
-  t = std::chrono::steady_clock::now();
   gcode::PostOptions po;
   po.dialect = dialect;
   // Passes around A move A and Z together: in G94 a controller applies F to the Z length alone
   // (A would spin uncontrolled), so those programs are written in G93 inverse time.
   po.inverseTimeRotary = o.inverseTime || (plan.cylinder && o.direction == "v");
   po.programName = "voxcam relief";
-  gcode::writeProgramFile(plan.toolpath, po, o.outPath);
-  const double postS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-  const double cycleS = gcode::estimateCycleTime(gcode::postedMoves(plan.toolpath, po)).total_s;
-  double partS = 0;
-  if (!o.partOut.empty()) {
-    t = std::chrono::steady_clock::now();
-    saveStl(reliefPartMesh(plan), o.partOut);
-    partS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  // The G-code text, the cycle estimate (which posts the moves once more) and the part STL only
+  // read the plan: on a 2-core machine the text runs on this thread while the rest shares a
+  // second one (the text is the longest of the three).
+  double postS = 0, partS = 0, cycleS = 0;
+  auto side = std::async(std::launch::async, [&] {
+    cycleS = gcode::estimateCycleTime(gcode::postedMoves(plan.toolpath, po)).total_s;
+    if (!o.partOut.empty()) {
+      const auto tp = std::chrono::steady_clock::now();
+      saveStl(reliefPartMesh(plan), o.partOut);
+      partS = std::chrono::duration<double>(std::chrono::steady_clock::now() - tp).count();
+    }
+  });
+  t = std::chrono::steady_clock::now();
+  try {
+    gcode::writeProgramFile(plan.toolpath, po, o.outPath);
+  } catch (...) {
+    side.wait();
+    throw;
   }
+  postS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  side.get();  // rethrows a failure of the part or the estimate
   const ReliefStats& s = plan.stats;
   nlohmann::json j;
   j["image"] = {{"path", o.imagePath},

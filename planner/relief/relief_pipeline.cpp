@@ -13,6 +13,7 @@
 #include "planner/relief/bspline_surface.h"
 #include "planner/relief/chord_step.h"
 #include "planner/relief/cylinder_cl.h"
+#include "planner/relief/cylinder_mesh.h"
 #include "planner/relief/flat_cl.h"
 #include "planner/relief/heights.h"
 #include "planner/relief/relief_link.h"
@@ -50,7 +51,8 @@ void parseGrid(const std::string& s, int& nu, int& nv) {
 // Dense passes of one tool over the field, flat or wrapped.
 std::vector<std::vector<Vec3d>> clPasses(const ReliefPlan& plan, const Cutter& c, double stepover,
                                          PassDir dir, WrapMode wrap, const char* label,
-                                         bool progress, size_t& dense) {
+                                         bool progress, size_t& dense,
+                                         const CylinderBallDrop* drop = nullptr) {
   PassOptions po;
   po.stepover = stepover;
   po.dir = dir;
@@ -63,7 +65,7 @@ std::vector<std::vector<Vec3d>> clPasses(const ReliefPlan& plan, const Cutter& c
     po.progress = &*prog;
   }
   auto passes =
-      plan.cylinder ? cylinderClPasses(f, plan.radius, c, po, wrap) : flatClPasses(f, c, po);
+      plan.cylinder ? cylinderClPasses(f, plan.radius, c, po, wrap, drop) : flatClPasses(f, c, po);
   for (const auto& p : passes) dense += p.size();
   return passes;
 }
@@ -71,6 +73,11 @@ std::vector<std::vector<Vec3d>> clPasses(const ReliefPlan& plan, const Cutter& c
 // Moves that turn A are kept to at most kMaxTurnDeg each: exact in joint space whatever their
 // length, but short moves keep G93 feeds and look-ahead meaningful on every controller.
 constexpr double kMaxTurnDeg = 5;
+// A move between exact CL poses may come this close (mm) into the mesh before it is split: well
+// under the simulator's resolution (about 0.02 voxel). The check sees the ball only, not the
+// flute flank above its equator: on one-pixel steps a steep climb between split points can let
+// the flank clip a wall top (6.6 µm in the simulator at 5e-4, 0.5 µm at 2e-4); see the notes.
+constexpr double kMoveGougeTol = 2e-4;
 
 void thin(std::vector<std::vector<Vec3d>>& passes, const ReliefPlan& plan, int axis, double tol,
           size_t& kept) {
@@ -222,13 +229,27 @@ ReliefPlan planRelief(const cv::Mat& gray, const ReliefJobOptions& o) {
     st.roughS = since(t);
   }
 
-  // 6. Finishing.
+  // 6. Finishing. Exact wrap with a ball: CL points from the exact drop onto the --part-out mesh
+  // itself, and after thinning every move checked against it (split where it would cut in).
   t = Clock::now();
-  auto passes =
-      clPasses(plan, finish, stepover, dir, wrap, "relief finish", o.progress, st.finishDense);
+  std::optional<CylinderBallDrop> drop;
+  if (plan.cylinder && usesMeshDrop(finish, wrap))
+    drop.emplace(cylinderSurface(plan.field, plan.radius), finish.radius());
+  auto passes = clPasses(plan, finish, stepover, dir, wrap, "relief finish", o.progress,
+                         st.finishDense, drop ? &*drop : nullptr);
   st.finishS = since(t);
   t = Clock::now();
   thin(passes, plan, axis, o.chordTol, st.finishPoints);
+  if (drop) {
+    parallelFor(
+        int64_t(passes.size()),
+        [&](int64_t k) {
+          passes[size_t(k)] = refineCylinderPass(passes[size_t(k)], *drop, kMoveGougeTol);
+        },
+        1);
+    st.finishPoints = 0;
+    for (const auto& p : passes) st.finishPoints += p.size();
+  }
   zigzag(passes);
   st.finishPasses = passes.size();
   gcode::Operation op;

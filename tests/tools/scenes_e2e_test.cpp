@@ -118,11 +118,15 @@ TEST(ScenesE2e, FreeformMold) {
 }
 
 TEST(ScenesE2e, CompoundPart) {
-  // Known planner defect (issue 4): the finishing ball cuts some creases between patches by up to
-  // ~50 µm at 0.4 mm plan voxels (rays 0.2 mm). Hold that bound and the attribution until fixed.
+  // The creases between patches: convex ridges between the rays are re-dropped on the mesh
+  // (planner/mesh_drop.h), so the finishing ball stays within the scene's max_gouge (was ~50 µm
+  // at 0.4 mm plan voxels before). The sphere's base is a concave corner the 3 mm ball cannot
+  // fill: residual there, hence exit 0 or 1 (max_scallop) and the looser scallop bound.
   const SceneRun r = runScene("compound", "--voxel 0.4 --no-render");
   ASSERT_TRUE(r.code == 0 || r.code == 1) << r.err;
-  EXPECT_LE(at(r.metrics, "gouge", "max_depth_mm"), 0.06);
+  EXPECT_LE(at(r.metrics, "gouge", "max_depth_mm"), 0.02);
+  for (const auto& c : r.metrics["checks"])
+    if (c["name"] == "max_gouge") EXPECT_TRUE(c["pass"].get<bool>()) << c.dump();
   for (const auto& w : r.metrics["gouge"]["worst"]) EXPECT_FALSE(w["lines"].empty());
   EXPECT_LE(at(r.metrics, "scallop", "max_mm"), 0.5);
 }
@@ -140,8 +144,17 @@ TEST(ScenesE2e, PocketCornersAreUncutNotScallop) {
 TEST(ScenesE2e, CylindricalReliefExactWrapIsGougeFree) {
   const SceneRun r = runScene("relief_cylinder_exact", "--voxel 0.1 --no-render");
   ASSERT_EQ(r.code, 0) << r.err;
-  // Measured 15.5 µm (exact check agrees): one-pixel steps of the image, see the closing note.
-  EXPECT_LE(at(r.metrics, "gouge", "max_depth_mm"), 0.02);
+  // Gouge-free: measured 0.24 µm (was 15.5 µm before the exact drop on the part mesh), under the
+  // verify uncertainty of 0.0207 voxel (2.07 µm at 0.1 mm).
+  EXPECT_LE(at(r.metrics, "gouge", "max_depth_mm"), 0.003);
+}
+
+TEST(ScenesE2e, CylindricalReliefOnePixelStepsIsGougeFree) {
+  // The hard case for the exact wrap: walls one pixel wide (measured 31.1 µm before the exact
+  // drop and move check, 0.54 µm after).
+  const SceneRun r = runScene("relief_cylinder_steps", "--voxel 0.1 --no-render");
+  ASSERT_TRUE(r.code == 0 || r.code == 1) << r.err;
+  EXPECT_LE(at(r.metrics, "gouge", "max_depth_mm"), 0.003);
 }
 
 TEST(ScenesE2e, CylindricalReliefPaperWrapIsMeasured) {
