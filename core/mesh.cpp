@@ -57,6 +57,18 @@ std::string lowerExtension(const std::string& path) {
   return e;
 }
 
+// assimp 5.2's PLY reader loops for ever (seeking in place) on a header without `end_header`
+// (fuzz_mesh finding), so a PLY header is checked here before assimp sees the file.
+void precheckPly(const std::string& path, const SourceLocation& where) {
+  std::ifstream in(path, std::ios::binary);
+  std::string head(64 * 1024, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<size_t>(in.gcount()));
+  if (head.rfind("ply", 0) != 0) return;  // not PLY content: assimp reports the bad magic
+  if (head.find("\nend_header") == std::string::npos)
+    throw InputError("PLY header has no end_header line (within its first 64 KiB)", where);
+}
+
 uint32_t readLe32(const unsigned char* p) {
   return uint32_t(p[0]) | (uint32_t(p[1]) << 8) | (uint32_t(p[2]) << 16) | (uint32_t(p[3]) << 24);
 }
@@ -180,6 +192,7 @@ Mesh loadMesh(const std::string& path, const MeshLoadOptions& opts) {
 
   const std::string ext = lowerExtension(path);
   const uintmax_t stlBytes = ext == ".stl" ? precheckStl(path, size) : 0;
+  if (ext == ".ply") precheckPly(path, where);
 
   Assimp::Importer importer;
   // Only positions matter: skip normals, colours, UVs so that JoinIdenticalVertices joins by

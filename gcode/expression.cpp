@@ -71,6 +71,9 @@ bool ExpressionReader::readParameterRef(size_t& pos, int& index, std::string_vie
   double v = readValue(pos);  // "##1", "#[1+2]" and "#1" all allowed
   double r = std::round(v);
   if (std::fabs(v - r) > 1e-6) fail("parameter number is not an integer", pos - 1);
+  // Range before the conversion: a double outside int's range is undefined behaviour (fuzz
+  // finding); the interpreter reports the range for numbers that fit.
+  if (!(std::fabs(r) < 1e9)) fail("parameter number out of range", pos - 1);
   index = int(r);
   return false;
 }
