@@ -17,7 +17,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -147,13 +146,9 @@ __global__ void startScatterKernel(const int* flags, const int* pos, int n, int*
   if (i == n - 1) starts[pos[i] + flags[i]] = n;
 }
 
-// cutKernel's warp test: a warp holds 8 × 4 × 1 voxels (x fastest); one swept distance at their
-// centre (1-Lipschitz, like the CPU's sub-block test) tells whether any of them can change.
-constexpr int kWarpI = 8, kWarpJ = 4;
-
 __global__ void cutKernel(StockView g, const ToolShape* tools, const CutPrimitive* prims,
                           const unsigned long long* keys, const int* starts, double tolV,
-                          double tolB, int cull, PrimResult* res) {
+                          PrimResult* res) {
   const int gi = blockIdx.x;
   const int i0 = starts[gi], i1 = starts[gi + 1];
   const int b = int(keys[i0] >> 32);
@@ -181,24 +176,6 @@ __global__ void cutKernel(StockView g, const ToolShape* tools, const CutPrimitiv
         g.moves[idx] = c.move;
       }
       break;  // uniform across the block: the same key for every thread
-    }
-    if (cull) {
-      // Lane 0 tests the warp's 8 × 4 voxels at their centre; every lane of the warp is here
-      // (the loop and the branch above are uniform across the block).
-      const int wj = lj & ~(kWarpJ - 1);
-      const double hw =
-          0.5 * sqrt(double((kWarpI - 1) * (kWarpI - 1) + (kWarpJ - 1) * (kWarpJ - 1))) * v;
-      const double hiW = hw + g.w + tolB;
-      double dW = 0;
-      if ((threadIdx.x & 31) == 0) {
-        const double x = g.ox + v * (bi * kB + 0.5 * (kWarpI - 1));
-        const double y = g.oy + v * (bj * kB + wj + 0.5 * (kWarpJ - 1));
-        const double z = g.oz + v * (bk * kB + lk);
-        double dc, dsh;
-        dW = sweptDistance(tools[c.tool], c, c.ca, c.sa, x, y, z, -hiW, hiW, tolB, &dc, &dsh);
-      }
-      dW = __shfl_sync(0xffffffffu, dW, 0);
-      if (dW >= hiW) continue;  // no voxel of the warp can change (as the CPU's sub-block test)
     }
     float at[3];
     const uint32_t f = cutBrickVoxel(g, tools[c.tool], c, c.ca, c.sa, slot, li, lj, lk, bi * kB,
@@ -316,7 +293,7 @@ struct CudaRemovalCore::State {
             "flag");
       const int groups = lastPos + lastFlag;
       cutKernel<<<unsigned(groups), kBV>>>(view(), d_tools_, d_prims_, d_keys_, d_starts_, tolV,
-                                           tolB, cull_ ? 1 : 0, d_res_);
+                                           d_res_);
       check(cudaGetLastError(), "cut kernel");
     }
     check(cudaMemcpy(results, d_res_, n * sizeof(PrimResult), cudaMemcpyDeviceToHost),
@@ -400,8 +377,6 @@ struct CudaRemovalCore::State {
 
   StockView geom_;
   std::vector<ToolShape> tools_;
-  // The warp test in cutKernel; VOXCAM_CUDA_NO_CULL=1 turns it off (to measure it).
-  bool cull_ = std::getenv("VOXCAM_CUDA_NO_CULL") == nullptr;
   size_t tableCount_;
   double mlo_[3], mhi_[3], mr_;
   mutable Device d_{};
