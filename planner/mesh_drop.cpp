@@ -277,35 +277,29 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
   // cell (a CL point lies anywhere in its cell), separably as a square (a superset of the disc).
   const int nx = layout.nx, ny = layout.ny;
   const int reach = int(std::ceil(drop.radius() / layout.spacing)) + 1;
+  // Square dilation by `reach` cells, separably: along rows, then along columns of that.
+  // dilate1d marks a cell when a set cell lies within `reach` before or after it on its line
+  // (line l, n cells, cell k at index at(l, k)).
+  auto dilate1d = [&](const std::vector<uint8_t>& in, std::vector<uint8_t>& out, int64_t lines,
+                      int n, auto at) {
+    parallelFor(
+        lines,
+        [&](int64_t l) {
+          int last = -1 << 30;  // last set cell at or before k
+          std::vector<int> next(size_t(n) + 1, 1 << 30);
+          for (int k = n - 1; k >= 0; --k) next[size_t(k)] = in[at(l, k)] ? k : next[size_t(k) + 1];
+          for (int k = 0; k < n; ++k) {
+            if (in[at(l, k)]) last = k;
+            out[at(l, k)] = (k - last <= reach) || (next[size_t(k)] - k <= reach);
+          }
+        },
+        16);
+  };
   std::vector<uint8_t> rowPass(sharp.size(), 0), near(sharp.size(), 0);
-  parallelFor(
-      ny,
-      [&](int64_t j) {
-        int last = -1 << 30;  // last sharp column at or left of i
-        std::vector<int> nextSharp(size_t(nx) + 1, 1 << 30);
-        for (int i = nx - 1; i >= 0; --i)
-          nextSharp[size_t(i)] = sharp[size_t(i) + size_t(nx) * j] ? i : nextSharp[size_t(i) + 1];
-        for (int i = 0; i < nx; ++i) {
-          if (sharp[size_t(i) + size_t(nx) * j]) last = i;
-          rowPass[size_t(i) + size_t(nx) * j] =
-              (i - last <= reach) || (nextSharp[size_t(i)] - i <= reach);
-        }
-      },
-      16);
-  parallelFor(
-      nx,
-      [&](int64_t i) {
-        int last = -1 << 30;
-        std::vector<int> nextSet(size_t(ny) + 1, 1 << 30);
-        for (int j = ny - 1; j >= 0; --j)
-          nextSet[size_t(j)] = rowPass[size_t(i) + size_t(nx) * j] ? j : nextSet[size_t(j) + 1];
-        for (int j = 0; j < ny; ++j) {
-          if (rowPass[size_t(i) + size_t(nx) * j]) last = j;
-          near[size_t(i) + size_t(nx) * j] =
-              (j - last <= reach) || (nextSet[size_t(j)] - j <= reach);
-        }
-      },
-      16);
+  dilate1d(sharp, rowPass, ny, nx,
+           [&](int64_t j, int i) { return size_t(i) + size_t(nx) * size_t(j); });
+  dilate1d(rowPass, near, nx, ny,
+           [&](int64_t i, int j) { return size_t(i) + size_t(nx) * size_t(j); });
   auto isNear = [&](const Vec3d& q) {
     const int i = int(std::lround((q.x() - layout.origin.x()) / layout.spacing));
     const int j = int(std::lround((q.y() - layout.origin.y()) / layout.spacing));
