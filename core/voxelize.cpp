@@ -464,8 +464,12 @@ VoxelBricks voxelizeBricksCpu(const Mesh& mesh, const GridSpec& spec, const Voxe
 
 VoxelBricks voxelizeBricksCuda(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts) {
 #if defined(VOXCAM_HAVE_CUDA)
-  const vox::Setup s = prepare(mesh, spec, opts);
   VoxelBricks out;
+  if (!vox::hostSetupRequested()) {  // setup and binning on the device too (plangpu)
+    vox::voxelizeBricksDeviceMesh(mesh, spec, opts, out.table, out.pool);
+    return out;
+  }
+  const vox::Setup s = prepare(mesh, spec, opts);
   vox::voxelizeBricksDevice(s, out.table, out.pool);
   return out;
 #else

@@ -3,9 +3,16 @@
 // triangles as plain doubles, their CSR binning per brick column and the allocated-brick marks.
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <vector>
 
 #include "core/voxelize_impl.h"
+
+namespace voxcam {
+struct Mesh;
+struct GridSpec;
+struct VoxelizeOptions;
+}  // namespace voxcam
 
 namespace voxcam::vox {
 
@@ -36,5 +43,21 @@ inline double subOffset(int s, int sub) { return (s + 0.5) / sub - 0.5; }
 // CUDA twin of the CPU brick loop (voxelize_cuda.cu): fills table and pool (pool sized
 // allocated · 512). Throws ResourceError/InternalError on device failures.
 void voxelizeBricksDevice(const Setup& s, std::vector<uint32_t>& table, std::vector<uint8_t>& pool);
+
+// The same with the setup on the device too (voxelize_cuda.cu): the triangles, their brick-column
+// bins, the allocation marks and pool ranks are built there from the mesh's vertex and index
+// arrays (prepare() without the host loops and the 72-byte-per-triangle upload). Column lists are
+// in atomic order, which changes a byte at most at a rounding tie (the distance culls are exact
+// bounds up to rounding). Throws InputError for a triangle index outside the vertex array,
+// ResourceError/InternalError on device failures.
+void voxelizeBricksDeviceMesh(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts,
+                              std::vector<uint32_t>& table, std::vector<uint8_t>& pool);
+
+// VOXCAM_CUDA_VOXELIZE_HOST_SETUP=1: voxelizeBricksCuda prepares on the host (prepare +
+// voxelizeBricksDevice) instead, to compare the two.
+inline bool hostSetupRequested() {
+  const char* v = std::getenv("VOXCAM_CUDA_VOXELIZE_HOST_SETUP");
+  return v && v[0] == '1';
+}
 
 }  // namespace voxcam::vox

@@ -8,11 +8,13 @@ voxcam_library(planner
     linking.cpp
     mesh_drop.cpp
     plan_job.cpp
+    steep_shallow.cpp
     test_parts.cpp
   PUBLIC_DEPS voxcam::core)
 target_link_libraries(voxcam_planner PUBLIC voxcam::gcode)
 if(VOXCAM_HAVE_CUDA)
   target_sources(voxcam_planner PRIVATE raycast_cuda.cu gouge_free_cuda.cu)
+  target_sources(voxcam_planner PRIVATE gouge_free_cuda_host.cpp)  # the .cu's OpenMP host loops
   set_source_files_properties(raycast_cuda.cu gouge_free_cuda.cu PROPERTIES COMPILE_OPTIONS --fmad=false)
   # The kernels' host side sees core/math.h (Eigen, std::numbers): C++20 for CUDA too.
   set_property(TARGET voxcam_planner PROPERTY CUDA_STANDARD 20)

@@ -1,5 +1,7 @@
 #pragma once
-// Minimal owning device buffer and error check for the planner's kernels (CUDA sources only).
+// Minimal owning device buffers and error check for the planner's kernels (CUDA sources only):
+// DeviceBuffer (fixed size), GrowBuffer (device, grow-only: reused across calls so repeated casts
+// and updates allocate nothing), PinnedBuffer (page-locked host staging for async copies).
 #include <cuda_runtime.h>
 
 #include <string>
@@ -37,6 +39,67 @@ struct DeviceBuffer {
     if (n_) check(cudaMemcpy(host, d_, n_ * sizeof(T), cudaMemcpyDeviceToHost), "download");
   }
   T* get() const { return d_; }
+};
+
+// Device memory that only grows: reserve(n) keeps the old block when it is large enough (its
+// contents are not kept on growth).
+template <typename T>
+struct GrowBuffer {
+  T* d_ = nullptr;
+  size_t cap_ = 0;
+  GrowBuffer() = default;
+  GrowBuffer(const GrowBuffer&) = delete;
+  GrowBuffer& operator=(const GrowBuffer&) = delete;
+  ~GrowBuffer() {
+    if (d_) cudaFree(d_);
+  }
+  T* reserve(size_t n) {
+    if (n <= cap_) return d_;
+    if (d_) cudaFree(d_);
+    d_ = nullptr;
+    cap_ = 0;
+    const size_t want = n + n / 4;  // slack: a slightly larger next call reuses the block
+    check(cudaMalloc(&d_, want * sizeof(T)), "cudaMalloc");
+    cap_ = want;
+    return d_;
+  }
+  T* get() const { return d_; }
+};
+
+// Page-locked host memory that only grows (as GrowBuffer).
+template <typename T>
+struct PinnedBuffer {
+  T* h_ = nullptr;
+  size_t cap_ = 0;
+  PinnedBuffer() = default;
+  PinnedBuffer(const PinnedBuffer&) = delete;
+  PinnedBuffer& operator=(const PinnedBuffer&) = delete;
+  ~PinnedBuffer() {
+    if (h_) cudaFreeHost(h_);
+  }
+  T* reserve(size_t n) {
+    if (n <= cap_) return h_;
+    if (h_) cudaFreeHost(h_);
+    h_ = nullptr;
+    cap_ = 0;
+    const size_t want = n + n / 4;
+    check(cudaMallocHost(&h_, want * sizeof(T)), "cudaMallocHost");
+    cap_ = want;
+    return h_;
+  }
+  T* get() const { return h_; }
+};
+
+// An owned non-blocking stream.
+struct Stream {
+  cudaStream_t s_ = nullptr;
+  Stream() { check(cudaStreamCreateWithFlags(&s_, cudaStreamNonBlocking), "cudaStreamCreate"); }
+  Stream(const Stream&) = delete;
+  Stream& operator=(const Stream&) = delete;
+  ~Stream() {
+    if (s_) cudaStreamDestroy(s_);
+  }
+  cudaStream_t get() const { return s_; }
 };
 
 }  // namespace voxcam::planner::cuda

@@ -1,10 +1,18 @@
 // CUDA twin of dropPoints / stampPoints (gouge_free.cpp): one thread per CL point, the same
-// detail::dropZ; lattice indices and the final max with floor and depth limit stay on the host so
-// both backends compute them identically.
+// detail::dropZ; lattice indices and the final max with floor and depth limit stay on the host
+// (OpenMP, gouge_free_cuda_host.cpp / gouge_free.cpp) so both backends compute them identically.
+// The update reuses one workspace across calls (stream, device buffers, pinned staging): a call
+// allocates nothing once warm, sends 8 bytes per point (32-bit lattice indices) and reads back 4
+// (8 with a blank), and computes the part and blank drops in one launch.
+#include <algorithm>
+#include <climits>
 #include <cmath>
+#include <mutex>
 
+#include "core/cuda_steps.h"
 #include "planner/cuda_buffer.cuh"
 #include "planner/gouge_free.h"
+#include "planner/gouge_free_cuda_host.h"
 
 namespace voxcam::planner {
 
@@ -26,10 +34,14 @@ struct DeviceDrop {
   }
 };
 
-__global__ void dropKernel(detail::DropView v, const long long* ab, long long n, float* z) {
+// Part drop and, when `both`, blank drop of point k; z holds n part values then n blank values.
+__global__ void dropKernel(detail::DropView part, detail::DropView blank, bool both,
+                           const int2* __restrict__ ab, long long n, float* __restrict__ z) {
   const long long k = blockIdx.x * (long long)blockDim.x + threadIdx.x;
   if (k >= n) return;
-  z[k] = detail::dropZ(v, ab[2 * k], ab[2 * k + 1]);
+  const int2 q = ab[k];
+  z[k] = detail::dropZ(part, q.x, q.y);
+  if (both) z[n + k] = detail::dropZ(blank, q.x, q.y);
 }
 
 __device__ void atomicMinFloat(float* addr, float value) {
@@ -57,29 +69,87 @@ __global__ void stampKernel(detail::DropView v, float* map, const long long* ab,
   }
 }
 
-std::vector<float> dropOnDevice(const DropMap& m, const cuda::DeviceBuffer<long long>& ab, size_t n) {
-  DeviceDrop d(m);
-  cuda::DeviceBuffer<float> z(n);
-  if (n) {
-    dropKernel<<<unsigned((n + 255) / 256), 256>>>(d.view, ab.get(), (long long)n, z.get());
-    cuda::check(cudaGetLastError(), "gouge-free kernel");
-    cuda::check(cudaDeviceSynchronize(), "gouge-free kernel");
-  }
-  std::vector<float> out(n);
-  z.download(out.data());
-  return out;
+// A DropMap's arrays in reused device buffers.
+struct DeviceMap {
+  cuda::GrowBuffer<float> map;
+  cuda::GrowBuffer<int> setStart;
+  cuda::GrowBuffer<detail::KernelRow> rows;
+  cuda::GrowBuffer<float> h;
+  detail::DropView view;
+};
+
+template <typename T>
+T* uploadAsync(cuda::GrowBuffer<T>& buf, const std::vector<T>& v, cudaStream_t st) {
+  T* d = buf.reserve(v.size());
+  if (!v.empty())
+    cuda::check(cudaMemcpyAsync(d, v.data(), v.size() * sizeof(T), cudaMemcpyHostToDevice, st),
+                "upload");
+  return d;
+}
+
+void uploadMap(DeviceMap& dm, const DropMap& m, cudaStream_t st) {
+  dm.view = m.view();
+  const long long extent = (long long)std::max(dm.view.nx, dm.view.ny) + 2LL * dm.view.pad;
+  if (extent * dm.view.sub >= detail::kLatticeClamp / 2)
+    throw ResourceError("gouge-free update on CUDA: the height map is too large for 32-bit lattice "
+                        "indices; use --backend cpu");
+  dm.view.map = uploadAsync(dm.map, m.padded(), st);
+  dm.view.setStart = uploadAsync(dm.setStart, m.kernel().setStart, st);
+  dm.view.rows = uploadAsync(dm.rows, m.kernel().rows, st);
+  dm.view.h = uploadAsync(dm.h, m.kernel().h, st);
+}
+
+// Reused by every update (one at a time): freed at exit, before the CUDA runtime's own teardown
+// (constructed after it), so leak checks stay clean.
+struct Workspace {
+  std::mutex mu;
+  cuda::Stream stream;
+  DeviceMap part, blank;
+  cuda::GrowBuffer<int2> ab;
+  cuda::GrowBuffer<float> z;
+  cuda::PinnedBuffer<int32_t> hab;
+  cuda::PinnedBuffer<float> hz;
+};
+
+Workspace& workspace() {
+  static Workspace w;
+  return w;
 }
 
 }  // namespace
 
 void dropPointsCuda(const DropRequest& req, std::vector<Vec3d>& pts) {
-  const std::vector<long long> ab = detail::latticeIndices(*req.part, pts);
-  cuda::DeviceBuffer<long long> dab(ab);
-  const std::vector<float> zp = dropOnDevice(*req.part, dab, pts.size());
+  const size_t n = pts.size();
+  if (n == 0) return;
   const bool limit = req.blank && std::isfinite(req.depthOfCut);
-  std::vector<float> zb;
-  if (limit) zb = dropOnDevice(*req.blank, dab, pts.size());
-  detail::finishDrops(req, ab, zp.data(), limit ? zb.data() : nullptr, pts);
+  Workspace& w = workspace();
+  const std::lock_guard<std::mutex> lock(w.mu);
+  const cudaStream_t st = w.stream.get();
+  cudasteps::Timer timer(st);
+  uploadMap(w.part, *req.part, st);
+  if (limit) uploadMap(w.blank, *req.blank, st);
+  timer.mark("upload maps");
+  std::vector<long long> ab;
+  int32_t* hab = w.hab.reserve(2 * n);
+  detail::latticeIndicesPacked(*req.part, pts, ab, hab);
+  timer.mark("host lattice");
+  int2* dab = w.ab.reserve(n);
+  float* dz = w.z.reserve(limit ? 2 * n : n);
+  cuda::check(cudaMemcpyAsync(dab, hab, n * sizeof(int2), cudaMemcpyHostToDevice, st), "upload");
+  timer.mark("upload points");
+  constexpr int kThreads = 256;
+  dropKernel<<<unsigned((n + kThreads - 1) / kThreads), kThreads, 0, st>>>(
+      w.part.view, limit ? w.blank.view : w.part.view, limit, dab, (long long)n, dz);
+  cuda::check(cudaGetLastError(), "gouge-free kernel");
+  timer.mark("kernel");
+  const size_t nz = limit ? 2 * n : n;
+  float* hz = w.hz.reserve(nz);
+  cuda::check(cudaMemcpyAsync(hz, dz, nz * sizeof(float), cudaMemcpyDeviceToHost, st), "download");
+  cuda::check(cudaStreamSynchronize(st), "gouge-free kernel");
+  timer.mark("download");
+  detail::finishDrops(req, ab, hz, limit ? hz + n : nullptr, pts);
+  timer.mark("host finish");
+  timer.finish();
 }
 
 void stampPointsCuda(DropMap& blank, const std::vector<Vec3d>& pts) {

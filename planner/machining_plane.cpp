@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "core/errors.h"
-#include "core/mesh_query.h"
+#include "core/parallel.h"
 #include "planner/raycast_impl.h"
 
 namespace voxcam::planner {
@@ -109,9 +109,98 @@ HeightMap castHeightMapCuda(const SdfGrid&, const MachiningPlane&, const HeightM
 }
 #endif
 
+namespace {
+
+// The mesh's highest crossing with vertical lines: its triangles (those with a plan projection)
+// binned in plan view, highest first per bucket. A vertical ray is what a general ray query (CGAL's
+// AABB tree) spent most of its time generalising: here a point visits one bucket and stops at the
+// first triangle whose top is below the best hit.
+class VerticalHits {
+ public:
+  explicit VerticalHits(const Mesh& mesh) {
+    const Aabb box = mesh.bounds();
+    tris_.reserve(mesh.size());
+    double edgeSum = 0;
+    for (size_t f = 0; f < mesh.size(); ++f) {
+      Tri t;
+      t.a = mesh.corner(f, 0), t.b = mesh.corner(f, 1), t.c = mesh.corner(f, 2);
+      t.det = (t.b.x() - t.a.x()) * (t.c.y() - t.a.y()) - (t.c.x() - t.a.x()) * (t.b.y() - t.a.y());
+      if (!(std::abs(t.det) > 0)) continue;  // vertical: its top edge is a neighbour's edge
+      t.x0 = std::min({t.a.x(), t.b.x(), t.c.x()}), t.x1 = std::max({t.a.x(), t.b.x(), t.c.x()});
+      t.y0 = std::min({t.a.y(), t.b.y(), t.c.y()}), t.y1 = std::max({t.a.y(), t.b.y(), t.c.y()});
+      t.zmax = std::max({t.a.z(), t.b.z(), t.c.z()});
+      edgeSum += (t.x1 - t.x0) + (t.y1 - t.y0);
+      tris_.push_back(t);
+    }
+    if (box.empty() || tris_.empty()) return;
+    bucket_ = std::max(edgeSum / (2.0 * double(tris_.size())), 1e-3);
+    ox_ = box.min.x(), oy_ = box.min.y();
+    // At most ~4 buckets per triangle on average: coarser buckets for very large boxes.
+    while ((box.max.x() - ox_) / bucket_ * (box.max.y() - oy_) / bucket_ > 4.0 * double(tris_.size()) + 64)
+      bucket_ *= 2;
+    nbx_ = std::max(1, int(std::ceil((box.max.x() - ox_) / bucket_)) + 1);
+    nby_ = std::max(1, int(std::ceil((box.max.y() - oy_) / bucket_)) + 1);
+    start_.assign(size_t(nbx_) * nby_ + 1, 0);
+    for (const Tri& t : tris_)
+      for (int j = bj(t.y0); j <= bj(t.y1); ++j)
+        for (int i = bi(t.x0); i <= bi(t.x1); ++i) ++start_[size_t(i) + size_t(nbx_) * j + 1];
+    for (size_t k = 1; k < start_.size(); ++k) start_[k] += start_[k - 1];
+    items_.resize(size_t(start_.back()));
+    std::vector<int> fill(start_.begin(), start_.end() - 1);
+    for (int f = 0; f < int(tris_.size()); ++f) {
+      const Tri& t = tris_[size_t(f)];
+      for (int j = bj(t.y0); j <= bj(t.y1); ++j)
+        for (int i = bi(t.x0); i <= bi(t.x1); ++i) items_[size_t(fill[size_t(i) + size_t(nbx_) * j]++)] = f;
+    }
+    parallelFor(
+        int64_t(nbx_) * nby_,
+        [&](int64_t b) {
+          std::sort(items_.begin() + start_[size_t(b)], items_.begin() + start_[size_t(b) + 1],
+                    [&](int p, int q) { return tris_[size_t(p)].zmax > tris_[size_t(q)].zmax; });
+        },
+        4096);
+  }
+
+  // Highest z where the vertical line through (x, y) meets the mesh, at most zTop; -inf if none.
+  // A line through an edge or a corner counts for every triangle there (slack 1e-12).
+  double below(double x, double y, double zTop) const {
+    if (tris_.empty()) return -kInf;
+    const int i = bi(x), j = bj(y);
+    const size_t b = size_t(i) + size_t(nbx_) * j;
+    double best = -kInf;
+    for (int k = start_[b]; k < start_[b + 1]; ++k) {
+      const Tri& t = tris_[size_t(items_[size_t(k)])];
+      if (t.zmax <= best) break;
+      if (x < t.x0 || x > t.x1 || y < t.y0 || y > t.y1) continue;
+      const double u = ((t.b.x() - x) * (t.c.y() - y) - (t.c.x() - x) * (t.b.y() - y)) / t.det;
+      const double v = ((t.c.x() - x) * (t.a.y() - y) - (t.a.x() - x) * (t.c.y() - y)) / t.det;
+      const double w = 1 - u - v;
+      constexpr double kEps = -1e-12;
+      if (u < kEps || v < kEps || w < kEps) continue;
+      const double z = u * t.a.z() + v * t.b.z() + w * t.c.z();
+      if (z <= zTop) best = std::max(best, z);
+    }
+    return best;
+  }
+
+ private:
+  struct Tri {
+    Vec3d a, b, c;
+    double det, x0, y0, x1, y1, zmax;
+  };
+  int bi(double x) const { return std::clamp(int(std::floor((x - ox_) / bucket_)), 0, nbx_ - 1); }
+  int bj(double y) const { return std::clamp(int(std::floor((y - oy_) / bucket_)), 0, nby_ - 1); }
+  std::vector<Tri> tris_;
+  double ox_ = 0, oy_ = 0, bucket_ = 1;
+  int nbx_ = 1, nby_ = 1;
+  std::vector<int> start_, items_;  // CSR: triangles per bucket, highest first
+};
+
+}  // namespace
+
 void refineHeightsOnMesh(HeightMap& top, const Mesh& part, double zStart, Backend backend) {
-  const MeshQuery q(part);
-  (void)backend;  // CGAL's tree lives on the host
+  const VerticalHits q(part);
+  (void)backend;  // the buckets live on the host
   // Only cells near a sharp feature need the mesh: next to air (a silhouette edge), next to a
   // step steeper than 45°, or where the surface bends by more than a quarter spacing across one
   // cell (a crease). Smooth stretches keep the voxel height, which is accurate there, and a CGAL
@@ -143,9 +232,9 @@ void refineHeightsOnMesh(HeightMap& top, const Mesh& part, double zStart, Backen
     for (int i = 0; i < top.nx; ++i) {
       if (!sharp(i, j)) continue;
       const Vec2d xy = top.position(i, j);
-      const double t = q.rayHit(Vec3d(xy.x(), xy.y(), zStart), Vec3d(0, 0, -1));
-      if (!std::isfinite(t)) continue;
-      const float zm = float(zStart - t);
+      const double zh = q.below(xy.x(), xy.y(), zStart);
+      if (!std::isfinite(zh)) continue;
+      const float zm = float(zh);
       float& z = top.at(i, j);
       z = std::isnan(z) ? zm : std::max(z, zm);
     }

@@ -54,12 +54,13 @@ HeightMap castHeightMapCuda(const SdfGrid& grid, const MachiningPlane& plane,
                             const HeightMap& layout, const RaycastOptions& opts = {});
 
 // Makes a voxel height map exact where the part has sharp features: each cell takes the higher of
-// its voxel height and the mesh's own first hit along −z from zStart (CGAL ray query). The voxel
+// its voxel height and the mesh's own first hit along −z from zStart (the highest crossing of the
+// vertical line with a triangle, found through plan-view buckets; a CGAL ray query before). The voxel
 // model rounds convex edges down by a fraction of a voxel (its trilinear iso-surface cuts the
 // corner), which a drop would turn into a gouge of the real edge; it fills concave corners up,
 // which only leaves stock. Cells the voxel model misses but the mesh hits take the mesh height.
 // Only cells at sharp features are re-cast (next to air, a step over 45° or a crease; see the
-// code): elsewhere the voxel height is accurate and the CGAL ray would only cost time.
+// code): elsewhere the voxel height is accurate and the mesh query would only cost time.
 void refineHeightsOnMesh(HeightMap& top, const Mesh& part, double zStart, Backend backend);
 
 // Per brick column (bx + BX·by) the index of its highest brick that is not uniform-outside, or −1:

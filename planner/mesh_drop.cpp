@@ -57,6 +57,29 @@ double flatEdge(const Vec3d& a, const Vec3d& b, double x, double y, double R) {
   return best;
 }
 
+// Squared distance from p to triangle abc (Ericson, Real-Time Collision Detection 5.1.5): no
+// square root, so it is a cheap exact test of whether a ball meets the triangle at all.
+double pointTriangleDist2(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c) {
+  const Vec3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return ap.squaredNorm();
+  const Vec3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return bp.squaredNorm();
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return (ap - (d1 / (d1 - d3)) * ab).squaredNorm();
+  const Vec3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return cp.squaredNorm();
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return (ap - (d2 / (d2 - d6)) * ac).squaredNorm();
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
+    return (bp - ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b)).squaredNorm();
+  const double denom = 1.0 / (va + vb + vc);
+  return (ap - ab * (vb * denom) - ac * (vc * denom)).squaredNorm();
+}
+
 }  // namespace
 
 bool MeshDrop::supports(const Cutter& c) {
@@ -125,6 +148,12 @@ MeshDrop::MeshDrop(const Mesh& mesh, const Cutter& cutter) {
                   [&](int p, int q) { return tris_[size_t(p)].zmax > tris_[size_t(q)].zmax; });
       },
       4096);
+  // The tops beside the lists, so the pruning tests read contiguous memory, not the triangles.
+  itemTop_.resize(items_.size());
+  for (size_t k = 0; k < items_.size(); ++k) itemTop_[k] = tris_[size_t(items_[k])].zmax;
+  bucketTop_.assign(size_t(nbx_) * nby_, -kInf);
+  for (size_t b = 0; b + 1 < start_.size(); ++b)
+    if (start_[b] < start_[b + 1]) bucketTop_[b] = itemTop_[size_t(start_[b])];
 }
 
 double MeshDrop::triDrop(const Tri& t, double x, double y, double best) const {
@@ -192,10 +221,10 @@ double MeshDrop::dropZ(double x, double y, double atLeast) const {
       const double bx0 = origin_.x() + i * bucket_;
       const double bdx = std::max({bx0 - x, 0.0, x - bx0 - bucket_});
       const double bd2 = bdx * bdx + bdy * bdy;
-      if (bd2 > R2) continue;
+      if (bd2 > R2 || below(bucketTop_[b], best, bd2)) continue;
       for (int k = start_[b]; k < start_[b + 1]; ++k) {
+        if (below(itemTop_[size_t(k)], best, bd2)) break;
         const Tri& t = tris_[size_t(items_[size_t(k)])];
-        if (below(t.zmax, best, bd2)) break;
         // A triangle in several buckets may be met again: it is then no longer above the
         // cutter (best already holds its drop) and costs only the tests below. A triangle that
         // lifts the tip has a point above the cutter, in a bucket whose test keeps it.
@@ -205,6 +234,13 @@ double MeshDrop::dropZ(double x, double y, double atLeast) const {
         if (d2 > R2 || below(t.zmax, best, d2)) continue;
         // The drop on the triangle's whole plane bounds the drop on the triangle.
         if (t.n.z() > 0.05 && planeDrop(t, x, y) <= best) continue;
+        // A ball lifts above `best` only on a triangle that meets the region above its lower
+        // half; a triangle wholly below the centre does that only by meeting the ball itself.
+        // On a convex patch every facet's plane passes the plane test, this one rejects all but
+        // the few the ball really touches.
+        if (ball_ && t.zmax < best + R &&
+            pointTriangleDist2(Vec3d(x, y, best + R), t.a, t.b, t.c) >= R2)
+          continue;
         best = triDrop(t, x, y, best);
       }
     }
@@ -212,7 +248,7 @@ double MeshDrop::dropZ(double x, double y, double atLeast) const {
   return best;
 }
 
-std::vector<uint8_t> sharpCells(const HeightMap& top, double tol) {
+std::vector<uint8_t> sharpCells(const HeightMap& top, double tol, double ballRadius) {
   std::vector<uint8_t> out(size_t(top.nx) * top.ny, 0);
   const double s = top.spacing;
   parallelFor(
@@ -221,7 +257,7 @@ std::vector<uint8_t> sharpCells(const HeightMap& top, double tol) {
         const int j = int(jj);
         for (int i = 0; i < top.nx; ++i) {
           const float z = top.at(i, j);
-          bool sharp = false;
+          bool sharp = false, steep = false;
           for (int dj = -1; dj <= 1 && !sharp; ++dj)
             for (int di = -1; di <= 1 && !sharp; ++di) {
               const int a = i + di, b = j + dj;
@@ -230,8 +266,11 @@ std::vector<uint8_t> sharpCells(const HeightMap& top, double tol) {
               if (std::isnan(n) != std::isnan(z))
                 sharp = true;  // silhouette
               else if (!std::isnan(n) && std::abs(n - z) > s * std::max(std::abs(di), std::abs(dj)))
-                sharp = true;  // steeper than 45°
+                steep = true;  // steeper than 45° (35° on a diagonal)
             }
+          // Second differences along the four directions (NaN where a sample is missing) and the
+          // most convex bend per unit length² among them.
+          double minCurv = 0;  // ≤ 0: most negative z'' (convex) seen at this cell
           if (!sharp && !std::isnan(z))
             for (const auto& dir :
                  {std::pair{1, 0}, std::pair{0, 1}, std::pair{1, 1}, std::pair{1, -1}}) {
@@ -250,6 +289,7 @@ std::vector<uint8_t> sharpCells(const HeightMap& top, double tol) {
               };
               const double here = d2(0);
               if (std::isnan(here)) continue;
+              minCurv = std::min(minCurv, here / (s * s * (di * di + dj * dj)));
               // A convex kink between rays k and k + 1 shows at both as a second difference of at
               // least the height it rises above them, on top of the smooth curvature that rays two
               // away carry too (the smaller of the two: the other may see a second kink). Smooth
@@ -263,7 +303,31 @@ std::vector<uint8_t> sharpCells(const HeightMap& top, double tol) {
                 bg = std::isnan(l) ? r : l;
               if (here - std::min(bg, 0.0) < -tol) sharp = true;
             }
-          out[size_t(i) + size_t(top.nx) * j] = sharp;
+          if (!sharp && steep && !std::isnan(z) && ballRadius > 0) {
+            // A steep but smooth stretch under a ball: the map drop misses the contact by the gap
+            // between ball and surface at the nearest ray, ≤ (s²/4)·(gap's largest second
+            // derivative) for a contact at most s/√2 from a ray: the ball's lower surface bends
+            // by (1 + m²)^{3/2}/R along the slope m, a convex surface adds its own bend. Where that
+            // stays within tol the map's own bound holds and the cell is not sharp.
+            auto at = [&](int a, int b) {
+              a = std::clamp(a, 0, top.nx - 1), b = std::clamp(b, 0, top.ny - 1);
+              const float v = top.at(a, b);
+              return std::isnan(v) ? double(z) : double(v);
+            };
+            double m2 = 0;  // slope², the largest of the central gradient and every secant
+            const double gx = (at(i + 1, j) - at(i - 1, j)) / (2 * s);
+            const double gy = (at(i, j + 1) - at(i, j - 1)) / (2 * s);
+            m2 = gx * gx + gy * gy;
+            for (int dj = -1; dj <= 1; ++dj)
+              for (int di = -1; di <= 1; ++di) {
+                if (di == 0 && dj == 0) continue;
+                const double dz = at(i + di, j + dj) - z;
+                m2 = std::max(m2, dz * dz / (s * s * (di * di + dj * dj)));
+              }
+            const double bend = std::pow(1 + m2, 1.5) / ballRadius - minCurv;
+            steep = 0.25 * s * s * bend > tol;
+          }
+          out[size_t(i) + size_t(top.nx) * j] = sharp || steep;
         }
       },
       8);
@@ -273,33 +337,50 @@ std::vector<uint8_t> sharpCells(const HeightMap& top, double tol) {
 MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
                          const std::vector<uint8_t>& sharp, std::vector<std::vector<Vec3d>>& passes,
                          double chordTol) {
-  // Which CL cells see a sharp cell under their cutter: the mask dilated by the radius + one
-  // cell (a CL point lies anywhere in its cell), separably as a square (a superset of the disc).
+  // Which CL cells see a sharp cell under their cutter. A flagged feature lies within half a
+  // spacing of a sharp cell's ray along the test's direction (s/√2 on a diagonal), the contact
+  // within R of the CL point in plan, and a CL point within s/√2 of its cell's ray: a cell is near
+  // when a sharp cell's ray lies within R/s + 1 + 1/√2 cells of it. That disc is ≈ 0.8 of the
+  // square of side 2(R/s + 1) that a separable dilation would give.
   const int nx = layout.nx, ny = layout.ny;
-  const int reach = int(std::ceil(drop.radius() / layout.spacing)) + 1;
-  // Square dilation by `reach` cells, separably: along rows, then along columns of that.
-  // dilate1d marks a cell when a set cell lies within `reach` before or after it on its line
-  // (line l, n cells, cell k at index at(l, k)).
-  auto dilate1d = [&](const std::vector<uint8_t>& in, std::vector<uint8_t>& out, int64_t lines,
-                      int n, auto at) {
-    parallelFor(
-        lines,
-        [&](int64_t l) {
-          int last = -1 << 30;  // last set cell at or before k
-          std::vector<int> next(size_t(n) + 1, 1 << 30);
-          for (int k = n - 1; k >= 0; --k) next[size_t(k)] = in[at(l, k)] ? k : next[size_t(k) + 1];
-          for (int k = 0; k < n; ++k) {
-            if (in[at(l, k)]) last = k;
-            out[at(l, k)] = (k - last <= reach) || (next[size_t(k)] - k <= reach);
+  const double rc = drop.radius() / layout.spacing + 1.0 + std::sqrt(0.5) + 1e-9;
+  const int reach = int(std::ceil(rc));
+  constexpr int kFar = 1 << 29;
+  // Per row, the distance in cells to the nearest sharp cell of that row (kFar when none).
+  std::vector<int> rowDist(sharp.size(), kFar);
+  parallelFor(
+      ny,
+      [&](int64_t j) {
+        int* d = rowDist.data() + size_t(nx) * size_t(j);
+        const uint8_t* m = sharp.data() + size_t(nx) * size_t(j);
+        int last = -kFar;
+        for (int i = 0; i < nx; ++i) {
+          if (m[i]) last = i;
+          d[i] = i - last;
+        }
+        last = 2 * kFar;
+        for (int i = nx - 1; i >= 0; --i) {
+          if (m[i]) last = i;
+          d[i] = std::min(d[i], last - i);
+        }
+      },
+      16);
+  std::vector<uint8_t> near(sharp.size(), 0);
+  const double rc2 = rc * rc;
+  parallelFor(
+      ny,
+      [&](int64_t jj) {
+        const int j = int(jj);
+        for (int i = 0; i < nx; ++i) {
+          bool hit = false;
+          for (int b = std::max(0, j - reach); b <= std::min(ny - 1, j + reach) && !hit; ++b) {
+            const double h = rowDist[size_t(i) + size_t(nx) * size_t(b)];
+            hit = h * h + double(b - j) * (b - j) <= rc2;
           }
-        },
-        16);
-  };
-  std::vector<uint8_t> rowPass(sharp.size(), 0), near(sharp.size(), 0);
-  dilate1d(sharp, rowPass, ny, nx,
-           [&](int64_t j, int i) { return size_t(i) + size_t(nx) * size_t(j); });
-  dilate1d(rowPass, near, nx, ny,
-           [&](int64_t i, int j) { return size_t(i) + size_t(nx) * size_t(j); });
+          near[size_t(i) + size_t(nx) * size_t(j)] = hit;
+        }
+      },
+      8);
   auto isNear = [&](const Vec3d& q) {
     const int i = int(std::lround((q.x() - layout.origin.x()) / layout.spacing));
     const int j = int(std::lround((q.y() - layout.origin.y()) / layout.spacing));

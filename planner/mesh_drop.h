@@ -55,13 +55,18 @@ class MeshDrop {
   int nbx_ = 0, nby_ = 0;
   std::vector<Tri> tris_;
   std::vector<int> start_, items_;  // CSR: triangles per bucket, highest first
+  std::vector<double> itemTop_;     // per item: its triangle's zmax
+  std::vector<double> bucketTop_;   // per bucket: its highest zmax (-inf when empty)
 };
 
 // Cells of a part height map (NaN = air) where a sharp feature may lie between rays: a convex
 // kink whose second difference across one cell exceeds the smooth curvature around it by more
 // than `tol` (mm), a step steeper than 45°, or the silhouette next to air. A kink below `tol`
-// rises at most `tol` above its nearest ray.
-std::vector<uint8_t> sharpCells(const HeightMap& top, double tol);
+// rises at most `tol` above its nearest ray. With `ballRadius` > 0 (a ball end mill of that
+// radius, mm) a steep cell is kept only where the map drop's smooth error there, (s²/4)·((1 +
+// m²)^{3/2}/R + the surface's convex bend), can exceed `tol`: on a fine map a smooth slope
+// steeper than 45° needs no exact drop (at 0.1 mm spacing, R = 3 mm, tol = 5 µm: below ≈ 56°).
+std::vector<uint8_t> sharpCells(const HeightMap& top, double tol, double ballRadius = 0);
 
 struct MeshLiftStats {
   size_t checked = 0;   // CL points re-dropped on the mesh

@@ -185,13 +185,30 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   fo.angleDeg = o.angleDeg;
   fo.milling = o.milling;
   fo.maxDepth = o.finishMaxDepth;
-  auto passes = finishingPasses(finishPart, &finishStock, region, floorZ, fo, st.backend);
+  std::vector<std::vector<Vec3d>> passes;
+  if (o.strategy == FinishStrategy::SteepAndShallow) {
+    SteepShallowOptions so;
+    so.raster = fo;
+    so.steepAngleDeg = o.steepAngleDeg;
+    so.contourStep = o.contourStep;
+    SteepShallowStats ss;
+    passes = steepAndShallowPasses(partSafe, finish, finishPart, &finishStock, region, floorZ, so,
+                                   st.backend, &ss);
+    st.steepCells = ss.steepCells;
+    st.contourPasses = ss.contourPasses;
+    st.contourPoints = ss.contourPoints;
+  } else {
+    passes = finishingPasses(finishPart, &finishStock, region, floorZ, fo, st.backend);
+  }
   std::unique_ptr<MeshDrop> meshDrop;
   if (o.meshDrop && MeshDrop::supports(finish)) {
     // Guarantee (2) of gouge_free.h is first order at a ridge between rays: the exact drop on
     // the triangles closes it for the CL points whose cutter reaches a sharp cell.
     const auto tm = std::chrono::steady_clock::now();
-    const std::vector<uint8_t> sharp = sharpCells(partTop, o.sharpTol);
+    // A ball's smooth error on steep slopes is second order: sharpCells keeps only the steep
+    // cells where it can exceed sharpTol (a flat end's rim keeps every steep cell).
+    const double ballR = finish.kind() == CutterKind::Ball ? finish.radius() : 0.0;
+    const std::vector<uint8_t> sharp = sharpCells(partTop, o.sharpTol, ballR);
     if (std::find(sharp.begin(), sharp.end(), uint8_t(1)) != sharp.end()) {
       meshDrop = std::make_unique<MeshDrop>(part, finish);
       const MeshLiftStats ls = liftOnMesh(*meshDrop, partTop, sharp, passes, o.chordTol);

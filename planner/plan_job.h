@@ -10,6 +10,7 @@
 #include "gcode/post.h"
 #include "gcode/toolpath.h"
 #include "planner/path_template.h"
+#include "planner/steep_shallow.h"
 
 namespace voxcam::planner {
 
@@ -31,6 +32,11 @@ struct PlanOptions {
   double angleDeg = 0;
   Milling milling = Milling::Zigzag;
   double finishMaxDepth = kInf;  // mm below the stock per finishing pass
+  // Finishing strategy (steep_shallow.h): the raster alone, or the raster on the shallow cells
+  // plus constant-z contours on the steep ones (a raster's stepover grows as 1/cos(slope)).
+  FinishStrategy strategy = FinishStrategy::Raster;
+  double steepAngleDeg = 45;     // steep_and_shallow: cells steeper than this get contours
+  double contourStep = 0;        // mm between contour levels; 0: stepover·sin(steep angle)
 
   std::string roughTool;         // empty: no roughing
   double stepdown = 0, roughStepover = 0, allowance = 0.5;
@@ -56,6 +62,7 @@ struct PlanStats {
   size_t meshInserted = 0;       // points added where a chord sagged into the mesh
   double meshMaxLift = 0;        // mm
   double finishInterval = 0;
+  size_t steepCells = 0, contourPasses = 0, contourPoints = 0;  // steep_and_shallow
   Backend backend = Backend::Cpu;
 };
 

@@ -1,6 +1,11 @@
 // CUDA twin of castHeightMap (machining_plane.cpp): one thread per ray, the same
 // detail::castDown as the CPU loop. The grid is uploaded once into a DeviceSdfGrid; its column
-// skip table (topBricks) is built on the device from the uploaded brick table.
+// skip table (topBricks) is built on the device from the uploaded brick table. A cast launches
+// 32 × 8 ray tiles (neighbouring rays read the same bricks, so a block's reads share cache lines)
+// on the grid's own stream into a reused output buffer: no allocation per cast once warm.
+#include <mutex>
+
+#include "core/cuda_steps.h"
 #include "planner/cuda_buffer.cuh"
 #include "planner/machining_plane.h"
 #include "planner/raycast_device.h"
@@ -9,12 +14,14 @@
 namespace voxcam::planner {
 
 namespace {
-__global__ void castKernel(SdfGridView g, const int* top, double ox, double oy, double s, int nx,
-                           int ny, double zTop, double zBottom, float* out) {
-  const long long n = blockIdx.x * (long long)blockDim.x + threadIdx.x;
-  if (n >= (long long)nx * ny) return;
-  const int i = int(n % nx), j = int(n / nx);
-  out[n] = detail::castDown(g, top, ox + s * i, oy + s * j, zTop, zBottom);
+constexpr int kTileX = 32, kTileY = 8;
+
+__global__ void castKernel(SdfGridView g, const int* __restrict__ top, double ox, double oy,
+                           double s, int nx, int ny, double zTop, double zBottom,
+                           float* __restrict__ out) {
+  const int i = blockIdx.x * kTileX + threadIdx.x, j = blockIdx.y * kTileY + threadIdx.y;
+  if (i >= nx || j >= ny) return;
+  out[i + (long long)nx * j] = detail::castDown(g, top, ox + s * i, oy + s * j, zTop, zBottom);
 }
 
 // topBricks (machining_plane.cpp) per brick column: the highest brick layer not outside, or -1.
@@ -32,16 +39,21 @@ __global__ void topKernel(const uint32_t* table, int bx, int by, int bz, int* to
 }  // namespace
 
 struct DeviceSdfGrid::Impl {
+  cuda::Stream stream;
+  cudasteps::Timer timer;  // first, so that its first mark precedes the uploads
   cuda::DeviceBuffer<uint32_t> table;
   cuda::DeviceBuffer<uint8_t> pool;
   cuda::DeviceBuffer<int> top;
   SdfGridView view;
   GridSpec spec;
+  std::mutex mu;                  // casts on one grid share the output buffer: one at a time
+  cuda::GrowBuffer<float> out;    // the last cast's heights
   explicit Impl(const SdfGrid& g)
       : table(g.table()),
         pool(g.pool()),
         top(size_t(g.brickDims().x()) * size_t(g.brickDims().y())),
         spec(g.spec()) {
+    timer.mark("upload grid");
     view = g.view();
     view.table = table.get();
     view.pool = pool.get();
@@ -52,6 +64,11 @@ struct DeviceSdfGrid::Impl {
                                                      top.get());
       cuda::check(cudaGetLastError(), "raycast skip table");
     }
+    // The uploads and the skip table ran on the legacy stream; casts run on `stream`, which does
+    // not wait for it.
+    cuda::check(cudaDeviceSynchronize(), "raycast skip table");
+    timer.mark("skip table");
+    timer.finish();
   }
 };
 
@@ -68,14 +85,23 @@ HeightMap DeviceSdfGrid::cast(const MachiningPlane& plane, const HeightMap& layo
       opts.maxDepth >= 0 ? zTop - opts.maxDepth : impl_->spec.origin.z() - impl_->spec.voxel;
   // Same world positions as HeightMap::position: origin + spacing·(i, j).
   const long long n = (long long)out.nx * out.ny;
-  if (n > 0) {
-    cuda::DeviceBuffer<float> dOut(out.z.size());
-    castKernel<<<unsigned((n + 255) / 256), 256>>>(impl_->view, impl_->top.get(), out.origin.x(),
-                                                   out.origin.y(), out.spacing, out.nx, out.ny,
-                                                   zTop, zBottom, dOut.get());
-    cuda::check(cudaGetLastError(), "raycast kernel");
-    dOut.download(out.z.data());  // synchronous: also reports a failed kernel
-  }
+  if (n <= 0) return out;
+  const std::lock_guard<std::mutex> lock(impl_->mu);
+  const cudaStream_t st = impl_->stream.get();
+  cudasteps::Timer timer(st);
+  float* d = impl_->out.reserve(size_t(n));
+  const dim3 block(kTileX, kTileY);
+  const dim3 grid(unsigned((out.nx + kTileX - 1) / kTileX), unsigned((out.ny + kTileY - 1) / kTileY));
+  if (grid.y > 65535) throw ResourceError("ray grid too tall for one CUDA launch; use --backend cpu");
+  castKernel<<<grid, block, 0, st>>>(impl_->view, impl_->top.get(), out.origin.x(), out.origin.y(),
+                                     out.spacing, out.nx, out.ny, zTop, zBottom, d);
+  cuda::check(cudaGetLastError(), "raycast kernel");
+  timer.mark("kernel");
+  cuda::check(cudaMemcpyAsync(out.z.data(), d, size_t(n) * sizeof(float), cudaMemcpyDeviceToHost, st),
+              "download");
+  cuda::check(cudaStreamSynchronize(st), "raycast kernel");  // also reports a failed kernel
+  timer.mark("download");
+  timer.finish();
   return out;
 }
 

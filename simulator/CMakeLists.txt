@@ -23,4 +23,7 @@ if(VOXCAM_HAVE_CUDA)
   # contraction, so its arithmetic matches the CPU reference bit for bit.
   target_sources(voxcam_simulator PRIVATE measure_cuda.cu)
   set_source_files_properties(measure_cuda.cu PROPERTIES COMPILE_OPTIONS --fmad=false)
+  # Its post passes (residual pre-filter on the part's BVH); small, compiled apart from the kernel.
+  target_sources(voxcam_simulator PRIVATE measure_post_cuda.cu)
+  set_source_files_properties(measure_post_cuda.cu PROPERTIES COMPILE_OPTIONS --fmad=false)
 endif()

@@ -15,9 +15,11 @@
 #include "core/mesh_query.h"
 #include "core/parallel.h"
 #include "core/progress.h"
+#include "simulator/measure_bvh.h"
 #include "simulator/measure_impl.h"
 #if defined(VOXCAM_HAVE_CUDA)
 #include "simulator/measure_cuda.h"
+#include "simulator/measure_post_cuda.h"
 #endif
 #include "simulator/removal.h"
 
@@ -86,6 +88,81 @@ double frac(double x) { return x - std::floor(x); }
 
 }  // namespace
 
+namespace detail {
+
+PartBvh buildPartBvh(const std::vector<double>& verts) {
+  PartBvh out;
+  const size_t n = verts.size() / 9;
+  if (n == 0) return out;
+  std::vector<uint32_t> order(n);
+  std::iota(order.begin(), order.end(), 0u);
+  std::vector<double> cen(3 * n);
+  for (size_t t = 0; t < n; ++t)
+    for (int a = 0; a < 3; ++a)
+      cen[3 * t + size_t(a)] =
+          (verts[9 * t + size_t(a)] + verts[9 * t + 3 + size_t(a)] + verts[9 * t + 6 + size_t(a)]) /
+          3;
+  out.nodes.reserve(n / 2 + 2);
+  // Depth first on an explicit stack: each job's node is allocated when it is taken, so a left
+  // child (pushed last, taken right after its parent) lands at parent + 1; a right child patches
+  // its index into the parent's `first`.
+  struct Job {
+    uint32_t first, count;
+    int64_t rightOf;  // the parent whose right child this is; -1: a left child or the root
+  };
+  std::vector<Job> jobs{{0, uint32_t(n), -1}};
+  while (!jobs.empty()) {
+    const Job j = jobs.back();
+    jobs.pop_back();
+    const uint32_t self = uint32_t(out.nodes.size());
+    out.nodes.emplace_back();
+    if (j.rightOf >= 0) out.nodes[size_t(j.rightOf)].first = self;
+    BvhNode nd{};
+    double clo[3], chi[3];
+    for (int a = 0; a < 3; ++a) {
+      nd.lo[a] = clo[a] = kBig;
+      nd.hi[a] = chi[a] = -kBig;
+    }
+    for (uint32_t k = j.first; k < j.first + j.count; ++k) {
+      const size_t t = order[k];
+      for (int a = 0; a < 3; ++a) {
+        for (int c = 0; c < 3; ++c) {
+          nd.lo[a] = std::min(nd.lo[a], verts[9 * t + 3 * size_t(c) + size_t(a)]);
+          nd.hi[a] = std::max(nd.hi[a], verts[9 * t + 3 * size_t(c) + size_t(a)]);
+        }
+        clo[a] = std::min(clo[a], cen[3 * t + size_t(a)]);
+        chi[a] = std::max(chi[a], cen[3 * t + size_t(a)]);
+      }
+    }
+    if (j.count <= 4) {
+      nd.first = j.first;
+      nd.count = j.count;
+      out.nodes[self] = nd;
+      continue;
+    }
+    int axis = 0;
+    for (int a = 1; a < 3; ++a)
+      if (chi[a] - clo[a] > chi[axis] - clo[axis]) axis = a;
+    const uint32_t half = j.count / 2;
+    std::nth_element(order.begin() + j.first, order.begin() + j.first + half,
+                     order.begin() + j.first + j.count, [&](uint32_t x, uint32_t y) {
+                       const double cx = cen[3 * x + size_t(axis)], cy = cen[3 * y + size_t(axis)];
+                       return cx < cy || (cx == cy && x < y);
+                     });
+    nd.count = 0;
+    nd.first = 0;  // the right child's index, patched in when it is taken
+    out.nodes[self] = nd;
+    jobs.push_back({j.first + half, j.count - half, int64_t(self)});
+    jobs.push_back({j.first, half, -1});
+  }
+  out.tri.resize(9 * n);
+  for (size_t k = 0; k < n; ++k)
+    for (int c = 0; c < 9; ++c) out.tri[9 * k + size_t(c)] = verts[9 * size_t(order[k]) + size_t(c)];
+  return out;
+}
+
+}  // namespace detail
+
 SdfFn blankSdf(const BlankSpec& b) {
   detail::BlankShape sh;
   switch (b.kind) {
@@ -142,6 +219,7 @@ struct Measurer::Impl {
 #if defined(VOXCAM_HAVE_CUDA)
   mutable std::mutex cudaMutex;
   mutable std::unique_ptr<detail::CudaMeasureCore> cuda;  // uploaded on the first CUDA run
+  mutable std::unique_ptr<detail::CudaMeasurePost> post;  // the part's BVH, with it
 #endif
 
   Impl(const Stock& s, const gcode::MoveList& m, const std::map<int, Cutter>& t, SdfFn b,
@@ -332,10 +410,16 @@ struct Measurer::Impl {
   // concave corners. g(t) = t − dPart(p + t·n) is nondecreasing (dPart is 1-Lipschitz) and 0 at
   // t = 0, so the first t where it exceeds the tolerance (facets of a tessellated concave surface)
   // is found by bisection.
+  // The Voronoi-cell tolerance of correctResidual (mm): facets of a tessellated concave surface.
+  double residualTol() const { return 1e-6 + 0.1 * v; }
+  // The device pre-filter flags a sample when a part triangle lies within T − tol + this margin
+  // (mm) of p + T·n: far above the rounding of either distance computation, far below tol.
+  static constexpr double kResidualFilterMargin = 1e-7;
+
   void correctResidual(const Vec3d& p, const Vec3d& n, PointDeviation& d, Scratch& s) const {
     const double T = d.deviation;
     if (!(T > residualCheckFrom)) return;
-    const double tol = 1e-6 + 0.1 * v;
+    const double tol = residualTol();
     auto g = [&](double t) { return t - partQuery->unsignedDistance(p + t * n); };
     if (g(T) <= tol) return;
     double a = 0, b = T;
@@ -497,30 +581,39 @@ struct Measurer::Impl {
     for (size_t t = 0; t < nt; ++t)
       if (start[t + 1] > start[t]) covered += area[t];
     const double scale = covered > 0 ? total / covered : 1.0;
+    // In blocks of samples rather than per triangle: a part with a few large facets (a plate's
+    // two top triangles hold nearly all samples) would otherwise run on a few threads. Each
+    // sample is the same function of (triangle, its index k there) either way.
+    const uint64_t nSamples = start[nt], block = 4096;
     parallelFor(
-        int64_t(nt),
-        [&](int64_t ti) {
-          const size_t t = size_t(ti);
-          const uint64_t cnt = start[t + 1] - start[t];
-          if (cnt == 0) return;
-          const Vec3d a = part.corner(t, 0), b = part.corner(t, 1), c = part.corner(t, 2);
-          const Vec3d nrm = (b - a).cross(c - a).normalized();
-          // R2 low-discrepancy points with a per-triangle offset, folded area-uniformly onto the
-          // triangle (stratified: no clumps, no holes at the sample scale).
-          const double o1 = hash01(opts.seed * 7919ull + 2 * t),
-                       o2 = hash01(opts.seed * 7919ull + 2 * t + 1);
-          for (uint64_t k = 0; k < cnt; ++k) {
-            const double u = frac(o1 + double(k) * 0.7548776662466927);
-            const double vv = frac(o2 + double(k) * 0.5698402909980532);
-            const double su = std::sqrt(u);
-            SurfaceSample& s = out[start[t] + k];
-            s.p = (1 - su) * a + su * (1 - vv) * b + su * vv * c;
-            s.n = nrm;
-            s.tri = uint32_t(t);
-            s.weight = area[t] / double(cnt) * scale;
+        int64_t((nSamples + block - 1) / block),
+        [&](int64_t bi) {
+          const uint64_t b0 = uint64_t(bi) * block, b1 = std::min(nSamples, b0 + block);
+          size_t t = size_t(std::upper_bound(start.begin(), start.end(), b0) - start.begin()) - 1;
+          for (uint64_t i = b0; i < b1; ++t) {
+            while (start[t + 1] <= i) ++t;
+            const uint64_t cnt = start[t + 1] - start[t];
+            const Vec3d a = part.corner(t, 0), b = part.corner(t, 1), c = part.corner(t, 2);
+            const Vec3d nrm = (b - a).cross(c - a).normalized();
+            // R2 low-discrepancy points with a per-triangle offset, folded area-uniformly onto the
+            // triangle (stratified: no clumps, no holes at the sample scale).
+            const double o1 = hash01(opts.seed * 7919ull + 2 * t),
+                         o2 = hash01(opts.seed * 7919ull + 2 * t + 1);
+            const double wt = area[t] / double(cnt) * scale;
+            for (const uint64_t end = std::min(b1, start[t + 1]); i < end; ++i) {
+              const uint64_t k = i - start[t];
+              const double u = frac(o1 + double(k) * 0.7548776662466927);
+              const double vv = frac(o2 + double(k) * 0.5698402909980532);
+              const double su = std::sqrt(u);
+              SurfaceSample& s = out[i];
+              s.p = (1 - su) * a + su * (1 - vv) * b + su * vv * c;
+              s.n = nrm;
+              s.tri = uint32_t(t);
+              s.weight = wt;
+            }
           }
         },
-        64);
+        2);
     return out;
   }
 
@@ -621,21 +714,22 @@ struct Measurer::Impl {
   }
 
   // The per-sample pass on the device (alongNormal of every sample), then the mesh corrections
-  // on the host; samples the device could not hold are measured whole on the host.
+  // on the host; samples the device could not hold are measured whole on the host. The samples
+  // go to the device through pinned staging written in parallel; the device then flags the few
+  // samples whose residual check could change them (measure_post_cuda.h: a part triangle within
+  // T − tol + margin of p + T·n), so the host asks CGAL only for those and for the gouging ones
+  // (correctGouge), and otherwise just stores the device's reading.
   void evaluateOnDevice(Measurement& m) const {
 #if defined(VOXCAM_HAVE_CUDA)
+    using Clock = std::chrono::steady_clock;
     std::vector<SurfaceSample>& S = m.samples;
-    std::vector<double> pn(6 * S.size());
-    for (size_t i = 0; i < S.size(); ++i)
-      for (int a = 0; a < 3; ++a) {
-        pn[6 * i + size_t(a)] = S[i].p[a];
-        pn[6 * i + 3 + size_t(a)] = S[i].n[a];
-      }
-    std::vector<detail::MeasureResult> res(S.size());
-    std::vector<uint8_t> host(S.size());
+    const auto t0 = Clock::now();
     detail::MeasureDeviceTiming t;
+    std::vector<uint32_t> hostIdx, flagged;
+    double postS = 0;
+    std::lock_guard<std::mutex> lock(cudaMutex);  // held while `res` (pinned, reused) is read
+    const detail::MeasureResult* res = nullptr;
     try {
-      std::lock_guard<std::mutex> lock(cudaMutex);
       if (!cuda) {
         detail::MeasureDeviceData d;
         d.view = mview;
@@ -648,32 +742,61 @@ struct Measurer::Impl {
         d.nMovePool = stock.movePool().size();
         d.nBytePool = stock.pool().size();
         cuda = std::make_unique<detail::CudaMeasureCore>(d);
+        std::vector<double> verts(9 * part.triangles.size());
+        for (size_t k = 0; k < part.triangles.size(); ++k)
+          for (int c = 0; c < 3; ++c) {
+            const Vec3d q = part.corner(k, c);
+            for (int a = 0; a < 3; ++a) verts[9 * k + 3 * size_t(c) + size_t(a)] = q[a];
+          }
+        post = std::make_unique<detail::CudaMeasurePost>(detail::buildPartBvh(verts));
       }
-      cuda->evaluate(pn.data(), S.size(), res.data(), host.data(), &t);
+      double* pn = cuda->stage(S.size());
+      parallelFor(
+          int64_t(S.size()),
+          [&](int64_t i) {
+            const SurfaceSample& s = S[size_t(i)];
+            double* o = pn + 6 * size_t(i);
+            for (int a = 0; a < 3; ++a) {
+              o[a] = s.p[a];
+              o[3 + a] = s.n[a];
+            }
+          },
+          4096);
+      res = cuda->evaluateStaged(S.size(), hostIdx, &t);
+      post->residualFlags(cuda->deviceSamples(), cuda->deviceResults(), S.size(),
+                          residualCheckFrom, residualTol(), kResidualFilterMargin, flagged, &postS);
     } catch (const std::runtime_error& e) {
       throw ResourceError(e.what(), "measure --backend cuda");
     }
-    m.kernelSeconds = t.kernelS;
+    m.kernelSeconds = t.kernelS + postS;
     m.transferSeconds = t.uploadS + t.downloadS;
     m.deviceTier2Samples = t.tier2;
     m.hostFallbackSamples = t.host;
+    const auto t1 = Clock::now();
+    m.phases.device = std::chrono::duration<double>(t1 - t0).count();
+    // 1: measured whole on the host; 2: the residual check asks CGAL.
+    std::vector<uint8_t> todo(S.size(), 0);
+    for (const uint32_t i : flagged) todo[i] = 2;
+    for (const uint32_t i : hostIdx) todo[i] = 1;
+    m.hostCorrected = flagged.size();
     parallelFor(
         int64_t(S.size()),
         [&](int64_t i) {
           SurfaceSample& s = S[size_t(i)];
           PointDeviation d;
-          if (host[size_t(i)]) {
+          if (todo[size_t(i)] == 1) {
             d = deviation(s.p, s.n, scratch());
           } else {
             d = toPoint(res[size_t(i)]);
-            correctGouge(s.p, s.n, d);
-            correctResidual(s.p, s.n, d, scratch());
+            correctGouge(s.p, s.n, d);  // returns at once unless the sample gouges
+            if (todo[size_t(i)] == 2) correctResidual(s.p, s.n, d, scratch());
           }
           s.deviation = d.deviation;
           s.move = d.move;
           s.flags = uint8_t((d.touched ? kSampleTouched : 0) | (d.exact ? 0 : kSampleInexact));
         },
-        256);
+        4096);
+    m.phases.correct = std::chrono::duration<double>(Clock::now() - t1).count();
 #else
     (void)m;
     throw UsageError("this voxcam was built without CUDA", "measure --backend cuda");
@@ -800,14 +923,37 @@ struct SampleGrid {
   }
 };
 
+// f(i) for i in [0, n), one index per OpenMP task: for a few long tasks (the pattern searches),
+// where parallelFor's chunks of 64 would put them all on one thread.
+template <typename F>
+void parallelEach(int64_t n, F&& f) {
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int64_t i = 0; i < n; ++i) f(i);
+}
+
 // Greedy non-maximum suppression: up to k sample indices of the largest deviation, each farther
-// than `sep` from those chosen before.
-std::vector<size_t> pickSeeds(const std::vector<SurfaceSample>& s, const std::vector<size_t>& cand,
-                              int k, double sep) {
-  std::vector<std::pair<double, size_t>> v(cand.size());
-  for (size_t i = 0; i < cand.size(); ++i) v[i] = {-s[cand[i]].deviation, cand[i]};
+// than `sep` from those chosen before. v: (−deviation, index) of the candidates (reordered).
+std::vector<size_t> pickSeeds(const std::vector<SurfaceSample>& s,
+                              std::vector<std::pair<double, size_t>>& v, int k, double sep) {
   const size_t top = std::min<size_t>(v.size(), 20000);
-  // The top `top` in order (as partial_sort would give them, in O(n + top log top)).
+  // The top `top` in order (as partial_sort would give them, in O(n + top log top)). Large lists
+  // first shrink to the union of their blocks' tops, on all threads: the pairs are distinct (the
+  // index), so the global top is the top of that union, in the same order.
+  const size_t blk = 8 * top;
+  if (v.size() > 4 * blk) {
+    const size_t nb = (v.size() + blk - 1) / blk;
+    parallelEach(int64_t(nb), [&](int64_t b) {
+      const auto first = v.begin() + std::ptrdiff_t(size_t(b) * blk);
+      const auto last = v.begin() + std::ptrdiff_t(std::min(v.size(), size_t(b + 1) * blk));
+      if (last - first > std::ptrdiff_t(top)) std::nth_element(first, first + std::ptrdiff_t(top), last);
+    });
+    size_t w = 0;
+    for (size_t b = 0; b < nb; ++b) {
+      const size_t f = b * blk, l = std::min(v.size(), f + blk);
+      for (size_t i = f; i < std::min(l, f + top); ++i) v[w++] = v[i];
+    }
+    v.resize(w);
+  }
   if (top < v.size()) std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(top), v.end());
   std::sort(v.begin(), v.begin() + std::ptrdiff_t(top));
   std::vector<size_t> out;
@@ -826,15 +972,21 @@ std::vector<size_t> pickSeeds(const std::vector<SurfaceSample>& s, const std::ve
 }  // namespace
 
 Measurement Measurer::Impl::run() const {
+  using Clock = std::chrono::steady_clock;
+  auto since = [](Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+  };
   Measurement m;
   m.uncertainty = uncertainty();
+  auto tPhase = Clock::now();
   m.samples = sampleSurface(&m.spacing);
   std::vector<SurfaceSample>& S = m.samples;
   const double h = m.spacing;
   for (const SurfaceSample& s : S) m.partArea += s.weight;
+  m.phases.sample = since(tPhase);
 
   // Deviation of every sample.
-  const auto tEval = std::chrono::steady_clock::now();
+  const auto tEval = Clock::now();
   Backend be = resolveBackend(opts.backend);
   if (be == Backend::Cuda && blankShape.kind == detail::kBlankOther) be = Backend::Cpu;
   m.backend = be;
@@ -863,8 +1015,8 @@ Measurement Measurer::Impl::run() const {
     prog->check();
     prog->finish();
   }
-  m.evaluateSeconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - tEval).count();
+  m.evaluateSeconds = since(tEval);
+  tPhase = Clock::now();
 
   // Uncut: residual beyond the scallop limit that no pass reached. Samples above the limit form
   // connected regions; a region that holds any sample whose surface is still the blank's (no tool
@@ -872,10 +1024,51 @@ Measurement Measurer::Impl::run() const {
   // that pass's tube). In the other regions (bounded by finished surface, like the strips along
   // scallop ridges) a sample is uncut where the tool could not touch it (accessible(): inner
   // corners tighter than the ball). The rest is scallop.
+  // Two passes over the samples gather every list, sum and count below, in blocks on all
+  // threads. Each figure is what the original serial loops gave, bit for bit: lists are joined
+  // in block order (so in sample order), maxima keep the first sample that reaches them, and the
+  // floating-point sums run serially in sample order over compact per-sample terms.
+  // Pass 1 (deviations only): the uncut and gouge candidates, the histogram's range, the
+  // residual peak and volume.
+  const size_t nS = S.size();
+  constexpr size_t kBlk = size_t(1) << 15;
+  const size_t nBlk = (nS + kBlk - 1) / kBlk;
+  struct BlockA {
+    std::vector<size_t> above, gouging;
+    double lo = kBig, hi = -kBig, rawMax = 0;
+    size_t rawAt = 0;
+  };
+  std::vector<BlockA> blkA(nBlk);
+  std::vector<double> rw(nS);  // max(0, deviation) · weight
+  parallelEach(int64_t(nBlk), [&](int64_t bi) {
+    BlockA& B = blkA[size_t(bi)];
+    for (size_t i = size_t(bi) * kBlk, e = std::min(nS, i + kBlk); i < e; ++i) {
+      const double d = S[i].deviation;
+      if (d > opts.scallopLimit) B.above.push_back(i);
+      if (d < -opts.gougeTolerance) B.gouging.push_back(i);
+      B.lo = std::min(B.lo, d);
+      B.hi = std::max(B.hi, d);
+      if (d > B.rawMax) {
+        B.rawMax = d;
+        B.rawAt = i;
+      }
+      rw[i] = std::max(0.0, d) * S[i].weight;
+    }
+  });
+  std::vector<size_t> above, gouging;
+  double histLo = kBig, histHi = -kBig, rawMax = 0;
+  for (const BlockA& B : blkA) {
+    above.insert(above.end(), B.above.begin(), B.above.end());
+    gouging.insert(gouging.end(), B.gouging.begin(), B.gouging.end());
+    histLo = std::min(histLo, B.lo);
+    histHi = std::max(histHi, B.hi);
+    if (B.rawMax > rawMax) {
+      rawMax = B.rawMax;
+      m.residualPeakAt = S[B.rawAt].p;
+    }
+  }
+  for (size_t i = 0; i < nS; ++i) m.residualVolume += rw[i];
   {
-    std::vector<size_t> above;
-    for (size_t i = 0; i < S.size(); ++i)
-      if (S[i].deviation > opts.scallopLimit) above.push_back(i);
     std::vector<int> comp;
     const int nc = components(S, above, 2.0 * h, comp);
     std::vector<uint8_t> unreached(size_t(nc), 0);
@@ -890,18 +1083,70 @@ Measurement Measurer::Impl::run() const {
         },
         256);
   }
-  for (const SurfaceSample& s : S) {
-    if (s.flags & kSampleInexact) ++m.inexactSamples;
-    if (s.flags & kSampleUncut) {
-      m.uncutArea += s.weight;
-      m.uncutMax = std::max(m.uncutMax, s.deviation);
-    }
+  // Pass 2, with the uncut flags set (nothing below changes them): uncut area and max, inexact
+  // count, the histogram, and the (value, weight) lists of the residual statistics and the
+  // scallop seed candidates, each list written at its block's offset (counted first).
+  const int bins = 64;
+  if (!S.empty()) {
+    m.histMin = histLo;
+    m.histBin = histHi > histLo ? (histHi - histLo) / bins : 1e-6;
+    m.histCounts.assign(bins, 0);
   }
+  struct BlockB {
+    size_t inexact = 0, nFin = 0, nSeed = 0, fin0 = 0, seed0 = 0;
+    std::vector<size_t> uncut;
+    std::vector<uint64_t> hist;
+  };
+  std::vector<BlockB> blkB(nBlk);
+  parallelEach(int64_t(nBlk), [&](int64_t bi) {
+    BlockB& B = blkB[size_t(bi)];
+    B.hist.assign(size_t(bins), 0);
+    for (size_t i = size_t(bi) * kBlk, e = std::min(nS, i + kBlk); i < e; ++i) {
+      const SurfaceSample& s = S[i];
+      if (s.flags & kSampleInexact) ++B.inexact;
+      if (s.flags & kSampleUncut) {
+        B.uncut.push_back(i);
+      } else {
+        ++B.nFin;
+        if (s.deviation > 0) ++B.nSeed;
+      }
+      ++B.hist[size_t(std::clamp(int((s.deviation - histLo) / m.histBin), 0, bins - 1))];
+    }
+  });
+  size_t nFin = 0, nSeed = 0;
+  for (BlockB& B : blkB) {
+    B.fin0 = nFin;
+    B.seed0 = nSeed;
+    nFin += B.nFin;
+    nSeed += B.nSeed;
+    m.inexactSamples += B.inexact;
+    for (const size_t i : B.uncut) {
+      m.uncutArea += S[i].weight;
+      m.uncutMax = std::max(m.uncutMax, S[i].deviation);
+    }
+    for (int k = 0; k < bins; ++k) m.histCounts[size_t(k)] += B.hist[size_t(k)];
+  }
+  // With no uncut sample the residual and scallop lists are the same list (same statistics).
+  const bool anyUncut = nFin < nS;
+  std::vector<std::pair<double, double>> all(anyUncut ? nS : 0), fin(nFin);
+  std::vector<std::pair<double, size_t>> seedCand(nSeed);
+  parallelEach(int64_t(nBlk), [&](int64_t bi) {
+    const BlockB& B = blkB[size_t(bi)];
+    size_t f = B.fin0, c = B.seed0;
+    for (size_t i = size_t(bi) * kBlk, e = std::min(nS, i + kBlk); i < e; ++i) {
+      const SurfaceSample& s = S[i];
+      const double r = std::max(0.0, s.deviation);
+      if (anyUncut) all[i] = {r, s.weight};
+      if (!(s.flags & kSampleUncut)) {
+        fin[f++] = {r, s.weight};
+        if (s.deviation > 0) seedCand[c++] = {-s.deviation, i};
+      }
+    }
+  });
+  m.phases.uncut = since(tPhase);
+  tPhase = Clock::now();
 
   // Gouge regions: connected components of gouging samples (links up to 2 spacings).
-  std::vector<size_t> gouging;
-  for (size_t i = 0; i < S.size(); ++i)
-    if (S[i].deviation < -opts.gougeTolerance) gouging.push_back(i);
   {
     std::vector<int> comp;
     const int nc = components(S, gouging, 2.0 * h, comp);
@@ -934,14 +1179,11 @@ Measurement Measurer::Impl::run() const {
     std::vector<std::pair<Vec3d, double>> refined(static_cast<size_t>(nc));
     std::atomic<size_t> evals{0};
     const int64_t nRef = std::min<int64_t>(int64_t(order.size()), opts.refineGouges);
-    parallelFor(
-        nRef,
-        [&](int64_t k) {
-          size_t e = 0;
-          refined[order[size_t(k)]] = refine(S[deepest[order[size_t(k)]]], -1.0, h, e);
-          evals += e;
-        },
-        1);
+    parallelEach(nRef, [&](int64_t k) {
+      size_t e = 0;
+      refined[order[size_t(k)]] = refine(S[deepest[order[size_t(k)]]], -1.0, h, e);
+      evals += e;
+    });
     for (int64_t k = 0; k < nRef; ++k) {
       const size_t r = order[size_t(k)];
       const double d = -refined[r].second;
@@ -982,6 +1224,8 @@ Measurement Measurer::Impl::run() const {
                                 [&](const GougeRegion& r) { return !(r.depth > listFrom); }),
                    m.gouges.end());
   }
+  m.phases.gouge = since(tPhase);
+  tPhase = Clock::now();
   // Exact confirmation of the worst findings, voxel-free.
   for (size_t r = 0; r < m.gouges.size() && int(r) < opts.confirmWorst; ++r) {
     GougeRegion& g = m.gouges[r];
@@ -994,40 +1238,28 @@ Measurement Measurer::Impl::run() const {
         (e.exact || g.exactDepth < range - v) && std::abs(g.exactDepth - g.depth) <= m.uncertainty;
   }
 
+  m.phases.confirm = since(tPhase);
+  tPhase = Clock::now();
   // Residual and scallop, scallop peaks refined.
   {
-    std::vector<size_t> cand;
-    for (size_t i = 0; i < S.size(); ++i)
-      if (S[i].deviation > 0 && !(S[i].flags & kSampleUncut)) cand.push_back(i);
-    const auto seeds = pickSeeds(S, cand, opts.refinePeaks, 3 * h);
+    const auto seeds = pickSeeds(S, seedCand, opts.refinePeaks, 3 * h);
     std::vector<std::pair<Vec3d, double>> ref(seeds.size());
     std::atomic<size_t> evals{0};
-    parallelFor(
-        int64_t(seeds.size()),
-        [&](int64_t k) {
-          size_t e = 0;
-          ref[size_t(k)] = refine(S[seeds[size_t(k)]], 1.0, h, e);
-          evals += e;
-        },
-        1);
-    m.refinedEvaluations += evals;
-    std::vector<std::pair<double, double>> all, fin;
-    all.reserve(S.size());
-    fin.reserve(S.size());
-    for (const SurfaceSample& s : S) {
-      const double r = std::max(0.0, s.deviation);
-      all.emplace_back(r, s.weight);
-      m.residualVolume += r * s.weight;
-      if (!(s.flags & kSampleUncut)) fin.emplace_back(r, s.weight);
-    }
-    double rawMax = 0;
-    for (const SurfaceSample& s : S)
-      if (s.deviation > rawMax) {
-        rawMax = s.deviation;
-        m.residualPeakAt = s.p;
+    // The peak searches and the two statistics side by side (independent; each the same
+    // computation as alone).
+    parallelEach(int64_t(seeds.size()) + 2, [&](int64_t k) {
+      if (k == 0) {
+        if (anyUncut) m.residual = weightedStats(all);
+      } else if (k == 1) {
+        m.scallop = weightedStats(fin);
+      } else {
+        size_t e = 0;
+        ref[size_t(k - 2)] = refine(S[seeds[size_t(k - 2)]], 1.0, h, e);
+        evals += e;
       }
-    m.residual = weightedStats(all);
-    m.scallop = weightedStats(fin);
+    });
+    m.refinedEvaluations += evals;
+    if (!anyUncut) m.residual = m.scallop;
     double scMax = m.scallop.max;
     for (const size_t sd : seeds)
       if (S[sd].deviation >= scMax) m.scallopPeakAt = S[sd].p;
@@ -1058,20 +1290,10 @@ Measurement Measurer::Impl::run() const {
     }
   }
 
-  // Histogram.
-  if (!S.empty()) {
-    double lo = kBig, hi = -kBig;
-    for (const SurfaceSample& s : S) {
-      lo = std::min(lo, s.deviation);
-      hi = std::max(hi, s.deviation);
-    }
-    const int bins = 64;
-    m.histMin = lo;
-    m.histBin = hi > lo ? (hi - lo) / bins : 1e-6;
-    m.histCounts.assign(bins, 0);
-    for (const SurfaceSample& s : S)
-      ++m.histCounts[size_t(std::clamp(int((s.deviation - lo) / m.histBin), 0, bins - 1))];
-  }
+  m.phases.residual = since(tPhase);
+  tPhase = Clock::now();
+  // The histogram was counted in the second pass above.
+  m.phases.histogram = since(tPhase);
   return m;
 }
 

@@ -94,6 +94,18 @@ struct CudaMeasureCore::State {
   double* dBuf = nullptr;
   uint32_t* pBuf = nullptr;
   cudaEvent_t e0 = nullptr, e1 = nullptr;
+  // Pinned host staging (grown as needed, kept between calls: no per-call allocation).
+  double* hPn = nullptr;
+  MeasureResult* hOut = nullptr;
+  size_t hCapacity = 0;
+
+  void freeHost() {
+    cudaFreeHost(hPn);
+    cudaFreeHost(hOut);
+    hPn = nullptr;
+    hOut = nullptr;
+    hCapacity = 0;
+  }
 
   void freeSamples() {
     cudaFree(pn);
@@ -143,6 +155,7 @@ CudaMeasureCore::~CudaMeasureCore() {
   State& s = *st_;
   for (void* p : s.owned) cudaFree(p);
   s.freeSamples();
+  s.freeHost();
   cudaFree(s.counts);
   cudaFree(s.mvBuf);
   cudaFree(s.dBuf);
@@ -152,17 +165,37 @@ CudaMeasureCore::~CudaMeasureCore() {
   delete st_;
 }
 
-void CudaMeasureCore::evaluate(const double* pn, size_t count, MeasureResult* out,
-                               uint8_t* hostNeeded, MeasureDeviceTiming* timing) {
+double* CudaMeasureCore::stage(size_t count) {
+  State& s = *st_;
+  if (s.hCapacity < count) {
+    s.freeHost();
+    void* a = nullptr;
+    void* b = nullptr;
+    check(cudaHostAlloc(&a, count * 6 * sizeof(double), cudaHostAllocDefault), "pinned samples");
+    s.hPn = static_cast<double*>(a);
+    check(cudaHostAlloc(&b, count * sizeof(MeasureResult), cudaHostAllocDefault),
+          "pinned results");
+    s.hOut = static_cast<MeasureResult*>(b);
+    s.hCapacity = count;
+  }
+  return s.hPn;
+}
+
+const double* CudaMeasureCore::deviceSamples() const { return st_->pn; }
+const MeasureResult* CudaMeasureCore::deviceResults() const { return st_->out; }
+
+const MeasureResult* CudaMeasureCore::evaluateStaged(size_t count, std::vector<uint32_t>& hostIdx,
+                                                     MeasureDeviceTiming* timing) {
   using Clock = std::chrono::steady_clock;
   State& s = *st_;
   MeasureDeviceTiming t;
-  std::fill(hostNeeded, hostNeeded + count, uint8_t(0));
+  hostIdx.clear();
   if (count == 0) {
     if (timing) *timing = t;
-    return;
+    return s.hOut;
   }
   if (count > 0xffffffffull) throw std::runtime_error("CUDA measure: more than 2^32 samples");
+  if (s.hCapacity < count) throw std::runtime_error("CUDA measure: samples not staged");
   const auto c0 = Clock::now();
   if (s.capacity < count) {
     s.freeSamples();
@@ -172,7 +205,7 @@ void CudaMeasureCore::evaluate(const double* pn, size_t count, MeasureResult* ou
     check(cudaMalloc(&s.idx2, count * sizeof(uint32_t)), "overflow list");
     s.capacity = count;
   }
-  check(cudaMemcpy(s.pn, pn, count * 6 * sizeof(double), cudaMemcpyHostToDevice), "samples");
+  check(cudaMemcpy(s.pn, s.hPn, count * 6 * sizeof(double), cudaMemcpyHostToDevice), "samples");
   check(cudaMemset(s.counts, 0, 2 * sizeof(unsigned int)), "counters");
   const auto c1 = Clock::now();
 
@@ -209,19 +242,35 @@ void CudaMeasureCore::evaluate(const double* pn, size_t count, MeasureResult* ou
   t.kernelS = 1e-3 * ms;
 
   const auto c2 = Clock::now();
-  check(cudaMemcpy(out, s.out, count * sizeof(MeasureResult), cudaMemcpyDeviceToHost), "results");
+  check(cudaMemcpy(s.hOut, s.out, count * sizeof(MeasureResult), cudaMemcpyDeviceToHost),
+        "results");
   check(cudaMemcpy(counts, s.counts, sizeof(counts), cudaMemcpyDeviceToHost), "counters");
   if (counts[1] > 0) {
-    std::vector<uint32_t> left(counts[1]);
-    check(cudaMemcpy(left.data(), s.idx2, left.size() * sizeof(uint32_t), cudaMemcpyDeviceToHost),
+    hostIdx.resize(counts[1]);
+    check(cudaMemcpy(hostIdx.data(), s.idx2, hostIdx.size() * sizeof(uint32_t),
+                     cudaMemcpyDeviceToHost),
           "overflow list");
-    for (const uint32_t i : left) hostNeeded[i] = 1;
   }
   t.host = counts[1];
   const auto c3 = Clock::now();
   t.uploadS = std::chrono::duration<double>(c1 - c0).count();
   t.downloadS = std::chrono::duration<double>(c3 - c2).count();
   if (timing) *timing = t;
+  return s.hOut;
+}
+
+void CudaMeasureCore::evaluate(const double* pn, size_t count, MeasureResult* out,
+                               uint8_t* hostNeeded, MeasureDeviceTiming* timing) {
+  std::fill(hostNeeded, hostNeeded + count, uint8_t(0));
+  if (count == 0) {
+    if (timing) *timing = MeasureDeviceTiming{};
+    return;
+  }
+  std::copy(pn, pn + 6 * count, stage(count));
+  std::vector<uint32_t> left;
+  const MeasureResult* r = evaluateStaged(count, left, timing);
+  std::copy(r, r + count, out);
+  for (const uint32_t i : left) hostNeeded[i] = 1;
 }
 
 }  // namespace voxcam::simulator::detail

@@ -4,6 +4,7 @@
 // (MeasureEval::alongNormal of measure_impl.h) of every surface sample.
 #include <cstddef>
 #include <cstdint>
+#include <vector>
 
 #include "simulator/measure_impl.h"
 
@@ -37,6 +38,17 @@ class CudaMeasureCore {
   // hostNeeded[i] == 0; elsewhere the host measures the sample.
   void evaluate(const double* pn, size_t count, MeasureResult* out, uint8_t* hostNeeded,
                 MeasureDeviceTiming* timing);
+
+  // The same without the copies: the caller writes the samples into stage(count) (pinned host
+  // memory, 6 doubles per sample, valid until the next stage call), evaluateStaged measures them
+  // and returns the results in pinned host memory (valid until the next call); the indices of the
+  // samples the host must measure itself are put in hostIdx. The device copies of the samples and
+  // results stay readable (deviceSamples / deviceResults) for a later pass on the device.
+  double* stage(size_t count);
+  const MeasureResult* evaluateStaged(size_t count, std::vector<uint32_t>& hostIdx,
+                                      MeasureDeviceTiming* timing);
+  const double* deviceSamples() const;
+  const MeasureResult* deviceResults() const;
 
  private:
   struct State;

@@ -71,6 +71,28 @@ ToolShape makeToolShape(const Cutter& cutter, double overlapMm) {
 void appendPrimitives(const gcode::Move& m, uint32_t moveIndex, uint32_t toolIndex,
                       const ToolShape& tool, const PrimitiveContext& ctx,
                       std::vector<CutPrimitive>& out) {
+  // Fast path: a straight move without A rotation is one primitive, the same one the general
+  // code below builds, without its point list (a heap allocation per move) and, at A = +0, without
+  // cos/sin calls: appending was ~80 ms per 1M finishing moves, a quarter of the GPU target.
+  if (m.kind != gcode::MoveKind::Arc && std::abs(degToRad(m.to[3] - m.from[3])) < 1e-12) {
+    CutPrimitive c{};
+    c.move = moveIndex;
+    c.tool = toolIndex;
+    for (int a = 0; a < 3; ++a) {
+      c.p0[a] = m.from[a];
+      c.p1[a] = m.to[a];
+    }
+    c.a = degToRad(m.from[3]);
+    if (c.a == 0 && !std::signbit(c.a)) {
+      c.ca = 1;  // std::cos(+0) and std::sin(+0) exactly
+      c.sa = 0;
+    } else {
+      c.ca = std::cos(c.a);
+      c.sa = std::sin(c.a);
+    }
+    out.push_back(c);
+    return;
+  }
   const double eps = 0.05 * ctx.voxel;  // pose error budget of rotary sub-steps
   std::vector<Vec4d> pts;
   if (m.kind == gcode::MoveKind::Arc) {

@@ -173,6 +173,37 @@ bool ballSubBlock(const BallArgs& a, const uint8_t* vox, int si, int sj, int sk,
   return ballSubBlockScalar(a, vox, si, sj, sk, out);
 }
 
+// Sorts one thread's pair keys (brick << 32 | prim << 1 | full). The thread produced them in
+// ascending primitive order (dynamic schedule: its chunks come in order), so a stable LSD radix
+// sort on the brick bits alone gives ascending keys: two passes of 11 bits over the keys instead
+// of a comparison sort (std::sort was 6 % of the CPU time of the finishing bench). Falls back to
+// std::sort if the order assumption ever fails.
+void sortKeysByBrick(std::vector<uint64_t>& keys, std::vector<uint64_t>& tmp, int brickBits) {
+  const size_t n = keys.size();
+  if (n < 2) return;
+  const auto prim = [](uint64_t k) { return uint32_t(k >> 1) & 0x7fffffffu; };
+  for (size_t i = 1; i < n; ++i)
+    if (prim(keys[i]) < prim(keys[i - 1])) {
+      std::sort(keys.begin(), keys.end());
+      return;
+    }
+  constexpr int kBits = 11;
+  constexpr uint32_t kMask = (1u << kBits) - 1;
+  tmp.resize(n);
+  for (int shift = 0; shift < brickBits; shift += kBits) {
+    uint32_t count[kMask + 1] = {};
+    for (const uint64_t k : keys) ++count[(k >> (32 + shift)) & kMask];
+    uint32_t sum = 0;
+    for (uint32_t& c : count) {
+      const uint32_t here = c;
+      c = sum;
+      sum += here;
+    }
+    for (const uint64_t k : keys) tmp[count[(k >> (32 + shift)) & kMask]++] = k;
+    keys.swap(tmp);
+  }
+}
+
 struct PairOut {
   uint32_t flags = 0;
   float at[3] = {0, 0, 0};
@@ -219,7 +250,13 @@ class CpuRemoval final : public RemovalBackend {
 #if defined(VOXCAM_HAVE_OPENMP)
     nt = omp_get_max_threads();
 #endif
-    std::vector<std::vector<uint64_t>> per(static_cast<size_t>(nt));
+    // Per-thread key lists kept across batches (no reallocation and page faults per batch).
+    if (per_.size() < size_t(nt)) {
+      per_.resize(size_t(nt));
+      perTmp_.resize(size_t(nt));
+    }
+    std::vector<std::vector<uint64_t>>& per = per_;
+    for (auto& m : per) m.clear();
 #pragma omp parallel num_threads(nt)
     {
       int me = 0;
@@ -252,8 +289,10 @@ class CpuRemoval final : public RemovalBackend {
       }
     }
     // Sort each thread's keys in parallel, then merge (the keys are distinct).
+    int brickBits = 1;
+    while (brickBits < 32 && (uint64_t(1) << brickBits) < uint64_t(g.bx) * g.by * g.bz) ++brickBits;
 #pragma omp parallel for schedule(static, 1) num_threads(nt)
-    for (int t = 0; t < nt; ++t) std::sort(per[size_t(t)].begin(), per[size_t(t)].end());
+    for (int t = 0; t < nt; ++t) sortKeysByBrick(per[size_t(t)], perTmp_[size_t(t)], brickBits);
     keys_.clear();
     for (auto& m : per) {
       const size_t mid = keys_.size();
@@ -495,6 +534,7 @@ class CpuRemoval final : public RemovalBackend {
   double mlo_[3], mhi_[3], mr_;
   std::vector<uint64_t> keys_;
   std::vector<std::pair<size_t, size_t>> groups_;
+  std::vector<std::vector<uint64_t>> per_, perTmp_;  // per-thread pair keys and sort buffers
 };
 
 }  // namespace

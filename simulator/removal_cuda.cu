@@ -9,6 +9,25 @@
 // pool runs out the host grows it and re-runs K2, which is idempotent; new slots are filled with
 // 255; (K3) one block of 512 threads per brick, a thread per voxel, applies the brick's primitives
 // in order. Freed bricks' slots are not recycled until sync() (the pool has headroom instead).
+// That is the session 2 pipeline ("v0", kept behind VOXCAM_SIM_CUDA_V0=1 for back-to-back
+// timing). The default pipeline ("v1", applyFast) does the same work with two host
+// synchronisations per batch instead of about ten, no allocation per batch, and less work per
+// pair:
+//   * primitives and results go through pinned buffers on one stream; the key buffer is sized
+//     from the previous batches (re-run of K1 when it overflows) instead of a host pass over
+//     every primitive's brick range; one read-back of {pair count, next slot} after K1, and the
+//     pool is grown before K2 so that K2 cannot run out;
+//   * cub radix sort over the key bits actually used, with a persistent temporary buffer;
+//   * K2 also lists the group starts (atomic, any order: groups are independent), so no scan;
+//     fresh slots are filled by K3 in registers (slot >= the first slot of the batch);
+//   * K3 is persistent (blocks take groups from an atomic counter), 256 threads per brick, one
+//     warp per 4x4x4 sub-block, two voxels per thread held in registers across the brick's
+//     primitives; per primitive and sub-block the warp first tests the sub-block centre exactly as
+//     the CPU does (removal_cpu.cpp: skip / clear / voxel loop, same arithmetic, so the same
+//     decisions and bytes), then, for ball ends, the CPU's division-free "can this byte drop"
+//     test per voxel before the exact swept distance.
+// __launch_bounds__ matches the block size launched (the session 3 cull failed to launch on an
+// H200 for want of it), and every launch is checked.
 #include <cuda_runtime.h>
 #include <thrust/device_ptr.h>
 #include <thrust/execution_policy.h>
@@ -16,11 +35,15 @@
 #include <thrust/sort.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <cub/device/device_radix_sort.cuh>
+#include <stdexcept>
 #include <string>
 #include <vector>
-
-#include <stdexcept>
 
 #include "simulator/removal_cuda.h"
 
@@ -40,6 +63,26 @@ T* deviceAlloc(size_t n, const char* what) {
   void* p = nullptr;
   check(cudaMalloc(&p, std::max<size_t>(n, 1) * sizeof(T)), what);
   return static_cast<T*>(p);
+}
+
+// Device counters of one batch, read back in one copy.
+struct Ctl {
+  uint32_t count;     // K1: pairs found (may exceed the key capacity: re-run)
+  uint32_t next;      // next free pool slot
+  uint32_t overflow;  // an allocation did not fit (cannot happen in v1: checked anyway)
+  uint32_t groups;    // K2: bricks with pairs
+  uint32_t work;      // K3: next group to take
+  uint32_t pad[3];
+};
+
+constexpr int kS = kB / 2;         // sub-block edge (voxels), as in removal_cpu.cpp
+constexpr int kCutThreads = 256;   // K3 (v1) block: 8 warps = 8 sub-blocks, 2 voxels per thread
+
+void checkLaunch(const char* what) {
+  const cudaError_t e = cudaGetLastError();
+  if (e != cudaSuccess)
+    throw std::runtime_error(std::string("CUDA ") + what + " launch failed: " +
+                             cudaGetErrorString(e));
 }
 
 struct DeviceState {
@@ -184,6 +227,196 @@ __global__ void cutKernel(StockView g, const ToolShape* tools, const CutPrimitiv
   }
 }
 
+
+// ---- v1 kernels -------------------------------------------------------------------------------
+
+// K2 (v1): allocation as allocKernel (the pool was grown beforehand so it fits) and the list of
+// group starts, in any order.
+__global__ void allocGroupsKernel(StockView g, const ToolShape* tools, const CutPrimitive* prims,
+                                  const unsigned long long* keys, int n, Ctl* ctl,
+                                  uint32_t capacity, double lo, double hi, double tolB,
+                                  PrimResult* res, int* starts) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= n) return;
+  const unsigned long long k = keys[i];
+  const int b = int(k >> 32);
+  if (i > 0 && int(keys[i - 1] >> 32) == b) return;
+  starts[atomicAdd(&ctl->groups, 1u)] = i;
+  if (g.table[b] != kTagInside) return;
+  const int p = int((k >> 1) & 0x7fffffffu);
+  if (k & 1) {
+    // Fully inside the tool at its first cut.
+    g.table[b] = kTagOutside;
+    const CutPrimitive c = prims[p];
+    const double v = g.voxel;
+    const int bi = b % g.bx, bj = (b / g.bx) % g.by, bk = b / (g.bx * g.by);
+    const double x = g.ox + v * (bi * kB + 0.5 * (kB - 1));
+    const double y = g.oy + v * (bj * kB + 0.5 * (kB - 1));
+    const double z = g.oz + v * (bk * kB + 0.5 * (kB - 1));
+    double dc, dsh;
+    sweptDistance(tools[c.tool], c, c.ca, c.sa, x, y, z, lo, hi, tolB, &dc, &dsh);
+    flagAt(res, p, kFlagChanged | ((dsh <= lo && dsh < dc) ? kFlagShank : 0u), x, y, z);
+    return;
+  }
+  const uint32_t slot = atomicAdd(&ctl->next, 1u);
+  if (slot >= capacity) {
+    ctl->overflow = 1;
+    return;
+  }
+  g.table[b] = slot + 2;
+}
+
+// The CPU's ball-end filter (removal_cpu.cpp ballRowBad + the AVX2 step (1)): false only when the
+// byte `old` cannot go down under this primitive; true means "evaluate exactly". Conservative by
+// 1e-6 voxel, so skipping never changes a byte.
+__device__ __forceinline__ bool ballMayDrop(const ToolShape& s, const CutPrimitive& c, double w,
+                                            double voxel, double x, double y, double z,
+                                            uint8_t old) {
+  const double dx = c.p1[0] - c.p0[0], dy = c.p1[1] - c.p0[1], dz = c.p1[2] - c.p0[2];
+  const double vv = dx * dx + dy * dy + dz * dz;
+  if (!(vv > 0)) return true;
+  const double py = c.ca * y + c.sa * z, pz = -c.sa * y + c.ca * z;
+  const double qx = x - c.p0[0], qy = py - c.p0[1], qz = pz - c.p0[2];
+  const double zlow = dmin(0.0, dz), R = s.r2, hi = w;
+  const double rz = qz - R;
+  const bool capsule = s.ball == 2 ? rz <= zlow : qz - zlow - R <= -hi;
+  const double shankBottom = s.shankR > 0 ? s.shankBottom : 1e300;
+  if (!capsule || qz - zlow - shankBottom > -hi) return true;  // general path decides
+  double t = (qx * dx + qy * dy + rz * dz) * (1.0 / vv);
+  t = dmin(dmax(t, 0.0), 1.0);
+  const double ex = qx - t * dx, ey = qy - t * dy, ez = rz - t * dz;
+  const double s2 = ex * ex + ey * ey + ez * ez;
+  double th = double(old) * (w / 128.0) + (R - 128.5 * w / 128.0 + 1e-6 * voxel);
+  th = dmax(th, 0.0);
+  return s2 < th * th;
+}
+
+// K3 (v1): persistent; a block takes a brick (group), keeps its 512 voxels in registers (two per
+// thread, warp = 4x4x4 sub-block) and applies the brick's primitives in program order with the
+// CPU's sub-block decisions.
+__global__ void __launch_bounds__(kCutThreads)
+    cutKernelFast(StockView g, const ToolShape* tools, const CutPrimitive* prims,
+                  const unsigned long long* keys, int np, const int* starts, Ctl* ctl,
+                  uint32_t freshFrom, double lo, double lo4, double hi4, double tolB,
+                  double tolV, PrimResult* res) {
+  __shared__ int sGroup;
+  const int warp = int(threadIdx.x) >> 5, lane = int(threadIdx.x) & 31;
+  const int si = (warp & 1) * kS, sj = ((warp >> 1) & 1) * kS, sk = (warp >> 2) * kS;
+  const int groups = int(ctl->groups);
+  const double v = g.voxel, w = g.w;
+  for (;;) {
+    if (threadIdx.x == 0) sGroup = int(atomicAdd(&ctl->work, 1u));
+    __syncthreads();
+    const int gi = sGroup;
+    __syncthreads();
+    if (gi >= groups) return;
+    const int i0 = starts[gi];
+    const int b = int(keys[i0] >> 32);
+    const uint32_t t = g.table[b];
+    if (t < 2) continue;  // uniform: every thread reads the same entry
+    const uint32_t slot = t - 2;
+    const bool fresh = slot >= freshFrom;
+    const int bi = b % g.bx, bj = (b / g.bx) % g.by, bk = b / (g.bx * g.by);
+    // Two voxels per thread, in scalars (a register array indexed in a loop that is not
+    // unrolled goes to local memory): e = 0 is voxel `lane` of the sub-block, e = 1 `lane + 32`.
+    const int li0 = si + (lane & 3), lj0 = sj + ((lane >> 2) & 3), lk0 = sk + (lane >> 4);
+    const size_t idx0 = size_t(slot) * kBV + li0 + kB * (lj0 + kB * lk0);
+    const size_t idx1 = idx0 + 2 * kB * kB;  // lk + 2
+    const bool inXY = bi * kB + li0 < g.nx && bj * kB + lj0 < g.ny;
+    const bool inb0 = inXY && bk * kB + lk0 < g.nz, inb1 = inXY && bk * kB + lk0 + 2 < g.nz;
+    uint8_t cur0 = fresh ? uint8_t(255) : g.pool[idx0];
+    uint8_t cur1 = fresh ? uint8_t(255) : g.pool[idx1];
+    uint32_t mv0 = fresh ? kNoMove : g.moves[idx0];
+    uint32_t mv1 = fresh ? kNoMove : g.moves[idx1];
+    bool dirty = fresh;
+    // Sub-block centre and the voxel positions.
+    const double cx = g.ox + v * (bi * kB + si + 0.5 * (kS - 1));
+    const double cy = g.oy + v * (bj * kB + sj + 0.5 * (kS - 1));
+    const double cz = g.oz + v * (bk * kB + sk + 0.5 * (kS - 1));
+    for (int q = i0; q < np; ++q) {
+      const unsigned long long k = keys[q];
+      if (int(k >> 32) != b) break;
+      const int p = int((k >> 1) & 0x7fffffffu);
+      const CutPrimitive& c = prims[p];
+      const ToolShape& s = tools[c.tool];
+      if (k & 1) {
+        // The whole brick is inside the tool (block-uniform branch).
+        // As the CPU: any of the brick's 512 bytes at kFindingBytes or more.
+        const int any = __syncthreads_or(cur0 >= kFindingBytes || cur1 >= kFindingBytes);
+        if (any && threadIdx.x == 0) {
+          const double x = g.ox + v * (bi * kB + 0.5 * (kB - 1));
+          const double y = g.oy + v * (bj * kB + 0.5 * (kB - 1));
+          const double z = g.oz + v * (bk * kB + 0.5 * (kB - 1));
+          double dc, dsh;
+          sweptDistance(s, c, c.ca, c.sa, x, y, z, lo, -lo + tolB, tolB, &dc, &dsh);
+          flagAt(res, p, kFlagChanged | ((dsh <= lo && dsh < dc) ? kFlagShank : 0u), x, y, z);
+        }
+        if (cur0) mv0 = c.move;
+        if (cur1) mv1 = c.move;
+        dirty = dirty || cur0 || cur1;
+        cur0 = cur1 = 0;
+        break;  // nothing left for later primitives
+      }
+      // Warp = sub-block; all-air sub-blocks stay air whatever the decision.
+      const bool live0 = inb0 && cur0, live1 = inb1 && cur1;
+      if (!__any_sync(0xffffffffu, live0 || live1)) continue;
+      double dc, dsh;
+      const double d = sweptDistance(s, c, c.ca, c.sa, cx, cy, cz, lo4, hi4, tolB, &dc, &dsh);
+      if (d >= hi4) continue;
+      if (d <= lo4) {
+        const bool hit = (live0 && cur0 >= kFindingBytes) || (live1 && cur1 >= kFindingBytes);
+        if (live0) {
+          cur0 = 0;
+          mv0 = c.move;
+        }
+        if (live1) {
+          cur1 = 0;
+          mv1 = c.move;
+        }
+        dirty = dirty || live0 || live1;
+        if (__any_sync(0xffffffffu, hit) && lane == 0)
+          flagAt(res, p, kFlagChanged | ((dsh <= lo4 && dsh < dc) ? kFlagShank : 0u), cx, cy,
+                 cz);
+        continue;
+      }
+      // The voxels: one evaluation site in the code for both (registers), selected by e.
+#pragma unroll 1
+      for (int e = 0; e < 2; ++e) {
+        if (!(e ? live1 : live0)) continue;
+        const uint8_t old = e ? cur1 : cur0;
+        const double x = g.ox + v * (bi * kB + li0);
+        const double y = g.oy + v * (bj * kB + lj0);
+        const double z = g.oz + v * (bk * kB + lk0 + 2 * e);
+        if (s.ball && !ballMayDrop(s, c, w, v, x, y, z, old)) continue;
+        double vc, vs;
+        const double dv = sweptDistance(s, c, c.ca, c.sa, x, y, z, -w, w, tolV, &vc, &vs);
+        const uint8_t nv = encodeCut(dv, w);
+        if (nv >= old) continue;
+        uint32_t f = 0;
+        if (int(old) - int(nv) >= kFindingBytes) {
+          f = kFlagChanged;
+          if (vs < vc && int(old) - int(encodeCut(vs, w)) >= kFindingBytes) f |= kFlagShank;
+        }
+        if (e) {
+          cur1 = nv;
+          mv1 = c.move;
+        } else {
+          cur0 = nv;
+          mv0 = c.move;
+        }
+        dirty = true;
+        if (f) flagAt(res, p, f, x, y, z);
+      }
+    }
+    if (dirty) {
+      g.pool[idx0] = cur0;
+      g.pool[idx1] = cur1;
+      g.moves[idx0] = mv0;
+      g.moves[idx1] = mv1;
+    }
+  }
+}
+
 }  // namespace
 
 struct CudaRemovalCore::State {
@@ -196,6 +429,31 @@ struct CudaRemovalCore::State {
       mhi_[a] = mhi[a];
     }
     mr_ = mr;
+    v0_ = std::getenv("VOXCAM_SIM_CUDA_V0") != nullptr;
+    prof_.on = std::getenv("VOXCAM_SIM_CUDA_PROFILE") != nullptr;
+    check(cudaStreamCreate(&stream_), "stream");
+    check(cudaMallocHost(&h_ctl_, sizeof(Ctl)), "pinned counters");
+    if (prof_.on)
+      for (cudaEvent_t& e : ev_) check(cudaEventCreate(&e), "event");
+    // K3 is persistent: as many blocks as fit on the device at once.
+    int dev = 0, sms = 0, perSm = 0;
+    check(cudaGetDevice(&dev), "device");
+    check(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, dev), "SM count");
+    check(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&perSm, cutKernelFast, kCutThreads, 0),
+          "cut kernel occupancy");
+    if (perSm < 1)
+      throw std::runtime_error("CUDA cut kernel: no block of " + std::to_string(kCutThreads) +
+                               " threads fits on this device (registers)");
+    cutBlocks_ = sms * perSm;
+    if (prof_.on) {
+      cudaFuncAttributes fa{};
+      check(cudaFuncGetAttributes(&fa, cutKernelFast), "cut kernel attributes");
+      std::fprintf(stderr,
+                   "[sim cuda] %s pipeline; cut kernel: %d registers, %zu B local, %d blocks "
+                   "of %d per SM x %d SMs\n",
+                   v0_ ? "v0" : "v1", fa.numRegs, size_t(fa.localSizeBytes), perSm, kCutThreads,
+                   sms);
+    }
     upload(table, pool, moves, slots);
     d_tools_ = deviceAlloc<ToolShape>(tools_.size(), "tool shapes");
     check(cudaMemcpy(d_tools_, tools_.data(), tools_.size() * sizeof(ToolShape),
@@ -207,8 +465,16 @@ struct CudaRemovalCore::State {
     cudaFree(d_.table);
     cudaFree(d_.pool);
     cudaFree(d_.moves);
-    cudaFree(d_.next);
-    cudaFree(d_.overflow);
+    cudaFree(d_ctl_);  // d_.next and d_.overflow point into it
+    cudaFree(d_keys2_);
+    cudaFree(d_temp_);
+    cudaFreeHost(h_prims_);
+    cudaFreeHost(h_res_);
+    cudaFreeHost(h_ctl_);
+    if (stream_) cudaStreamDestroy(stream_);
+    for (cudaEvent_t e : ev_)
+      if (e) cudaEventDestroy(e);
+    if (prof_.on) prof_.print();
     cudaFree(d_tools_);
     cudaFree(d_prims_);
     cudaFree(d_res_);
@@ -220,6 +486,129 @@ struct CudaRemovalCore::State {
   }
 
   void apply(const CutPrimitive* prims, size_t n, PrimResult* results) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (prof_.on && prof_.batches > 0)
+      prof_.hostBetween += std::chrono::duration<double>(t0 - prof_.lastEnd).count();
+    if (v0_)
+      applyV0(prims, n, results);
+    else
+      applyFast(prims, n, results);
+    prof_.lastEnd = std::chrono::steady_clock::now();
+    if (prof_.on) {
+      ++prof_.batches;
+      prof_.prims += n;
+      prof_.applyWall += std::chrono::duration<double>(prof_.lastEnd - t0).count();
+    }
+  }
+
+  // v1 (see the top of the file). Two host synchronisations: the counters after K1, and the
+  // results at the end.
+  void applyFast(const CutPrimitive* prims, size_t n, PrimResult* results) {
+    for (size_t i = 0; i < n; ++i) results[i] = PrimResult{0, {0, 0, 0}};
+    if (n == 0) return;
+    const double v = geom_.voxel, w = geom_.w;
+    const double hd = 0.5 * std::sqrt(3.0) * (kB - 1) * v;
+    const double hd4 = 0.5 * std::sqrt(3.0) * (kS - 1) * v;
+    const double tolB = brickTolerance(v), tolV = voxelTolerance(v);
+    const double lo = -(hd + w), hi = hd + w + tolB;
+    const double lo4 = -(hd4 + w), hi4 = hd4 + w + tolB;
+    if (n > 0x7fffffffu) throw std::runtime_error("CUDA removal: batch too large");
+    if (n > pinnedCap_) {
+      cudaFreeHost(h_prims_);
+      cudaFreeHost(h_res_);
+      h_prims_ = nullptr;
+      h_res_ = nullptr;
+      pinnedCap_ = std::max(n, 2 * pinnedCap_);
+      check(cudaMallocHost(&h_prims_, pinnedCap_ * sizeof(CutPrimitive)), "pinned primitives");
+      check(cudaMallocHost(&h_res_, pinnedCap_ * sizeof(PrimResult)), "pinned results");
+    }
+    ensure(d_prims_, primCap_, n, "primitives");
+    ensure(d_res_, resCap_, n, "results");
+    // Start with room for 64 pairs per primitive (the 0.1 mm finishing bench has ~56); K1 is
+    // re-run with a bigger buffer when it finds more.
+    if (keyCap_ < 64 * n) growKeys(64 * n);
+    std::memcpy(h_prims_, prims, n * sizeof(CutPrimitive));
+    rec(0);
+    check(cudaMemcpyAsync(d_prims_, h_prims_, n * sizeof(CutPrimitive), cudaMemcpyHostToDevice,
+                          stream_),
+          "upload primitives");
+    check(cudaMemsetAsync(d_res_, 0, n * sizeof(PrimResult), stream_), "clear results");
+    const StockView g = view();
+    uint32_t np = 0;
+    for (int attempt = 0;; ++attempt) {
+      check(cudaMemsetAsync(&d_ctl_->count, 0, sizeof(uint32_t), stream_), "clear count");
+      rec(1);
+      pairsKernel<<<unsigned(n), 128, 0, stream_>>>(g, d_tools_, d_prims_, int(n), mlo_[0],
+                                                    mlo_[1], mlo_[2], mhi_[0], mhi_[1], mhi_[2],
+                                                    mr_, lo, hi, tolB, d_keys_, &d_ctl_->count,
+                                                    unsigned(keyCap_));
+      checkLaunch("pairs kernel");
+      rec(2);
+      check(cudaMemcpyAsync(h_ctl_, d_ctl_, sizeof(Ctl), cudaMemcpyDeviceToHost, stream_),
+            "read counters");
+      check(cudaStreamSynchronize(stream_), "pairs kernel");
+      np = h_ctl_->count;
+      if (np <= keyCap_) break;
+      if (attempt > 0 || np > 0x7fffffffu)
+        throw std::runtime_error("CUDA removal: too many brick pairs in a batch");
+      growKeys(size_t(np) + np / 4);
+    }
+    if (prof_.on) prof_.pairs += np;
+    if (np == 0) {
+      if (prof_.on) prof_.addPhases(ev_, false);
+      return;  // nothing flagged either
+    }
+    // Room for every brick of the batch to need a new slot, so K2 cannot overflow.
+    const uint32_t first = std::min(h_ctl_->next, d_.capacity);
+    while (size_t(d_.capacity) - first < np) grow(d_.capacity);
+    // Sort (brick, primitive) keys: brick bits above bit 32.
+    int endBit = 33;
+    while (endBit < 64 && (uint64_t(1) << (endBit - 32)) < tableCount_) ++endBit;
+    rec(3);
+    cub::DoubleBuffer<unsigned long long> db(d_keys_, d_keys2_);
+    size_t need = 0;
+    check(cub::DeviceRadixSort::SortKeys(nullptr, need, db, int(np), 0, endBit, stream_),
+          "sort size");
+    if (need > tempCap_) {
+      cudaFree(d_temp_);
+      d_temp_ = nullptr;
+      tempCap_ = std::max(need, 2 * tempCap_);
+      d_temp_ = deviceAlloc<unsigned char>(tempCap_, "sort buffer");
+    }
+    check(cub::DeviceRadixSort::SortKeys(d_temp_, need, db, int(np), 0, endBit, stream_), "sort");
+    checkLaunch("sort");
+    const unsigned long long* keys = db.Current();
+    rec(4);
+    ensure(d_starts_, startCap_, size_t(np) + 1, "starts");
+    check(cudaMemsetAsync(&d_ctl_->groups, 0, 2 * sizeof(uint32_t), stream_), "clear groups");
+    allocGroupsKernel<<<(np + 255) / 256, 256, 0, stream_>>>(view(), d_tools_, d_prims_, keys,
+                                                             int(np), d_ctl_, d_.capacity, lo,
+                                                             hi, tolB, d_res_, d_starts_);
+    checkLaunch("alloc kernel");
+    rec(5);
+    const unsigned blocks = unsigned(std::min<size_t>(np, size_t(cutBlocks_)));
+    cutKernelFast<<<blocks, kCutThreads, 0, stream_>>>(view(), d_tools_, d_prims_, keys, int(np),
+                                                       d_starts_, d_ctl_, first, lo, lo4, hi4,
+                                                       tolB, tolV, d_res_);
+    checkLaunch("cut kernel");
+    rec(6);
+    check(cudaMemcpyAsync(h_res_, d_res_, n * sizeof(PrimResult), cudaMemcpyDeviceToHost,
+                          stream_),
+          "download results");
+    check(cudaMemcpyAsync(h_ctl_, d_ctl_, sizeof(Ctl), cudaMemcpyDeviceToHost, stream_),
+          "read counters");
+    rec(7);
+    check(cudaStreamSynchronize(stream_), "cut kernel");
+    if (h_ctl_->overflow) throw std::runtime_error("CUDA removal: brick pool overflow");
+    std::memcpy(results, h_res_, n * sizeof(PrimResult));
+    if (prof_.on) {
+      prof_.groups += h_ctl_->groups;
+      prof_.addPhases(ev_, true);
+    }
+  }
+
+  // Session 2's pipeline (VOXCAM_SIM_CUDA_V0=1), kept for back-to-back timing.
+  void applyV0(const CutPrimitive* prims, size_t n, PrimResult* results) {
     for (size_t i = 0; i < n; ++i) results[i] = PrimResult{0, {0, 0, 0}};
     if (n == 0) return;
     const double v = geom_.voxel, w = geom_.w;
@@ -347,8 +736,10 @@ struct CudaRemovalCore::State {
     d_.table = deviceAlloc<uint32_t>(tableCount_, "brick table");
     d_.pool = deviceAlloc<uint8_t>(cap * kBV, "byte pool");
     d_.moves = deviceAlloc<uint32_t>(cap * kBV, "attribution pool");
-    d_.next = deviceAlloc<uint32_t>(1, "next");
-    d_.overflow = deviceAlloc<uint32_t>(1, "overflow");
+    d_ctl_ = deviceAlloc<Ctl>(1, "counters");
+    check(cudaMemset(d_ctl_, 0, sizeof(Ctl)), "clear counters");
+    d_.next = &d_ctl_->next;
+    d_.overflow = &d_ctl_->overflow;
     d_.capacity = uint32_t(cap);
     check(cudaMemcpy(d_.table, table, tableCount_ * sizeof(uint32_t), cudaMemcpyHostToDevice),
           "upload table");
@@ -375,6 +766,58 @@ struct CudaRemovalCore::State {
     d_.capacity = uint32_t(cap);
   }
 
+  // Per-phase device time (VOXCAM_SIM_CUDA_PROFILE=1), printed to stderr when the backend goes.
+  struct Profile {
+    bool on = false;
+    size_t batches = 0, prims = 0, pairs = 0, groups = 0;
+    double applyWall = 0, hostBetween = 0;  // s: inside apply(), and between apply() calls
+    double ms[7] = {0, 0, 0, 0, 0, 0, 0};
+    std::chrono::steady_clock::time_point lastEnd{};
+    void addPhases(cudaEvent_t* ev, bool all) {
+      const int last = all ? 7 : 2;
+      for (int i = 0; i < last; ++i) {
+        float t = 0;
+        if (cudaEventElapsedTime(&t, ev[i], ev[i + 1]) == cudaSuccess) ms[i] += t;
+      }
+    }
+    void print() const {
+      static const char* names[7] = {"upload prims", "pairs K1",   "K1 read-back (host)",
+                                     "sort",         "alloc K2",   "cut K3",
+                                     "download results"};
+      std::fprintf(stderr,
+                   "[sim cuda] %zu batches, %zu primitives, %zu pairs, %zu brick groups; "
+                   "apply() %.1f ms wall, host between batches %.1f ms\n",
+                   batches, prims, pairs, groups, 1e3 * applyWall, 1e3 * hostBetween);
+      for (int i = 0; i < 7; ++i) std::fprintf(stderr, "[sim cuda]   %-20s %8.2f ms\n", names[i], ms[i]);
+    }
+  };
+
+  void rec(int i) {
+    if (prof_.on) check(cudaEventRecord(ev_[i], stream_), "event");
+  }
+
+  void growKeys(size_t cap) {
+    cudaFree(d_keys_);
+    cudaFree(d_keys2_);
+    d_keys_ = d_keys2_ = nullptr;
+    keyCap_ = cap;
+    d_keys_ = deviceAlloc<unsigned long long>(cap, "pair keys");
+    d_keys2_ = deviceAlloc<unsigned long long>(cap, "pair keys (sort)");
+  }
+
+  bool v0_ = false;
+  Profile prof_;
+  cudaEvent_t ev_[8] = {};
+  cudaStream_t stream_ = nullptr;
+  Ctl* d_ctl_ = nullptr;
+  Ctl* h_ctl_ = nullptr;
+  CutPrimitive* h_prims_ = nullptr;
+  PrimResult* h_res_ = nullptr;
+  size_t pinnedCap_ = 0;
+  unsigned long long* d_keys2_ = nullptr;
+  unsigned char* d_temp_ = nullptr;
+  size_t tempCap_ = 0;
+  int cutBlocks_ = 1;
   StockView geom_;
   std::vector<ToolShape> tools_;
   size_t tableCount_;

@@ -40,9 +40,37 @@ GridDrop::GridDrop(const FieldGrid& f, const Cutter& c, double shrink) : f_(f) {
       b = std::max(b, f.at(i, j));
       zpad_[size_t(i) + size_t(pitch_) * size_t(j)] = f.at(i, j);
     }
+  // Any footprint cell of a centre in block b lies within rc_ cells of it: blocks b ± (rc_/kB + 1).
+  const int wb = rc_ / kB + 1;
+  std::vector<float> rowMax(bmax_.size(), -std::numeric_limits<float>::infinity());
+  for (int bj = 0; bj < by_; ++bj)
+    for (int bi = 0; bi < bx_; ++bi) {
+      float m = -std::numeric_limits<float>::infinity();
+      for (int k = std::max(0, bi - wb); k <= std::min(bx_ - 1, bi + wb); ++k)
+        m = std::max(m, bmax_[size_t(k) + size_t(bx_) * size_t(bj)]);
+      rowMax[size_t(bi) + size_t(bx_) * size_t(bj)] = m;
+    }
+  winMax_.assign(bmax_.size(), -std::numeric_limits<float>::infinity());
+  for (int bj = 0; bj < by_; ++bj)
+    for (int bi = 0; bi < bx_; ++bi) {
+      float m = -std::numeric_limits<float>::infinity();
+      for (int k = std::max(0, bj - wb); k <= std::min(by_ - 1, bj + wb); ++k)
+        m = std::max(m, rowMax[size_t(bi) + size_t(bx_) * size_t(k)]);
+      winMax_[size_t(bi) + size_t(bx_) * size_t(bj)] = m;
+    }
+  ringMin_.assign(size_t(rc_) + 2, std::numeric_limits<float>::infinity());
+  for (int dj = -rc_; dj <= rc_; ++dj)
+    for (int di = -rc_; di <= rc_; ++di) {
+      const size_t k = size_t(std::max(std::abs(di), std::abs(dj)));
+      ringMin_[k] = std::min(ringMin_[k], h(di, dj));
+    }
+  for (int k = rc_; k >= 0; --k) ringMin_[size_t(k)] = std::min(ringMin_[size_t(k)], ringMin_[size_t(k) + 1]);
 }
 
-float GridDrop::tipZ(int ci, int cj, int& hi, int& hj) const {
+// The 8-lane block loops are most of the relief's CPU time: an AVX2 clone where the CPU has it
+// (max and subtract only, so both clones give the same bits).
+__attribute__((target_clones("avx2", "default"))) float GridDrop::tipZ(int ci, int cj, int& hi,
+                                                                        int& hj) const {
   constexpr float kNone = -1e30f;
   float best = kNone;
   int bestI = hi, bestJ = hj;
@@ -59,9 +87,25 @@ float GridDrop::tipZ(int ci, int cj, int& hi, int& hj) const {
   };
   tryCell(ci, cj);
   tryCell(hi, hj);
-  const int i0 = std::max(0, ci - rc_), i1 = std::min(f_.nx - 1, ci + rc_);
-  const int j0 = std::max(0, cj - rc_), j1 = std::min(f_.nv - 1, cj + rc_);
-  if (i0 > i1 || j0 > j1) return kNone;
+  // Cells k or more out hold z ≤ top and h ≥ ringMin_[k]: none beats best once ringMin_[k] ≥
+  // top − best (exact in double; rounding z − h to float is monotone, so the float value cannot
+  // exceed best either).
+  int reach = rc_;
+  if (best > kNone) {
+    const int bi = std::clamp(ci / kB, 0, bx_ - 1), bj = std::clamp(cj / kB, 0, by_ - 1);
+    const double d =
+        double(winMax_[size_t(bi) + size_t(bx_) * size_t(bj)]) - double(best);
+    const auto k = std::lower_bound(ringMin_.begin() + 1, ringMin_.end(), d,
+                                    [](float a, double b) { return double(a) < b; });
+    reach = std::min(rc_, int(k - ringMin_.begin()) - 1);
+  }
+  const int i0 = std::max(0, ci - reach), i1 = std::min(f_.nx - 1, ci + reach);
+  const int j0 = std::max(0, cj - reach), j1 = std::min(f_.nv - 1, cj + reach);
+  if (i0 > i1 || j0 > j1) {  // nothing in reach can beat best (kNone: no material at all)
+    hi = bestI;
+    hj = bestJ;
+    return best;
+  }
   for (int bj = j0 / kB; bj <= j1 / kB; ++bj) {
     const int y0 = bj * kB, y1 = std::min(f_.nv - 1, y0 + kB - 1);
     const int ny = std::clamp(cj, y0, y1);  // nearest row of the block

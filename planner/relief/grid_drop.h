@@ -4,8 +4,10 @@
 // tip at the cell's exact distance (Cutter::heightAt, rounded down to float as in the planner's
 // stencil). The grid is tiled in 8 × 8 blocks holding their highest z; a block cannot raise the
 // maximum when its highest z minus the cutter height at its nearest cell is not above the best
-// value found so far (h grows with the distance), so it is skipped. Same result as visiting every
-// cell (tested against the planner's dropPoints), typically several times faster on reliefs.
+// value found so far (h grows with the distance), so it is skipped; and the search box itself
+// shrinks to the distance beyond which the cutter height exceeds the local relief above that best
+// value. Same result as visiting every cell (tested against the planner's dropPoints), typically
+// several times faster on reliefs.
 #include <vector>
 
 #include "core/cutter.h"
@@ -36,6 +38,11 @@ class GridDrop {
   std::vector<float> h_;    // (2rc+1)², cutter height per offset, +inf outside the radius
   int bx_ = 0, by_ = 0;
   std::vector<float> bmax_;  // per block
+  // winMax_: per block, the highest z of every block a footprint centred in it can reach.
+  // ringMin_[k]: the lowest cutter height over footprint cells k or more cells out (Chebyshev).
+  // Together they bound the search box: a cell k out cannot beat the best value b when
+  // ringMin_[k] ≥ winMax − b, so only the cells within k − 1 are visited.
+  std::vector<float> winMax_, ringMin_;
   // The field padded to whole blocks (kNone beyond it) and the stencil padded by a block on each
   // side (+inf), so a block row is always 8 lanes with no clipping.
   int pitch_ = 0, hw_ = 0;

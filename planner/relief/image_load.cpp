@@ -1,15 +1,36 @@
 #include "planner/relief/image_load.h"
 
+#include <atomic>
 #include <fstream>
 #include <opencv2/core/utils/logger.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "core/errors.h"
 #include "core/memory.h"
 #include "planner/relief/gray.h"
 #include "planner/relief/image_header.h"
+#include "planner/relief/image_png.h"
+#include "planner/relief/module_load.h"
 
 namespace voxcam::relief {
+
+namespace {
+
+std::atomic<ImageDecoder> gDecoder{nullptr};
+
+// cv::imdecode(bytes, IMREAD_UNCHANGED): linked in (setImageDecoder), else the plugin module.
+cv::Mat opencvDecode(const std::vector<uint8_t>& bytes) {
+  ImageDecoder d = gDecoder.load();
+  if (!d)
+    d = reinterpret_cast<ImageDecoder>(
+        moduleSymbol(kImageCodecModule, "voxcam_imdecode_v1", "image codec (OpenCV imgcodecs)"));
+  cv::Mat out;
+  d(&bytes, &out);
+  return out;
+}
+
+}  // namespace
+
+void setImageDecoder(ImageDecoder d) { gDecoder.store(d); }
 
 LoadedImage decodeGrayImage(const std::vector<uint8_t>& bytes, const std::string& where) {
   const ImageHeader h = parseImageHeader(bytes.data(), bytes.size(), where);
@@ -20,7 +41,9 @@ LoadedImage decodeGrayImage(const std::vector<uint8_t>& bytes, const std::string
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
   cv::Mat decoded;
   try {
-    decoded = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+    // PNG, the usual relief input, through libpng directly: the same Mat as OpenCV's decoder
+    // (tests/relief/image_load_test.cpp compares them) without loading imgcodecs.
+    decoded = h.format == "png" ? decodePngDirect(bytes.data(), bytes.size()) : opencvDecode(bytes);
   } catch (const cv::Exception& e) {
     throw InputError("cannot decode " + h.format + " image: " + e.msg, where);
   }

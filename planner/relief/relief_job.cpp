@@ -33,7 +33,8 @@ nlohmann::json runReliefJob(const ReliefJobOptions& o) {
   // second one (the text is the longest of the three).
   double postS = 0, partS = 0, cycleS = 0;
   auto side = std::async(std::launch::async, [&] {
-    cycleS = gcode::estimateCycleTime(gcode::postedMoves(plan.toolpath, po)).total_s;
+    if (o.estimateCycle)
+      cycleS = gcode::estimateCycleTime(gcode::postedMoves(plan.toolpath, po)).total_s;
     if (!o.partOut.empty()) {
       const auto tp = std::chrono::steady_clock::now();
       saveStl(reliefPartMesh(plan), o.partOut);
@@ -87,7 +88,7 @@ nlohmann::json runReliefJob(const ReliefJobOptions& o) {
       {"post", postS},
       {"part", partS},
       {"total", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
-  j["cycle_time_s"] = cycleS;
+  j["cycle_time_s"] = o.estimateCycle ? nlohmann::json(cycleS) : nlohmann::json();
   j["output"] = o.outPath;
   if (!o.partOut.empty()) j["part"] = o.partOut;
   return j;

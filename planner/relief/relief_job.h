@@ -42,6 +42,9 @@ struct ReliefJobOptions {
   double roughStepover = 0;             // mm; 0: 40 % of the roughing tool's diameter
   bool inverseTime = false;             // G93 feeds for moves that turn A (on anyway for v passes on a cylinder)
   double baseThickness = 2;             // mm of block below the deepest point (flat --part-out)
+  // The summary's cycle_time_s posts every move once more (about a sixth of a 2000 x 2000 job's
+  // CPU time): callers that discard the summary turn it off (cycle_time_s is then null).
+  bool estimateCycle = true;
 };
 
 // Writes outPath (and partOut) under temporary names renamed on success; returns a summary

@@ -4,8 +4,10 @@
 
 #include <random>
 
+#include "core/errors.h"
 #include "core/parallel.h"
 #include "core/voxelize.h"
+#include "core/voxelize_setup.h"
 #include "planner/gouge_free.h"
 #include "planner/machining_plane.h"
 #include "planner/raycast_device.h"
@@ -144,4 +146,134 @@ TEST(PlannerGpu, DropAndStampMatchCpu) {
     stampPointsCuda(sb, a);
     EXPECT_EQ(sa.padded(), sb.padded()) << tool;
   }
+}
+
+namespace {
+
+// n thin slabs stacked in z, 0.5 mm thick with 0.5 mm gaps: every column through them crosses the
+// surface 2n times (the old narrow-band kernel stored at most 32 crossings per column).
+Mesh stackedSlabs(int n) {
+  Mesh m;
+  for (int s = 0; s < n; ++s) {
+    const Mesh b = boxMesh(Aabb{Vec3d(0.3, 0.2, 1.0 * s), Vec3d(3.1, 2.6, 1.0 * s + 0.5)});
+    const int base = int(m.vertices.size());
+    m.vertices.insert(m.vertices.end(), b.vertices.begin(), b.vertices.end());
+    for (const auto& t : b.triangles) m.triangles.emplace_back(t + Eigen::Vector3i::Constant(base));
+  }
+  return m;
+}
+
+void expectSameBricks(const VoxelBricks& a, const VoxelBricks& b, const char* what) {
+  ASSERT_EQ(a.table, b.table) << what;
+  ASSERT_EQ(a.pool.size(), b.pool.size()) << what;
+  int maxDiff = 0;
+  for (size_t k = 0; k < a.pool.size(); ++k)
+    maxDiff = std::max(maxDiff, std::abs(int(a.pool[k]) - int(b.pool[k])));
+  EXPECT_LE(maxDiff, 1) << what;
+}
+
+}  // namespace
+
+// The narrow band counts crossings without storing them: 120 crossings per column are fine, and
+// inside/outside alternates slab by slab as on the CPU. 60 mm tall: more than 64 brick layers, so
+// the tag kernel's layer groups are crossed too.
+TEST(PlannerGpu, VoxelizeManyCrossingsMatchesCpu) {
+  REQUIRE_DEVICE();
+  constexpr int kSlabs = 60;
+  const Mesh m = stackedSlabs(kSlabs);
+  VoxelizeOptions o;
+  o.voxel = 0.1;
+  const double margin = 0.5 * o.rampVoxels * o.voxel + 2 * o.voxel;
+  const GridSpec spec = GridSpec::covering(m.bounds(), o.voxel, margin, o.rampVoxels);
+  const VoxelBricks a = voxelizeBricksCpu(m, spec, o), b = voxelizeBricksCuda(m, spec, o);
+  expectSameBricks(a, b, "60 slabs");
+  // Analytic check of the device grid: a voxel centre mid-slab is inside, mid-gap is outside.
+  const SdfGrid g = sdfGridFromBricks(spec, b);
+  for (int s = 0; s < kSlabs; ++s) {
+    EXPECT_GT(g.sample(Vec3d(1.7, 1.4, 1.0 * s + 0.25)), 200.0f) << "slab " << s;
+    if (s + 1 < kSlabs) {
+      EXPECT_LT(g.sample(Vec3d(1.7, 1.4, 1.0 * s + 0.75)), 55.0f) << "gap " << s;
+    }
+  }
+}
+
+// Meshes smaller than a brick column and parts off the grid origin: odd sizes through every
+// kernel's bounds.
+TEST(PlannerGpu, VoxelizeOddSizesMatchCpu) {
+  REQUIRE_DEVICE();
+  for (int res : {3, 17, 41}) {
+    const Mesh m = randomPart(100 + uint32_t(res), res);
+    for (double voxel : {0.13, 0.31}) {
+      VoxelizeOptions o;
+      o.voxel = voxel;
+      const double margin = 0.5 * o.rampVoxels * o.voxel + 2 * o.voxel;
+      const GridSpec spec = GridSpec::covering(m.bounds(), o.voxel, margin, o.rampVoxels);
+      expectSameBricks(voxelizeBricksCpu(m, spec, o), voxelizeBricksCuda(m, spec, o), "odd size");
+    }
+  }
+}
+
+// The update reuses one device workspace: calls of growing and shrinking sizes, with and without
+// a blank, and points far off the map (their 32-bit lattice indices are clamped) equal the CPU.
+TEST(PlannerGpu, DropWorkspaceReuseAndFarPointsMatchCpu) {
+  REQUIRE_DEVICE();
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(0, 1);
+  HeightMap part(Vec2d(-3, 2), 0.1, 97, 61), blank(Vec2d(-3, 2), 0.1, 97, 61);
+  for (auto& z : part.z) z = float(1 + 3 * u(rng));
+  for (auto& z : blank.z) z = float(6 + u(rng));
+  const DropKernel k = makeDropKernel(Cutter::parse("ball:3"), 0.1, 4);
+  const DropMap pm(part, k), bm(blank, k);
+  for (int n : {1, 5000, 300, 20000, 0, 7}) {
+    std::vector<Vec3d> pts;
+    for (int q = 0; q < n; ++q) pts.emplace_back(-5 + 14 * u(rng), 0 + 10 * u(rng), 0);
+    if (n > 2) {
+      pts[0] = Vec3d(1e9, -1e9, 0);  // lattice index beyond 32 bits: no material
+      pts[1] = Vec3d(-4e7, 5, 0);
+    }
+    for (bool withBlank : {false, true}) {
+      DropRequest req;
+      req.part = &pm;
+      if (withBlank) {
+        req.blank = &bm;
+        req.depthOfCut = 1.5;
+      }
+      req.floorZ = -2;
+      std::vector<Vec3d> a = pts, b = pts;
+      dropPoints(req, a, Backend::Cpu);
+      dropPointsCuda(req, b);
+      ASSERT_EQ(a.size(), b.size());
+      for (size_t q = 0; q < a.size(); ++q) ASSERT_EQ(a[q], b[q]) << n << " " << q;
+    }
+  }
+}
+
+// The device setup (default) and the host-prepared path (VOXCAM_CUDA_VOXELIZE_HOST_SETUP=1) give
+// the CPU's bricks, both methods; a bad triangle index is an InputError on the device path.
+TEST(PlannerGpu, VoxelizeHostAndDeviceSetupMatchCpu) {
+  REQUIRE_DEVICE();
+  const Mesh m = randomPart(13, 60);
+  for (VoxelizeMethod method : {VoxelizeMethod::NarrowBand, VoxelizeMethod::Supersample}) {
+    VoxelizeOptions o;
+    o.voxel = 0.17;
+    o.method = method;
+    o.supersample = 3;
+    const double margin = 0.5 * o.rampVoxels * o.voxel + 2 * o.voxel;
+    const GridSpec spec = GridSpec::covering(m.bounds(), o.voxel, margin, o.rampVoxels);
+    const VoxelBricks a = voxelizeBricksCpu(m, spec, o);
+    VoxelBricks dev;
+    vox::voxelizeBricksDeviceMesh(m, spec, o, dev.table, dev.pool);
+    expectSameBricks(a, dev, "device setup");
+    setenv("VOXCAM_CUDA_VOXELIZE_HOST_SETUP", "1", 1);
+    const VoxelBricks host = voxelizeBricksCuda(m, spec, o);
+    unsetenv("VOXCAM_CUDA_VOXELIZE_HOST_SETUP");
+    expectSameBricks(a, host, "host setup");
+  }
+  Mesh bad = m;
+  bad.triangles[5][1] = int(bad.vertices.size()) + 3;
+  VoxelizeOptions o;
+  o.voxel = 0.2;
+  const GridSpec spec = GridSpec::covering(bad.bounds(), o.voxel, 0.6, o.rampVoxels);
+  VoxelBricks out;
+  EXPECT_THROW(vox::voxelizeBricksDeviceMesh(bad, spec, o, out.table, out.pool), InputError);
 }

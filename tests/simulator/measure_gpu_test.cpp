@@ -4,6 +4,7 @@
 // same analytic checks.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -45,10 +46,10 @@ Measurement measureBoth(const AccuracyCase& c, double voxel) {
   std::printf(
       "  cpu vs cuda: %zu samples, worst |diff| %.2e mm, move diffs %zu, flag diffs %zu; "
       "cuda kernel %.3f ms, transfers %.3f ms, per-sample pass %.3f ms (cpu %.3f ms); tier-2 "
-      "%zu, host %zu\n",
+      "%zu, host %zu; residual checks left to the host %zu\n",
       cpu.samples.size(), worst, moveDiff, flagDiff, 1e3 * gpu.kernelSeconds,
       1e3 * gpu.transferSeconds, 1e3 * gpu.evaluateSeconds, 1e3 * cpu.evaluateSeconds,
-      gpu.deviceTier2Samples, gpu.hostFallbackSamples);
+      gpu.deviceTier2Samples, gpu.hostFallbackSamples, gpu.hostCorrected);
   EXPECT_LE(worst, kAgree);
   EXPECT_EQ(moveDiff, 0u);
   EXPECT_EQ(flagDiff, 0u);
@@ -101,6 +102,47 @@ TEST(MeasureGpu, FourAxisCylinderMatchesCpuAndAnalytic) {
   SKIP_WITHOUT_DEVICE();
   const double voxel = 0.1, off = 0.37;
   testutil::checkFourAxis(measureBoth(testutil::fourAxisCase(voxel, off), voxel), voxel, off);
+}
+
+// L-shaped part (floor z = 0 for y < 4, a wall y = 4 up to z = 2), as in measure_test.cpp.
+Mesh lPart() {
+  const double P[6][2] = {{0, -1}, {6, -1}, {6, 2}, {4, 2}, {4, 0}, {0, 0}};  // CCW in (y, z)
+  Mesh m;
+  for (int e = 0; e < 2; ++e)
+    for (const auto& q : P) m.vertices.emplace_back(e ? 6.0 : 0.0, q[0], q[1]);
+  for (int i = 0; i < 6; ++i) {
+    const int a0 = i, b0 = (i + 1) % 6, a1 = 6 + i, b1 = 6 + (i + 1) % 6;
+    m.triangles.emplace_back(a0, b0, b1);
+    m.triangles.emplace_back(a0, b1, a1);
+  }
+  const int fan[4][2] = {{5, 0}, {0, 1}, {1, 2}, {2, 3}};
+  for (const auto& f : fan) {
+    m.triangles.emplace_back(6 + 4, 6 + f[0], 6 + f[1]);
+    m.triangles.emplace_back(4, f[1], f[0]);
+  }
+  return m;
+}
+
+// Stock left along the L's inner wall: the residuals the host's Voronoi-cell check corrects.
+// The device's pre-filter (measure_post_cuda.h) must leave every one of them to the host, so the
+// CUDA measurement still equals the CPU's sample for sample, while sparing most residual samples.
+TEST(MeasureGpu, ConcaveCornerResidualMatchesCpu) {
+  SKIP_WITHOUT_DEVICE();
+  AccuracyCase c;
+  c.prog.rapid(-2, -1, 3);
+  for (int k = 0; k <= 8; ++k) {
+    const double y = std::min(-1 + 0.5 * k, 2.6);
+    c.prog.rapid(-2, y, 3);
+    c.prog.feed(-2, y, 0.3);
+    c.prog.feed(8, y, 0.3);
+    c.prog.rapid(8, y, 3);
+  }
+  c.tool = "flat:2";
+  c.blank = "box:0,0,-1,6,6,2";
+  c.part = lPart();
+  const Measurement m = measureBoth(c, 0.1);
+  EXPECT_GT(m.hostCorrected, 0u);
+  EXPECT_LT(m.hostCorrected, m.samples.size() / 4);
 }
 
 // Auto takes CUDA exactly when a device is present.

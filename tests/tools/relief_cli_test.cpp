@@ -5,7 +5,9 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -117,4 +119,36 @@ TEST(ReliefCli, BadInputsAreOneErrorLine) {
               tmp("bad.ngc")});
   EXPECT_EQ(r.code, 2);
   expectOneErrorLine(r);
+}
+
+// The CLI loads imgcodecs from voxcam-imgcodecs.so beside it (planner/relief/image_load.h) only for
+// images other than PNG: a copy of the binary alone (no module beside it) says in one line what is
+// missing for a BMP, writes nothing, and needs no module for --version. (PNG without the module:
+// tests/relief/image_png_test.cpp shows the direct decoder equals OpenCV's.)
+TEST(ReliefCli, ModulesAreLoadedOnlyWhenNeeded) {
+  namespace fs = std::filesystem;
+  const fs::path exe(VOXCAM_EXE);
+  if (!fs::exists(exe.parent_path() / "voxcam-imgcodecs.so"))
+    GTEST_SKIP() << "voxcam is built with render/imgcodecs linked in (VOXCAM_CLI_MODULES=OFF)";
+  const std::string bmp = tmp("mod.bmp");
+  writeBmp(bmp, 41, 31);
+  Result r = voxcam({"relief", "--image", bmp, "--width", "20", "--depth", "2", "--tool",
+                     "ball:2", "--stepover", "0.5", "-o", tmp("mod_ref.ngc")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const fs::path alone = fs::path(tmp("alone"));
+  fs::create_directories(alone);
+  fs::copy_file(exe, alone / "voxcam", fs::copy_options::overwrite_existing);
+  const std::string cmd = "'" + (alone / "voxcam").string() + "' relief --image '" + bmp +
+                          "' --width 20 --depth 2 --tool ball:2 --stepover 0.5 -o '" +
+                          tmp("mod_bmp.ngc") + "' 2>'" + tmp("mod_err.txt") + "'";
+  const int st = std::system(cmd.c_str());
+  EXPECT_EQ(WIFEXITED(st) ? WEXITSTATUS(st) : -1, 2);
+  const std::string err = slurp(tmp("mod_err.txt"));
+  EXPECT_EQ(err.rfind("voxcam: error: cannot load the image codec", 0), 0u) << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  EXPECT_FALSE(fs::exists(tmp("mod_bmp.ngc")));
+  // --version needs no module at all.
+  EXPECT_EQ(std::system(("'" + (alone / "voxcam").string() + "' --version >/dev/null").c_str()),
+            0);
+  fs::remove_all(alone);
 }

@@ -1,5 +1,16 @@
 // Measurement (issue 6): 1M part-surface samples measured on the CPU (target ≤ 3 s on 2 cores)
-// and on CUDA (target ≤ 20 ms on one H100 for the per-sample evaluation: kernel_ms).
+// and on CUDA (target ≤ 20 ms on one H100).
+//
+// What the time (`seconds`, median of 3 Measurer::run calls) includes: the whole measurement
+// call — sampling the part surface (1M samples), every sample's exact deviation (on CUDA: pinned
+// staging, upload, both kernel tiers, the residual pre-filter on the part BVH, download, the
+// host's CGAL corrections of the flagged and gouging samples), uncut classification, gouge
+// regions with their refinement, the voxel-free confirmation, residual / scallop statistics
+// with the peak refinement, the histogram. Excludes (reported apart): the simulation
+// (simulate_s), the Measurer set-up (setup_s: primitives regenerated per move, culling chunks,
+// the part's CGAL tree) and, on CUDA, the one-time upload of that data and of the part BVH
+// (made by the first run, which is therefore not the median), and the pinned buffers' first
+// allocation. Metrics *_ms break the median run down by phase (Measurement::phases).
 // A 10×10×0.2 mm plate finished by a ball 4 at stepover 0.5 (scallop 0.0157 mm) at 0.05 mm
 // voxels, plus a 20 µm plunge (one gouge region); the spacing is chosen so the plate's surface
 // gets 1M samples (VOXCAM_BENCH_MEASURE_SAMPLES overrides). Timed: Measurer::run (sampling,
@@ -122,7 +133,17 @@ bench::BenchResult measureCase(Backend b) {
                {"setup_s", std::chrono::duration<double>(t2 - t1).count()},
                {"scallop_max_mm", m.scallop.max},
                {"gouge_max_mm", m.gougeMax}};
+  const Measurement::Phases& ph = m.phases;
+  r.metrics.push_back({"sample_ms", 1e3 * ph.sample});
+  r.metrics.push_back({"uncut_ms", 1e3 * ph.uncut});
+  r.metrics.push_back({"gouge_ms", 1e3 * ph.gouge});
+  r.metrics.push_back({"confirm_ms", 1e3 * ph.confirm});
+  r.metrics.push_back({"residual_ms", 1e3 * ph.residual});
+  r.metrics.push_back({"histogram_ms", 1e3 * ph.histogram});
   if (b == Backend::Cuda) {
+    r.metrics.push_back({"device_ms", 1e3 * ph.device});
+    r.metrics.push_back({"correct_ms", 1e3 * ph.correct});
+    r.metrics.push_back({"host_corrected", double(m.hostCorrected)});
     r.metrics.push_back({"kernel_ms", 1e3 * m.kernelSeconds});
     r.metrics.push_back({"transfer_ms", 1e3 * m.transferSeconds});
     r.metrics.push_back({"tier2_samples", double(m.deviceTier2Samples)});

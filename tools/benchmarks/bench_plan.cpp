@@ -4,10 +4,14 @@
 // (OpenMP) and CUDA when a device exists. VOXCAM_BENCH_PLAN_VOXEL and VOXCAM_BENCH_PLAN_CELLS
 // (top-grid cells per side, 500 → 1M triangles) scale it down on small machines.
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
+#include <functional>
+#include <map>
 #include <memory>
 #include <sstream>
 
+#include "core/cuda_steps.h"
 #include "core/parallel.h"
 #include "core/voxelize.h"
 #include "gcode/post.h"
@@ -75,6 +79,45 @@ bench::BenchResult skipNoDevice() {
   return r;
 }
 
+// A CUDA case: one warm-up call, then `runs` calls with the step timers on (CUDA events, see
+// core/cuda_steps.h). seconds = median wall time; metrics = each step's median in ms ("upload",
+// "kernel", "download", host steps), plus "host other ms": the median of the wall time no step
+// covers (for voxelize: validation, triangle setup and binning, brick folding on the host).
+bench::BenchResult steppedCuda(const std::function<void()>& f, int runs) {
+  f();
+  cudasteps::enabled() = true;
+  std::vector<double> wall, other;
+  std::map<std::string, std::vector<double>> steps;
+  std::vector<std::string> order;
+  for (int r = 0; r < runs; ++r) {
+    cudasteps::last().clear();
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    const double w = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    wall.push_back(w);
+    std::map<std::string, double> sum;  // a step seen twice in one call (two casts) adds up
+    double covered = 0;
+    for (const auto& st : cudasteps::last()) {
+      if (!sum.count(st.name) && std::find(order.begin(), order.end(), st.name) == order.end())
+        order.push_back(st.name);
+      sum[st.name] += st.ms;
+      covered += st.ms;
+    }
+    for (const auto& [name, ms] : sum) steps[name].push_back(ms);
+    other.push_back(w * 1e3 - covered);
+  }
+  cudasteps::enabled() = false;
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? 0.0 : v[v.size() / 2];
+  };
+  bench::BenchResult r;
+  r.seconds = median(wall);
+  for (const auto& name : order) r.metrics.push_back({name + " ms", median(steps[name])});
+  r.metrics.push_back({"host other ms", median(other)});
+  return r;
+}
+
 std::string card(Backend b) { return b == Backend::Cuda ? cudaDeviceName() : "CPU " + std::to_string(cpuThreads()) + " threads"; }
 
 bench::BenchResult voxelizeCase(Backend b) {
@@ -84,9 +127,15 @@ bench::BenchResult voxelizeCase(Backend b) {
   o.voxel = c.voxel;
   o.backend = b;
   size_t bricks = 0;
+  const auto run = [&] { bricks = voxelize(c.mesh, o).allocatedBricks(); };
   bench::BenchResult r;
-  r.seconds = bench::timeMedian([&] { bricks = voxelize(c.mesh, o).allocatedBricks(); }, 3);
-  r.metrics = {{"triangles", double(c.mesh.size())}, {"voxel mm", c.voxel}, {"bricks", double(bricks)}};
+  if (b == Backend::Cuda) {
+    r = steppedCuda(run, 5);
+  } else {
+    r.seconds = bench::timeMedian(run, 3);
+  }
+  r.metrics.insert(r.metrics.begin(), {{"triangles", double(c.mesh.size())}, {"voxel mm", c.voxel},
+                                       {"bricks", double(bricks)}});
   r.note = card(b);
   return r;
 }
@@ -96,9 +145,15 @@ bench::BenchResult raycastCase(Backend b) {
   Ctx& c = ctx();
   RaycastOptions ro;
   ro.backend = b;
+  const auto run = [&] { castHeightMap(*c.grid, c.plane, c.layout, ro); };
   bench::BenchResult r;
-  r.seconds = bench::timeMedian([&] { castHeightMap(*c.grid, c.plane, c.layout, ro); }, 5);
-  r.metrics = {{"rays", double(c.layout.z.size())}, {"rays/s", c.layout.z.size() / r.seconds}};
+  if (b == Backend::Cuda) {
+    r = steppedCuda(run, 7);
+  } else {
+    r.seconds = bench::timeMedian(run, 5);
+  }
+  r.metrics.insert(r.metrics.begin(), {{"rays", double(c.layout.z.size())},
+                                       {"rays/s", c.layout.z.size() / r.seconds}});
   r.note = card(b);
   return r;
 }
@@ -108,10 +163,9 @@ bench::BenchResult raycastResidentCase() {
   if (!cudaAvailable()) return skipNoDevice();
   Ctx& c = ctx();
   const DeviceSdfGrid d(*c.grid);
-  d.cast(c.plane, c.layout);  // warm-up
-  bench::BenchResult r;
-  r.seconds = bench::timeMedian([&] { d.cast(c.plane, c.layout); }, 9);
-  r.metrics = {{"rays", double(c.layout.z.size())}, {"rays/s", c.layout.z.size() / r.seconds}};
+  bench::BenchResult r = steppedCuda([&] { d.cast(c.plane, c.layout); }, 15);
+  r.metrics.insert(r.metrics.begin(), {{"rays", double(c.layout.z.size())},
+                                       {"rays/s", c.layout.z.size() / r.seconds}});
   r.note = card(Backend::Cuda) + ", grid resident";
   return r;
 }
@@ -124,17 +178,25 @@ bench::BenchResult gougeCase(Backend b) {
   req.floorZ = 0;
   std::vector<Vec3d> pts;
   bench::BenchResult r;
-  // The input copy (24 MB) is not part of the step: time dropPoints alone, median of 3.
-  std::vector<double> t;
-  for (int rep = 0; rep < 3; ++rep) {
+  if (b == Backend::Cuda) {
+    // The points are overwritten by a drop; dropping dropped points again is the same work (the
+    // lattice indices of lattice points are the same), so no copy sits in the timed region.
     pts = c.pts;
-    t.push_back(bench::timeMedian([&] { dropPoints(req, pts, b); }, 1));
+    r = steppedCuda([&] { dropPoints(req, pts, b); }, 7);
+  } else {
+    // The input copy (24 MB) is not part of the step: time dropPoints alone, median of 3.
+    std::vector<double> t;
+    for (int rep = 0; rep < 3; ++rep) {
+      pts = c.pts;
+      t.push_back(bench::timeMedian([&] { dropPoints(req, pts, b); }, 1));
+    }
+    std::sort(t.begin(), t.end());
+    r.seconds = t[1];
   }
-  std::sort(t.begin(), t.end());
-  r.seconds = t[1];
-  r.metrics = {{"CL points", double(pts.size())},
-               {"stencil cells", double(c.kernel->h.size()) / (c.kernel->sub * c.kernel->sub)},
-               {"points/s", pts.size() / r.seconds}};
+  r.metrics.insert(r.metrics.begin(),
+                   {{"CL points", double(pts.size())},
+                    {"stencil cells", double(c.kernel->h.size()) / (c.kernel->sub * c.kernel->sub)},
+                    {"points/s", pts.size() / r.seconds}});
   r.note = card(b);
   return r;
 }
@@ -150,15 +212,21 @@ bench::BenchResult wholeCase(Backend b) {
   PlanResult res;
   size_t bytes = 0;
   bench::BenchResult r;
+  double postS = 0;
   r.seconds = bench::timeMedian([&] {
     res = planMesh(c.mesh, o);
+    const auto tp = std::chrono::steady_clock::now();
     std::ostringstream out;
     gcode::writeProgram(res.toolpath, gcode::PostOptions{}, out);
     bytes = out.str().size();
+    postS = std::chrono::duration<double>(std::chrono::steady_clock::now() - tp).count();
   }, 1);
   const auto& s = res.stats;
+  // finish s includes mesh drop s (sharp cells, exact drops on the triangles).
   r.metrics = {{"voxelize s", s.voxelizeS}, {"raycast s", s.raycastS}, {"finish s", s.finishS},
-               {"link s", s.linkS}, {"CL points", double(s.finishPoints)}, {"G-code bytes", double(bytes)}};
+               {"mesh drop s", s.meshDropS}, {"mesh checked", double(s.meshChecked)},
+               {"link s", s.linkS}, {"G-code text s", postS}, {"CL points", double(s.finishPoints)},
+               {"G-code bytes", double(bytes)}};
   r.note = card(b);
   return r;
 }
@@ -167,6 +235,20 @@ bench::BenchResult wholeCase(Backend b) {
 
 VOXCAM_BENCH("plan/voxelize cpu") { return voxelizeCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/voxelize cuda") { return voxelizeCase(Backend::Cuda); }
+// The same with the narrow-band kernel built for 2 blocks per SM (64 registers, some spills).
+VOXCAM_BENCH("plan/voxelize cuda 2 blocks/SM") {
+  setenv("VOXCAM_CUDA_VOXELIZE_BLOCKS", "2", 1);
+  bench::BenchResult r = voxelizeCase(Backend::Cuda);
+  unsetenv("VOXCAM_CUDA_VOXELIZE_BLOCKS");
+  return r;
+}
+// The same with the triangle setup and binning on the host (prepare) instead of the device.
+VOXCAM_BENCH("plan/voxelize cuda host setup") {
+  setenv("VOXCAM_CUDA_VOXELIZE_HOST_SETUP", "1", 1);
+  bench::BenchResult r = voxelizeCase(Backend::Cuda);
+  unsetenv("VOXCAM_CUDA_VOXELIZE_HOST_SETUP");
+  return r;
+}
 VOXCAM_BENCH("plan/raycast cpu") { return raycastCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/raycast cuda") { return raycastCase(Backend::Cuda); }
 VOXCAM_BENCH("plan/raycast cuda resident") { return raycastResidentCase(); }

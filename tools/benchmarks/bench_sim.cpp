@@ -9,11 +9,20 @@
 // gentle surface), so time per move is flat along the program. "cpu s" is the process CPU time
 // of the measured region (user + system, all threads): on a shared machine wall time also counts
 // other people's work, while cpu s / threads is what an idle machine of this size would take.
+// "cpu s per 1M / threads" scales the CPU time of run() to 1M moves and adds setup and finish
+// (the final compact) once, as a 1M-move job has them once; before session 4 the whole CPU time
+// was scaled, which counted the compact 20-50 times at 50k/20k moves.
+// CUDA cases: a small warm-up simulation first (context, module load: not per job work), then
+// the timed run with VOXCAM_SIM_CUDA_PROFILE=1 (per-phase device times on stderr, removal_cuda.cu);
+// "s per 1M moves" is the whole job (upload, cut, download + host compact), "run s per 1M" the cut
+// alone. The "v0" cases run session 2's CUDA pipeline (VOXCAM_SIM_CUDA_V0) for a before/after pair
+// in one process.
 #include <sys/resource.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <cstdio>
 
 #include "core/cutter.h"
 #include "core/parallel.h"
@@ -126,6 +135,7 @@ struct Timed {
   double seconds = 0;
   double cpu = 0;
   double setup = 0, run = 0, finish = 0;  // construction, run(), finish()
+  double cpuRun = 0;                       // process CPU time of run() alone
   double removed = 0;
   size_t memory = 0;
 };
@@ -146,8 +156,10 @@ Timed runOn(Backend b, Stock stock, const gcode::MoveList& moves, const Cutter& 
     Simulation sim(stock, {{1, c}}, o);  // CUDA: uploads the stock
     t.setup = since(t0);
     const auto t1 = Clock::now();
+    const double cr = cpuSeconds();
     sim.run(moves);
     t.run = since(t1);
+    t.cpuRun = cpuSeconds() - cr;
     const auto t2 = Clock::now();
     sim.finish();  // CUDA: downloads the stock; compacts on the host
     t.finish = since(t2);
@@ -165,7 +177,52 @@ size_t finishMoves(bool gpu, double voxel) {
   return voxel < 0.075 ? 20000 : 50000;
 }
 
-bench::BenchResult finishCase(Backend b, double voxel) {
+// Creates the CUDA context and loads the kernels once, outside the timed region.
+void warmCuda() {
+  static bool done = false;
+  if (done) return;
+  done = true;
+  Aabb box;
+  box.extend(Vec3d(0, 0, -5));
+  box.extend(Vec3d(10, 10, 0));
+  Stock s = Stock::box(box, 0.1);
+  gcode::MoveList moves;
+  gcode::Move m;
+  m.kind = gcode::MoveKind::Feed;
+  m.from = Vec4d(1, 1, -1, 0);
+  m.to = Vec4d(9, 9, -2, 0);
+  m.feed = 1000;
+  m.tool = 1;
+  moves.push_back(m);
+  SimulationOptions o;
+  o.backend = Backend::Cuda;
+  o.progress = false;
+  Simulation sim(s, {{1, Cutter::ball(6)}}, o);
+  sim.run(moves);
+  sim.finish();
+}
+
+// Sets an environment variable for one case and restores it.
+struct ScopedEnv {
+  const char* name;
+  bool had;
+  std::string old;
+  ScopedEnv(const char* n, const char* value) : name(n), had(std::getenv(n) != nullptr) {
+    if (had) old = std::getenv(n);
+    if (value)
+      setenv(n, value, 1);
+    else
+      unsetenv(n);
+  }
+  ~ScopedEnv() {
+    if (had)
+      setenv(name, old.c_str(), 1);
+    else
+      unsetenv(name);
+  }
+};
+
+bench::BenchResult finishCase(Backend b, double voxel, bool v0 = false) {
   bench::BenchResult r;
   if (b == Backend::Cuda && !cudaAvailable()) {
     r.skipped = true;
@@ -174,12 +231,21 @@ bench::BenchResult finishCase(Backend b, double voxel) {
   }
   const size_t n = finishMoves(b == Backend::Cuda, voxel);
   const gcode::MoveList moves = finishing(n);
-  const Timed t = runOn(b, roughedBlank(voxel), moves, Cutter::ball(6));
+  Stock blank = roughedBlank(voxel);
+  if (b == Backend::Cuda) warmCuda();
+  const ScopedEnv pipeline("VOXCAM_SIM_CUDA_V0", v0 ? "1" : nullptr);
+  const ScopedEnv profile("VOXCAM_SIM_CUDA_PROFILE",
+                          b == Backend::Cuda ? "1" : std::getenv("VOXCAM_SIM_CUDA_PROFILE"));
+  if (b == Backend::Cuda)
+    std::fprintf(stderr, "[sim cuda] case finish %.2f mm, %zu moves%s\n", voxel, n,
+                 v0 ? " (v0)" : "");
+  const Timed t = runOn(b, std::move(blank), moves, Cutter::ball(6));
   const double perMove = t.seconds / double(n);
   r.seconds = t.seconds;
   r.metrics = {{"moves", double(n)},
                {"moves/s", double(n) / t.seconds},
                {"s per 1M moves", 1e6 * perMove},
+               {"run s per 1M", 1e6 * t.run / double(n)},
                {"stock MB", double(t.memory) / 1048576.0},
                {"peak RSS MB", peakRssMb()},
                {"removed mm3", t.removed},
@@ -188,7 +254,12 @@ bench::BenchResult finishCase(Backend b, double voxel) {
                {"finish s", t.finish}};
   if (b == Backend::Cpu) {
     r.metrics.push_back({"cpu s", t.cpu});
-    r.metrics.push_back({"cpu s per 1M / threads", 1e6 * t.cpu / double(n) / cpuThreads()});
+    // The cut scales with the moves; setup and finish (the final compact) happen once per job.
+    const double fixedCpu = t.cpu - t.cpuRun;
+    r.metrics.push_back({"cpu s per 1M / threads",
+                         (1e6 * t.cpuRun / double(n) + fixedCpu) / cpuThreads()});
+    r.metrics.push_back({"run cpu s per 1M / threads", 1e6 * t.cpuRun / double(n) / cpuThreads()});
+    r.metrics.push_back({"setup+finish cpu s", fixedCpu});
   }
   r.note = b == Backend::Cuda ? cudaDeviceName() : std::to_string(cpuThreads()) + " threads";
   return r;
@@ -205,6 +276,7 @@ bench::BenchResult roughCase(Backend b) {
   box.extend(Vec3d(0, 0, -50));
   box.extend(Vec3d(100, 100, 0));
   const gcode::MoveList moves = roughing();
+  if (b == Backend::Cuda) warmCuda();
   const Timed t = runOn(b, Stock::box(box, 0.1), moves, Cutter::flat(10));
   r.seconds = t.seconds;
   r.metrics = {{"moves", double(moves.size())},
@@ -220,7 +292,9 @@ bench::BenchResult roughCase(Backend b) {
 
 VOXCAM_BENCH("sim/finish ball6 0.1mm cpu") { return finishCase(Backend::Cpu, 0.1); }
 VOXCAM_BENCH("sim/finish ball6 0.1mm cuda") { return finishCase(Backend::Cuda, 0.1); }
+VOXCAM_BENCH("sim/finish ball6 0.1mm cuda v0") { return finishCase(Backend::Cuda, 0.1, true); }
 VOXCAM_BENCH("sim/finish ball6 0.05mm cpu") { return finishCase(Backend::Cpu, 0.05); }
 VOXCAM_BENCH("sim/finish ball6 0.05mm cuda") { return finishCase(Backend::Cuda, 0.05); }
+VOXCAM_BENCH("sim/finish ball6 0.05mm cuda v0") { return finishCase(Backend::Cuda, 0.05, true); }
 VOXCAM_BENCH("sim/rough flat10 0.1mm cpu") { return roughCase(Backend::Cpu); }
 VOXCAM_BENCH("sim/rough flat10 0.1mm cuda") { return roughCase(Backend::Cuda); }

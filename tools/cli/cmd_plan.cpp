@@ -22,6 +22,8 @@ struct PlanOptions {
   bool climb = false, conventional = false;
   bool allowanceSet = false;
   std::string post = "linuxcnc", voxelize = "exact";
+  std::string strategy = "raster";  // planner/steep_shallow.h
+  double steepAngle = 45, contourStep = 0;
 };
 
 int runPlan(const PlanOptions& opts, Context& ctx) {
@@ -33,7 +35,8 @@ int runPlan(const PlanOptions& opts, Context& ctx) {
       {"--safe-z", opts.safeZ},        {"--rough-stepover", opts.roughStepover},
       {"--feed", opts.feed},           {"--rough-feed", opts.roughFeed},
       {"--plunge-feed", opts.plungeFeed}, {"--spindle", opts.spindle},
-      {"--ramp", opts.ramp}};
+      {"--ramp", opts.ramp},           {"--steep-angle", opts.steepAngle},
+      {"--contour-step", opts.contourStep}};
   for (const auto& [name, v] : numbers)
     if (!std::isfinite(v)) throw UsageError(std::string(name) + " must be a finite number", "plan");
   planner::PlanOptions p;
@@ -62,6 +65,9 @@ int runPlan(const PlanOptions& opts, Context& ctx) {
   p.plungeFeed = opts.plungeFeed;
   p.spindle = opts.spindle;
   p.rampAngleDeg = opts.ramp;
+  p.strategy = planner::parseFinishStrategy(opts.strategy);
+  p.steepAngleDeg = opts.steepAngle;
+  p.contourStep = opts.contourStep;
   p.post = planner::parsePostDialect(opts.post);
   p.backend = ctx.resolvedBackend();
   p.outPath = opts.out;
@@ -118,6 +124,16 @@ void registerPlan(CLI::App& app, Context& ctx) {
   cmd->add_option("--voxelize", o->voxelize,
                   "Voxelizer: exact (narrow-band distance, default) or paper (8x supersampled)")
       ->check(CLI::IsMember({"exact", "paper"}));
+  cmd->add_option("--strategy", o->strategy,
+                  "Finishing: raster (default) or steep_and_shallow (raster on shallow cells, "
+                  "constant-z contours on cells steeper than --steep-angle)")
+      ->check(CLI::IsMember({"raster", "steep_and_shallow"}));
+  cmd->add_option("--steep-angle", o->steepAngle,
+                  "steep_and_shallow: slope in degrees beyond which contours cut (default 45)")
+      ->check(CLI::Range(1.0, 89.0));
+  cmd->add_option("--contour-step", o->contourStep,
+                  "steep_and_shallow: mm between contour levels (default stepover x sin(steep angle))")
+      ->check(CLI::PositiveNumber);
   cmd->add_option("-o,--output", o->out, "Output G-code file")->required();
   ctx.on(cmd, [o, &ctx] {
     return removingOutputsOnCancel({o->out}, [&] { return runPlan(*o, ctx); });

@@ -29,6 +29,7 @@ int runRelief(ReliefCliOptions& o, Context& ctx) {
   if (!j.roughTool.empty() && !(j.stepdown > 0))
     throw UsageError("--rough needs --stepdown D", "--stepdown");
   j.progress = !ctx.quiet;
+  j.estimateCycle = o.summaryJson;  // only the JSON summary shows it
   // Keep freed big buffers in the heap for reuse: fresh pages cost a fault each, which dominates
   // the relief pipeline's allocation-heavy steps on a VM (measured: ~18 % of its time).
   mallopt(M_MMAP_THRESHOLD, 1 << 30);

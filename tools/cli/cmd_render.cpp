@@ -2,8 +2,7 @@
 // single off-screen images of a cut stock or a simulate/verify result (issue 8, render_job.h).
 #include <cstdio>
 
-#include "render/render_job.h"
-#include "render/renderer.h"
+#include "tools/cli/render_api.h"
 #include "tools/cli/cli.h"
 
 namespace voxcam::cli {
@@ -17,11 +16,11 @@ struct RenderOptions {
 };
 
 int runRender(RenderOptions& opts, Context& ctx) {
-  const auto [w, h] = render::parseSize(opts.size);
+  const auto [w, h] = renderApi().parseSize(opts.size);
   opts.job.width = w;
   opts.job.height = h;
   if (opts.tolerance != 0) opts.job.tolerance = opts.tolerance;
-  for (const auto& f : render::runRenderJob(opts.job))
+  for (const auto& f : renderApi().runRenderJob(opts.job))
     if (!ctx.quiet) std::printf("%s\n", f.c_str());
   return 0;
 }

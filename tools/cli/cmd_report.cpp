@@ -3,8 +3,7 @@
 #include <cstdio>
 
 #include "core/errors.h"
-#include "render/renderer.h"
-#include "render/report_job.h"
+#include "tools/cli/render_api.h"
 #include "tools/cli/cli.h"
 
 namespace voxcam::cli {
@@ -24,13 +23,13 @@ int runReport(const ReportOptions& opts, Context& ctx) {
   job.dir = opts.dirOption.empty() ? opts.dir : opts.dirOption;
   if (job.dir.empty()) throw UsageError("no result directory: give --dir DIR", "--dir");
   job.views = opts.views;
-  const auto [w, h] = render::parseSize(opts.size);
+  const auto [w, h] = renderApi().parseSize(opts.size);
   job.width = w;
   job.height = h;
   job.closeups = opts.closeups;
   job.output = opts.out;
   job.progress = !ctx.quiet;
-  const auto files = render::runReportJob(job);
+  const auto files = renderApi().runReportJob(job);
   if (!ctx.quiet && !files.empty()) std::printf("%s\n", files.back().c_str());
   return 0;
 }

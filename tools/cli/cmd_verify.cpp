@@ -5,10 +5,10 @@
 #include <iostream>
 
 #include "core/errors.h"
-#include "render/report_job.h"
 #include "simulator/job_common.h"
 #include "simulator/verify_job.h"
 #include "tools/cli/cli.h"
+#include "tools/cli/render_api.h"
 
 namespace voxcam::cli {
 
@@ -42,7 +42,7 @@ int runVerify(const VerifyOptions& opts, Context& ctx) {
     ro.dir = opts.out;
     ro.progress = !ctx.quiet;
     ro.updateMetricsTiming = false;  // written once below
-    render::runReportJob(ro);
+    renderApi().runReportJob(ro);
     const double tRender =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     nlohmann::json m = r.metrics;

@@ -10,9 +10,9 @@
 #include "gcode/post.h"
 #include "planner/plan_job.h"
 #include "planner/relief/relief_job.h"
-#include "render/report_job.h"
 #include "simulator/job_common.h"
 #include "simulator/verify_job.h"
+#include "tools/cli/render_api.h"
 #include "tools/scene/scene_parts.h"
 
 namespace fs = std::filesystem;
@@ -56,6 +56,9 @@ void planScene(const Scene& s, const std::string& partPath, Backend backend,
     po.scallop = op.scallop;
     po.angleDeg = op.angleDeg;
     po.milling = parseMilling(op.milling);
+    po.strategy = planner::parseFinishStrategy(op.strategy, "operations.strategy");
+    po.steepAngleDeg = op.steepAngleDeg;
+    po.contourStep = op.contourStep;
     po.blank = s.blank;
     po.safeZ = s.machine.safeZ;
     po.feed = s.machine.feed;
@@ -130,6 +133,7 @@ RunResult runScene(const Scene& s, const RunOptions& opts) {
       r.rpm = s.machine.spindle;
       if (!std::isnan(s.machine.safeZ)) r.safeZ = s.machine.safeZ;
       r.progress = opts.progress;
+      r.estimateCycle = false;  // the summary is discarded (the simulator times the program)
       (void)relief::runReliefJob(r);
       // The relief job numbers its tools itself: a single tool serves every tool number.
       tools = {s.tools.at(first.tool)};
@@ -169,7 +173,7 @@ RunResult runScene(const Scene& s, const RunOptions& opts) {
     ro.height = s.height;
     ro.progress = opts.progress;
     ro.updateMetricsTiming = false;  // written once below, with the scene block
-    const auto files = render::runReportJob(ro);
+    const auto files = cli::renderApi().runReportJob(ro);
     if (!files.empty()) res.reportPath = files.back();
     res.metrics["timing_s"]["render"] = since(t);
     simulator::writeJsonFile((fs::path(res.outDir) / "metrics.json").string(), res.metrics);

@@ -153,6 +153,10 @@ Scene parseScene(const nlohmann::json& j, const std::string& file, const std::st
         op.scallop = o.positive("scallop", 0);
         op.angleDeg = o.number("angle", 0);
         op.milling = o.oneOf("milling", {"zigzag", "climb", "conventional"}, "zigzag");
+        op.strategy = o.oneOf("strategy", {"raster", "steep_and_shallow"}, "raster");
+        op.steepAngleDeg = o.positive("steep_angle", 45);
+        if (op.steepAngleDeg >= 90) o.fail("steep_angle", "degrees between 0 and 90");
+        op.contourStep = o.positive("contour_step", 0);
       } else {
         parseRelief(o, dir, op.relief);
       }

@@ -15,7 +15,10 @@
 //     "operations": [                           in order; or "gcode" instead
 //        {"type": "rough",  "tool": "T1", "stepdown": 3, "stepover": 2.5, "allowance": 0.3},
 //        {"type": "finish", "tool": "T2", "stepover": 0.4 | "scallop": 0.01, "angle": 0,
-//         "milling": "zigzag" | "climb" | "conventional"},
+//         "milling": "zigzag" | "climb" | "conventional",
+//         "strategy": "raster" | "steep_and_shallow",  steep_and_shallow: raster on the cells
+//         "steep_angle": 45, "contour_step": 0.2},     flatter than steep_angle, constant-z
+//                                                     contours contour_step apart on the others
 //        {"type": "relief", "tool": "T1", "image": "img.png", "width": 60, "depth": 2,
 //         "stepover": 0.3, "cylinder_radius": 15, "wrap": "exact" | "paper", ...}
 //     ],
@@ -52,6 +55,10 @@ struct Operation {
   // rough / finish
   double stepdown = 0, stepover = 0, scallop = 0, allowance = 0.3, angleDeg = 0;
   std::string milling = "zigzag";
+  // finish: "raster" | "steep_and_shallow" (planner/steep_shallow.h), its steep angle (degrees)
+  // and contour step (mm, 0: stepover·sin(steep angle))
+  std::string strategy = "raster";
+  double steepAngleDeg = 45, contourStep = 0;
   // relief: image, sizes and cutting options (tool, post, feeds and outputs are filled by the run)
   relief::ReliefJobOptions relief;
 };
