@@ -186,21 +186,23 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   fo.milling = o.milling;
   fo.maxDepth = o.finishMaxDepth;
   std::vector<std::vector<Vec3d>> passes;
+  std::unique_ptr<MeshDrop> meshDrop;
   if (o.strategy == FinishStrategy::SteepAndShallow) {
+    // The contours follow the exact drop on the mesh where there is one (steep_shallow.h).
+    if (o.meshDrop && MeshDrop::supports(finish)) meshDrop = std::make_unique<MeshDrop>(part, finish);
     SteepShallowOptions so;
     so.raster = fo;
     so.steepAngleDeg = o.steepAngleDeg;
     so.contourStep = o.contourStep;
     SteepShallowStats ss;
     passes = steepAndShallowPasses(partSafe, finish, finishPart, &finishStock, region, floorZ, so,
-                                   st.backend, &ss);
+                                   st.backend, &ss, meshDrop.get());
     st.steepCells = ss.steepCells;
     st.contourPasses = ss.contourPasses;
     st.contourPoints = ss.contourPoints;
   } else {
     passes = finishingPasses(finishPart, &finishStock, region, floorZ, fo, st.backend);
   }
-  std::unique_ptr<MeshDrop> meshDrop;
   if (o.meshDrop && MeshDrop::supports(finish)) {
     // Guarantee (2) of gouge_free.h is first order at a ridge between rays: the exact drop on
     // the triangles closes it for the CL points whose cutter reaches a sharp cell.
@@ -210,7 +212,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
     const double ballR = finish.kind() == CutterKind::Ball ? finish.radius() : 0.0;
     const std::vector<uint8_t> sharp = sharpCells(partTop, o.sharpTol, ballR);
     if (std::find(sharp.begin(), sharp.end(), uint8_t(1)) != sharp.end()) {
-      meshDrop = std::make_unique<MeshDrop>(part, finish);
+      if (!meshDrop) meshDrop = std::make_unique<MeshDrop>(part, finish);
       const MeshLiftStats ls = liftOnMesh(*meshDrop, partTop, sharp, passes, o.chordTol);
       st.meshChecked = ls.checked;
       st.meshLifted = ls.lifted;

@@ -19,15 +19,6 @@ struct Seg {
   uint64_t from, to;  // crossing edges, rising → falling (higher side on the right)
 };
 
-// Removes consecutive duplicates that lattice snapping can create.
-void dedupe(std::vector<Vec3d>& pass) {
-  std::vector<Vec3d> out;
-  out.reserve(pass.size());
-  for (const Vec3d& p : pass)
-    if (out.empty() || (p - out.back()).squaredNorm() > 1e-18) out.push_back(p);
-  pass.swap(out);
-}
-
 // Cells within `g` cells (Chebyshev) of a set cell: two separable passes.
 std::vector<uint8_t> dilate(const std::vector<uint8_t>& m, int nx, int ny, int g) {
   if (g <= 0) return m;
@@ -57,7 +48,7 @@ FinishStrategy parseFinishStrategy(const std::string& s, const std::string& wher
 std::vector<std::vector<Vec3d>> contourPasses(const DropMap& fine, int stride,
                                               const std::vector<uint8_t>& mask, double floorZ,
                                               double dz, double pointStep, Milling milling,
-                                              size_t* levelsOut) {
+                                              size_t* levelsOut, const MeshDrop* mesh) {
   if (!(dz > 0)) throw InputError("contour step must be positive", "contour_step");
   if (!(pointStep > 0) || stride < 1) throw InputError("contour point step must be positive", "planner");
   const HeightMap& L = fine.layout();
@@ -84,7 +75,12 @@ std::vector<std::vector<Vec3d>> contourPasses(const DropMap& fine, int stride,
           if (!cellOf(a, b)) continue;
           const float d = fine.dropAt(a, b);
           if (d <= kOffPart) continue;  // the cutter is off the part: the raster's edge
-          F[size_t(v * W + u)] = std::max(d, float(floorZ));
+          if (mesh) {
+            const Vec2d p = fine.positionOf(a, b);
+            F[size_t(v * W + u)] = float(std::max(mesh->dropZ(p.x(), p.y(), floorZ), floorZ));
+          } else {
+            F[size_t(v * W + u)] = std::max(d, float(floorZ));
+          }
         }
       },
       4);
@@ -138,8 +134,37 @@ std::vector<std::vector<Vec3d>> contourPasses(const DropMap& fine, int stride,
       }
     }
 
-  // The CL point of a crossing edge at level z: the last fine lattice point on the low side.
-  auto pointOn = [&](uint64_t edge, double z) {
+  // The CL point of a crossing edge at level z: the last fine lattice point on the low side
+  // (map), or the low end of a bisection bracket 1/4096 of the edge long (mesh): the tool at z
+  // there is clear of the part, and touches it within that bracket.
+  auto pointOnMesh = [&](uint64_t edge, double z) {
+    const long long idx = (long long)(edge / 2);
+    const long long u = idx % W, v = idx / W;
+    const long long a0 = u * stride, b0 = v * stride;
+    const Vec2d pa = fine.positionOf(a0, b0);
+    const Vec2d pb = edge % 2 == 0 ? fine.positionOf(a0 + stride, b0) : fine.positionOf(a0, b0 + stride);
+    Vec2d lo = pa, hi = pb;  // drop below z at lo, at or above z at hi
+    if (!(double(F[size_t(idx)]) < z)) std::swap(lo, hi);
+    for (int it = 0; it < 12; ++it) {
+      const Vec2d mid = 0.5 * (lo + hi);
+      if (std::max(mesh->dropZ(mid.x(), mid.y(), floorZ), floorZ) < z) lo = mid; else hi = mid;
+    }
+    return Vec3d(lo.x(), lo.y(), z);
+  };
+  // Where the crossing is by linear interpolation of F (for thinning before the exact point).
+  auto approxOn = [&](uint64_t edge, double z) {
+    const long long idx = (long long)(edge / 2);
+    const long long u = idx % W, v = idx / W;
+    const size_t other = edge % 2 == 0 ? size_t(idx + 1) : size_t(idx + W);
+    const double f0 = F[size_t(idx)], f1 = F[other];
+    const double t = std::clamp((z - f0) / (f1 - f0), 0.0, 1.0);
+    const Vec2d pa = fine.positionOf(u * stride, v * stride);
+    const Vec2d pb = edge % 2 == 0 ? fine.positionOf((u + 1) * stride, v * stride)
+                                   : fine.positionOf(u * stride, (v + 1) * stride);
+    const Vec2d p = pa + t * (pb - pa);
+    return Vec3d(p.x(), p.y(), z);
+  };
+  auto pointOnMap = [&](uint64_t edge, double z) {
     const long long idx = (long long)(edge / 2);
     const long long u = idx % W, v = idx / W;
     long long a0 = u * stride, b0 = v * stride, da = 0, db = 0;
@@ -178,40 +203,71 @@ std::vector<std::vector<Vec3d>> contourPasses(const DropMap& fine, int stride,
     std::vector<uint8_t> used(S.size(), 0);
     struct Chain {
       std::vector<Vec3d> pts;
+      std::vector<uint64_t> edges;  // the crossing edge of each point
       bool closed = false;
     };
     std::vector<Chain> chains;
+    // With the mesh, the chain first takes each crossing by interpolation (cheap) and only the
+    // points kept by the thinning are bisected on the mesh.
+    auto at = [&](uint64_t edge) { return mesh ? approxOn(edge, z) : pointOnMap(edge, z); };
     auto walk = [&](size_t n0, bool closed) {
       Chain ch;
       ch.closed = closed;
-      ch.pts.push_back(pointOn(S[n0].from, z));
+      ch.pts.push_back(at(S[n0].from));
+      ch.edges.push_back(S[n0].from);
       size_t n = n0;
       while (true) {
         used[n] = 1;
-        ch.pts.push_back(pointOn(S[n].to, z));
+        ch.pts.push_back(at(S[n].to));
+        ch.edges.push_back(S[n].to);
         const auto it = byFrom.find(S[n].to);
         if (it == byFrom.end() || used[it->second]) break;
         n = it->second;
       }
-      dedupe(ch.pts);
-      if (closed && ch.pts.size() > 1 && (ch.pts.front() - ch.pts.back()).squaredNorm() < 1e-18)
+      // Consecutive duplicates (lattice snapping) go, with their edges.
+      size_t w = 0;
+      for (size_t q = 0; q < ch.pts.size(); ++q)
+        if (w == 0 || (ch.pts[q] - ch.pts[w - 1]).squaredNorm() > 1e-18) {
+          ch.pts[w] = ch.pts[q];
+          ch.edges[w] = ch.edges[q];
+          ++w;
+        }
+      ch.pts.resize(w);
+      ch.edges.resize(w);
+      if (closed && ch.pts.size() > 1 && (ch.pts.front() - ch.pts.back()).squaredNorm() < 1e-18) {
         ch.pts.pop_back();
+        ch.edges.pop_back();
+      }
       if (ch.pts.size() >= 2) chains.push_back(std::move(ch));
     };
     for (size_t n = 0; n < S.size(); ++n)
       if (!used[n] && !isTo.count(S[n].from)) walk(n, false);
     for (size_t n = 0; n < S.size(); ++n)
       if (!used[n]) walk(n, true);
-    // Thin the chains to the point step (the grid gives a point every F-grid cell).
-    for (Chain& ch : chains) {
-      std::vector<Vec3d> t;
-      t.push_back(ch.pts.front());
-      for (size_t q = 1; q + 1 < ch.pts.size(); ++q)
-        if ((ch.pts[q + 1] - t.back()).norm() > pointStep) t.push_back(ch.pts[q]);
-      t.push_back(ch.pts.back());
-      ch.pts.swap(t);
-      if (milling == Milling::Conventional) std::reverse(ch.pts.begin(), ch.pts.end());
-    }
+    // Thin the chains to the point step (the grid gives a point every F-grid cell), then place
+    // the kept points exactly on the mesh.
+    parallelFor(
+        int64_t(chains.size()),
+        [&](int64_t c) {
+          Chain& ch = chains[size_t(c)];
+          std::vector<Vec3d> t;
+          std::vector<uint64_t> te;
+          t.push_back(ch.pts.front());
+          te.push_back(ch.edges.front());
+          for (size_t q = 1; q + 1 < ch.pts.size(); ++q)
+            if ((ch.pts[q + 1] - t.back()).norm() > pointStep) {
+              t.push_back(ch.pts[q]);
+              te.push_back(ch.edges[q]);
+            }
+          t.push_back(ch.pts.back());
+          te.push_back(ch.edges.back());
+          if (mesh)
+            for (size_t q = 0; q < t.size(); ++q) t[q] = pointOnMesh(te[q], z);
+          ch.pts.swap(t);
+          ch.edges.clear();
+          if (milling == Milling::Conventional) std::reverse(ch.pts.begin(), ch.pts.end());
+        },
+        1);
     // Nearest-neighbour order from the last position; closed loops start at their nearest point,
     // open ones (zigzag) at their nearer end: the next level is then a short stay-down away.
     std::vector<uint8_t> done(chains.size(), 0);
@@ -252,7 +308,8 @@ std::vector<std::vector<Vec3d>> steepAndShallowPasses(const HeightMap& partSafe,
                                                       const DropMap* stock, const Region& region,
                                                       double floorZ,
                                                       const SteepShallowOptions& o,
-                                                      Backend backend, SteepShallowStats* stats) {
+                                                      Backend backend, SteepShallowStats* stats,
+                                                      const MeshDrop* mesh) {
   if (!(o.steepAngleDeg > 0 && o.steepAngleDeg < 90))
     throw InputError("steep angle must be between 0 and 90 degrees, got " +
                          std::to_string(o.steepAngleDeg), "steep_angle");
@@ -302,11 +359,28 @@ std::vector<std::vector<Vec3d>> steepAndShallowPasses(const HeightMap& partSafe,
     if (steep[k]) ++st.steepCells; else ++st.shallowCells;
   }
 
-  // 2. The raster on the shallow cells.
+  // 2. The raster on the shallow cells, grown into the steep ones by a stepover and a cell: the
+  // overlap CAM systems give the two strategies. Without it the floor at the foot of a wall
+  // keeps a strip: the CL field turns steep where the ball's side meets the wall, the lowest
+  // contour runs a contour step above the floor, and the raster stopped a cell short of where the
+  // ball still reaches the floor (0.1 mm left in the compound part's floor-to-cylinder corners).
+  std::vector<uint8_t> flat(steep.size(), 0);
+  for (size_t k = 0; k < steep.size(); ++k) flat[k] = region.inside[k] && !steep[k];
+  const std::vector<uint8_t> rasterCells =
+      dilate(flat, nx, ny, int(std::ceil(o.raster.interval / s)) + 1);
   Region shallow = region;
-  for (size_t k = 0; k < steep.size(); ++k)
-    if (steep[k]) shallow.inside[k] = 0;
+  for (size_t k = 0; k < steep.size(); ++k) shallow.inside[k] = region.inside[k] && rasterCells[k];
   std::vector<std::vector<Vec3d>> out = finishingPasses(part, stock, shallow, floorZ, o.raster, backend);
+  // With the mesh, the raster's points take the exact drop too: next to a steep wall the map's
+  // drop holds the ball off the floor (the wall guard lifts the cells beside it), which left
+  // 0.1 mm in the compound part's floor-to-cylinder corners where the ball does fit.
+  if (mesh)
+    parallelFor(
+        int64_t(out.size()),
+        [&](int64_t k) {
+          for (Vec3d& q : out[size_t(k)]) q.z() = std::max(mesh->dropZ(q.x(), q.y(), floorZ), floorZ);
+        },
+        1);
 
   // 3. Contours over the steep cells grown by one cell (overlap with the raster).
   if (st.steepCells > 0) {
@@ -324,7 +398,8 @@ std::vector<std::vector<Vec3d>> steepAndShallowPasses(const HeightMap& partSafe,
                                         : o.raster.interval * std::sin(degToRad(o.steepAngleDeg));
     const double step = o.raster.pointStep > 0 ? o.raster.pointStep : 0.5 * s;
     size_t levels = 0;
-    auto contours = contourPasses(fine, stride, mask, floorZ, dz, step, o.raster.milling, &levels);
+    auto contours =
+        contourPasses(fine, stride, mask, floorZ, dz, step, o.raster.milling, &levels, mesh);
     st.contourLevels = levels;
     st.contourPasses = contours.size();
     st.contourStep = dz;

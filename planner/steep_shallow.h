@@ -14,7 +14,11 @@
 // for a ball its slope at a CL point is the part's slope at the contact point. The contours are
 // the iso-lines of F on a finer lattice (marching squares, oriented so that climb milling keeps the
 // higher side on the right), each point dropped again (gouge_free.h): the contour only chooses
-// where the CL points go, the drop decides their heights, so the guarantee is the raster's.
+// where the CL points go, the drop decides their heights, so the guarantee is the raster's. With
+// the part's mesh (MeshDrop: ball and flat ends) the contours follow the exact drop on the
+// triangles instead: the height map is conservative on a steep flank by up to a ray spacing times
+// the slope (a wall-guarded cell takes its higher neighbour), which left 0.1-0.25 mm of stock on a
+// 70° flank whatever the contour spacing; on the mesh the contour touches the flank.
 // Steps of F steeper than kCliffSlope between two fine lattice points (the tool dropping off a
 // wall's top edge) are a cliff, not a flank: contours would stack there, so those cells are left to
 // the raster's staircase.
@@ -26,6 +30,7 @@
 #include "core/height_map.h"
 #include "core/parallel.h"
 #include "planner/gouge_free.h"
+#include "planner/mesh_drop.h"
 #include "planner/path_template.h"
 #include "planner/roughing.h"
 
@@ -61,7 +66,8 @@ std::vector<std::vector<Vec3d>> steepAndShallowPasses(const HeightMap& partSafe,
                                                       double floorZ,
                                                       const SteepShallowOptions& opts,
                                                       Backend backend = Backend::Cpu,
-                                                      SteepShallowStats* stats = nullptr);
+                                                      SteepShallowStats* stats = nullptr,
+                                                      const MeshDrop* mesh = nullptr);
 
 // The contour part alone (also for tests). `fine` is a DropMap of the finishing map with a fine
 // lattice; the CL field is sampled every `stride` lattice steps over the lattice points whose
@@ -70,10 +76,12 @@ std::vector<std::vector<Vec3d>> steepAndShallowPasses(const HeightMap& partSafe,
 // side of its crossing (its drop below the level, found by bisection), at z = level: clear of
 // the map there by guarantee (1) of gouge_free.h and at most one fine step from touching.
 // Oriented for `milling` (climb: higher side on the right; zigzag: closed loops so, open ones
-// from their nearer end), points ≤ pointStep apart.
+// from their nearer end), points ≤ pointStep apart. With `mesh`, the field and the crossings are
+// the mesh's exact drop (each point bisected to 1/4096 of a lattice step on its low side).
 std::vector<std::vector<Vec3d>> contourPasses(const DropMap& fine, int stride,
                                               const std::vector<uint8_t>& mask, double floorZ,
                                               double dz, double pointStep, Milling milling,
-                                              size_t* levels = nullptr);
+                                              size_t* levels = nullptr,
+                                              const MeshDrop* mesh = nullptr);
 
 }  // namespace voxcam::planner

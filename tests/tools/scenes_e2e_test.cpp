@@ -120,15 +120,17 @@ TEST(ScenesE2e, FreeformMold) {
 TEST(ScenesE2e, CompoundPart) {
   // The creases between patches: convex ridges between the rays are re-dropped on the mesh
   // (planner/mesh_drop.h), so the finishing ball stays within the scene's max_gouge (was ~50 µm
-  // at 0.4 mm plan voxels before). The sphere's base is a concave corner the 3 mm ball cannot
-  // fill: residual there, hence exit 0 or 1 (max_scallop) and the looser scallop bound.
+  // at 0.4 mm plan voxels before). Steep-and-shallow finishing (planner/steep_shallow.h) keeps
+  // the cylinder's and sphere's flanks within the scallop spec (the raster alone: 0.33 mm there);
+  // the concave corners at their feet, narrower than the 3 mm ball, are uncut, not scallop.
   const SceneRun r = runScene("compound", "--voxel 0.4 --no-render");
-  ASSERT_TRUE(r.code == 0 || r.code == 1) << r.err;
+  ASSERT_EQ(r.code, 0) << r.err << r.metrics.dump(1).substr(0, 3000);
+  EXPECT_EQ(r.metrics.at("verdict"), "pass");
   EXPECT_LE(at(r.metrics, "gouge", "max_depth_mm"), 0.02);
-  for (const auto& c : r.metrics["checks"])
-    if (c["name"] == "max_gouge") EXPECT_TRUE(c["pass"].get<bool>()) << c.dump();
+  EXPECT_LE(at(r.metrics, "scallop", "max_mm"), 0.05);
+  EXPECT_LE(at(r.metrics, "scallop", "p95_mm"), 0.015);  // measured 8.4 µm
+  EXPECT_GT(at(r.metrics, "uncut", "area_mm2"), 100.0);  // the corners: measured 661 mm²
   for (const auto& w : r.metrics["gouge"]["worst"]) EXPECT_FALSE(w["lines"].empty());
-  EXPECT_LE(at(r.metrics, "scallop", "max_mm"), 0.5);
 }
 
 TEST(ScenesE2e, PocketCornersAreUncutNotScallop) {
