@@ -9,6 +9,7 @@ voxcam_library(gcode
     tool_header.cpp
     moves_jsonl.cpp
     arc.cpp
+    number_format.cpp
     post.cpp
     cycle_time.cpp
   PUBLIC_DEPS voxcam::core

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "core/errors.h"
+#include "gcode/number_format.h"
 
 namespace voxcam::gcode {
 
@@ -22,24 +23,10 @@ constexpr double kMmPerInch = 25.4;
 constexpr int kMaxArcRun = 1000;          // points per fitted arc: bounds the O(n²) greedy fit
 constexpr double kMaxFitRadius = 5000.0;  // mm: flatter than this is a line, not an arc
 
-// Prints v with `dec` decimals, trailing zeros dropped, never "-0". Fanuc keeps the point ("10.")
-// because a Fanuc control reads a number without one in least increments (10 = 0.010 mm).
-// std::to_chars: the same digits as printf's "%.*f" (correctly rounded), several times faster,
-// which matters for million-point programs.
-std::string fmtNum(double v, int dec, bool keepPoint) {
-  char buf[400];  // fixed notation of up to 1e308 with 9 decimals
-  const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, dec);
-  std::string s(buf, r.ec == std::errc() ? r.ptr : buf);
-  if (s.find('.') != std::string::npos) {
-    while (!s.empty() && s.back() == '0') s.pop_back();
-    if (!keepPoint && !s.empty() && s.back() == '.') s.pop_back();
-  } else if (keepPoint) {
-    s += '.';
-  }
-  if (s == "-0" || s == "-0." || s == "-.") s.erase(0, 1);
-  if (s == "." || s.empty()) s = keepPoint ? "0." : "0";
-  return s;
-}
+// Prints v with `dec` decimals, trailing zeros dropped, never "-0"; Fanuc keeps the point
+// (number_format.h: an integer fast path with std::to_chars' digits, which matters for
+// million-point programs).
+std::string fmtNum(double v, int dec, bool keepPoint) { return formatNumber(v, dec, keepPoint); }
 
 std::string trimNum(double v) { return fmtNum(v, 4, false); }
 
@@ -121,6 +108,7 @@ class Builder {
   bool changes(const Vec4d& t, const std::array<bool, 4>& axes) const {
     for (int i = 0; i < 4; ++i) {
       if (!axes[i]) continue;
+      if (known_[i] && t[i] == pos_[i]) continue;  // the same number: the same text
       if (!known_[i] || fmtAxis(i, t[i]) != fmtAxis(i, pos_[i])) return true;
     }
     return false;
@@ -464,7 +452,10 @@ class Writer {
     static const char kAxis[4] = {'X', 'Y', 'Z', 'A'};
     for (int i = 0; i < 4; ++i) {
       if (!it.axes[i]) continue;
+      if (lastSet_[i] && m.to[i] == lastV_[i]) continue;  // formats to last_[i] again
       const std::string w = fmtAxis(i, m.to[i]);
+      lastV_[i] = m.to[i];
+      lastSet_[i] = true;
       if (w != last_[i]) {
         line += word(kAxis[i], w);
         line += ' ';
@@ -504,6 +495,8 @@ class Writer {
   const PostOptions& o_;
   std::ostream& out_;
   std::array<std::string, 4> last_;
+  std::array<double, 4> lastV_{};           // the value last_[i] was formatted from
+  std::array<bool, 4> lastSet_{false, false, false, false};
   std::string lastF_;
   int motion_ = -1;
   bool g93_ = false;
