@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "core/errors.h"
 
@@ -39,6 +40,13 @@ GridDrop::GridDrop(const FieldGrid& f, const Cutter& c, double shrink) : f_(f) {
       float& b = bmax_[size_t(i / kB) + size_t(bx_) * size_t(j / kB)];
       b = std::max(b, f.at(i, j));
       zpad_[size_t(i) + size_t(pitch_) * size_t(j)] = f.at(i, j);
+    }
+  gx_ = (bx_ + kG - 1) / kG;
+  gmax_.assign(size_t(gx_) * size_t(by_), -std::numeric_limits<float>::infinity());
+  for (int bj = 0; bj < by_; ++bj)
+    for (int bi = 0; bi < bx_; ++bi) {
+      float& g = gmax_[size_t(bi / kG) + size_t(gx_) * size_t(bj)];
+      g = std::max(g, bmax_[size_t(bi) + size_t(bx_) * size_t(bj)]);
     }
   // Any footprint cell of a centre in block b lies within rc_ cells of it: blocks b ± (rc_/kB + 1).
   const int wb = rc_ / kB + 1;
@@ -109,7 +117,22 @@ __attribute__((target_clones("avx2", "default"))) float GridDrop::tipZ(int ci, i
   for (int bj = j0 / kB; bj <= j1 / kB; ++bj) {
     const int y0 = bj * kB, y1 = std::min(f_.nv - 1, y0 + kB - 1);
     const int ny = std::clamp(cj, y0, y1);  // nearest row of the block
+    if (std::abs(ny - cj) > rc_) continue;
     for (int bi = i0 / kB; bi <= i1 / kB; ++bi) {
+      // At the first block of a group of kG in this row: the group's bound (its highest z less
+      // the cutter height at its nearest cell) skips all of them at once. A skipped block would
+      // fail its own bound too, and the blocks are still visited in the same order: the same
+      // result and the same cell (hi, hj) as block by block.
+      if (bi == i0 / kB || bi % kG == 0) {
+        const int g = bi / kG;
+        const int gx0 = g * kG * kB, gx1 = std::min(f_.nx - 1, gx0 + kG * kB - 1);
+        const int gnx = std::clamp(ci, gx0, gx1);
+        if (std::abs(gnx - ci) > rc_ ||
+            !(gmax_[size_t(g) + size_t(gx_) * size_t(bj)] - h(gnx - ci, ny - cj) > best)) {
+          bi = (g + 1) * kG - 1;
+          continue;
+        }
+      }
       const int x0 = bi * kB, x1 = std::min(f_.nx - 1, x0 + kB - 1);
       const int nx = std::clamp(ci, x0, x1);
       if (std::abs(nx - ci) > rc_ || std::abs(ny - cj) > rc_) continue;
@@ -118,13 +141,21 @@ __attribute__((target_clones("avx2", "default"))) float GridDrop::tipZ(int ci, i
       if (!(top - hn > best)) continue;
       // 8 lanes per row: the padded stencil is +inf outside the radius, the padded field kNone
       // beyond its edge, so no row needs clipping; one horizontal max per block.
-      float lane[kB];
+      // GCC's vector extension: one 8-lane register (AVX2) or two SSE halves; the lane max
+      // `l < d ? d : l` is std::max's, lane by lane (the scalar loop was not vectorized).
+      static_assert(kB == 8, "the lane vector holds one block row");
+      typedef float V8 __attribute__((vector_size(32)));
+      V8 lane;
       for (int k = 0; k < kB; ++k) lane[k] = kNone;
       const int ja = std::max(y0, j0), jb = std::min(y1, j1);
       for (int j = ja; j <= jb; ++j) {
         const float* z = &zpad_[size_t(pitch_) * size_t(j) + size_t(x0)];
         const float* hr = &hpad_[size_t(x0 - ci + rc_ + kB) + size_t(hw_) * size_t(j - cj + rc_)];
-        for (int k = 0; k < kB; ++k) lane[k] = std::max(lane[k], z[k] - hr[k]);
+        V8 zv, hv;
+        std::memcpy(&zv, z, sizeof zv);
+        std::memcpy(&hv, hr, sizeof hv);
+        const V8 d = zv - hv;
+        lane = lane < d ? d : lane;
       }
       float m = lane[0];
       for (int k = 1; k < kB; ++k) m = std::max(m, lane[k]);

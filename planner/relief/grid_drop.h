@@ -32,12 +32,15 @@ class GridDrop {
 
  private:
   static constexpr int kB = 8;
+  static constexpr int kG = 4;  // blocks per group along a block row (gmax_)
   const FieldGrid& f_;
   int rc_ = 0;              // stencil half-size in cells
   std::vector<int> halfW_;  // per row offset dj + rc_: cells either side within the radius
   std::vector<float> h_;    // (2rc+1)², cutter height per offset, +inf outside the radius
   int bx_ = 0, by_ = 0;
   std::vector<float> bmax_;  // per block
+  int gx_ = 0;
+  std::vector<float> gmax_;  // per group of kG blocks along a block row: their highest z
   // winMax_: per block, the highest z of every block a footprint centred in it can reach.
   // ringMin_[k]: the lowest cutter height over footprint cells k or more cells out (Chebyshev).
   // Together they bound the search box: a cell k out cannot beat the best value b when
