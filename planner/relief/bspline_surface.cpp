@@ -75,27 +75,34 @@ class Band3 {
     for (int i = n_ - 2; i >= 0; --i)
       for (int e = 1; e <= 3 && i + e < n_; ++e) v[i] -= at(i + e, e) * v[i + e];
   }
-  // x: n rows of m values (row i = unknown i), overwritten with A⁻¹x.
+  // x: n rows of m values (row i = unknown i), overwritten with A⁻¹x. Column chunks in parallel:
+  // each column's arithmetic is the same as in one sweep over all of them.
   void solve(std::vector<double>& x, size_t m) {
-    for (int i = 0; i < n_; ++i) {
-      double* xi = &x[size_t(i) * m];
-      for (int e = 1; e <= 3 && i - e >= 0; ++e) {
-        const double l = at(i, e);
-        const double* xj = &x[size_t(i - e) * m];
-        for (size_t c = 0; c < m; ++c) xi[c] -= l * xj[c];
+    constexpr size_t kChunk = 256;
+    const int64_t chunks = int64_t((m + kChunk - 1) / kChunk);
+#pragma omp parallel for schedule(static)
+    for (int64_t ch = 0; ch < chunks; ++ch) {
+      const size_t c0 = size_t(ch) * kChunk, c1 = std::min(m, c0 + kChunk);
+      for (int i = 0; i < n_; ++i) {
+        double* xi = &x[size_t(i) * m];
+        for (int e = 1; e <= 3 && i - e >= 0; ++e) {
+          const double l = at(i, e);
+          const double* xj = &x[size_t(i - e) * m];
+          for (size_t c = c0; c < c1; ++c) xi[c] -= l * xj[c];
+        }
       }
-    }
-    for (int i = 0; i < n_; ++i) {
-      const double inv = 1 / at(i, 0);
-      double* xi = &x[size_t(i) * m];
-      for (size_t c = 0; c < m; ++c) xi[c] *= inv;
-    }
-    for (int i = n_ - 1; i >= 0; --i) {
-      double* xi = &x[size_t(i) * m];
-      for (int e = 1; e <= 3 && i + e < n_; ++e) {
-        const double l = at(i + e, e);
-        const double* xj = &x[size_t(i + e) * m];
-        for (size_t c = 0; c < m; ++c) xi[c] -= l * xj[c];
+      for (int i = 0; i < n_; ++i) {
+        const double inv = 1 / at(i, 0);
+        double* xi = &x[size_t(i) * m];
+        for (size_t c = c0; c < c1; ++c) xi[c] *= inv;
+      }
+      for (int i = n_ - 1; i >= 0; --i) {
+        double* xi = &x[size_t(i) * m];
+        for (int e = 1; e <= 3 && i + e < n_; ++e) {
+          const double l = at(i + e, e);
+          const double* xj = &x[size_t(i + e) * m];
+          for (size_t c = c0; c < c1; ++c) xi[c] -= l * xj[c];
+        }
       }
     }
   }
