@@ -90,6 +90,9 @@ class Builder {
   Builder(const Toolpath& tp, const PostOptions& o) : tp_(tp), o_(o) {}
 
   std::vector<Item> build() {
+    size_t n = 4;  // about one item per point: no reallocation of a million items
+    for (const Operation& op : tp_.operations) n += op.points.size() + 8;
+    items_.reserve(n);
     for (const Operation& op : tp_.operations) {
       if (op.points.empty()) continue;
       emitOp(op);
@@ -131,7 +134,7 @@ class Builder {
     it.axes = axes;
     for (int i = 0; i < 4; ++i) {
       // A word named once is known to the control; unnamed unknown axes stay unknown.
-      if (axes[i] && (!known_[i] || fmtAxis(i, t[i]) != fmtAxis(i, pos_[i]))) known_[i] = true;
+      if (axes[i]) known_[i] = true;
     }
     pos_ = t;
     items_.push_back(it);
