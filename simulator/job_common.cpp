@@ -95,16 +95,15 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
   so.backend = backend;
   so.progress = progress;
   r.sim = std::make_unique<Simulation>(*r.stock, r.tools, so);
-  r.sim->run(moves.moves);
+  r.sim->run(std::move(moves.moves));  // the program's moves live on in sim->moves()
   r.sim->finish();
   r.tSimulate = since(t1);
   r.removedVolume = before - r.stock->insideVolume();
-  r.moves = std::move(moves.moves);
   return r;
 }
 
 nlohmann::json simulationMetrics(const SimulationRun& r, double voxel) {
-  const gcode::CycleTime ct = gcode::estimateCycleTime(r.moves);
+  const gcode::CycleTime ct = gcode::estimateCycleTime(r.sim->moves());
   nlohmann::json findings = nlohmann::json::array();
   for (const Finding& f : r.sim->findings())
     findings.push_back({{"kind", f.kind},
@@ -120,7 +119,7 @@ nlohmann::json simulationMetrics(const SimulationRun& r, double voxel) {
   nlohmann::json m;
   m["voxel_mm"] = voxel;
   m["backend"] = backendName(r.sim->backend());
-  m["moves"] = r.moves.size();
+  m["moves"] = r.sim->moves().size();
   m["removed_volume_mm3"] = r.removedVolume;
   m["cycle_time_s"] = ct.total_s;
   nlohmann::json perTool = nlohmann::json::object();

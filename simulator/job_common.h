@@ -18,7 +18,6 @@
 namespace voxcam::simulator {
 
 struct SimulationRun {
-  gcode::MoveList moves;
   std::map<int, Cutter> tools;   // -1: one tool for every number
   std::unique_ptr<Stock> stock;  // stable address: sim refers to it
   std::unique_ptr<Simulation> sim;

@@ -1,6 +1,7 @@
 #include "simulator/removal.h"
 
 #include <cmath>
+#include <cstring>
 
 #include "core/errors.h"
 #include "gcode/arc.h"
@@ -177,14 +178,28 @@ class CudaRemoval final : public RemovalBackend {
       mhi[a] = mb.empty() ? 1e300 : mb.max[a];
     }
     detail::StockView geom = stock.mutableView();
+    // Which slots' attribution holds a move (a fresh blank's holds none): the rest need no copy.
+    const size_t slots = stock.pool().size() / detail::kBV;
+    std::vector<uint8_t> movesSet(slots, 0);
+    const uint32_t* mv = stock.movePool().data();
+#pragma omp parallel for schedule(static, 256)
+    for (int64_t s = 0; s < int64_t(slots); ++s) {
+      const uint32_t* m = mv + size_t(s) * detail::kBV;
+      uint32_t all = detail::kNoMove;
+      for (int i = 0; i < detail::kBV; ++i) all &= m[i];
+      movesSet[size_t(s)] = all != detail::kNoMove;
+    }
     guard([&] {
       core_ = std::make_unique<detail::CudaRemovalCore>(
           geom, stock.table().data(), stock.table().size(), stock.pool().data(),
-          stock.movePool().data(), stock.pool().size() / detail::kBV, tools.data(), tools.size(),
-          mlo, mhi, stock.materialRadius());
+          stock.movePool().data(), slots, tools.data(), tools.size(), mlo, mhi,
+          stock.materialRadius(), movesSet.data());
     });
   }
   Backend backend() const override { return Backend::Cuda; }
+  // 64k primitives: a 1M-move program is ~16 batches, not 123 (each costs two host
+  // synchronisations and a tail where the cut kernel's blocks run out of bricks).
+  size_t preferredBatch() const override { return 65536; }
   void apply(const CutPrimitive* prims, size_t n, PrimResult* results) override {
     guard([&] { core_->apply(prims, n, results); });
   }
@@ -197,6 +212,40 @@ class CudaRemoval final : public RemovalBackend {
                       stock_.movePoolMut().data(), used);
       stock_.rebuildFreeList();
     });
+  }
+  void syncAndCompact() override {
+    bool done = false;
+    guard([&] {
+      // The pools grow to the device's slot count; the slots the host uploaded keep their bytes
+      // unless the device wrote them (then they come in the sink).
+      const size_t used = core_->usedSlots();
+      if (used * detail::kBV > stock_.pool().size()) {
+        stock_.poolMut().resize(used * detail::kBV);
+        stock_.movePoolMut().resize(used * detail::kBV);
+      }
+      std::vector<uint8_t> verdict(stock_.table().size());
+      uint8_t* pool = stock_.poolMut().data();
+      uint32_t* moves = stock_.movePoolMut().data();
+      done = core_->downloadForCompact(
+          stock_.tableMut().data(), verdict.data(),
+          [&](const uint32_t* slots, size_t n, const uint8_t* bytes, const uint32_t* mvs) {
+#pragma omp parallel for schedule(static, 64)
+            for (int64_t i = 0; i < int64_t(n); ++i) {
+              const size_t s = slots[i];
+              std::memcpy(pool + s * detail::kBV, bytes + size_t(i) * detail::kBV, detail::kBV);
+              std::memcpy(moves + s * detail::kBV, mvs + size_t(i) * detail::kBV,
+                          detail::kBV * sizeof(uint32_t));
+            }
+          });
+      if (done) {
+        stock_.rebuildFreeList();
+        stock_.applyCompaction(verdict.data());
+      }
+    });
+    if (!done) {  // the v0 pipeline: everything down, compacted on the host
+      sync();
+      stock_.compact();
+    }
   }
 
  private:

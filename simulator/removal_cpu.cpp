@@ -232,6 +232,8 @@ class CpuRemoval final : public RemovalBackend {
 
   Backend backend() const override { return Backend::Cpu; }
   void sync() override {}
+  void syncAndCompact() override { stock_.compact(); }
+  size_t preferredBatch() const override { return 8192; }
 
   void apply(const CutPrimitive* prims, size_t n, PrimResult* results) override {
     for (size_t i = 0; i < n; ++i) results[i] = PrimResult{0, {0, 0, 0}};

@@ -89,6 +89,7 @@ struct DeviceState {
   uint32_t* table;
   uint8_t* pool;
   uint32_t* moves;
+  uint8_t* dirty;     // per slot: the cut kernel (v1) wrote it (sync downloads only those)
   uint32_t* next;     // next free pool slot
   uint32_t* overflow; // set when an allocation did not fit
   uint32_t capacity;  // pool slots
@@ -298,7 +299,7 @@ __global__ void __launch_bounds__(kCutThreads)
     cutKernelFast(StockView g, const ToolShape* tools, const CutPrimitive* prims,
                   const unsigned long long* keys, int np, const int* starts, Ctl* ctl,
                   uint32_t freshFrom, double lo, double lo4, double hi4, double tolB,
-                  double tolV, PrimResult* res) {
+                  double tolV, PrimResult* res, uint8_t* dirtySlots) {
   __shared__ int sGroup;
   const int warp = int(threadIdx.x) >> 5, lane = int(threadIdx.x) & 31;
   const int si = (warp & 1) * kS, sj = ((warp >> 1) & 1) * kS, sk = (warp >> 2) * kS;
@@ -413,8 +414,63 @@ __global__ void __launch_bounds__(kCutThreads)
       g.pool[idx1] = cur1;
       g.moves[idx0] = mv0;
       g.moves[idx1] = mv1;
+      dirtySlots[slot] = 1;  // the same value from every writer
     }
   }
+}
+
+// Sync (v1): one warp per brick classifies it as Stock::compact does (voxels past the grid's
+// edge are padding; all 0 -> outside, all 255 and never cut -> inside, else keep) and lists the
+// kept slots the host lacks: written by the cut (dirty) or allocated here (>= hostSlots).
+__global__ void compactKernel(StockView g, const uint8_t* dirty, uint32_t hostSlots, int nb,
+                              uint8_t* verdict, uint32_t* fetch, unsigned int* fetchCount) {
+  const int lane = int(threadIdx.x) & 31;
+  const int warps = int(blockDim.x) >> 5;
+  for (int b = int(blockIdx.x) * warps + (int(threadIdx.x) >> 5); b < nb;
+       b += int(gridDim.x) * warps) {
+    const uint32_t t = g.table[b];  // warp-uniform
+    if (t < 2) {
+      if (lane == 0) verdict[b] = kVerdictKeep;
+      continue;
+    }
+    const uint32_t slot = t - 2;
+    const int bi = b % g.bx, bj = (b / g.bx) % g.by, bk = b / (g.bx * g.by);
+    bool all0 = true, all255 = true, cut = false;
+    const size_t base = size_t(slot) * kBV;
+    for (int e = 0; e < kBV / 32; ++e) {
+      const int idx = lane * (kBV / 32) + e;
+      const int li = idx % kB, lj = (idx / kB) % kB, lk = idx / (kB * kB);
+      if (bi * kB + li >= g.nx || bj * kB + lj >= g.ny || bk * kB + lk >= g.nz) continue;
+      const uint8_t v = g.pool[base + idx];
+      all0 = all0 && v == 0;
+      all255 = all255 && v == 255;
+      cut = cut || g.moves[base + idx] != kNoMove;
+    }
+    all0 = __all_sync(0xffffffffu, all0);
+    all255 = __all_sync(0xffffffffu, all255);
+    cut = __any_sync(0xffffffffu, cut);
+    if (lane == 0) {
+      const uint8_t vd = all0 ? kVerdictOutside : (all255 && !cut) ? kVerdictInside : kVerdictKeep;
+      verdict[b] = vd;
+      if (vd == kVerdictKeep && (slot >= hostSlots || dirty[slot]))
+        fetch[atomicAdd(fetchCount, 1u)] = slot;
+    }
+  }
+}
+
+// Sync (v1): packs n listed slots (attribution, then bytes) for one copy to the host; a block of
+// 128 threads per slot, 16-byte words.
+__global__ void gatherKernel(const uint8_t* pool, const uint32_t* moves, const uint32_t* slots,
+                             int n, uint32_t* outMoves, uint8_t* outBytes) {
+  const int i = blockIdx.x;
+  if (i >= n) return;
+  const size_t slot = slots[i];
+  const uint4* m = reinterpret_cast<const uint4*>(moves + slot * kBV);
+  uint4* om = reinterpret_cast<uint4*>(outMoves + size_t(i) * kBV);
+  for (int q = threadIdx.x; q < kBV * 4 / 16; q += blockDim.x) om[q] = m[q];
+  const uint4* p = reinterpret_cast<const uint4*>(pool + slot * kBV);
+  uint4* ob = reinterpret_cast<uint4*>(outBytes + size_t(i) * kBV);
+  for (int q = threadIdx.x; q < kBV / 16; q += blockDim.x) ob[q] = p[q];
 }
 
 }  // namespace
@@ -422,8 +478,9 @@ __global__ void __launch_bounds__(kCutThreads)
 struct CudaRemovalCore::State {
   State(const StockView& geom, const uint32_t* table, size_t tableCount, const uint8_t* pool,
         const uint32_t* moves, size_t slots, const ToolShape* tools, size_t toolCount,
-        const double* mlo, const double* mhi, double mr)
-      : geom_(geom), tools_(tools, tools + toolCount), tableCount_(tableCount) {
+        const double* mlo, const double* mhi, double mr, const uint8_t* movesSet)
+      : geom_(geom), tools_(tools, tools + toolCount), tableCount_(tableCount),
+        hostSlots_(slots) {
     for (int a = 0; a < 3; ++a) {
       mlo_[a] = mlo[a];
       mhi_[a] = mhi[a];
@@ -454,7 +511,16 @@ struct CudaRemovalCore::State {
                    v0_ ? "v0" : "v1", fa.numRegs, size_t(fa.localSizeBytes), perSm, kCutThreads,
                    sms);
     }
-    upload(table, pool, moves, slots);
+    const auto tUp = std::chrono::steady_clock::now();
+    upload(table, pool, moves, slots, movesSet);
+    if (prof_.on) {
+      size_t withMoves = slots;
+      if (movesSet) withMoves = size_t(std::count(movesSet, movesSet + slots, uint8_t(1)));
+      std::fprintf(stderr, "[sim cuda] upload: %zu slots (%zu with attribution), %.1f ms\n",
+                   slots, withMoves,
+                   1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - tUp)
+                             .count());
+    }
     d_tools_ = deviceAlloc<ToolShape>(tools_.size(), "tool shapes");
     check(cudaMemcpy(d_tools_, tools_.data(), tools_.size() * sizeof(ToolShape),
                      cudaMemcpyHostToDevice),
@@ -465,6 +531,7 @@ struct CudaRemovalCore::State {
     cudaFree(d_.table);
     cudaFree(d_.pool);
     cudaFree(d_.moves);
+    cudaFree(d_.dirty);
     cudaFree(d_ctl_);  // d_.next and d_.overflow point into it
     cudaFree(d_keys2_);
     cudaFree(d_temp_);
@@ -589,7 +656,7 @@ struct CudaRemovalCore::State {
     const unsigned blocks = unsigned(std::min<size_t>(np, size_t(cutBlocks_)));
     cutKernelFast<<<blocks, kCutThreads, 0, stream_>>>(view(), d_tools_, d_prims_, keys, int(np),
                                                        d_starts_, d_ctl_, first, lo, lo4, hi4,
-                                                       tolB, tolV, d_res_);
+                                                       tolB, tolV, d_res_, d_.dirty);
     checkLaunch("cut kernel");
     rec(6);
     check(cudaMemcpyAsync(h_res_, d_res_, n * sizeof(PrimResult), cudaMemcpyDeviceToHost,
@@ -703,6 +770,127 @@ struct CudaRemovalCore::State {
           "download attribution");
   }
 
+  // See CudaRemovalCore::downloadForCompact. The listed slots go through two device staging
+  // chunks and two pinned chunks: while the host scatters chunk c - 1 (the sink), the device
+  // packs and copies chunk c.
+  bool downloadForCompact(uint32_t* table, uint8_t* verdict,
+                          const CudaRemovalCore::SlotSink& sink) const {
+    if (v0_) return false;
+    const auto t0 = std::chrono::steady_clock::now();
+    const size_t used = usedSlots();
+    constexpr int kChunk = 2048;  // slots per chunk: 5 MiB
+    uint8_t* d_verdict = nullptr;
+    uint32_t* d_fetch = nullptr;
+    uint32_t* d_stage[2] = {nullptr, nullptr};  // attribution of a chunk
+    uint8_t* d_stageB[2] = {nullptr, nullptr};  // bytes of a chunk
+    unsigned char* h_stage[2] = {nullptr, nullptr};
+    cudaEvent_t done[2] = {nullptr, nullptr};
+    const auto release = [&] {
+      cudaFree(d_verdict);
+      cudaFree(d_fetch);
+      for (int i = 0; i < 2; ++i) {
+        cudaFree(d_stage[i]);
+        cudaFree(d_stageB[i]);
+        cudaFreeHost(h_stage[i]);
+        if (done[i]) cudaEventDestroy(done[i]);
+      }
+    };
+    try {
+      d_verdict = deviceAlloc<uint8_t>(tableCount_, "verdicts");
+      d_fetch = deviceAlloc<uint32_t>(std::max<size_t>(used, 1), "slots to download");
+      const size_t chunkBytes = size_t(kChunk) * kBV * (sizeof(uint32_t) + 1);
+      for (int i = 0; i < 2; ++i) {
+        d_stage[i] = deviceAlloc<uint32_t>(size_t(kChunk) * kBV, "staging");
+        d_stageB[i] = deviceAlloc<uint8_t>(size_t(kChunk) * kBV, "staging");
+        check(cudaMallocHost(&h_stage[i], chunkBytes), "pinned staging");
+        check(cudaEventCreateWithFlags(&done[i], cudaEventDisableTiming), "event");
+      }
+      check(cudaMemsetAsync(&d_ctl_->count, 0, sizeof(uint32_t), stream_), "clear count");
+      const int nb = int(tableCount_);
+      compactKernel<<<unsigned(std::min<size_t>((tableCount_ + 7) / 8, 65536)), 256, 0,
+                      stream_>>>(view(), d_.dirty, uint32_t(hostSlots_), nb, d_verdict, d_fetch,
+                                 &d_ctl_->count);
+      checkLaunch("compact kernel");
+      check(cudaMemcpyAsync(h_ctl_, d_ctl_, sizeof(Ctl), cudaMemcpyDeviceToHost, stream_),
+            "read counters");
+      check(cudaStreamSynchronize(stream_), "compact kernel");
+      const size_t nf = h_ctl_->count;
+      check(cudaMemcpy(table, d_.table, tableCount_ * sizeof(uint32_t), cudaMemcpyDeviceToHost),
+            "download table");
+      check(cudaMemcpy(verdict, d_verdict, tableCount_, cudaMemcpyDeviceToHost),
+            "download verdicts");
+      std::vector<uint32_t> fetch(nf);
+      check(cudaMemcpy(fetch.data(), d_fetch, nf * sizeof(uint32_t), cudaMemcpyDeviceToHost),
+            "download slot list");
+      const size_t chunks = (nf + kChunk - 1) / kChunk;
+      const auto consume = [&](size_t c) {
+        const int bufIdx = int(c & 1);
+        check(cudaEventSynchronize(done[bufIdx]), "download chunk");
+        const size_t n = std::min<size_t>(kChunk, nf - c * kChunk);
+        const uint32_t* hm = reinterpret_cast<const uint32_t*>(h_stage[bufIdx]);
+        const uint8_t* hb = h_stage[bufIdx] + size_t(kChunk) * kBV * sizeof(uint32_t);
+        sink(fetch.data() + c * kChunk, n, hb, hm);
+      };
+      for (size_t c = 0; c < chunks; ++c) {
+        const int bufIdx = int(c & 1);
+        const size_t n = std::min<size_t>(kChunk, nf - c * kChunk);
+        gatherKernel<<<unsigned(n), 128, 0, stream_>>>(d_.pool, d_.moves, d_fetch + c * kChunk,
+                                                       int(n), d_stage[bufIdx],
+                                                       d_stageB[bufIdx]);
+        checkLaunch("gather kernel");
+        check(cudaMemcpyAsync(h_stage[bufIdx], d_stage[bufIdx], n * kBV * sizeof(uint32_t),
+                              cudaMemcpyDeviceToHost, stream_),
+              "download chunk");
+        check(cudaMemcpyAsync(h_stage[bufIdx] + size_t(kChunk) * kBV * sizeof(uint32_t),
+                              d_stageB[bufIdx], n * kBV, cudaMemcpyDeviceToHost, stream_),
+              "download chunk");
+        check(cudaEventRecord(done[bufIdx], stream_), "event");
+        if (c > 0) consume(c - 1);  // overlaps the copy of chunk c
+      }
+      if (chunks > 0) consume(chunks - 1);
+      if (prof_.on)
+        std::fprintf(stderr,
+                     "[sim cuda] sync: %zu of %zu used slots downloaded (%zu uploaded), %.1f ms\n",
+                     nf, used, hostSlots_,
+                     1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+                               .count());
+    } catch (...) {
+      release();
+      throw;
+    }
+    release();
+    return true;
+  }
+
+  // Attribution upload: slots whose attribution is all kNoMove (movesSet) come from a memset;
+  // runs of the others are copied (all of them at once when there are many runs).
+  void uploadMoves(const uint32_t* moves, size_t slots, const uint8_t* movesSet) {
+    const size_t bytesPerSlot = kBV * sizeof(uint32_t);
+    std::vector<std::pair<size_t, size_t>> runs;  // [first, end) slots to copy
+    if (movesSet) {
+      for (size_t s = 0; s < slots;) {
+        if (!movesSet[s]) {
+          ++s;
+          continue;
+        }
+        size_t e = s;
+        while (e < slots && movesSet[e]) ++e;
+        runs.push_back({s, e});
+        s = e;
+      }
+    }
+    if (!movesSet || runs.size() > 256) {
+      check(cudaMemcpy(d_.moves, moves, slots * bytesPerSlot, cudaMemcpyHostToDevice),
+            "upload attribution");
+      return;
+    }
+    check(cudaMemset(d_.moves, 0xff, slots * bytesPerSlot), "clear attribution");  // kNoMove
+    for (const auto& [a, e] : runs)
+      check(cudaMemcpy(d_.moves + a * kBV, moves + a * kBV, (e - a) * bytesPerSlot,
+                       cudaMemcpyHostToDevice),
+            "upload attribution");
+  }
+
  private:
   struct Device : DeviceState {
     uint32_t capacity_prev = 0;
@@ -724,7 +912,8 @@ struct CudaRemovalCore::State {
     return g;
   }
 
-  void upload(const uint32_t* table, const uint8_t* pool, const uint32_t* moves, size_t slots) {
+  void upload(const uint32_t* table, const uint8_t* pool, const uint32_t* moves, size_t slots,
+              const uint8_t* movesSet) {
     // Headroom for the surface the cut adds: as many again, at least 64k bricks (160 MiB).
     size_t cap = std::max<size_t>(2 * slots, slots + 65536);
     size_t freeB = 0, totalB = 0;
@@ -736,6 +925,8 @@ struct CudaRemovalCore::State {
     d_.table = deviceAlloc<uint32_t>(tableCount_, "brick table");
     d_.pool = deviceAlloc<uint8_t>(cap * kBV, "byte pool");
     d_.moves = deviceAlloc<uint32_t>(cap * kBV, "attribution pool");
+    d_.dirty = deviceAlloc<uint8_t>(cap, "written slots");
+    check(cudaMemset(d_.dirty, 0, cap), "clear written slots");
     d_ctl_ = deviceAlloc<Ctl>(1, "counters");
     check(cudaMemset(d_ctl_, 0, sizeof(Ctl)), "clear counters");
     d_.next = &d_ctl_->next;
@@ -744,8 +935,7 @@ struct CudaRemovalCore::State {
     check(cudaMemcpy(d_.table, table, tableCount_ * sizeof(uint32_t), cudaMemcpyHostToDevice),
           "upload table");
     check(cudaMemcpy(d_.pool, pool, slots * kBV, cudaMemcpyHostToDevice), "upload pool");
-    check(cudaMemcpy(d_.moves, moves, slots * kBV * sizeof(uint32_t), cudaMemcpyHostToDevice),
-          "upload attribution");
+    uploadMoves(moves, slots, movesSet);
     const uint32_t next = uint32_t(slots);
     check(cudaMemcpy(d_.next, &next, sizeof next, cudaMemcpyHostToDevice), "next");
   }
@@ -758,10 +948,15 @@ struct CudaRemovalCore::State {
     check(cudaMemcpy(moves, d_.moves, size_t(oldCap) * kBV * sizeof(uint32_t),
                      cudaMemcpyDeviceToDevice),
           "grow");
+    uint8_t* dirty = deviceAlloc<uint8_t>(cap, "written slots (grow)");
+    check(cudaMemcpy(dirty, d_.dirty, oldCap, cudaMemcpyDeviceToDevice), "grow");
+    check(cudaMemset(dirty + oldCap, 0, cap - oldCap), "grow");
     cudaFree(d_.pool);
     cudaFree(d_.moves);
+    cudaFree(d_.dirty);
     d_.pool = pool;
     d_.moves = moves;
+    d_.dirty = dirty;
     d_.capacity_prev = oldCap;
     d_.capacity = uint32_t(cap);
   }
@@ -821,6 +1016,7 @@ struct CudaRemovalCore::State {
   StockView geom_;
   std::vector<ToolShape> tools_;
   size_t tableCount_;
+  size_t hostSlots_;  // pool slots the host stock had at upload (it keeps their bytes)
   double mlo_[3], mhi_[3], mr_;
   mutable Device d_{};
   ToolShape* d_tools_ = nullptr;
@@ -842,8 +1038,9 @@ struct CudaRemovalCore::State {
 CudaRemovalCore::CudaRemovalCore(const StockView& geom, const uint32_t* table, size_t tableCount,
                                  const uint8_t* pool, const uint32_t* moves, size_t slots,
                                  const ToolShape* tools, size_t toolCount, const double* mlo,
-                                 const double* mhi, double mr)
-    : st_(new State(geom, table, tableCount, pool, moves, slots, tools, toolCount, mlo, mhi, mr)) {}
+                                 const double* mhi, double mr, const uint8_t* movesSet)
+    : st_(new State(geom, table, tableCount, pool, moves, slots, tools, toolCount, mlo, mhi, mr,
+                    movesSet)) {}
 
 CudaRemovalCore::~CudaRemovalCore() { delete st_; }
 
@@ -856,6 +1053,11 @@ size_t CudaRemovalCore::usedSlots() const { return st_->usedSlots(); }
 void CudaRemovalCore::download(uint32_t* table, uint8_t* pool, uint32_t* moves,
                                size_t slots) const {
   st_->download(table, pool, moves, slots);
+}
+
+bool CudaRemovalCore::downloadForCompact(uint32_t* table, uint8_t* verdict,
+                                         const SlotSink& sink) const {
+  return st_->downloadForCompact(table, verdict, sink);
 }
 
 }  // namespace voxcam::simulator::detail

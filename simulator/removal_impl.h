@@ -41,6 +41,12 @@ constexpr uint32_t kFlagChanged = 1u;  // removed at least kFindingBytes somewhe
 constexpr uint32_t kFlagShank = 2u;    // the shank alone removed at least kFindingBytes somewhere
 constexpr int kFindingBytes = 8;       // 1/8 voxel at the default ramp of 4 voxels
 
+// Stock::compact's class of an allocated brick, one byte per table entry (the CUDA backend
+// classifies on the device and hands the host these bytes, Stock::applyCompaction).
+constexpr uint8_t kVerdictKeep = 0;
+constexpr uint8_t kVerdictOutside = 1;  // every voxel 0: freed as outside
+constexpr uint8_t kVerdictInside = 2;   // every voxel 255 and never cut: freed as inside
+
 // Geometry of one tool in its own frame (mm), built on the host from a Cutter (removal.cpp).
 struct ToolShape {
   double p1r, p1z;            // end of the bottom cone = start of the torus

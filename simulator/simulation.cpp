@@ -29,6 +29,7 @@ Simulation::Simulation(Stock& stock, std::map<int, Cutter> tools, const Simulati
     shapes_.push_back(makeToolShape(cutter, overlap));
   }
   backend_ = makeRemoval(opts.backend, stock_, shapes_);
+  if (opts_.batchPrimitives == 0) opts_.batchPrimitives = backend_->preferredBatch();
   ctx_.voxel = stock.spec().voxel;
   ctx_.materialRadius = stock.materialRadius();
 }
@@ -57,10 +58,27 @@ uint32_t Simulation::toolIndex(int toolNumber, int line) {
 void Simulation::run(const gcode::MoveList& moves) {
   const size_t first = moves_.size();
   moves_.insert(moves_.end(), moves.begin(), moves.end());
+  cutFrom(first);
+}
+
+void Simulation::run(gcode::MoveList&& moves) {
+  if (!moves_.empty()) {
+    run(static_cast<const gcode::MoveList&>(moves));
+    return;
+  }
+  // The first list is taken over: a copy of 1M moves writes 160 MB into fresh pages, on the
+  // order of the GPU's whole cut of them.
+  moves_ = std::move(moves);
+  moves.clear();
+  cutFrom(0);
+}
+
+void Simulation::cutFrom(size_t first) {
+  const size_t count = moves_.size() - first;
   reported_.resize(moves_.size(), 0);
   std::unique_ptr<Progress> progress;
-  if (opts_.progress && moves.size() >= kProgressMoves)
-    progress = std::make_unique<Progress>("simulate", moves.size());
+  if (opts_.progress && count >= kProgressMoves)
+    progress = std::make_unique<Progress>("simulate", count);
   size_t ticked = 0;
   for (size_t i = first; i < moves_.size(); ++i) {
     // Ctrl-C (core/progress.h) with or without a progress display; the backends also stop a
@@ -81,7 +99,7 @@ void Simulation::run(const gcode::MoveList& moves) {
     }
   }
   flush();
-  if (progress) progress->set(moves.size());
+  if (progress) progress->set(count);
 }
 
 void Simulation::flush() {
@@ -135,8 +153,7 @@ void Simulation::addFinding(const char* kind, uint32_t move, const float* at,
 
 void Simulation::finish() {
   flush();
-  backend_->sync();
-  stock_.compact();
+  backend_->syncAndCompact();
 }
 
 }  // namespace voxcam::simulator

@@ -36,7 +36,8 @@ struct Finding {
 
 struct SimulationOptions {
   Backend backend = Backend::Auto;
-  size_t batchPrimitives = 8192;   // primitives applied per backend call
+  size_t batchPrimitives = 0;      // primitives applied per backend call; 0: the backend's
+                                   // choice (RemovalBackend::preferredBatch)
   bool progress = true;            // core/progress.h on long runs
   size_t maxFindings = 1000;       // per kind; more are counted, not listed
 };
@@ -55,6 +56,8 @@ class Simulation {
   // core/progress.h; polled per move and inside a batch, so within a fraction of a second; the
   // stock is then partly cut).
   void run(const gcode::MoveList& moves);
+  // The same, taking the list over when it is the first (no copy; `moves` is left empty).
+  void run(gcode::MoveList&& moves);
   // Brings the stock up to date on the host and compacts it; call before reading the stock.
   void finish();
 
@@ -67,6 +70,7 @@ class Simulation {
   const Cutter& cutterFor(int toolNumber) const;  // throws InputError when none
 
  private:
+  void cutFrom(size_t first);  // cuts moves_[first..]
   void flush();
   uint32_t toolIndex(int toolNumber, int line);
   void addFinding(const char* kind, uint32_t move, const float* at, const std::string& msg);

@@ -97,6 +97,35 @@ TEST(RemovalGpu, CudaIdenticalToCpuOnARandomProgram) {
   EXPECT_EQ(r.differ, 0u) << "of " << r.changed << " changed voxels";
   EXPECT_EQ(r.moveDiff, 0u);
   EXPECT_EQ(cpu.insideVolume(), gpu.insideVolume());
+  // The device classifies the bricks for the final compact (Stock::applyCompaction).
+  EXPECT_EQ(cpu.allocatedBricks(), gpu.allocatedBricks());
+}
+
+// A second simulation on a stock that is already cut: its attribution is uploaded (not only
+// kNoMove), the host keeps the slots the device does not write, and the free list of the first
+// compact is in the pools.
+TEST(RemovalGpu, CudaIdenticalToCpuOnACutStock) {
+  if (!cudaAvailable()) GTEST_SKIP() << (cudaBuilt() ? "no CUDA device" : "built without CUDA");
+  Aabb b;
+  b.extend(Vec3d(0, 0, -5));
+  b.extend(Vec3d(20, 15, 0));
+  const Stock blank = Stock::box(b, 0.05);
+  const std::map<int, Cutter> tools = {
+      {1, Cutter::ball(3)}, {2, Cutter::bull(4, 0.5)}, {3, Cutter::vee(4, 60)}};
+  const gcode::MoveList moves = randomProgram(5, 300);
+  const gcode::MoveList first(moves.begin(), moves.begin() + 150),
+      second(moves.begin() + 150, moves.end());
+  Stock cpu = blank, gpu = blank;
+  cutWith(cpu, Backend::Cpu, tools, first, 700);
+  cutWith(gpu, Backend::Cuda, tools, first, 700);
+  cutWith(cpu, Backend::Cpu, tools, second, 500);
+  cutWith(gpu, Backend::Cuda, tools, second, 500);
+  const Diff r = compare(blank, cpu, gpu);
+  EXPECT_GT(r.changed, 10000u);
+  EXPECT_EQ(r.differ, 0u) << "of " << r.changed << " changed voxels";
+  EXPECT_EQ(r.moveDiff, 0u);
+  EXPECT_EQ(cpu.insideVolume(), gpu.insideVolume());
+  EXPECT_EQ(cpu.allocatedBricks(), gpu.allocatedBricks());
 }
 
 // The finishing bench's situation in small: a 6 mm ball following a wavy surface in 0.1 mm
@@ -136,6 +165,7 @@ TEST(RemovalGpu, CudaIdenticalToCpuOnABallFinish) {
   EXPECT_GT(r.changed, 10000u);
   EXPECT_EQ(r.differ, 0u) << "of " << r.changed << " changed voxels";
   EXPECT_EQ(r.moveDiff, 0u);
+  EXPECT_EQ(cpu.allocatedBricks(), gpu.allocatedBricks());
 }
 
 TEST(RemovalGpu, CudaEqualsCpuOnARandomProgram) {

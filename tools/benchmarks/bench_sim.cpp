@@ -140,7 +140,10 @@ struct Timed {
   size_t memory = 0;
 };
 
-Timed runOn(Backend b, Stock stock, const gcode::MoveList& moves, const Cutter& c) {
+// `moves` by value: the job hands the interpreter's list to the simulation (job_common.cpp,
+// Simulation::run(MoveList&&)), so the timed region holds no copy of it (until issue 5 it
+// copied the 1M moves, 160 MB, inside run()).
+Timed runOn(Backend b, Stock stock, gcode::MoveList moves, const Cutter& c) {
   SimulationOptions o;
   o.backend = b;
   o.progress = false;
@@ -157,7 +160,7 @@ Timed runOn(Backend b, Stock stock, const gcode::MoveList& moves, const Cutter& 
     t.setup = since(t0);
     const auto t1 = Clock::now();
     const double cr = cpuSeconds();
-    sim.run(moves);
+    sim.run(std::move(moves));
     t.run = since(t1);
     t.cpuRun = cpuSeconds() - cr;
     const auto t2 = Clock::now();
