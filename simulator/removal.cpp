@@ -168,42 +168,24 @@ std::unique_ptr<RemovalBackend> makeRemoval(Backend requested, Stock& stock,
 namespace {
 
 // Host side of the CUDA backend: the device core (removal_cuda.cu) plus the Stock it mirrors.
+// After syncAndCompact the host layout differs from the device's (bricks moved, slots freed), so
+// the core is dropped there and a later apply() uploads the stock again.
 class CudaRemoval final : public RemovalBackend {
  public:
-  CudaRemoval(Stock& stock, std::vector<ToolShape> tools) : stock_(stock) {
-    const Aabb mb = stock.materialBounds();
-    double mlo[3], mhi[3];
-    for (int a = 0; a < 3; ++a) {
-      mlo[a] = mb.empty() ? -1e300 : mb.min[a];
-      mhi[a] = mb.empty() ? 1e300 : mb.max[a];
-    }
-    detail::StockView geom = stock.mutableView();
-    // Which slots' attribution holds a move (a fresh blank's holds none): the rest need no copy.
-    const size_t slots = stock.pool().size() / detail::kBV;
-    std::vector<uint8_t> movesSet(slots, 0);
-    const uint32_t* mv = stock.movePool().data();
-#pragma omp parallel for schedule(static, 256)
-    for (int64_t s = 0; s < int64_t(slots); ++s) {
-      const uint32_t* m = mv + size_t(s) * detail::kBV;
-      uint32_t all = detail::kNoMove;
-      for (int i = 0; i < detail::kBV; ++i) all &= m[i];
-      movesSet[size_t(s)] = all != detail::kNoMove;
-    }
-    guard([&] {
-      core_ = std::make_unique<detail::CudaRemovalCore>(
-          geom, stock.table().data(), stock.table().size(), stock.pool().data(),
-          stock.movePool().data(), slots, tools.data(), tools.size(), mlo, mhi,
-          stock.materialRadius(), movesSet.data());
-    });
+  CudaRemoval(Stock& stock, std::vector<ToolShape> tools)
+      : stock_(stock), tools_(std::move(tools)) {
+    makeCore();
   }
   Backend backend() const override { return Backend::Cuda; }
   // 64k primitives: a 1M-move program is ~16 batches, not 123 (each costs two host
   // synchronisations and a tail where the cut kernel's blocks run out of bricks).
   size_t preferredBatch() const override { return 65536; }
   void apply(const CutPrimitive* prims, size_t n, PrimResult* results) override {
+    if (!core_) makeCore();
     guard([&] { core_->apply(prims, n, results); });
   }
   void sync() override {
+    if (!core_) return;  // the host is current
     guard([&] {
       const size_t used = core_->usedSlots();
       stock_.poolMut().resize(used * detail::kBV);
@@ -214,41 +196,105 @@ class CudaRemoval final : public RemovalBackend {
     });
   }
   void syncAndCompact() override {
+    if (!core_) {
+      stock_.compact();
+      return;
+    }
     bool done = false;
     guard([&] {
-      // The pools grow to the device's slot count; the slots the host uploaded keep their bytes
-      // unless the device wrote them (then they come in the sink).
-      const size_t used = core_->usedSlots();
-      if (used * detail::kBV > stock_.pool().size()) {
-        stock_.poolMut().resize(used * detail::kBV);
-        stock_.movePoolMut().resize(used * detail::kBV);
-      }
+      // The host stock is untouched while the device holds it: it still has the slots it
+      // uploaded (and its free list); the device appended its new slots after them.
+      const size_t hostSlots = stock_.pool().size() / detail::kBV;
+      const size_t used = std::max(core_->usedSlots(), hostSlots);
       std::vector<uint8_t> verdict(stock_.table().size());
-      uint8_t* pool = stock_.poolMut().data();
-      uint32_t* moves = stock_.movePoolMut().data();
+      std::vector<uint32_t> dest;  // device slot -> host slot
       done = core_->downloadForCompact(
           stock_.tableMut().data(), verdict.data(),
+          [&] { placeSlots(verdict.data(), hostSlots, used, dest); },
           [&](const uint32_t* slots, size_t n, const uint8_t* bytes, const uint32_t* mvs) {
+            uint8_t* pool = stock_.poolMut().data();
+            uint32_t* moves = stock_.movePoolMut().data();
 #pragma omp parallel for schedule(static, 64)
             for (int64_t i = 0; i < int64_t(n); ++i) {
-              const size_t s = slots[i];
-              std::memcpy(pool + s * detail::kBV, bytes + size_t(i) * detail::kBV, detail::kBV);
-              std::memcpy(moves + s * detail::kBV, mvs + size_t(i) * detail::kBV,
+              const size_t d = dest[slots[i]];
+              std::memcpy(pool + d * detail::kBV, bytes + size_t(i) * detail::kBV, detail::kBV);
+              std::memcpy(moves + d * detail::kBV, mvs + size_t(i) * detail::kBV,
                           detail::kBV * sizeof(uint32_t));
             }
           });
-      if (done) {
-        stock_.rebuildFreeList();
-        stock_.applyCompaction(verdict.data());
-      }
+      if (done) stock_.rebuildFreeList();
     });
     if (!done) {  // the v0 pipeline: everything down, compacted on the host
       sync();
       stock_.compact();
     }
+    core_.reset();  // frees the device memory; the layouts differ from here on
   }
 
  private:
+  void makeCore() {
+    const Aabb mb = stock_.materialBounds();
+    double mlo[3], mhi[3];
+    for (int a = 0; a < 3; ++a) {
+      mlo[a] = mb.empty() ? -1e300 : mb.min[a];
+      mhi[a] = mb.empty() ? 1e300 : mb.max[a];
+    }
+    detail::StockView geom = stock_.mutableView();
+    // Which slots' attribution holds a move (a fresh blank's holds none): the rest need no copy.
+    const size_t slots = stock_.pool().size() / detail::kBV;
+    std::vector<uint8_t> movesSet(slots, 0);
+    const uint32_t* mv = stock_.movePool().data();
+#pragma omp parallel for schedule(static, 256)
+    for (int64_t s = 0; s < int64_t(slots); ++s) {
+      const uint32_t* m = mv + size_t(s) * detail::kBV;
+      uint32_t all = detail::kNoMove;
+      for (int i = 0; i < detail::kBV; ++i) all &= m[i];
+      movesSet[size_t(s)] = all != detail::kNoMove;
+    }
+    guard([&] {
+      core_ = std::make_unique<detail::CudaRemovalCore>(
+          geom, stock_.table().data(), stock_.table().size(), stock_.pool().data(),
+          stock_.movePool().data(), slots, tools_.data(), tools_.size(), mlo, mhi,
+          stock_.materialRadius(), movesSet.data());
+    });
+  }
+
+  // With the device's table and verdicts on the host, before any slot comes down: frees the
+  // bricks the verdicts free (tags), and moves the kept bricks of the slots the device appended
+  // (>= hostSlots) into the host's free slots (its free list and the freed bricks'), lowest
+  // first in table order, the rest to the end; the pools grow only by what is left, so the
+  // host does not first-touch memory for bricks the cut added where it freed others (the
+  // device never recycles a slot). dest maps every device slot that comes down to its place.
+  void placeSlots(const uint8_t* verdict, size_t hostSlots, size_t used,
+                  std::vector<uint32_t>& dest) {
+    std::vector<uint32_t>& table = stock_.tableMut();
+    std::vector<uint8_t> freeMark(hostSlots, 0);
+    for (uint32_t f : stock_.freeSlots())
+      if (f < hostSlots) freeMark[f] = 1;
+    for (size_t b = 0; b < table.size(); ++b) {
+      const uint32_t t = table[b];
+      if (t < 2 || verdict[b] == detail::kVerdictKeep) continue;
+      if (t - 2 < hostSlots) freeMark[t - 2] = 1;
+      table[b] = verdict[b] == detail::kVerdictOutside ? detail::kTagOutside
+                                                       : detail::kTagInside;
+    }
+    dest.resize(used);
+    for (size_t sl = 0; sl < hostSlots; ++sl) dest[sl] = uint32_t(sl);
+    size_t cursor = 0, end = hostSlots;
+    for (size_t b = 0; b < table.size(); ++b) {
+      const uint32_t t = table[b];
+      if (t < 2 || t - 2 < hostSlots) continue;
+      while (cursor < hostSlots && !freeMark[cursor]) ++cursor;
+      const size_t d = cursor < hostSlots ? cursor++ : end++;
+      dest[t - 2] = uint32_t(d);
+      table[b] = uint32_t(d) + 2;
+    }
+    if (end > hostSlots) {
+      stock_.poolMut().resize(end * detail::kBV);
+      stock_.movePoolMut().resize(end * detail::kBV);
+    }
+  }
+
   template <typename F>
   static void guard(F&& f) {
     try {
@@ -260,6 +306,7 @@ class CudaRemoval final : public RemovalBackend {
     }
   }
   Stock& stock_;
+  std::vector<ToolShape> tools_;
   std::unique_ptr<detail::CudaRemovalCore> core_;
 };
 

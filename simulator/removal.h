@@ -52,8 +52,9 @@ class RemovalBackend {
   virtual void apply(const CutPrimitive* prims, size_t n, PrimResult* results) = 0;
   // Makes the host Stock current (the CUDA backend keeps the grid on the device until then).
   virtual void sync() = 0;
-  // sync() then Stock::compact(), with the same result; the CUDA backend classifies the bricks
-  // on the device and downloads only the bricks it wrote that stay allocated.
+  // sync() then Stock::compact(), with the same voxels, attribution and allocated bricks (the
+  // pool slots may differ); the CUDA backend classifies the bricks on the device and downloads
+  // only the bricks it wrote that stay allocated.
   virtual void syncAndCompact() = 0;
   // Primitives per apply() when SimulationOptions::batchPrimitives is 0: the CPU's 8192 keeps a
   // batch short (cancel); the GPU wants fewer, larger batches (fixed cost per batch).

@@ -16,7 +16,8 @@
 //   * primitives and results go through pinned buffers on one stream; the key buffer is sized
 //     from the previous batches (re-run of K1 when it overflows) instead of a host pass over
 //     every primitive's brick range; one read-back of {pair count, next slot} after K1, and the
-//     pool is grown before K2 so that K2 cannot run out;
+//     pool is grown before K2 so that K2 cannot run out (room for the batch's distinct
+//     uniform-inside bricks, which K1 counts with a per-brick epoch);
 //   * cub radix sort over the key bits actually used, with a persistent temporary buffer;
 //   * K2 also lists the group starts (atomic, any order: groups are independent), so no scan;
 //     fresh slots are filled by K3 in registers (slot >= the first slot of the batch);
@@ -26,6 +27,12 @@
 //     the CPU does (removal_cpu.cpp: skip / clear / voxel loop, same arithmetic, so the same
 //     decisions and bytes), then, for ball ends, the CPU's division-free "can this byte drop"
 //     test per voxel before the exact swept distance.
+// Sync (v1, downloadForCompact): the cut kernel marks the slots it writes; a warp per brick
+// classifies every allocated brick as Stock::compact does and lists the kept slots the host
+// lacks, which alone come down (packed, through pinned chunks, scattered on the host while the
+// next chunk copies); the host frees by the device's verdicts and moves the kept new bricks into
+// freed slots (removal.cpp). The upload copies no attribution that is all kNoMove (a memset
+// makes it).
 // __launch_bounds__ matches the block size launched (the session 3 cull failed to launch on an
 // H200 for want of it), and every launch is checked.
 #include <cuda_runtime.h>
@@ -72,7 +79,9 @@ struct Ctl {
   uint32_t overflow;  // an allocation did not fit (cannot happen in v1: checked anyway)
   uint32_t groups;    // K2: bricks with pairs
   uint32_t work;      // K3: next group to take
-  uint32_t pad[3];
+  uint32_t fresh;     // K1 (v1): distinct uniform-inside bricks with pairs (K2 allocates at most
+                      // that many slots)
+  uint32_t pad[2];
 };
 
 constexpr int kS = kB / 2;         // sub-block edge (voxels), as in removal_cpu.cpp
@@ -99,7 +108,8 @@ __global__ void pairsKernel(StockView g, const ToolShape* tools, const CutPrimit
                             double mlo0, double mlo1, double mlo2, double mhi0, double mhi1,
                             double mhi2, double mr, double lo, double hi, double tolB,
                             unsigned long long* keys, unsigned int* count,
-                            unsigned int capacity) {
+                            unsigned int capacity, unsigned int* epochs, unsigned int epoch,
+                            unsigned int* fresh) {
   const int p = blockIdx.x;
   if (p >= n) return;
   const CutPrimitive c = prims[p];
@@ -113,13 +123,18 @@ __global__ void pairsKernel(StockView g, const ToolShape* tools, const CutPrimit
   for (int q = threadIdx.x; q < total; q += blockDim.x) {
     const int bi = r.i0 + q % ni, bj = r.j0 + (q / ni) % nj, bk = r.k0 + q / (ni * nj);
     const int b = bi + g.bx * (bj + g.by * bk);
-    if (g.table[b] == kTagOutside) continue;
+    const uint32_t t = g.table[b];
+    if (t == kTagOutside) continue;
     const double x = g.ox + v * (bi * kB + 0.5 * (kB - 1));
     const double y = g.oy + v * (bj * kB + 0.5 * (kB - 1));
     const double z = g.oz + v * (bk * kB + 0.5 * (kB - 1));
     double dc, dsh;
     const double d = sweptDistance(s, c, c.ca, c.sa, x, y, z, lo, hi, tolB, &dc, &dsh);
     if (d >= hi) continue;
+    // (v1) Count each uniform-inside brick once per batch (epochs[b] = the batch's number): the
+    // pool must have room for that many new slots, not one per pair (a 64k batch has millions
+    // of pairs, which grew the pool to gigabytes). A re-run of K1 counts nothing twice.
+    if (epochs && t == kTagInside && atomicExch(&epochs[b], epoch) != epoch) atomicAdd(fresh, 1u);
     const unsigned int slot = atomicAdd(count, 1u);
     if (slot < capacity)
       keys[slot] = ((unsigned long long)b << 32) | ((unsigned long long)p << 1) |
@@ -532,6 +547,7 @@ struct CudaRemovalCore::State {
     cudaFree(d_.pool);
     cudaFree(d_.moves);
     cudaFree(d_.dirty);
+    cudaFree(d_epoch_);
     cudaFree(d_ctl_);  // d_.next and d_.overflow point into it
     cudaFree(d_keys2_);
     cudaFree(d_temp_);
@@ -602,13 +618,16 @@ struct CudaRemovalCore::State {
     check(cudaMemsetAsync(d_res_, 0, n * sizeof(PrimResult), stream_), "clear results");
     const StockView g = view();
     uint32_t np = 0;
+    ++epoch_;
+    check(cudaMemsetAsync(&d_ctl_->fresh, 0, sizeof(uint32_t), stream_), "clear fresh count");
     for (int attempt = 0;; ++attempt) {
       check(cudaMemsetAsync(&d_ctl_->count, 0, sizeof(uint32_t), stream_), "clear count");
       rec(1);
       pairsKernel<<<unsigned(n), 128, 0, stream_>>>(g, d_tools_, d_prims_, int(n), mlo_[0],
                                                     mlo_[1], mlo_[2], mhi_[0], mhi_[1], mhi_[2],
                                                     mr_, lo, hi, tolB, d_keys_, &d_ctl_->count,
-                                                    unsigned(keyCap_));
+                                                    unsigned(keyCap_), d_epoch_, epoch_,
+                                                    &d_ctl_->fresh);
       checkLaunch("pairs kernel");
       rec(2);
       check(cudaMemcpyAsync(h_ctl_, d_ctl_, sizeof(Ctl), cudaMemcpyDeviceToHost, stream_),
@@ -625,9 +644,10 @@ struct CudaRemovalCore::State {
       if (prof_.on) prof_.addPhases(ev_, false);
       return;  // nothing flagged either
     }
-    // Room for every brick of the batch to need a new slot, so K2 cannot overflow.
+    // Room for every uniform-inside brick of the batch to need a new slot, so K2 cannot
+    // overflow.
     const uint32_t first = std::min(h_ctl_->next, d_.capacity);
-    while (size_t(d_.capacity) - first < np) grow(d_.capacity);
+    while (size_t(d_.capacity) - first < h_ctl_->fresh) grow(d_.capacity);
     // Sort (brick, primitive) keys: brick bits above bit 32.
     int endBit = 33;
     while (endBit < 64 && (uint64_t(1) << (endBit - 32)) < tableCount_) ++endBit;
@@ -702,7 +722,7 @@ struct CudaRemovalCore::State {
     check(cudaMemset(d_count_, 0, sizeof(unsigned int)), "clear counter");
     pairsKernel<<<unsigned(n), 128>>>(g, d_tools_, d_prims_, int(n), mlo_[0], mlo_[1], mlo_[2],
                                       mhi_[0], mhi_[1], mhi_[2], mr_, lo, hi, tolB, d_keys_,
-                                      d_count_, unsigned(bound));
+                                      d_count_, unsigned(bound), nullptr, 0u, nullptr);
     check(cudaGetLastError(), "pairs kernel");
     unsigned int np = 0;
     check(cudaMemcpy(&np, d_count_, sizeof np, cudaMemcpyDeviceToHost), "pair count");
@@ -773,7 +793,7 @@ struct CudaRemovalCore::State {
   // See CudaRemovalCore::downloadForCompact. The listed slots go through two device staging
   // chunks and two pinned chunks: while the host scatters chunk c - 1 (the sink), the device
   // packs and copies chunk c.
-  bool downloadForCompact(uint32_t* table, uint8_t* verdict,
+  bool downloadForCompact(uint32_t* table, uint8_t* verdict, const std::function<void()>& placed,
                           const CudaRemovalCore::SlotSink& sink) const {
     if (v0_) return false;
     const auto t0 = std::chrono::steady_clock::now();
@@ -822,6 +842,7 @@ struct CudaRemovalCore::State {
       std::vector<uint32_t> fetch(nf);
       check(cudaMemcpy(fetch.data(), d_fetch, nf * sizeof(uint32_t), cudaMemcpyDeviceToHost),
             "download slot list");
+      placed();
       const size_t chunks = (nf + kChunk - 1) / kChunk;
       const auto consume = [&](size_t c) {
         const int bufIdx = int(c & 1);
@@ -927,6 +948,8 @@ struct CudaRemovalCore::State {
     d_.moves = deviceAlloc<uint32_t>(cap * kBV, "attribution pool");
     d_.dirty = deviceAlloc<uint8_t>(cap, "written slots");
     check(cudaMemset(d_.dirty, 0, cap), "clear written slots");
+    d_epoch_ = deviceAlloc<uint32_t>(tableCount_, "brick epochs");
+    check(cudaMemset(d_epoch_, 0, tableCount_ * sizeof(uint32_t)), "clear brick epochs");
     d_ctl_ = deviceAlloc<Ctl>(1, "counters");
     check(cudaMemset(d_ctl_, 0, sizeof(Ctl)), "clear counters");
     d_.next = &d_ctl_->next;
@@ -1017,6 +1040,8 @@ struct CudaRemovalCore::State {
   std::vector<ToolShape> tools_;
   size_t tableCount_;
   size_t hostSlots_;  // pool slots the host stock had at upload (it keeps their bytes)
+  uint32_t* d_epoch_ = nullptr;  // per brick: the last batch whose K1 counted it (fresh)
+  uint32_t epoch_ = 0;           // batches so far (v1)
   double mlo_[3], mhi_[3], mr_;
   mutable Device d_{};
   ToolShape* d_tools_ = nullptr;
@@ -1056,8 +1081,9 @@ void CudaRemovalCore::download(uint32_t* table, uint8_t* pool, uint32_t* moves,
 }
 
 bool CudaRemovalCore::downloadForCompact(uint32_t* table, uint8_t* verdict,
+                                         const std::function<void()>& placed,
                                          const SlotSink& sink) const {
-  return st_->downloadForCompact(table, verdict, sink);
+  return st_->downloadForCompact(table, verdict, placed, sink);
 }
 
 }  // namespace voxcam::simulator::detail

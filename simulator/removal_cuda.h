@@ -35,12 +35,14 @@ class CudaRemovalCore {
   using SlotSink = std::function<void(const uint32_t* slots, size_t n, const uint8_t* bytes,
                                       const uint32_t* moves)>;
   // The download for sync + compact: classifies every allocated brick on the device as
-  // Stock::compact does (verdict: tableCount bytes, kVerdict*), copies the table (tableCount)
-  // and hands `sink` only the slots that the device wrote (or allocated) and whose brick is
-  // kept: the host still holds the bytes of the slots it uploaded and the device never wrote,
-  // and the slots of freed bricks are dead. The sink runs while the next chunk is copied.
-  // Returns false (nothing done) for the v0 pipeline, which does not track written slots.
-  bool downloadForCompact(uint32_t* table, uint8_t* verdict, const SlotSink& sink) const;
+  // Stock::compact does (verdict: tableCount bytes, kVerdict*), copies the table (tableCount),
+  // calls `placed` (the host may retag and move bricks in `table` now) and hands `sink` only the
+  // slots that the device wrote (or allocated) and whose brick is kept, by device slot: the host
+  // still holds the bytes of the slots it uploaded and the device never wrote, and the slots of
+  // freed bricks are dead. The sink runs while the next chunk is copied. Returns false (nothing
+  // done) for the v0 pipeline, which does not track written slots.
+  bool downloadForCompact(uint32_t* table, uint8_t* verdict, const std::function<void()>& placed,
+                          const SlotSink& sink) const;
 
  private:
   struct State;

@@ -42,7 +42,7 @@ constexpr uint32_t kFlagShank = 2u;    // the shank alone removed at least kFind
 constexpr int kFindingBytes = 8;       // 1/8 voxel at the default ramp of 4 voxels
 
 // Stock::compact's class of an allocated brick, one byte per table entry (the CUDA backend
-// classifies on the device and hands the host these bytes, Stock::applyCompaction).
+// classifies on the device and frees by these bytes on the host, removal.cpp).
 constexpr uint8_t kVerdictKeep = 0;
 constexpr uint8_t kVerdictOutside = 1;  // every voxel 0: freed as outside
 constexpr uint8_t kVerdictInside = 2;   // every voxel 255 and never cut: freed as inside

@@ -291,18 +291,12 @@ size_t Stock::compact() {
           all255 = all255 && v[idx] == 255;
           cut = cut || m[idx] != kNoMove;
         }
-    verdict[b] = all0 ? detail::kVerdictOutside
-                 : (all255 && !cut) ? detail::kVerdictInside
-                                    : detail::kVerdictKeep;
+    verdict[b] = all0 ? 1 : (all255 && !cut) ? 2 : 0;
   }
-  return applyCompaction(verdict.data());
-}
-
-size_t Stock::applyCompaction(const uint8_t* verdict) {
   size_t freed = 0;
   for (size_t b = 0; b < table_.size(); ++b) {
-    if (verdict[b] == detail::kVerdictKeep || table_[b] < 2) continue;
-    freeBrick(int(b), verdict[b] == detail::kVerdictOutside ? kTagOutside : kTagInside);
+    if (!verdict[b]) continue;
+    freeBrick(int(b), verdict[b] == 1 ? kTagOutside : kTagInside);
     ++freed;
   }
   return freed;

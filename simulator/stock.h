@@ -92,10 +92,6 @@ class Stock {
 
   // Frees allocated bricks that became uniform (all 0 -> outside; all 255 and never cut -> inside).
   size_t compact();
-  // The second half of compact(): frees the bricks by `verdict` (one byte per table entry,
-  // detail::kVerdict*), in table order, so the free list is the one compact() leaves. For a
-  // backend that classified the bricks itself (the CUDA mirror, removal.cpp).
-  size_t applyCompaction(const uint8_t* verdict);
 
   size_t allocatedBricks() const { return allocated_; }
   size_t memoryBytes() const;
