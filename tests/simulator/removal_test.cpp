@@ -1,5 +1,7 @@
 // Material removal against analytic truths: dimple, slots, ring groove, helix, 4-axis groove,
-// removed volume, attribution, findings and the unknown start.
+// removed volume, attribution, findings and the unknown start. On the CPU backend here; the same
+// cases run on CUDA from removal_analytic_gpu_test.cpp (which defines VOXCAM_REMOVAL_TEST_CUDA
+// and includes this file), so every analytic check holds on both backends.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -9,6 +11,7 @@
 #endif
 
 #include "core/cutter.h"
+#include "core/parallel.h"
 #include "gcode/move.h"
 #include "simulator/simulation.h"
 #include "simulator/stock.h"
@@ -19,6 +22,23 @@ namespace {
 using gcode::Move;
 using gcode::MoveKind;
 using gcode::MoveList;
+
+#if defined(VOXCAM_REMOVAL_TEST_CUDA)
+constexpr Backend kBackend = Backend::Cuda;
+#define VOXCAM_REMOVAL_SUITE RemovalCuda
+#else
+constexpr Backend kBackend = Backend::Cpu;
+#define VOXCAM_REMOVAL_SUITE Removal
+#endif
+
+// The suite's fixture: on CUDA every case skips without a device.
+class VOXCAM_REMOVAL_SUITE : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (kBackend == Backend::Cuda && !cudaAvailable())
+      GTEST_SKIP() << (cudaBuilt() ? "no CUDA device" : "built without CUDA");
+  }
+};
 
 Move line(MoveKind kind, Vec4d from, Vec4d to, int lineNo) {
   Move m;
@@ -56,14 +76,14 @@ struct CutResult {
 CutResult cut(Stock& s, const Cutter& c, const MoveList& moves) {
   const double before = s.insideVolume();
   SimulationOptions o;
-  o.backend = Backend::Cpu;
+  o.backend = kBackend;
   Simulation sim(s, {{1, c}}, o);
   sim.run(moves);
   sim.finish();
   return {before - s.insideVolume(), sim.findings()};
 }
 
-TEST(Removal, BallPlungeLeavesASphericalDimple) {
+TEST_F(VOXCAM_REMOVAL_SUITE, BallPlungeLeavesASphericalDimple) {
   const double v = 0.05, R = 2.0;
   Stock s = Stock::box(box({0, 0, -4}, {10, 10, 0}), v);
   const CutResult r = cut(s, Cutter::ball(2 * R), {feed({5.013, 5.027, 5}, {5.013, 5.027, -1})});
@@ -80,7 +100,7 @@ TEST(Removal, BallPlungeLeavesASphericalDimple) {
   EXPECT_TRUE(r.findings.empty());
 }
 
-TEST(Removal, FlatSlotHasWidthDepthAndAFlatFloor) {
+TEST_F(VOXCAM_REMOVAL_SUITE, FlatSlotHasWidthDepthAndAFlatFloor) {
   const double v = 0.05;
   Stock s = Stock::box(box({0, 0, -3}, {12, 10, 0}), v);
   const CutResult r = cut(s, Cutter::flat(4), {feed({3, 5.01, -1.2}, {9, 5.01, -1.2}, 12)});
@@ -98,7 +118,7 @@ TEST(Removal, FlatSlotHasWidthDepthAndAFlatFloor) {
   EXPECT_NEAR(r.removed, slot, 0.01 * slot);
 }
 
-TEST(Removal, BullNoseSlotHasTheCornerRadius) {
+TEST_F(VOXCAM_REMOVAL_SUITE, BullNoseSlotHasTheCornerRadius) {
   const double v = 0.05, D = 6, rc = 1;
   Stock s = Stock::box(box({0, 0, -3}, {14, 10, 0}), v);
   const double y0 = 5.003, depth = 1.5;
@@ -127,7 +147,7 @@ TEST(Removal, BullNoseSlotHasTheCornerRadius) {
   EXPECT_NEAR(r.removed, vol, 0.01 * vol);
 }
 
-TEST(Removal, BallRampFollowsTheCapsule) {
+TEST_F(VOXCAM_REMOVAL_SUITE, BallRampFollowsTheCapsule) {
   // A general 3D direction (golden-section path): the groove bottom under the centre line lies
   // R / cos(alpha) below the ball centre.
   const double v = 0.05, R = 1.5;
@@ -150,7 +170,7 @@ Move arc(Vec3d from, Vec3d to, Vec3d centre, bool cw, int lineNo = 0) {
   return m;
 }
 
-TEST(Removal, FullCircleG2RingGroove) {
+TEST_F(VOXCAM_REMOVAL_SUITE, FullCircleG2RingGroove) {
   const double v = 0.05, R = 1.0, rho = 3.0, depth = 0.5;
   Stock s = Stock::box(box({0, 0, -2}, {10, 10, 0}), v);
   const Vec3d c(5.01, 4.98, -depth);
@@ -191,7 +211,7 @@ double helixFloorT(double px, double py, double rho, double rt) {
   return best;
 }
 
-TEST(Removal, HelixFloorAndVolume) {
+TEST_F(VOXCAM_REMOVAL_SUITE, HelixFloorAndVolume) {
   const double v = 0.05, rt = 1.0, rho = 3.0, h = 1.0;
   Stock s = Stock::box(box({0, 0, -2}, {10, 10, 0}), v);
   const Vec3d c(5.003, 5.007, 0);
@@ -220,7 +240,7 @@ TEST(Removal, HelixFloorAndVolume) {
   EXPECT_NEAR(r.removed, vol, 0.01 * vol);
 }
 
-TEST(Removal, FourAxisGrooveAllRound) {
+TEST_F(VOXCAM_REMOVAL_SUITE, FourAxisGrooveAllRound) {
   const double v = 0.1, Rb = 10, R = 2, depth = 1;
   Stock s = Stock::cylinderX(0, 20, Rb, v);
   const double zTip = Rb - depth, x = 10.02;
@@ -229,7 +249,7 @@ TEST(Removal, FourAxisGrooveAllRound) {
                     line(MoveKind::Feed, Vec4d(x, 0, zTip, 0), Vec4d(x, 0, zTip, 360), 3)};
   const double before = s.insideVolume();
   SimulationOptions o;
-  o.backend = Backend::Cpu;
+  o.backend = kBackend;
   Simulation sim(s, {{1, Cutter::ball(2 * R)}}, o);
   sim.run(moves);
   sim.finish();
@@ -251,11 +271,11 @@ TEST(Removal, FourAxisGrooveAllRound) {
   EXPECT_NEAR(before - s.insideVolume(), vol, 0.01 * vol);
 }
 
-TEST(Removal, SlotFloorNamesTheLineThatCutIt) {
+TEST_F(VOXCAM_REMOVAL_SUITE, SlotFloorNamesTheLineThatCutIt) {
   const double v = 0.05;
   Stock s = Stock::box(box({0, 0, -3}, {12, 10, 0}), v);
   SimulationOptions o;
-  o.backend = Backend::Cpu;
+  o.backend = kBackend;
   Simulation sim(s, {{1, Cutter::flat(4)}}, o);
   sim.run({line(MoveKind::Rapid, Vec4d(2, 5, 5, 0), Vec4d(2, 5, 1, 0), 10),
            line(MoveKind::Feed, Vec4d(2, 5, 1, 0), Vec4d(2, 5, -1, 0), 11),
@@ -284,7 +304,7 @@ TEST(Removal, SlotFloorNamesTheLineThatCutIt) {
   EXPECT_EQ(sim.moves()[nearPlunge[0]].line, 11);
 }
 
-TEST(Removal, RapidThroughStockIsReportedWithItsLine) {
+TEST_F(VOXCAM_REMOVAL_SUITE, RapidThroughStockIsReportedWithItsLine) {
   const double v = 0.1;
   Stock s = Stock::box(box({0, 0, -3}, {12, 10, 0}), v);
   const CutResult r =
@@ -298,7 +318,7 @@ TEST(Removal, RapidThroughStockIsReportedWithItsLine) {
   EXPECT_GT(r.removed, 5.0);
 }
 
-TEST(Removal, ShankTouchingStockIsReported) {
+TEST_F(VOXCAM_REMOVAL_SUITE, ShankTouchingStockIsReported) {
   const double v = 0.1;
   auto blank = [&] { return Stock::box(box({0, 0, -5}, {12, 10, 0}), v); };
   // A shank as wide as the flutes follows them down a plunge without touching material, but it
@@ -335,7 +355,7 @@ TEST(Removal, ShankTouchingStockIsReported) {
   }
 }
 
-TEST(Removal, FirstMoveFromTheUnknownStartCutsNothing) {
+TEST_F(VOXCAM_REMOVAL_SUITE, FirstMoveFromTheUnknownStartCutsNothing) {
   const double v = 0.1;
   Stock s = Stock::box(box({0, 0, -3}, {12, 10, 0}), v);
   Move first = line(MoveKind::Rapid, Vec4d(0, 0, 0, 0), Vec4d(6, 5, 5, 0), 1);
@@ -345,7 +365,7 @@ TEST(Removal, FirstMoveFromTheUnknownStartCutsNothing) {
   EXPECT_TRUE(r.findings.empty());
 }
 
-TEST(Removal, SameVoxelsAndAttributionForAnyThreadCountAndBatch) {
+TEST_F(VOXCAM_REMOVAL_SUITE, SameVoxelsAndAttributionForAnyThreadCountAndBatch) {
 #if defined(VOXCAM_HAVE_OPENMP)
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> ux(1, 11), uy(1, 9), uz(-2.5, 0.5);
@@ -363,7 +383,7 @@ TEST(Removal, SameVoxelsAndAttributionForAnyThreadCountAndBatch) {
   for (auto [s, threads, batch] : {std::tuple{&one, 1, size_t(8192)}, std::tuple{&two, 2, size_t(7)}}) {
     omp_set_num_threads(threads);
     SimulationOptions o;
-    o.backend = Backend::Cpu;
+    o.backend = kBackend;
     o.batchPrimitives = batch;
     Simulation sim(*s, {{1, Cutter::bull(3, 0.5)}}, o);
     sim.run(moves);
