@@ -219,7 +219,7 @@ void refineHeightsOnMesh(HeightMap& top, const Mesh& part, double zStart, Backen
           return true;
       }
     if (std::isnan(z)) return false;
-    for (const auto [di, dj] : {std::pair{1, 0}, std::pair{0, 1}, std::pair{1, 1}, std::pair{1, -1}}) {
+    for (const auto& [di, dj] : {std::pair{1, 0}, std::pair{0, 1}, std::pair{1, 1}, std::pair{1, -1}}) {
       const int a0 = i - di, b0 = j - dj, a1 = i + di, b1 = j + dj;
       if (a0 < 0 || b0 < 0 || a1 >= src.nx || b1 >= src.ny || b0 >= src.ny || b1 < 0) continue;
       const float z0 = src.at(a0, b0), z1 = src.at(a1, b1);

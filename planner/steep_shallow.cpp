@@ -143,13 +143,13 @@ std::vector<std::vector<Vec3d>> contourPasses(const DropMap& fine, int stride,
     const long long a0 = u * stride, b0 = v * stride;
     const Vec2d pa = fine.positionOf(a0, b0);
     const Vec2d pb = edge % 2 == 0 ? fine.positionOf(a0 + stride, b0) : fine.positionOf(a0, b0 + stride);
-    Vec2d lo = pa, hi = pb;  // drop below z at lo, at or above z at hi
-    if (!(double(F[size_t(idx)]) < z)) std::swap(lo, hi);
+    Vec2d below = pa, above = pb;  // drop below z at `below`, at or above z at `above`
+    if (!(double(F[size_t(idx)]) < z)) std::swap(below, above);
     for (int it = 0; it < 12; ++it) {
-      const Vec2d mid = 0.5 * (lo + hi);
-      if (std::max(mesh->dropZ(mid.x(), mid.y(), floorZ), floorZ) < z) lo = mid; else hi = mid;
+      const Vec2d mid = 0.5 * (below + above);
+      if (std::max(mesh->dropZ(mid.x(), mid.y(), floorZ), floorZ) < z) below = mid; else above = mid;
     }
-    return Vec3d(lo.x(), lo.y(), z);
+    return Vec3d(below.x(), below.y(), z);
   };
   // Where the crossing is by linear interpolation of F (for thinning before the exact point).
   auto approxOn = [&](uint64_t edge, double z) {
