@@ -465,7 +465,7 @@ VoxelBricks voxelizeBricksCpu(const Mesh& mesh, const GridSpec& spec, const Voxe
 VoxelBricks voxelizeBricksCuda(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts) {
 #if defined(VOXCAM_HAVE_CUDA)
   VoxelBricks out;
-  if (!vox::hostSetupRequested()) {  // setup and binning on the device too (plangpu)
+  if (!vox::hostSetupRequested()) {  // setup and binning on the device too (voxelize_setup.h)
     vox::voxelizeBricksDeviceMesh(mesh, spec, opts, out.table, out.pool);
     return out;
   }
