@@ -261,8 +261,9 @@ TEST(PlannerGpu, VoxelizeHostAndDeviceSetupMatchCpu) {
     const double margin = 0.5 * o.rampVoxels * o.voxel + 2 * o.voxel;
     const GridSpec spec = GridSpec::covering(m.bounds(), o.voxel, margin, o.rampVoxels);
     const VoxelBricks a = voxelizeBricksCpu(m, spec, o);
-    VoxelBricks dev;
-    vox::voxelizeBricksDeviceMesh(m, spec, o, dev.table, dev.pool);
+    // voxelizeBricksCuda's default path (vox::voxelizeBricksDeviceMesh); through the public
+    // entry so that a build without CUDA still links (the test skips there).
+    const VoxelBricks dev = voxelizeBricksCuda(m, spec, o);
     expectSameBricks(a, dev, "device setup");
     setenv("VOXCAM_CUDA_VOXELIZE_HOST_SETUP", "1", 1);
     const VoxelBricks host = voxelizeBricksCuda(m, spec, o);
@@ -274,6 +275,5 @@ TEST(PlannerGpu, VoxelizeHostAndDeviceSetupMatchCpu) {
   VoxelizeOptions o;
   o.voxel = 0.2;
   const GridSpec spec = GridSpec::covering(bad.bounds(), o.voxel, 0.6, o.rampVoxels);
-  VoxelBricks out;
-  EXPECT_THROW(vox::voxelizeBricksDeviceMesh(bad, spec, o, out.table, out.pool), InputError);
+  EXPECT_THROW(voxelizeBricksCuda(bad, spec, o), InputError);
 }
