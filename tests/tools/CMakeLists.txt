@@ -7,8 +7,15 @@ foreach(src IN LISTS tests)
   # planner: its generated test parts (planner/test_parts.h).
   target_link_libraries(${target} PRIVATE voxcam::core voxcam::planner voxcam_warnings voxcam_test_support
                         GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+  # VOXCAM_CLI_MODULES: whether the CLI loads render/ and imgcodecs as modules (tools/CMakeLists.txt).
+  if(VOXCAM_CLI_MODULES)
+    set(cli_modules 1)
+  else()
+    set(cli_modules 0)
+  endif()
   target_compile_definitions(${target} PRIVATE VOXCAM_EXE="$<TARGET_FILE:voxcam>"
-    VOXCAM_TEST_DATA="${VOXCAM_TEST_DATA}" VOXCAM_CORPUS="${VOXCAM_CORPUS}")
+    VOXCAM_TEST_DATA="${VOXCAM_TEST_DATA}" VOXCAM_CORPUS="${VOXCAM_CORPUS}"
+    VOXCAM_CLI_MODULES=${cli_modules})
   add_dependencies(${target} voxcam)
   set(label unit)
   if(name MATCHES "_e2e_test$")

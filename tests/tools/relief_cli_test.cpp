@@ -128,7 +128,7 @@ TEST(ReliefCli, BadInputsAreOneErrorLine) {
 TEST(ReliefCli, ModulesAreLoadedOnlyWhenNeeded) {
   namespace fs = std::filesystem;
   const fs::path exe(VOXCAM_EXE);
-  if (!fs::exists(exe.parent_path() / "voxcam-imgcodecs.so"))
+  if (!VOXCAM_CLI_MODULES || !fs::exists(exe.parent_path() / "voxcam-imgcodecs.so"))
     GTEST_SKIP() << "voxcam is built with render/imgcodecs linked in (VOXCAM_CLI_MODULES=OFF)";
   const std::string bmp = tmp("mod.bmp");
   writeBmp(bmp, 41, 31);
