@@ -76,9 +76,14 @@ GridDrop::GridDrop(const FieldGrid& f, const Cutter& c, double shrink) : f_(f) {
 }
 
 // The 8-lane block loops are most of the relief's CPU time: an AVX2 clone where the CPU has it
-// (max and subtract only, so both clones give the same bits).
-__attribute__((target_clones("avx2", "default"))) float GridDrop::tipZ(int ci, int cj, int& hi,
-                                                                        int& hj) const {
+// (max and subtract only, so both clones give the same bits). GCC only: clang refuses to
+// multiversion a function the header's inline overload already used (the fuzz build is clang).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define VOXCAM_AVX2_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define VOXCAM_AVX2_CLONES
+#endif
+VOXCAM_AVX2_CLONES float GridDrop::tipZ(int ci, int cj, int& hi, int& hj) const {
   constexpr float kNone = -1e30f;
   float best = kNone;
   int bestI = hi, bestJ = hj;
