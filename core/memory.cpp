@@ -1,5 +1,6 @@
 #include "core/memory.h"
 
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -8,6 +9,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <limits>
+#include <new>
 
 #include "core/errors.h"
 
@@ -114,5 +116,23 @@ void checkMemory(size_t neededBytes, const std::string& what, const std::string&
   if (!hint.empty()) msg += "; " + hint;
   throw ResourceError(msg);
 }
+
+void* allocateLarge(size_t bytes) {
+  constexpr size_t kHuge = size_t(2) << 20, kFrom = size_t(8) << 20;
+  void* p = nullptr;
+  if (bytes >= kFrom) {
+    const size_t rounded = (bytes + kHuge - 1) / kHuge * kHuge;
+    p = std::aligned_alloc(kHuge, rounded);
+#if defined(MADV_HUGEPAGE)
+    if (p) madvise(p, rounded, MADV_HUGEPAGE);  // advice only: no huge pages is no error
+#endif
+  } else {
+    p = std::malloc(bytes > 0 ? bytes : 1);
+  }
+  if (!p) throw std::bad_alloc();
+  return p;
+}
+
+void freeLarge(void* p) noexcept { std::free(p); }
 
 }  // namespace voxcam

@@ -17,6 +17,7 @@
 #include "core/progress.h"
 #include "simulator/measure_bvh.h"
 #include "simulator/measure_impl.h"
+#include "simulator/measure_stats.h"
 #if defined(VOXCAM_HAVE_CUDA)
 #include "simulator/measure_cuda.h"
 #include "simulator/measure_post_cuda.h"
@@ -27,6 +28,9 @@ namespace voxcam::simulator {
 
 namespace {
 
+using detail::forBlocks;
+using detail::kStatBlk;
+using detail::weightedSelect;
 constexpr double kBig = 1e30;
 constexpr int kChunk = detail::kMeasureChunk;  // primitives per culling chunk
 using Chunk = detail::MeasureChunk;
@@ -557,16 +561,16 @@ struct Measurer::Impl {
     });
   }
 
-  std::vector<SurfaceSample> sampleSurface(double* spacingOut) const {
+  SampleVector sampleSurface(double* spacingOut) const {
     const size_t nt = part.triangles.size();
     std::vector<double> area(nt);
+    parallelFor(int64_t(nt), [&](int64_t t) {
+      area[size_t(t)] = 0.5 * (part.corner(size_t(t), 1) - part.corner(size_t(t), 0))
+                                  .cross(part.corner(size_t(t), 2) - part.corner(size_t(t), 0))
+                                  .norm();
+    });
     double total = 0;
-    for (size_t t = 0; t < nt; ++t) {
-      area[t] = 0.5 * (part.corner(t, 1) - part.corner(t, 0))
-                          .cross(part.corner(t, 2) - part.corner(t, 0))
-                          .norm();
-      total += area[t];
-    }
+    for (size_t t = 0; t < nt; ++t) total += area[t];
     double h = opts.spacing > 0 ? opts.spacing : v;
     if (total / (h * h) > double(opts.maxSamples)) h = std::sqrt(total / double(opts.maxSamples));
     if (spacingOut) *spacingOut = h;
@@ -576,7 +580,9 @@ struct Measurer::Impl {
       const double e = area[t] / (h * h);
       start[t + 1] = start[t] + uint64_t(std::floor(e + hash01(opts.seed * 1000003ull + t)));
     }
-    std::vector<SurfaceSample> out(start[nt]);
+    // Unconstructed (SampleVector): every field of every sample is written below, in parallel, so
+    // the pages are first touched on all threads.
+    SampleVector out(start[nt]);
     double covered = 0;
     for (size_t t = 0; t < nt; ++t)
       if (start[t + 1] > start[t]) covered += area[t];
@@ -605,11 +611,11 @@ struct Measurer::Impl {
               const double u = frac(o1 + double(k) * 0.7548776662466927);
               const double vv = frac(o2 + double(k) * 0.5698402909980532);
               const double su = std::sqrt(u);
-              SurfaceSample& s = out[i];
-              s.p = (1 - su) * a + su * (1 - vv) * b + su * vv * c;
-              s.n = nrm;
-              s.tri = uint32_t(t);
-              s.weight = wt;
+              SurfaceSample* s = ::new (static_cast<void*>(&out[i])) SurfaceSample;
+              s->p = (1 - su) * a + su * (1 - vv) * b + su * vv * c;
+              s->n = nrm;
+              s->tri = uint32_t(t);
+              s->weight = wt;
             }
           }
         },
@@ -722,7 +728,7 @@ struct Measurer::Impl {
   void evaluateOnDevice(Measurement& m) const {
 #if defined(VOXCAM_HAVE_CUDA)
     using Clock = std::chrono::steady_clock;
-    std::vector<SurfaceSample>& S = m.samples;
+    SampleVector& S = m.samples;
     const auto t0 = Clock::now();
     detail::MeasureDeviceTiming t;
     std::vector<uint32_t> hostIdx, flagged;
@@ -808,51 +814,46 @@ struct Measurer::Impl {
 
 namespace {
 
-// Area-weighted max, mean and p95 (the smallest value whose cumulative weight in ascending order
-// reaches 95 %). The p95 by weighted quickselect (nth_element halving, O(n)) rather than a full
-// sort: the sort of 1M samples was the largest host cost of a measurement run on CUDA. Reorders vw.
-DeviationStats weightedStats(std::vector<std::pair<double, double>>& vw) {
-  DeviationStats s;
-  if (vw.empty()) return s;
-  double sw = 0, sv = 0, maxVal = vw.front().first;
-  for (const auto& [val, wt] : vw) {
-    sw += wt;
-    sv += wt * val;
-    s.max = std::max(s.max, val);
-    maxVal = std::max(maxVal, val);
-  }
-  s.mean = sw > 0 ? sv / sw : 0;
-  const double target = 0.95 * sw;
-  s.p95 = maxVal;
-  size_t lo = 0, hi = vw.size();
-  double acc = 0;  // weight of the values ranked below lo
-  while (hi - lo > 64) {
-    const size_t mid = lo + (hi - lo) / 2;
-    std::nth_element(vw.begin() + std::ptrdiff_t(lo), vw.begin() + std::ptrdiff_t(mid),
-                     vw.begin() + std::ptrdiff_t(hi));
-    double wsum = 0;
-    for (size_t i = lo; i < mid; ++i) wsum += vw[i].second;
-    if (acc + wsum >= target) {
-      hi = mid;
-    } else {
-      acc += wsum;
-      lo = mid;
+// Area-weighted max, mean and p95 (weightedSelect at 95 % of the weight) of r = max(0, deviation)
+// over the samples where keep(i).
+template <typename Keep>
+DeviationStats weightedStats(const SampleVector& S, Keep&& keep) {
+  DeviationStats st;
+  const size_t nb = (S.size() + kStatBlk - 1) / kStatBlk;
+  struct Part {
+    double sw = 0, sv = 0, mx = -kBig, mn = kBig;
+  };
+  std::vector<Part> ps(nb);
+  forBlocks(S.size(), [&](size_t bi, size_t i0, size_t i1) {
+    Part& P = ps[bi];
+    for (size_t i = i0; i < i1; ++i) {
+      if (!keep(i)) continue;
+      const double r = std::max(0.0, S[i].deviation);
+      P.sw += S[i].weight;
+      P.sv += S[i].weight * r;
+      P.mx = std::max(P.mx, r);
+      P.mn = std::min(P.mn, r);
     }
+  });
+  double sw = 0, sv = 0, mx = -kBig, mn = kBig;
+  for (const Part& P : ps) {
+    sw += P.sw;
+    sv += P.sv;
+    mx = std::max(mx, P.mx);
+    mn = std::min(mn, P.mn);
   }
-  std::sort(vw.begin() + std::ptrdiff_t(lo), vw.begin() + std::ptrdiff_t(hi));
-  for (size_t i = lo; i < hi; ++i) {
-    acc += vw[i].second;
-    if (acc >= target) {
-      s.p95 = vw[i].first;
-      break;
-    }
-  }
-  return s;
+  if (!(mx >= mn)) return st;  // no sample kept
+  st.max = mx;
+  st.mean = sw > 0 ? sv / sw : 0;
+  st.p95 = weightedSelect(
+      S.size(), keep, [&](size_t i) { return std::max(0.0, S[i].deviation); },
+      [&](size_t i) { return S[i].weight; }, mn, mx, 0.95 * sw, mx);
+  return st;
 }
 
 // Connected components of the samples idx (links up to `link` mm) through a sorted cell grid;
 // comp[k] is the component of idx[k]. Returns the component count.
-int components(const std::vector<SurfaceSample>& S, const std::vector<size_t>& idx, double link,
+int components(const SampleVector& S, const std::vector<size_t>& idx, double link,
                std::vector<int>& comp) {
   const double cell = link;
   auto key = [&](const Vec3i& c) {
@@ -903,7 +904,7 @@ struct SampleGrid {
            (uint64_t(uint32_t(c.y()) & 0x1fffff) << 21) | uint64_t(uint32_t(c.z()) & 0x1fffff);
   }
   Vec3i cellOf(const Vec3d& p) const { return (p / cell).array().floor().cast<int>(); }
-  SampleGrid(const std::vector<SurfaceSample>& S, double c) : cell(c), keys(S.size()) {
+  SampleGrid(const SampleVector& S, double c) : cell(c), keys(S.size()) {
     for (size_t i = 0; i < S.size(); ++i) keys[i] = {key(cellOf(S[i].p)), uint32_t(i)};
     std::sort(keys.begin(), keys.end());
   }
@@ -933,7 +934,7 @@ void parallelEach(int64_t n, F&& f) {
 
 // Greedy non-maximum suppression: up to k sample indices of the largest deviation, each farther
 // than `sep` from those chosen before. v: (−deviation, index) of the candidates (reordered).
-std::vector<size_t> pickSeeds(const std::vector<SurfaceSample>& s,
+std::vector<size_t> pickSeeds(const SampleVector& s,
                               std::vector<std::pair<double, size_t>>& v, int k, double sep) {
   const size_t top = std::min<size_t>(v.size(), 20000);
   // The top `top` in order (as partial_sort would give them, in O(n + top log top)). Large lists
@@ -980,9 +981,15 @@ Measurement Measurer::Impl::run() const {
   m.uncertainty = uncertainty();
   auto tPhase = Clock::now();
   m.samples = sampleSurface(&m.spacing);
-  std::vector<SurfaceSample>& S = m.samples;
+  SampleVector& S = m.samples;
   const double h = m.spacing;
-  for (const SurfaceSample& s : S) m.partArea += s.weight;
+  {
+    std::vector<double> areaOf((S.size() + kStatBlk - 1) / kStatBlk, 0.0);
+    forBlocks(S.size(), [&](size_t bi, size_t i0, size_t i1) {
+      for (size_t i = i0; i < i1; ++i) areaOf[bi] += S[i].weight;
+    });
+    for (const double a : areaOf) m.partArea += a;
+  }
   m.phases.sample = since(tPhase);
 
   // Deviation of every sample.
@@ -1024,25 +1031,23 @@ Measurement Measurer::Impl::run() const {
   // that pass's tube). In the other regions (bounded by finished surface, like the strips along
   // scallop ridges) a sample is uncut where the tool could not touch it (accessible(): inner
   // corners tighter than the ball). The rest is scallop.
-  // Two passes over the samples gather every list, sum and count below, in blocks on all
-  // threads. Each figure is what the original serial loops gave, bit for bit: lists are joined
-  // in block order (so in sample order), maxima keep the first sample that reaches them, and the
-  // floating-point sums run serially in sample order over compact per-sample terms.
+  // Two passes over the samples, in fixed blocks on all threads, gather the lists, sums and
+  // counts below. Lists are joined in block order (so in sample order), maxima keep the first
+  // sample that reaches them, sums are per block joined in block order: the figures do not
+  // depend on the thread count.
   // Pass 1 (deviations only): the uncut and gouge candidates, the histogram's range, the
   // residual peak and volume.
   const size_t nS = S.size();
-  constexpr size_t kBlk = size_t(1) << 15;
-  const size_t nBlk = (nS + kBlk - 1) / kBlk;
+  const size_t nBlk = (nS + kStatBlk - 1) / kStatBlk;
   struct BlockA {
     std::vector<size_t> above, gouging;
-    double lo = kBig, hi = -kBig, rawMax = 0;
+    double lo = kBig, hi = -kBig, rawMax = 0, volume = 0;
     size_t rawAt = 0;
   };
   std::vector<BlockA> blkA(nBlk);
-  std::vector<double> rw(nS);  // max(0, deviation) · weight
-  parallelEach(int64_t(nBlk), [&](int64_t bi) {
-    BlockA& B = blkA[size_t(bi)];
-    for (size_t i = size_t(bi) * kBlk, e = std::min(nS, i + kBlk); i < e; ++i) {
+  forBlocks(nS, [&](size_t bi, size_t i0, size_t i1) {
+    BlockA& B = blkA[bi];
+    for (size_t i = i0; i < i1; ++i) {
       const double d = S[i].deviation;
       if (d > opts.scallopLimit) B.above.push_back(i);
       if (d < -opts.gougeTolerance) B.gouging.push_back(i);
@@ -1052,7 +1057,7 @@ Measurement Measurer::Impl::run() const {
         B.rawMax = d;
         B.rawAt = i;
       }
-      rw[i] = std::max(0.0, d) * S[i].weight;
+      B.volume += std::max(0.0, d) * S[i].weight;
     }
   });
   std::vector<size_t> above, gouging;
@@ -1062,12 +1067,12 @@ Measurement Measurer::Impl::run() const {
     gouging.insert(gouging.end(), B.gouging.begin(), B.gouging.end());
     histLo = std::min(histLo, B.lo);
     histHi = std::max(histHi, B.hi);
+    m.residualVolume += B.volume;
     if (B.rawMax > rawMax) {
       rawMax = B.rawMax;
       m.residualPeakAt = S[B.rawAt].p;
     }
   }
-  for (size_t i = 0; i < nS; ++i) m.residualVolume += rw[i];
   {
     std::vector<int> comp;
     const int nc = components(S, above, 2.0 * h, comp);
@@ -1084,8 +1089,7 @@ Measurement Measurer::Impl::run() const {
         256);
   }
   // Pass 2, with the uncut flags set (nothing below changes them): uncut area and max, inexact
-  // count, the histogram, and the (value, weight) lists of the residual statistics and the
-  // scallop seed candidates, each list written at its block's offset (counted first).
+  // count, the histogram, the count of scallop seed candidates and their largest deviation.
   const int bins = 64;
   if (!S.empty()) {
     m.histMin = histLo;
@@ -1093,32 +1097,36 @@ Measurement Measurer::Impl::run() const {
     m.histCounts.assign(bins, 0);
   }
   struct BlockB {
-    size_t inexact = 0, nFin = 0, nSeed = 0, fin0 = 0, seed0 = 0;
+    size_t inexact = 0, nFin = 0, nSeed = 0;
+    double seedMax = 0;
     std::vector<size_t> uncut;
     std::vector<uint64_t> hist;
   };
   std::vector<BlockB> blkB(nBlk);
-  parallelEach(int64_t(nBlk), [&](int64_t bi) {
-    BlockB& B = blkB[size_t(bi)];
+  forBlocks(nS, [&](size_t bi, size_t i0, size_t i1) {
+    BlockB& B = blkB[bi];
     B.hist.assign(size_t(bins), 0);
-    for (size_t i = size_t(bi) * kBlk, e = std::min(nS, i + kBlk); i < e; ++i) {
+    for (size_t i = i0; i < i1; ++i) {
       const SurfaceSample& s = S[i];
       if (s.flags & kSampleInexact) ++B.inexact;
       if (s.flags & kSampleUncut) {
         B.uncut.push_back(i);
       } else {
         ++B.nFin;
-        if (s.deviation > 0) ++B.nSeed;
+        if (s.deviation > 0) {
+          ++B.nSeed;
+          B.seedMax = std::max(B.seedMax, s.deviation);
+        }
       }
       ++B.hist[size_t(std::clamp(int((s.deviation - histLo) / m.histBin), 0, bins - 1))];
     }
   });
   size_t nFin = 0, nSeed = 0;
+  double seedMax = 0;
   for (BlockB& B : blkB) {
-    B.fin0 = nFin;
-    B.seed0 = nSeed;
     nFin += B.nFin;
     nSeed += B.nSeed;
+    seedMax = std::max(seedMax, B.seedMax);
     m.inexactSamples += B.inexact;
     for (const size_t i : B.uncut) {
       m.uncutArea += S[i].weight;
@@ -1126,23 +1134,26 @@ Measurement Measurer::Impl::run() const {
     }
     for (int k = 0; k < bins; ++k) m.histCounts[size_t(k)] += B.hist[size_t(k)];
   }
-  // With no uncut sample the residual and scallop lists are the same list (same statistics).
+  // With no uncut sample the residual and scallop statistics are the same.
   const bool anyUncut = nFin < nS;
-  std::vector<std::pair<double, double>> all(anyUncut ? nS : 0), fin(nFin);
-  std::vector<std::pair<double, size_t>> seedCand(nSeed);
-  parallelEach(int64_t(nBlk), [&](int64_t bi) {
-    const BlockB& B = blkB[size_t(bi)];
-    size_t f = B.fin0, c = B.seed0;
-    for (size_t i = size_t(bi) * kBlk, e = std::min(nS, i + kBlk); i < e; ++i) {
-      const SurfaceSample& s = S[i];
-      const double r = std::max(0.0, s.deviation);
-      if (anyUncut) all[i] = {r, s.weight};
-      if (!(s.flags & kSampleUncut)) {
-        fin[f++] = {r, s.weight};
-        if (s.deviation > 0) seedCand[c++] = {-s.deviation, i};
-      }
-    }
-  });
+  // Scallop seed candidates (finished, deviation > 0): the kSeedPool largest as (−deviation,
+  // index), found by a count-weighted selection of the cut-off rather than a list of all of them.
+  std::vector<std::pair<double, size_t>> seedCand;
+  {
+    constexpr size_t kSeedPool = 20000;  // pickSeeds looks at no more
+    auto isSeed = [&](size_t i) { return !(S[i].flags & kSampleUncut) && S[i].deviation > 0; };
+    double from = 0;  // candidates with deviation ≥ from (all of them when there are few)
+    if (nSeed > kSeedPool)
+      from = -weightedSelect(
+          nS, isSeed, [&](size_t i) { return -S[i].deviation; }, [](size_t) { return 1.0; },
+          -seedMax, 0.0, double(kSeedPool), -seedMax);
+    std::vector<std::vector<std::pair<double, size_t>>> part(nBlk);
+    forBlocks(nS, [&](size_t bi, size_t i0, size_t i1) {
+      for (size_t i = i0; i < i1; ++i)
+        if (isSeed(i) && S[i].deviation >= from) part[bi].emplace_back(-S[i].deviation, i);
+    });
+    for (const auto& q : part) seedCand.insert(seedCand.end(), q.begin(), q.end());
+  }
   m.phases.uncut = since(tPhase);
   tPhase = Clock::now();
 
@@ -1247,19 +1258,17 @@ Measurement Measurer::Impl::run() const {
     std::atomic<size_t> evals{0};
     // The peak searches and the two statistics side by side (independent; each the same
     // computation as alone).
-    parallelEach(int64_t(seeds.size()) + 2, [&](int64_t k) {
-      if (k == 0) {
-        if (anyUncut) m.residual = weightedStats(all);
-      } else if (k == 1) {
-        m.scallop = weightedStats(fin);
-      } else {
-        size_t e = 0;
-        ref[size_t(k - 2)] = refine(S[seeds[size_t(k - 2)]], 1.0, h, e);
-        evals += e;
-      }
+    // The statistics first (each itself parallel over blocks), then the peak searches, one task
+    // each.
+    if (anyUncut) m.residual = weightedStats(S, [](size_t) { return true; });
+    m.scallop = weightedStats(S, [&](size_t i) { return !(S[i].flags & kSampleUncut); });
+    if (!anyUncut) m.residual = m.scallop;
+    parallelEach(int64_t(seeds.size()), [&](int64_t k) {
+      size_t e = 0;
+      ref[size_t(k)] = refine(S[seeds[size_t(k)]], 1.0, h, e);
+      evals += e;
     });
     m.refinedEvaluations += evals;
-    if (!anyUncut) m.residual = m.scallop;
     double scMax = m.scallop.max;
     for (const size_t sd : seeds)
       if (S[sd].deviation >= scMax) m.scallopPeakAt = S[sd].p;
@@ -1330,7 +1339,7 @@ PointDeviation Measurer::exactDeviation(const Vec3d& p, const Vec3d& n, double r
   return impl_->exactDeviation(p, n, range);
 }
 
-std::vector<SurfaceSample> Measurer::sampleSurface(double* spacing) const {
+SampleVector Measurer::sampleSurface(double* spacing) const {
   return impl_->sampleSurface(spacing);
 }
 

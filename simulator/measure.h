@@ -40,10 +40,12 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "core/cutter.h"
 #include "core/math.h"
+#include "core/memory.h"
 #include "core/mesh.h"
 #include "core/parallel.h"
 #include "gcode/move.h"
@@ -95,6 +97,12 @@ struct SurfaceSample {
   uint8_t flags = 0;
 };
 
+// The samples of a measurement: 1M of them are 80 MB, so the vector leaves them unconstructed
+// and the sampler constructs each in place, in parallel (NoInitAllocator).
+static_assert(std::is_aggregate_v<SurfaceSample> &&
+              std::is_trivially_destructible_v<SurfaceSample>);
+using SampleVector = std::vector<SurfaceSample, NoInitAllocator<SurfaceSample>>;
+
 struct PointDeviation {
   double deviation = 0;
   uint32_t move = kNoMove;
@@ -120,7 +128,7 @@ struct GougeRegion {
 };
 
 struct Measurement {
-  std::vector<SurfaceSample> samples;
+  SampleVector samples;
   double spacing = 0;
   double uncertainty = 0;  // mm
   double partArea = 0;
@@ -187,7 +195,7 @@ class Measurer {
   // search. Slow (one pass over all primitives); for checks and tests.
   PointDeviation exactDeviation(const Vec3d& p, const Vec3d& n, double range) const;
   // Area-uniform samples of the part surface (deterministic), deviations not yet measured.
-  std::vector<SurfaceSample> sampleSurface(double* spacing = nullptr) const;
+  SampleVector sampleSurface(double* spacing = nullptr) const;
   // The whole measurement.
   Measurement run() const;
   double uncertainty() const;

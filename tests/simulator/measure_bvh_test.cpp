@@ -107,7 +107,7 @@ TEST(MeasureBvh, ResidualFilterPassesEveryCorrectedSampleOn) {
   const Mesh part = lPart();
   Cut cut(p, "flat:2", "box:0,0,-1,6,6,2", voxel, part);
   const detail::PartBvh bvh = detail::buildPartBvh(vertsOf(part));
-  const std::vector<SurfaceSample> S = cut.measurer->sampleSurface();
+  const SampleVector S = cut.measurer->sampleSurface();
   const double from = 0.1 * voxel + 1e-6, tol = 1e-6 + 0.1 * voxel, margin = 1e-7;
   size_t changed = 0, flagged = 0, checked = 0;
   for (size_t i = 0; i < S.size(); i += 3) {

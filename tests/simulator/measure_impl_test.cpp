@@ -56,7 +56,7 @@ TEST(MeasureImpl, BoundedListsGiveTheCpuReadings) {
                                                   : testutil::fourAxisCase(voxel, 0.37);
     const size_t stride = which == 2 ? 41 : 3;
     const testutil::Cut cut(c.prog, c.tool, c.blank, voxel, c.part, c.mo);
-    const std::vector<SurfaceSample> S = cut.measurer->sampleSurface();
+    const SampleVector S = cut.measurer->sampleSurface();
     size_t over1 = 0, over2 = 0, diff = 0;
     for (size_t i = 0; i < S.size(); i += stride) {
       const PointDeviation ref = cut.measurer->alongNormal(S[i].p, S[i].n);

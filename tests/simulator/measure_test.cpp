@@ -64,7 +64,7 @@ void compareWithExact(const std::string& tool) {
   p.rapid(3, 3, 2);
   const double voxel = 0.1;
   Cut cut(p, tool, "box:0,0,-1,6,6,0.5", voxel, plate(-1, 0));
-  std::vector<SurfaceSample> s = cut.measurer->sampleSurface();
+  SampleVector s = cut.measurer->sampleSurface();
   std::mt19937 rng(7);
   std::shuffle(s.begin(), s.end(), rng);
   int compared = 0;
