@@ -9,7 +9,10 @@
 #include <cstdlib>
 #include <fstream>
 #include <limits>
+#include <mutex>
 #include <new>
+#include <utility>
+#include <vector>
 
 #include "core/errors.h"
 
@@ -117,12 +120,48 @@ void checkMemory(size_t neededBytes, const std::string& what, const std::string&
   throw ResourceError(msg);
 }
 
+namespace {
+
+constexpr size_t kHugePage = size_t(2) << 20, kLargeFrom = size_t(2) << 20;
+constexpr size_t kKeepBlocks = 4, kKeepBytes = size_t(1) << 30;
+
+size_t roundedLarge(size_t bytes) { return (bytes + kHugePage - 1) / kHugePage * kHugePage; }
+
+// Freed large blocks kept for reuse (allocateLarge).
+struct LargeBlockCache {
+  std::mutex mu;
+  std::vector<std::pair<void*, size_t>> blocks;  // (pointer, rounded size)
+  size_t bytes = 0;
+};
+
+// Never destroyed: a large block may be freed by another static object's destructor at exit.
+LargeBlockCache& largeCache() {
+  static LargeBlockCache* c = new LargeBlockCache;
+  return *c;
+}
+
+}  // namespace
+
 void* allocateLarge(size_t bytes) {
-  constexpr size_t kHuge = size_t(2) << 20, kFrom = size_t(8) << 20;
   void* p = nullptr;
-  if (bytes >= kFrom) {
-    const size_t rounded = (bytes + kHuge - 1) / kHuge * kHuge;
-    p = std::aligned_alloc(kHuge, rounded);
+  if (bytes >= kLargeFrom) {
+    const size_t rounded = roundedLarge(bytes);
+    {
+      LargeBlockCache& c = largeCache();
+      std::lock_guard<std::mutex> lock(c.mu);
+      size_t best = c.blocks.size();
+      for (size_t k = 0; k < c.blocks.size(); ++k)
+        if (c.blocks[k].second >= rounded && c.blocks[k].second <= 2 * rounded &&
+            (best == c.blocks.size() || c.blocks[k].second < c.blocks[best].second))
+          best = k;
+      if (best < c.blocks.size()) {
+        p = c.blocks[best].first;
+        c.bytes -= c.blocks[best].second;
+        c.blocks.erase(c.blocks.begin() + std::ptrdiff_t(best));
+        return p;
+      }
+    }
+    p = std::aligned_alloc(kHugePage, rounded);
 #if defined(MADV_HUGEPAGE)
     if (p) madvise(p, rounded, MADV_HUGEPAGE);  // advice only: no huge pages is no error
 #endif
@@ -133,6 +172,26 @@ void* allocateLarge(size_t bytes) {
   return p;
 }
 
-void freeLarge(void* p) noexcept { std::free(p); }
+void freeLarge(void* p, size_t bytes) noexcept {
+  if (!p) return;
+  if (bytes >= kLargeFrom) {
+    const size_t rounded = roundedLarge(bytes);
+    LargeBlockCache& c = largeCache();
+    std::lock_guard<std::mutex> lock(c.mu);
+    // Make room: the oldest blocks go first.
+    while (!c.blocks.empty() &&
+           (c.blocks.size() >= kKeepBlocks || c.bytes + rounded > kKeepBytes)) {
+      std::free(c.blocks.front().first);
+      c.bytes -= c.blocks.front().second;
+      c.blocks.erase(c.blocks.begin());
+    }
+    if (rounded <= kKeepBytes) {
+      c.blocks.emplace_back(p, rounded);
+      c.bytes += rounded;
+      return;
+    }
+  }
+  std::free(p);
+}
 
 }  // namespace voxcam

@@ -28,11 +28,14 @@ void checkMemory(size_t neededBytes, const std::string& what, const std::string&
 // the pages on one thread (80 MB of measurement samples: ~30 ms before any work). Construction
 // with arguments is the usual one.
 //
-// Large blocks (≥ 8 MiB) are 2 MiB aligned and asked to be backed by transparent huge pages
+// Large blocks (≥ 2 MiB) are 2 MiB aligned and asked to be backed by transparent huge pages
 // where the kernel offers them on request: a fresh 80 MB array otherwise costs 20,000 page faults
-// on its first touch, most of the sampling time on a virtual machine.
+// on its first touch, most of the sampling time on a virtual machine. The last few large blocks
+// freed are kept (at most 4, 1 GiB in all) and handed out again for a request they fit within
+// twice its size: glibc returns every block above 32 MiB to the system, so a repeated measurement
+// would pay those faults each time (as jemalloc or tcmalloc would not).
 void* allocateLarge(size_t bytes);  // throws std::bad_alloc
-void freeLarge(void* p) noexcept;
+void freeLarge(void* p, size_t bytes) noexcept;
 
 template <typename T>
 struct NoInitAllocator : std::allocator<T> {
@@ -45,7 +48,7 @@ struct NoInitAllocator : std::allocator<T> {
   template <typename U>
   NoInitAllocator(const NoInitAllocator<U>&) noexcept {}
   T* allocate(size_t n) { return static_cast<T*>(allocateLarge(n * sizeof(T))); }
-  void deallocate(T* p, size_t) noexcept { freeLarge(p); }
+  void deallocate(T* p, size_t n) noexcept { freeLarge(p, n * sizeof(T)); }
   template <typename U>
   void construct(U*) noexcept {}
   template <typename U, typename... A>

@@ -161,7 +161,8 @@ PartBvh buildPartBvh(const std::vector<double>& verts) {
   }
   out.tri.resize(9 * n);
   for (size_t k = 0; k < n; ++k)
-    for (int c = 0; c < 9; ++c) out.tri[9 * k + size_t(c)] = verts[9 * size_t(order[k]) + size_t(c)];
+    for (int c = 0; c < 9; ++c)
+      out.tri[9 * k + size_t(c)] = verts[9 * size_t(order[k]) + size_t(c)];
   return out;
 }
 
@@ -561,7 +562,11 @@ struct Measurer::Impl {
     });
   }
 
-  SampleVector sampleSurface(double* spacingOut) const {
+  // stage (optional): called once with the sample count, returns where to write each sample's
+  // p and n as well (6 doubles; the CUDA path's pinned staging, so no separate pass copies them).
+  // weightSum (optional): the sum of the weights (the part's area), in fixed blocks.
+  SampleVector sampleSurface(double* spacingOut, const std::function<double*(size_t)>& stage = {},
+                             double* weightSum = nullptr) const {
     const size_t nt = part.triangles.size();
     std::vector<double> area(nt);
     parallelFor(int64_t(nt), [&](int64_t t) {
@@ -591,9 +596,12 @@ struct Measurer::Impl {
     // two top triangles hold nearly all samples) would otherwise run on a few threads. Each
     // sample is the same function of (triangle, its index k there) either way.
     const uint64_t nSamples = start[nt], block = 4096;
+    double* pn = stage ? stage(size_t(nSamples)) : nullptr;
+    std::vector<double> blockWeight(weightSum ? size_t((nSamples + block - 1) / block) : 0);
     parallelFor(
         int64_t((nSamples + block - 1) / block),
         [&](int64_t bi) {
+          double wsum = 0;
           const uint64_t b0 = uint64_t(bi) * block, b1 = std::min(nSamples, b0 + block);
           size_t t = size_t(std::upper_bound(start.begin(), start.end(), b0) - start.begin()) - 1;
           for (uint64_t i = b0; i < b1; ++t) {
@@ -616,10 +624,23 @@ struct Measurer::Impl {
               s->n = nrm;
               s->tri = uint32_t(t);
               s->weight = wt;
+              wsum += wt;
+              if (pn) {
+                double* o = pn + 6 * i;
+                for (int ax = 0; ax < 3; ++ax) {
+                  o[ax] = s->p[ax];
+                  o[3 + ax] = s->n[ax];
+                }
+              }
             }
           }
+          if (weightSum) blockWeight[size_t(bi)] = wsum;
         },
         2);
+    if (weightSum) {
+      *weightSum = 0;
+      for (const double w : blockWeight) *weightSum += w;
+    }
     return out;
   }
 
@@ -633,48 +654,101 @@ struct Measurer::Impl {
     return l1 >= eps && l2 >= eps && l3 >= eps;
   }
 
-  // Pattern search in the sample's tangent plane for the local maximum of sign·deviation; steps
-  // that leave its triangle are projected on the mesh and kept only where it is coplanar.
-  std::pair<Vec3d, double> refine(const SurfaceSample& s, double sign, double h,
-                                  size_t& evals) const {
-    Scratch& sc = scratch();
-    Vec3d e1 = (part.corner(s.tri, 1) - part.corner(s.tri, 0)).normalized();
-    Vec3d e2 = s.n.cross(e1).normalized();
-    Vec3d pos = s.p;
-    double best = sign * s.deviation;
-    double step = 0.5 * h;
+  // Pattern searches in the samples' tangent planes for the local maxima of sign·deviation, one
+  // per job (sample, sign); steps that leave a sample's triangle are projected on the mesh and
+  // kept only where it is coplanar. Returns each search's (position, deviation).
+  //
+  // The searches advance in lockstep: each round takes every active search's 8 trial points and
+  // evaluates all of them in one parallel loop, then moves each search as it would alone (the
+  // first strictly better trial, else halve the step). The result is that of running each search
+  // by itself; the time is the total work over all threads — with 33 searches of ~100
+  // evaluations on 16 threads, one task per search left a third wave for one search.
+  std::vector<std::pair<Vec3d, double>> refineAll(
+      const std::vector<std::pair<const SurfaceSample*, double>>& jobs, double h,
+      size_t& evals) const {
+    struct Search {
+      const SurfaceSample* s;
+      double sign;
+      Vec3d e1, e2, pos;
+      double best, step;
+      int budget = 400;
+    };
     const double minStep = 1e-4 * v;
-    int budget = 400;
-    while (step > minStep && budget > 0) {
-      Vec3d bestQ = pos;
-      double bestV = best;
-      for (int k = 0; k < 8; ++k) {
-        const double ang = k * kPi / 4;
-        Vec3d q = pos + step * (std::cos(ang) * e1 + std::sin(ang) * e2);
-        // A peak between samples lies within a spacing of one; staying there also keeps the
-        // search out of neighbouring regions (e.g. uncut material next to a scallop).
-        if ((q - s.p).norm() > h) continue;
-        if (!inTriangle(s.tri, q)) {
-          const Vec3d pr = partQuery->closestPoint(q);
-          if (std::abs((pr - s.p).dot(s.n)) > 1e-7 || (pr - q).norm() > 1e-7) continue;
-          q = pr;
-        }
-        const double val = sign * deviation(q, s.n, sc).deviation;
-        ++evals;
-        --budget;
-        if (val > bestV) {
-          bestV = val;
-          bestQ = q;
+    std::vector<Search> st;
+    st.reserve(jobs.size());
+    for (const auto& [smp, sign] : jobs) {
+      Search x;
+      x.s = smp;
+      x.sign = sign;
+      x.e1 = (part.corner(smp->tri, 1) - part.corner(smp->tri, 0)).normalized();
+      x.e2 = smp->n.cross(x.e1).normalized();
+      x.pos = smp->p;
+      x.best = sign * smp->deviation;
+      x.step = 0.5 * h;
+      st.push_back(x);
+    }
+    struct Trial {
+      size_t search;
+      Vec3d q;
+      double val;
+      bool valid;
+    };
+    std::vector<Trial> trials;
+    for (;;) {
+      trials.clear();
+      for (size_t j = 0; j < st.size(); ++j) {
+        const Search& x = st[j];
+        if (!(x.step > minStep && x.budget > 0)) continue;
+        for (int k = 0; k < 8; ++k) {
+          const double ang = k * kPi / 4;
+          trials.push_back(
+              {j, x.pos + x.step * (std::cos(ang) * x.e1 + std::sin(ang) * x.e2), 0, false});
         }
       }
-      if (bestV > best) {
-        best = bestV;
-        pos = bestQ;
-      } else {
-        step *= 0.5;
+      if (trials.empty()) break;
+      const int64_t nTrials = int64_t(trials.size());
+#pragma omp parallel for schedule(dynamic, 1)
+      for (int64_t ti = 0; ti < nTrials; ++ti) {
+        [&] {
+          Trial& tr = trials[size_t(ti)];
+          const SurfaceSample& s = *st[tr.search].s;
+          // A peak between samples lies within a spacing of one; staying there also keeps
+          // the search out of neighbouring regions (e.g. uncut material next to a scallop).
+          if ((tr.q - s.p).norm() > h) return;
+          if (!inTriangle(s.tri, tr.q)) {
+            const Vec3d pr = partQuery->closestPoint(tr.q);
+            if (std::abs((pr - s.p).dot(s.n)) > 1e-7 || (pr - tr.q).norm() > 1e-7) return;
+            tr.q = pr;
+          }
+          tr.val = st[tr.search].sign * deviation(tr.q, s.n, scratch()).deviation;
+          tr.valid = true;
+        }();
+      }
+      for (size_t t0 = 0; t0 < trials.size(); t0 += 8) {
+        Search& x = st[trials[t0].search];
+        Vec3d bestQ = x.pos;
+        double bestV = x.best;
+        for (size_t t = t0; t < t0 + 8; ++t) {
+          if (!trials[t].valid) continue;
+          ++evals;
+          --x.budget;
+          if (trials[t].val > bestV) {
+            bestV = trials[t].val;
+            bestQ = trials[t].q;
+          }
+        }
+        if (bestV > x.best) {
+          x.best = bestV;
+          x.pos = bestQ;
+        } else {
+          x.step *= 0.5;
+        }
       }
     }
-    return {pos, sign * best};
+    std::vector<std::pair<Vec3d, double>> out;
+    out.reserve(st.size());
+    for (const Search& x : st) out.emplace_back(x.pos, x.sign * x.best);
+    return out;
   }
 
   // Can the tool of move `mv` touch the part at p with normal n without cutting into it elsewhere?
@@ -721,20 +795,20 @@ struct Measurer::Impl {
 
   // The per-sample pass on the device (alongNormal of every sample), then the mesh corrections
   // on the host; samples the device could not hold are measured whole on the host. The samples
-  // go to the device through pinned staging written in parallel; the device then flags the few
+  // go to the device through pinned staging, written by the sampler as it makes them (else here,
+  // in parallel); the device then flags the few
   // samples whose residual check could change them (measure_post_cuda.h: a part triangle within
   // T − tol + margin of p + T·n), so the host asks CGAL only for those and for the gouging ones
   // (correctGouge), and otherwise just stores the device's reading.
-  void evaluateOnDevice(Measurement& m) const {
+  //
+  // The store pass runs in the statistics' blocks (kStatBlk) and calls onBlock(block, first, end)
+  // on each block right after storing it, while its samples are still in cache.
+  //
+  // The caller holds cudaMutex from the staging (sampleSurface's stage: stageOnDevice) to the end
+  // of this call (the pinned buffers are reused); `staged`: the samples are staged already.
+  // The device's data is uploaded on the first call (ensureCuda).
+  void ensureCuda() const {
 #if defined(VOXCAM_HAVE_CUDA)
-    using Clock = std::chrono::steady_clock;
-    SampleVector& S = m.samples;
-    const auto t0 = Clock::now();
-    detail::MeasureDeviceTiming t;
-    std::vector<uint32_t> hostIdx, flagged;
-    double postS = 0;
-    std::lock_guard<std::mutex> lock(cudaMutex);  // held while `res` (pinned, reused) is read
-    const detail::MeasureResult* res = nullptr;
     try {
       if (!cuda) {
         detail::MeasureDeviceData d;
@@ -756,21 +830,56 @@ struct Measurer::Impl {
           }
         post = std::make_unique<detail::CudaMeasurePost>(detail::buildPartBvh(verts));
       }
-      double* pn = cuda->stage(S.size());
-      parallelFor(
-          int64_t(S.size()),
-          [&](int64_t i) {
-            const SurfaceSample& s = S[size_t(i)];
-            double* o = pn + 6 * size_t(i);
-            for (int a = 0; a < 3; ++a) {
-              o[a] = s.p[a];
-              o[3 + a] = s.n[a];
-            }
-          },
-          4096);
+    } catch (const std::runtime_error& e) {
+      throw ResourceError(e.what(), "measure --backend cuda");
+    }
+#else
+    throw UsageError("this voxcam was built without CUDA", "measure --backend cuda");
+#endif
+  }
+
+  double* stageOnDevice(size_t count) const {
+#if defined(VOXCAM_HAVE_CUDA)
+    ensureCuda();
+    try {
+      return cuda->stage(count);
+    } catch (const std::runtime_error& e) {
+      throw ResourceError(e.what(), "measure --backend cuda");
+    }
+#else
+    (void)count;
+    throw UsageError("this voxcam was built without CUDA", "measure --backend cuda");
+#endif
+  }
+
+  void evaluateOnDevice(Measurement& m, bool staged,
+                        const std::function<void(size_t, size_t, size_t)>& onBlock) const {
+#if defined(VOXCAM_HAVE_CUDA)
+    using Clock = std::chrono::steady_clock;
+    SampleVector& S = m.samples;
+    const auto t0 = Clock::now();
+    detail::MeasureDeviceTiming t;
+    std::vector<uint32_t> hostIdx, flagged;
+    double postS = 0;
+    const detail::MeasureResult* res = nullptr;
+    ensureCuda();
+    try {
+      double* pn = staged ? nullptr : cuda->stage(S.size());
+      if (pn)
+        parallelFor(
+            int64_t(S.size()),
+            [&](int64_t i) {
+              const SurfaceSample& s = S[size_t(i)];
+              double* o = pn + 6 * size_t(i);
+              for (int a = 0; a < 3; ++a) {
+                o[a] = s.p[a];
+                o[3 + a] = s.n[a];
+              }
+            },
+            4096);
       res = cuda->evaluateStaged(S.size(), hostIdx, &t);
-      post->residualFlags(cuda->deviceSamples(), cuda->deviceResults(), S.size(),
-                          residualCheckFrom, residualTol(), kResidualFilterMargin, flagged, &postS);
+      post->residualFlags(cuda->deviceSamples(), cuda->deviceResults(), S.size(), residualCheckFrom,
+                          residualTol(), kResidualFilterMargin, flagged, &postS);
     } catch (const std::runtime_error& e) {
       throw ResourceError(e.what(), "measure --backend cuda");
     }
@@ -785,26 +894,28 @@ struct Measurer::Impl {
     for (const uint32_t i : flagged) todo[i] = 2;
     for (const uint32_t i : hostIdx) todo[i] = 1;
     m.hostCorrected = flagged.size();
-    parallelFor(
-        int64_t(S.size()),
-        [&](int64_t i) {
-          SurfaceSample& s = S[size_t(i)];
-          PointDeviation d;
-          if (todo[size_t(i)] == 1) {
-            d = deviation(s.p, s.n, scratch());
-          } else {
-            d = toPoint(res[size_t(i)]);
-            correctGouge(s.p, s.n, d);  // returns at once unless the sample gouges
-            if (todo[size_t(i)] == 2) correctResidual(s.p, s.n, d, scratch());
-          }
-          s.deviation = d.deviation;
-          s.move = d.move;
-          s.flags = uint8_t((d.touched ? kSampleTouched : 0) | (d.exact ? 0 : kSampleInexact));
-        },
-        4096);
+    forBlocks(S.size(), [&](size_t bi, size_t i0, size_t i1) {
+      for (size_t i = i0; i < i1; ++i) {
+        SurfaceSample& s = S[i];
+        PointDeviation d;
+        if (todo[i] == 1) {
+          d = deviation(s.p, s.n, scratch());
+        } else {
+          d = toPoint(res[i]);
+          correctGouge(s.p, s.n, d);  // returns at once unless the sample gouges
+          if (todo[i] == 2) correctResidual(s.p, s.n, d, scratch());
+        }
+        s.deviation = d.deviation;
+        s.move = d.move;
+        s.flags = uint8_t((d.touched ? kSampleTouched : 0) | (d.exact ? 0 : kSampleInexact));
+      }
+      onBlock(bi, i0, i1);
+    });
     m.phases.correct = std::chrono::duration<double>(Clock::now() - t1).count();
 #else
     (void)m;
+    (void)staged;
+    (void)onBlock;
     throw UsageError("this voxcam was built without CUDA", "measure --backend cuda");
 #endif
   }
@@ -814,26 +925,37 @@ struct Measurer::Impl {
 
 namespace {
 
+// The per-sample columns the statistics passes read (deviation, weight, flags: 17 bytes a
+// sample instead of the sample's 80), copied once after the evaluation: each pass over 1M
+// samples then streams 17 MB, not 80.
+struct Columns {
+  std::vector<double, NoInitAllocator<double>> dev, wt;
+  std::vector<uint8_t, NoInitAllocator<uint8_t>> flags;
+};
+
 // Area-weighted max, mean and p95 (weightedSelect at 95 % of the weight) of r = max(0, deviation)
 // over the samples where keep(i).
 template <typename Keep>
-DeviationStats weightedStats(const SampleVector& S, Keep&& keep) {
+DeviationStats weightedStats(const Columns& c, Keep&& keep) {
   DeviationStats st;
-  const size_t nb = (S.size() + kStatBlk - 1) / kStatBlk;
+  const size_t n = c.dev.size();
+  const size_t nb = (n + kStatBlk - 1) / kStatBlk;
   struct Part {
     double sw = 0, sv = 0, mx = -kBig, mn = kBig;
   };
   std::vector<Part> ps(nb);
-  forBlocks(S.size(), [&](size_t bi, size_t i0, size_t i1) {
-    Part& P = ps[bi];
+  // Sums in locals, stored once per block (blocks' parts share cache lines).
+  forBlocks(n, [&](size_t bi, size_t i0, size_t i1) {
+    Part P;
     for (size_t i = i0; i < i1; ++i) {
       if (!keep(i)) continue;
-      const double r = std::max(0.0, S[i].deviation);
-      P.sw += S[i].weight;
-      P.sv += S[i].weight * r;
+      const double r = std::max(0.0, c.dev[i]);
+      P.sw += c.wt[i];
+      P.sv += c.wt[i] * r;
       P.mx = std::max(P.mx, r);
       P.mn = std::min(P.mn, r);
     }
+    ps[bi] = P;
   });
   double sw = 0, sv = 0, mx = -kBig, mn = kBig;
   for (const Part& P : ps) {
@@ -846,8 +968,8 @@ DeviationStats weightedStats(const SampleVector& S, Keep&& keep) {
   st.max = mx;
   st.mean = sw > 0 ? sv / sw : 0;
   st.p95 = weightedSelect(
-      S.size(), keep, [&](size_t i) { return std::max(0.0, S[i].deviation); },
-      [&](size_t i) { return S[i].weight; }, mn, mx, 0.95 * sw, mx);
+      n, keep, [&](size_t i) { return std::max(0.0, c.dev[i]); }, [&](size_t i) { return c.wt[i]; },
+      mn, mx, 0.95 * sw, mx);
   return st;
 }
 
@@ -934,8 +1056,8 @@ void parallelEach(int64_t n, F&& f) {
 
 // Greedy non-maximum suppression: up to k sample indices of the largest deviation, each farther
 // than `sep` from those chosen before. v: (−deviation, index) of the candidates (reordered).
-std::vector<size_t> pickSeeds(const SampleVector& s,
-                              std::vector<std::pair<double, size_t>>& v, int k, double sep) {
+std::vector<size_t> pickSeeds(const SampleVector& s, std::vector<std::pair<double, size_t>>& v,
+                              int k, double sep) {
   const size_t top = std::min<size_t>(v.size(), 20000);
   // The top `top` in order (as partial_sort would give them, in O(n + top log top)). Large lists
   // first shrink to the union of their blocks' tops, on all threads: the pairs are distinct (the
@@ -946,7 +1068,8 @@ std::vector<size_t> pickSeeds(const SampleVector& s,
     parallelEach(int64_t(nb), [&](int64_t b) {
       const auto first = v.begin() + std::ptrdiff_t(size_t(b) * blk);
       const auto last = v.begin() + std::ptrdiff_t(std::min(v.size(), size_t(b + 1) * blk));
-      if (last - first > std::ptrdiff_t(top)) std::nth_element(first, first + std::ptrdiff_t(top), last);
+      if (last - first > std::ptrdiff_t(top))
+        std::nth_element(first, first + std::ptrdiff_t(top), last);
     });
     size_t w = 0;
     for (size_t b = 0; b < nb; ++b) {
@@ -979,24 +1102,28 @@ Measurement Measurer::Impl::run() const {
   };
   Measurement m;
   m.uncertainty = uncertainty();
+  Backend be = resolveBackend(opts.backend);
+  if (be == Backend::Cuda && blankShape.kind == detail::kBlankOther) be = Backend::Cpu;
+  m.backend = be;
+  // On CUDA the sampler writes the samples into the device's pinned staging as it makes them;
+  // the device's buffers are then ours until the evaluation is done.
+  std::unique_lock<std::mutex> cudaLock;
+  if (be == Backend::Cuda) cudaLock = std::unique_lock<std::mutex>(cudaMutex);
   auto tPhase = Clock::now();
-  m.samples = sampleSurface(&m.spacing);
+  bool staged = false;
+  m.samples = sampleSurface(&m.spacing,
+                            be == Backend::Cuda ? std::function<double*(size_t)>([&](size_t n) {
+                              staged = true;
+                              return stageOnDevice(n);
+                            })
+                                                : std::function<double*(size_t)>(),
+                            &m.partArea);
   SampleVector& S = m.samples;
   const double h = m.spacing;
-  {
-    std::vector<double> areaOf((S.size() + kStatBlk - 1) / kStatBlk, 0.0);
-    forBlocks(S.size(), [&](size_t bi, size_t i0, size_t i1) {
-      for (size_t i = i0; i < i1; ++i) areaOf[bi] += S[i].weight;
-    });
-    for (const double a : areaOf) m.partArea += a;
-  }
   m.phases.sample = since(tPhase);
 
   // Deviation of every sample.
   const auto tEval = Clock::now();
-  Backend be = resolveBackend(opts.backend);
-  if (be == Backend::Cuda && blankShape.kind == detail::kBlankOther) be = Backend::Cpu;
-  m.backend = be;
   std::unique_ptr<Progress> prog;
   if (opts.progress && S.size() > 200000) prog = std::make_unique<Progress>("measure", S.size());
   std::atomic<bool> cancelled{false};
@@ -1005,8 +1132,43 @@ Measurement Measurer::Impl::run() const {
     s.move = d.move;
     s.flags = uint8_t((d.touched ? kSampleTouched : 0) | (d.exact ? 0 : kSampleInexact));
   };
+  const size_t nS = S.size();
+  const size_t nBlk = (nS + kStatBlk - 1) / kStatBlk;
+  struct BlockA {
+    std::vector<size_t> above, gouging;
+    double lo = kBig, hi = -kBig, rawMax = 0, volume = 0;
+    size_t rawAt = 0;
+  };
+  std::vector<BlockA> blkA(nBlk);
+  Columns col;
+  col.dev.resize(nS);
+  col.wt.resize(nS);
+  col.flags.resize(nS);
+  // Pass 1 of the statistics below, per block of evaluated samples (on CUDA run by the store pass
+  // as each block is stored): the columns, the uncut and gouge candidates, the histogram's range,
+  // the residual peak and volume.
+  auto pass1 = [&](size_t bi, size_t i0, size_t i1) {
+    BlockA B;  // a local, moved in once: the blocks' entries share cache lines
+    for (size_t i = i0; i < i1; ++i) {
+      const double d = S[i].deviation;
+      col.dev[i] = d;
+      col.wt[i] = S[i].weight;
+      col.flags[i] = S[i].flags;
+      if (d > opts.scallopLimit) B.above.push_back(i);
+      if (d < -opts.gougeTolerance) B.gouging.push_back(i);
+      B.lo = std::min(B.lo, d);
+      B.hi = std::max(B.hi, d);
+      if (d > B.rawMax) {
+        B.rawMax = d;
+        B.rawAt = i;
+      }
+      B.volume += std::max(0.0, d) * S[i].weight;
+    }
+    blkA[bi] = std::move(B);
+  };
   if (be == Backend::Cuda) {
-    evaluateOnDevice(m);
+    evaluateOnDevice(m, staged, pass1);
+    cudaLock.unlock();
   } else {
     parallelFor(
         int64_t(S.size()),
@@ -1035,31 +1197,8 @@ Measurement Measurer::Impl::run() const {
   // counts below. Lists are joined in block order (so in sample order), maxima keep the first
   // sample that reaches them, sums are per block joined in block order: the figures do not
   // depend on the thread count.
-  // Pass 1 (deviations only): the uncut and gouge candidates, the histogram's range, the
-  // residual peak and volume.
-  const size_t nS = S.size();
-  const size_t nBlk = (nS + kStatBlk - 1) / kStatBlk;
-  struct BlockA {
-    std::vector<size_t> above, gouging;
-    double lo = kBig, hi = -kBig, rawMax = 0, volume = 0;
-    size_t rawAt = 0;
-  };
-  std::vector<BlockA> blkA(nBlk);
-  forBlocks(nS, [&](size_t bi, size_t i0, size_t i1) {
-    BlockA& B = blkA[bi];
-    for (size_t i = i0; i < i1; ++i) {
-      const double d = S[i].deviation;
-      if (d > opts.scallopLimit) B.above.push_back(i);
-      if (d < -opts.gougeTolerance) B.gouging.push_back(i);
-      B.lo = std::min(B.lo, d);
-      B.hi = std::max(B.hi, d);
-      if (d > B.rawMax) {
-        B.rawMax = d;
-        B.rawAt = i;
-      }
-      B.volume += std::max(0.0, d) * S[i].weight;
-    }
-  });
+  // Pass 1 (pass1 above; on CUDA the store pass ran it).
+  if (be != Backend::Cuda) forBlocks(nS, pass1);
   std::vector<size_t> above, gouging;
   double histLo = kBig, histHi = -kBig, rawMax = 0;
   for (const BlockA& B : blkA) {
@@ -1083,8 +1222,10 @@ Measurement Measurer::Impl::run() const {
         int64_t(above.size()),
         [&](int64_t k) {
           SurfaceSample& s = S[above[size_t(k)]];
-          if (unreached[size_t(comp[size_t(k)])] || !accessible(s.p, s.n, s.move))
+          if (unreached[size_t(comp[size_t(k)])] || !accessible(s.p, s.n, s.move)) {
             s.flags |= kSampleUncut;
+            col.flags[above[size_t(k)]] |= kSampleUncut;
+          }
         },
         256);
   }
@@ -1104,22 +1245,24 @@ Measurement Measurer::Impl::run() const {
   };
   std::vector<BlockB> blkB(nBlk);
   forBlocks(nS, [&](size_t bi, size_t i0, size_t i1) {
-    BlockB& B = blkB[bi];
+    BlockB B;  // a local, moved in once (see pass1)
     B.hist.assign(size_t(bins), 0);
     for (size_t i = i0; i < i1; ++i) {
-      const SurfaceSample& s = S[i];
-      if (s.flags & kSampleInexact) ++B.inexact;
-      if (s.flags & kSampleUncut) {
+      const uint8_t f = col.flags[i];
+      const double d = col.dev[i];
+      if (f & kSampleInexact) ++B.inexact;
+      if (f & kSampleUncut) {
         B.uncut.push_back(i);
       } else {
         ++B.nFin;
-        if (s.deviation > 0) {
+        if (d > 0) {
           ++B.nSeed;
-          B.seedMax = std::max(B.seedMax, s.deviation);
+          B.seedMax = std::max(B.seedMax, d);
         }
       }
-      ++B.hist[size_t(std::clamp(int((s.deviation - histLo) / m.histBin), 0, bins - 1))];
+      ++B.hist[size_t(std::clamp(int((d - histLo) / m.histBin), 0, bins - 1))];
     }
+    blkB[bi] = std::move(B);
   });
   size_t nFin = 0, nSeed = 0;
   double seedMax = 0;
@@ -1141,16 +1284,16 @@ Measurement Measurer::Impl::run() const {
   std::vector<std::pair<double, size_t>> seedCand;
   {
     constexpr size_t kSeedPool = 20000;  // pickSeeds looks at no more
-    auto isSeed = [&](size_t i) { return !(S[i].flags & kSampleUncut) && S[i].deviation > 0; };
+    auto isSeed = [&](size_t i) { return !(col.flags[i] & kSampleUncut) && col.dev[i] > 0; };
     double from = 0;  // candidates with deviation ≥ from (all of them when there are few)
     if (nSeed > kSeedPool)
       from = -weightedSelect(
-          nS, isSeed, [&](size_t i) { return -S[i].deviation; }, [](size_t) { return 1.0; },
-          -seedMax, 0.0, double(kSeedPool), -seedMax);
+          nS, isSeed, [&](size_t i) { return -col.dev[i]; }, [](size_t) { return 1.0; }, -seedMax,
+          0.0, double(kSeedPool), -seedMax);
     std::vector<std::vector<std::pair<double, size_t>>> part(nBlk);
     forBlocks(nS, [&](size_t bi, size_t i0, size_t i1) {
       for (size_t i = i0; i < i1; ++i)
-        if (isSeed(i) && S[i].deviation >= from) part[bi].emplace_back(-S[i].deviation, i);
+        if (isSeed(i) && col.dev[i] >= from) part[bi].emplace_back(-col.dev[i], i);
     });
     for (const auto& q : part) seedCand.insert(seedCand.end(), q.begin(), q.end());
   }
@@ -1158,6 +1301,8 @@ Measurement Measurer::Impl::run() const {
   tPhase = Clock::now();
 
   // Gouge regions: connected components of gouging samples (links up to 2 spacings).
+  std::vector<size_t> seeds;                      // scallop peak seeds
+  std::vector<std::pair<Vec3d, double>> peakRef;  // their refined peaks
   {
     std::vector<int> comp;
     const int nc = components(S, gouging, 2.0 * h, comp);
@@ -1190,11 +1335,19 @@ Measurement Measurer::Impl::run() const {
     std::vector<std::pair<Vec3d, double>> refined(static_cast<size_t>(nc));
     std::atomic<size_t> evals{0};
     const int64_t nRef = std::min<int64_t>(int64_t(order.size()), opts.refineGouges);
-    parallelEach(nRef, [&](int64_t k) {
+    // The gouge bottoms and the scallop peaks (used further below) are searched together
+    // (refineAll: in lockstep over all threads).
+    seeds = pickSeeds(S, seedCand, opts.refinePeaks, 3 * h);
+    {
+      std::vector<std::pair<const SurfaceSample*, double>> jobs;
+      for (int64_t k = 0; k < nRef; ++k) jobs.emplace_back(&S[deepest[order[size_t(k)]]], -1.0);
+      for (const size_t sd : seeds) jobs.emplace_back(&S[sd], 1.0);
       size_t e = 0;
-      refined[order[size_t(k)]] = refine(S[deepest[order[size_t(k)]]], -1.0, h, e);
+      const auto found = refineAll(jobs, h, e);
       evals += e;
-    });
+      for (int64_t k = 0; k < nRef; ++k) refined[order[size_t(k)]] = found[size_t(k)];
+      peakRef.assign(found.begin() + std::ptrdiff_t(nRef), found.end());
+    }
     for (int64_t k = 0; k < nRef; ++k) {
       const size_t r = order[size_t(k)];
       const double d = -refined[r].second;
@@ -1251,24 +1404,12 @@ Measurement Measurer::Impl::run() const {
 
   m.phases.confirm = since(tPhase);
   tPhase = Clock::now();
-  // Residual and scallop, scallop peaks refined.
+  // Residual and scallop statistics, the refined scallop peaks judged.
   {
-    const auto seeds = pickSeeds(S, seedCand, opts.refinePeaks, 3 * h);
-    std::vector<std::pair<Vec3d, double>> ref(seeds.size());
-    std::atomic<size_t> evals{0};
-    // The peak searches and the two statistics side by side (independent; each the same
-    // computation as alone).
-    // The statistics first (each itself parallel over blocks), then the peak searches, one task
-    // each.
-    if (anyUncut) m.residual = weightedStats(S, [](size_t) { return true; });
-    m.scallop = weightedStats(S, [&](size_t i) { return !(S[i].flags & kSampleUncut); });
+    const std::vector<std::pair<Vec3d, double>>& ref = peakRef;  // searched with the gouges
+    if (anyUncut) m.residual = weightedStats(col, [](size_t) { return true; });
+    m.scallop = weightedStats(col, [&](size_t i) { return !(col.flags[i] & kSampleUncut); });
     if (!anyUncut) m.residual = m.scallop;
-    parallelEach(int64_t(seeds.size()), [&](int64_t k) {
-      size_t e = 0;
-      ref[size_t(k)] = refine(S[seeds[size_t(k)]], 1.0, h, e);
-      evals += e;
-    });
-    m.refinedEvaluations += evals;
     double scMax = m.scallop.max;
     for (const size_t sd : seeds)
       if (S[sd].deviation >= scMax) m.scallopPeakAt = S[sd].p;
@@ -1329,8 +1470,8 @@ PointDeviation Measurer::alongNormalBounded(const Vec3d& p, const Vec3d& n, int 
   detail::SpanScratch s;
   detail::bindScratch(s, mv.data(), maxMoves, d.data(), pi.data(), maxPrims);
   const detail::V3 P{p.x(), p.y(), p.z()}, N{n.x(), n.y(), n.z()};
-  const PointDeviation r = impl_->withEval(
-      [&](const auto& e) { return Impl::toPoint(e.alongNormal(P, N, s)); });
+  const PointDeviation r =
+      impl_->withEval([&](const auto& e) { return Impl::toPoint(e.alongNormal(P, N, s)); });
   if (overflow) *overflow = s.overflow;
   return r;
 }

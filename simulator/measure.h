@@ -157,8 +157,9 @@ struct Measurement {
   // Wall time of each phase of run() (s), for the benchmark's breakdown: surface sampling; the
   // per-sample pass (evaluateSeconds, = device + correct on CUDA); uncut classification with the
   // two passes over the samples that gather every sum, list and the histogram; gouge regions with
-  // their refinement; the exact confirmation; the residual / scallop statistics with the peak
-  // refinement; the histogram (now counted in the uncut pass, so ~0). On CUDA, `device` is the
+  // the refinement of their bottoms and of the scallop peaks (side by side); the exact
+  // confirmation; the residual / scallop statistics with the judgement of the refined peaks; the
+  // histogram (now counted in the uncut pass, so ~0). On CUDA, `device` is the
   // device call (staging, transfers, kernels, the residual pre-filter) and `correct` the host's
   // pass after it (CGAL corrections where needed, storing every sample); `hostCorrected` the
   // samples the pre-filter left to the host's residual check.

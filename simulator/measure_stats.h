@@ -32,88 +32,93 @@ void forBlocks(size_t n, F&& f) {
 //
 // Why not a sort or a quickselect of a copied (value, weight) list: on CUDA the list build and the
 // serial selection were the largest host costs of a 1M-sample measurement. Here each round bins
-// the kept values inside the window [lo, hi] (kBins equal bins, per block in parallel, joined in
-// block order) and narrows the window to the bin where the cumulative weight crosses the target,
-// clipped to the smallest and largest value in it — so the window holds exactly that bin's
-// samples. It ends on a window of one value, or one of few samples, which is sorted. Smooth data
-// ends in two rounds; ties (a floor of exact zeros) in one.
+// the kept values inside the window (kBins equal bins, per block in parallel, joined in block
+// order) and narrows the window to the bin where the cumulative weight crosses the target. The
+// bins are exact half-open intervals [e_k, e_k+1) (the index from the formula is corrected
+// against the edges), so the next window holds exactly that bin's samples. A window of one value
+// (ties: a floor of exact zeros) or of few samples (then gathered and sorted) ends it; smooth
+// data ends in one or two rounds.
 template <typename Keep, typename Val, typename Wt>
 double weightedSelect(size_t n, Keep&& keep, Val&& val, Wt&& wt, double lo, double hi,
                       double target, double none) {
   constexpr int kBins = 2048;
   constexpr size_t kSortBelow = 1 << 15;
   const size_t nb = (n + kStatBlk - 1) / kStatBlk;
-  double acc = 0;  // weight of the kept values below the window
+  double acc = 0;    // weight of the kept values below the window
+  bool hiIn = true;  // the window is [lo, hi] (else [lo, hi))
+  std::vector<double> edge(kBins + 1);
+  struct Hist {
+    std::vector<double> w;
+    std::vector<uint32_t> c;
+    double mn = kHuge, mx = -kHuge;
+  };
+  std::vector<Hist> hs(nb);
   for (int round = 0;; ++round) {
-    if (!(hi > lo)) return lo;
-    // Bin edges e_k = lo + k·(hi − lo)/kBins, e_kBins = hi; bin k holds e_k ≤ x < e_k+1 (the last
-    // also x = hi). The index from the formula, corrected against the edges so that the bins are
-    // exact, contiguous intervals.
-    std::vector<double> edge(kBins + 1);
+    const bool flat = !(hi > lo);
     for (int k = 0; k <= kBins; ++k) edge[size_t(k)] = lo + (hi - lo) * (double(k) / kBins);
     edge[kBins] = hi;
-    const double inv = kBins / (hi - lo);
+    const double inv = flat ? 0.0 : kBins / (hi - lo);
+    auto inWindow = [&](double x) { return x >= lo && (x < hi || (hiIn && x == hi)); };
     auto binOf = [&](double x) {
       int k = std::clamp(int((x - lo) * inv), 0, kBins - 1);
       while (k > 0 && x < edge[size_t(k)]) --k;
       while (k < kBins - 1 && x >= edge[size_t(k) + 1]) ++k;
-      return k;
+      return size_t(k);
     };
-    const bool last = round >= 6;
-    struct Hist {
-      std::vector<double> w, mn, mx;
-      std::vector<size_t> c;
-    };
-    std::vector<Hist> hs(nb);
     forBlocks(n, [&](size_t bi, size_t i0, size_t i1) {
       Hist& H = hs[bi];
       H.w.assign(kBins, 0);
       H.c.assign(kBins, 0);
-      H.mn.assign(kBins, kHuge);
-      H.mx.assign(kBins, -kHuge);
+      double mn = kHuge, mx = -kHuge;
       for (size_t i = i0; i < i1; ++i) {
         if (!keep(i)) continue;
         const double x = val(i);
-        if (!(x >= lo && x <= hi)) continue;
-        const size_t k = size_t(binOf(x));
+        if (!inWindow(x)) continue;
+        const size_t k = binOf(x);
         H.w[k] += wt(i);
         ++H.c[k];
-        H.mn[k] = std::min(H.mn[k], x);
-        H.mx[k] = std::max(H.mx[k], x);
+        mn = std::min(mn, x);
+        mx = std::max(mx, x);
       }
+      H.mn = mn;
+      H.mx = mx;
     });
-    std::vector<double> W(kBins, 0), mn(kBins, kHuge), mx(kBins, -kHuge);
+    std::vector<double> W(kBins, 0);
     std::vector<size_t> C(kBins, 0);
-    for (const Hist& H : hs)
+    double mn = kHuge, mx = -kHuge;
+    for (const Hist& H : hs) {
       for (size_t k = 0; k < size_t(kBins); ++k) {
         W[k] += H.w[k];
         C[k] += H.c[k];
-        mn[k] = std::min(mn[k], H.mn[k]);
-        mx[k] = std::max(mx[k], H.mx[k]);
       }
+      mn = std::min(mn, H.mn);
+      mx = std::max(mx, H.mx);
+    }
     size_t b = size_t(kBins);
+    double below = acc;
     for (size_t k = 0; k < size_t(kBins); ++k) {
-      if (C[k] > 0 && acc + W[k] >= target) {
+      if (C[k] > 0 && below + W[k] >= target) {
         b = k;
         break;
       }
-      acc += W[k];
+      below += W[k];
     }
     if (b == size_t(kBins)) return none;
-    if (!(mx[b] > mn[b])) return mn[b];
-    if (C[b] > kSortBelow && !last) {
-      lo = mn[b];
-      hi = mx[b];
+    if (!(mx > mn)) return mn;  // one value in the window: it is the answer
+    acc = below;
+    if (C[b] > kSortBelow && round < 6) {
+      lo = edge[b];
+      hiIn = hiIn && b == size_t(kBins) - 1;
+      hi = edge[b + 1];
       continue;
     }
     // Few samples (or the last round): gather the bin, in block order, and walk it sorted.
     std::vector<std::vector<std::pair<double, double>>> part(nb);
-    const double blo = mn[b], bhi = mx[b];
     forBlocks(n, [&](size_t bi, size_t i0, size_t i1) {
       for (size_t i = i0; i < i1; ++i) {
         if (!keep(i)) continue;
         const double x = val(i);
-        if (x >= blo && x <= bhi) part[bi].emplace_back(x, wt(i));
+        if (inWindow(x) && binOf(x) == b) part[bi].emplace_back(x, wt(i));
       }
     });
     std::vector<std::pair<double, double>> v;
@@ -124,7 +129,7 @@ double weightedSelect(size_t n, Keep&& keep, Val&& val, Wt&& wt, double lo, doub
       acc += w;
       if (acc >= target) return x;
     }
-    return bhi;
+    return v.empty() ? none : v.back().first;
   }
 }
 

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdint>
+#include <vector>
+
 #include "core/errors.h"
 
 namespace voxcam {
@@ -55,6 +58,37 @@ TEST(Memory, CheckMemoryNamesNeededSizeAndBudget) {
                  "a grid needs 1001 B, more than the memory budget 1000 B (--max-memory)");
   }
   setMemoryBudget(0);
+}
+
+// Large blocks: 2 MiB aligned, kept when freed and handed out again for a request they fit
+// within twice its size; not for one that would waste more, nor for one they cannot hold.
+TEST(Memory, LargeBlocksAreAlignedAndReused) {
+  const size_t mb = size_t(1) << 20;
+  void* a = allocateLarge(40 * mb);
+  ASSERT_NE(a, nullptr);
+  EXPECT_EQ(reinterpret_cast<uintptr_t>(a) % (2 * mb), 0u);
+  static_cast<char*>(a)[40 * mb - 1] = 1;  // the whole block is usable
+  freeLarge(a, 40 * mb);
+  void* b = allocateLarge(39 * mb);  // fits within twice: the kept block
+  EXPECT_EQ(b, a);
+  freeLarge(b, 39 * mb);
+  void* c = allocateLarge(10 * mb);  // the 40 MiB block would waste more than half
+  EXPECT_NE(c, a);
+  void* d = allocateLarge(41 * mb);  // does not fit in it
+  EXPECT_NE(d, a);
+  static_cast<char*>(d)[41 * mb - 1] = 1;
+  freeLarge(c, 10 * mb);
+  freeLarge(d, 41 * mb);
+  void* e = allocateLarge(100);  // small: plain malloc
+  ASSERT_NE(e, nullptr);
+  freeLarge(e, 100);
+  // A vector with the allocator leaves its elements as the storage holds them and copies as usual.
+  std::vector<double, NoInitAllocator<double>> v(3 * mb);
+  v[0] = 1;
+  v.push_back(2);
+  EXPECT_EQ(v.back(), 2);
+  const std::vector<double, NoInitAllocator<double>> w(v);
+  EXPECT_EQ(w[0], 1);
 }
 
 }  // namespace

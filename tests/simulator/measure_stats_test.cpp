@@ -52,10 +52,18 @@ Data make(int kind, size_t n, uint32_t seed) {
   for (size_t i = 0; i < n; ++i) {
     const double r = u(rng);
     switch (kind) {
-      case 0: d.x[i] = 0.02 * r * r; break;                      // smooth
-      case 1: d.x[i] = r < 0.97 ? 0.0 : 0.01 * u(rng); break;    // a floor of exact zeros
-      case 2: d.x[i] = r < 0.9 ? 1e-3 + 1e-12 * u(rng) : u(rng); break;  // a narrow cluster
-      default: d.x[i] = std::round(50 * r) / 50; break;          // 51 tied levels
+      case 0:
+        d.x[i] = 0.02 * r * r;
+        break;  // smooth
+      case 1:
+        d.x[i] = r < 0.97 ? 0.0 : 0.01 * u(rng);
+        break;  // a floor of exact zeros
+      case 2:
+        d.x[i] = r < 0.9 ? 1e-3 + 1e-12 * u(rng) : u(rng);
+        break;  // a narrow cluster
+      default:
+        d.x[i] = std::round(50 * r) / 50;
+        break;  // 51 tied levels
     }
     d.w[i] = kind == 3 ? 1.0 : 0.5 + u(rng);
     if (kind == 0) d.keep[i] = (i % 7) != 3;
@@ -69,7 +77,8 @@ TEST(MeasureStats, WeightedSelectMatchesAFullSort) {
     for (const size_t n : {size_t(1), size_t(1000), size_t(300000)}) {
       const Data d = make(kind, n, uint32_t(11 + kind));
       for (const double frac : {0.0, 0.5, 0.95, 0.999, 1.0}) {
-        const double target = kind == 3 ? std::max(1.0, std::floor(frac * double(n))) : frac * d.total;
+        const double target =
+            kind == 3 ? std::max(1.0, std::floor(frac * double(n))) : frac * d.total;
         const double want = bySort(d.x, d.w, d.keep, target);
         const double got = weightedSelect(
             n, [&](size_t i) { return d.keep[i] != 0; }, [&](size_t i) { return d.x[i]; },

@@ -114,23 +114,36 @@ bench::BenchResult measureCase(Backend b) {
   const Measurer meas(stock, sim.moves(), tools, blankSdf(BlankSpec::parse(blankStr)), part, mo);
   const auto t2 = Clock::now();
   // Three runs; the metrics come from the run whose time is the median (the first CUDA run also
-  // uploads the measurer's data, so it is usually the slowest, not the median).
-  std::vector<std::pair<double, Measurement>> runs;
+  // uploads the measurer's data, so it is usually the slowest, not the median). Each run's
+  // samples are released before the next, as a caller that measures again would: their storage
+  // (NoInitAllocator's kept blocks, core/memory.h) is then reused rather than faulted in afresh.
+  // The first run's time is reported apart (first_run_s): what a one-shot `voxcam verify` sees.
+  struct Run {
+    double seconds;
+    size_t samples;
+    Measurement m;
+  };
+  std::vector<Run> runs;
   for (int k = 0; k < 3; ++k) {
     const auto a = Clock::now();
     Measurement m = meas.run();
-    runs.emplace_back(std::chrono::duration<double>(Clock::now() - a).count(), std::move(m));
+    const double sec = std::chrono::duration<double>(Clock::now() - a).count();
+    const size_t ns = m.samples.size();
+    SampleVector().swap(m.samples);
+    runs.push_back({sec, ns, std::move(m)});
   }
+  const double firstRun = runs[0].seconds;
   std::sort(runs.begin(), runs.end(),
-            [](const auto& x, const auto& y) { return x.first < y.first; });
-  const Measurement& m = runs[1].second;
-  r.seconds = runs[1].first;
-  const double n = double(m.samples.size());
+            [](const Run& x, const Run& y) { return x.seconds < y.seconds; });
+  const Measurement& m = runs[1].m;
+  r.seconds = runs[1].seconds;
+  const double n = double(runs[1].samples);
   r.metrics = {{"samples", n},
                {"samples/s", n / r.seconds},
                {"evaluate_ms", 1e3 * m.evaluateSeconds},
                {"simulate_s", std::chrono::duration<double>(t1 - t0).count()},
                {"setup_s", std::chrono::duration<double>(t2 - t1).count()},
+               {"first_run_s", firstRun},
                {"scallop_max_mm", m.scallop.max},
                {"gouge_max_mm", m.gougeMax}};
   const Measurement::Phases& ph = m.phases;
