@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "core/errors.h"
+#include "core/memory.h"
 #include "gcode/number_format.h"
 
 namespace voxcam::gcode {
@@ -85,11 +86,16 @@ struct Item {
   int tool = 0;
 };
 
+struct Item;
+// ~200 B an item, one per point: a 600k-point finish is 120 MB, so in NoInitAllocator's large
+// blocks (huge pages, reused) — its page faults were half the post's time.
+using ItemList = std::vector<Item, NoInitAllocator<Item>>;
+
 class Builder {
  public:
   Builder(const Toolpath& tp, const PostOptions& o) : tp_(tp), o_(o) {}
 
-  std::vector<Item> build() {
+  ItemList build() {
     size_t n = 4;  // about one item per point: no reallocation of a million items
     for (const Operation& op : tp_.operations) n += op.points.size() + 8;
     items_.reserve(n);
@@ -317,7 +323,7 @@ class Builder {
 
   const Toolpath& tp_;
   const PostOptions& o_;
-  std::vector<Item> items_;
+  ItemList items_;
   Vec4d pos_ = Vec4d::Zero();
   // X, Y, Z unknown at start (a real machine is wherever it is); A assumed at 0.
   std::array<bool, 4> known_{false, false, false, true};
@@ -333,7 +339,7 @@ class Writer {
     last_[3] = fmtAxis(3, 0.0);
   }
 
-  void write(const std::vector<Item>& items) {
+  void write(const ItemList& items) {
     header();
     for (const Item& it : items) {
       switch (it.type) {
@@ -428,8 +434,8 @@ class Writer {
       dec = std::clamp(dec, 0, 9);
       return word('F', fmtNum(f, dec, fanuc()));
     }
-    return word('F', fmtNum(it.rotaryOnly ? it.move.feed : toUnits(it.move.feed), o_.decimals,
-                            fanuc()));
+    return word('F',
+                fmtNum(it.rotaryOnly ? it.move.feed : toUnits(it.move.feed), o_.decimals, fanuc()));
   }
 
   void motion(const Item& it) {
@@ -498,7 +504,7 @@ class Writer {
   const PostOptions& o_;
   std::ostream& out_;
   std::array<std::string, 4> last_;
-  std::array<double, 4> lastV_{};           // the value last_[i] was formatted from
+  std::array<double, 4> lastV_{};  // the value last_[i] was formatted from
   std::array<bool, 4> lastSet_{false, false, false, false};
   std::string lastF_;
   int motion_ = -1;
@@ -553,7 +559,9 @@ std::string toolHeaderComment(int tool, const std::string& toolSpec) {
 MoveList postedMoves(const Toolpath& tp, const PostOptions& opts) {
   validate(tp, opts);
   MoveList out;
-  for (const Item& it : Builder(tp, opts).build()) {
+  const ItemList items = Builder(tp, opts).build();
+  out.reserve(items.size());
+  for (const Item& it : items) {
     if (it.type == Item::Motion) out.push_back(it.move);
   }
   return out;
@@ -561,7 +569,7 @@ MoveList postedMoves(const Toolpath& tp, const PostOptions& opts) {
 
 void writeProgram(const Toolpath& tp, const PostOptions& opts, std::ostream& out) {
   validate(tp, opts);
-  const std::vector<Item> items = Builder(tp, opts).build();
+  const ItemList items = Builder(tp, opts).build();
   Writer(tp, opts, out).write(items);
 }
 

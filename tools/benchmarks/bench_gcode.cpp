@@ -172,3 +172,50 @@ VOXCAM_BENCH("gcode_interpret_1M_lines") {
   fs::remove_all(dir, ec);
   return r;
 }
+
+// The post on a finishing-like toolpath: 600k feed points in zigzag rows of 1000 over a wavy
+// surface (every point changes X and Z, Y once a row), LinuxCNC dialect, 4 decimals — about the
+// whole-plan benchmark's finishing pass. Timed: writeProgram into memory (median of 3);
+// moves_s: postedMoves alone (the Builder's pass, no text).
+#include <sstream>
+
+#include "gcode/post.h"
+
+namespace {
+
+Toolpath postBenchToolpath(size_t n) {
+  Toolpath tp;
+  Operation op;
+  op.name = "finish";
+  op.toolSpec = "ball:6";
+  op.points.reserve(n);
+  const size_t row = 1000;
+  for (size_t i = 0; i < n; ++i) {
+    const size_t r = i / row, k = i % row;
+    const double x = 0.1 * double(r % 2 ? row - 1 - k : k), y = 0.2 * double(r);
+    ToolpathPoint p;
+    p.p = Vec4d(x, y, 5 + 2 * std::sin(0.05 * x) * std::cos(0.07 * y), 0);
+    p.kind = k == 0 ? PointKind::Plunge : PointKind::Feed;
+    op.points.push_back(p);
+  }
+  tp.operations.push_back(std::move(op));
+  return tp;
+}
+
+}  // namespace
+
+VOXCAM_BENCH("gcode/post 600k points") {
+  bench::BenchResult r;
+  const Toolpath tp = postBenchToolpath(600'000);
+  size_t bytes = 0;
+  r.seconds = bench::timeMedian(
+      [&] {
+        std::ostringstream out;
+        gcode::writeProgram(tp, PostOptions{}, out);
+        bytes = out.str().size();
+      },
+      3);
+  const double movesS = bench::timeMedian([&] { (void)postedMoves(tp, PostOptions{}); }, 3);
+  r.metrics = {{"points", 600000.0}, {"bytes", double(bytes)}, {"moves_s", movesS}};
+  return r;
+}
