@@ -3,10 +3,12 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <mutex>
@@ -170,6 +172,21 @@ void* allocateLarge(size_t bytes) {
   }
   if (!p) throw std::bad_alloc();
   return p;
+}
+
+void parallelCopy(void* dst, const void* src, size_t bytes) {
+  constexpr size_t kPiece = size_t(1) << 20;
+  const int64_t pieces = int64_t((bytes + kPiece - 1) / kPiece);
+  if (pieces <= 1) {
+    if (bytes) std::memcpy(dst, src, bytes);
+    return;
+  }
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int64_t k = 0; k < pieces; ++k) {
+    const size_t at = size_t(k) * kPiece;
+    std::memcpy(static_cast<char*>(dst) + at, static_cast<const char*>(src) + at,
+                std::min(kPiece, bytes - at));
+  }
 }
 
 void freeLarge(void* p, size_t bytes) noexcept {

@@ -37,6 +37,9 @@ void checkMemory(size_t neededBytes, const std::string& what, const std::string&
 void* allocateLarge(size_t bytes);  // throws std::bad_alloc
 void freeLarge(void* p, size_t bytes) noexcept;
 
+// memcpy on all threads (first-touching fresh destination pages on all of them).
+void parallelCopy(void* dst, const void* src, size_t bytes);
+
 template <typename T>
 struct NoInitAllocator : std::allocator<T> {
   using value_type = T;

@@ -241,8 +241,7 @@ SdfGrid SdfGrid::fromSdf(const GridSpec& spec, const std::function<double(const 
   return g;
 }
 
-SdfGrid SdfGrid::fromLayout(const GridSpec& spec, std::vector<uint32_t> table,
-                            std::vector<uint8_t> pool) {
+SdfGrid SdfGrid::fromLayout(const GridSpec& spec, std::vector<uint32_t> table, BrickPool pool) {
   SdfGrid g;
   g.spec_ = spec;
   g.brickDims_ = validatedBrickDims(spec);
@@ -253,7 +252,8 @@ SdfGrid SdfGrid::fromLayout(const GridSpec& spec, std::vector<uint32_t> table,
   for (uint32_t t : table)
     if (t >= 2 && size_t(t - 2) >= nAlloc)
       throw InputError("brick layout names a pool brick it does not hold");
-  checkMemory(tb + pool.size(), "a " + dimsText(spec.dims) + " voxel grid at " + formatMm(spec.voxel),
+  checkMemory(tb + pool.size(),
+              "a " + dimsText(spec.dims) + " voxel grid at " + formatMm(spec.voxel),
               largestVoxelHint(spec.voxel, double(tb), double(pool.size())));
   g.table_ = std::move(table);
   g.pool_ = std::move(pool);
@@ -444,7 +444,9 @@ size_t SdfGrid::estimateBytes(const GridSpec& spec, double surfaceAreaMm2) {
   return tableBytes(bd) + size_t(std::ceil(bricks)) * size_t(kBV);
 }
 
-SdfGridView SdfGrid::view() const { return makeView(spec_, brickDims_, table_.data(), pool_.data()); }
+SdfGridView SdfGrid::view() const {
+  return makeView(spec_, brickDims_, table_.data(), pool_.data());
+}
 
 SdfGridView SdfGrid::makeView(const GridSpec& spec, const Vec3i& brickDims, const uint32_t* table,
                               const uint8_t* pool) {

@@ -16,9 +16,14 @@
 #include <vector>
 
 #include "core/math.h"
+#include "core/memory.h"
 #include "core/sdf_grid_view.h"
 
 namespace voxcam {
+
+// The pool of allocated bricks: its bytes are written by whoever fills it (a 40 MB pool from the
+// GPU voxelizer is copied in on all threads, not zero-filled first on one); NoInitAllocator.
+using BrickPool = std::vector<uint8_t, NoInitAllocator<uint8_t>>;
 
 struct GridSpec {
   Vec3d origin = Vec3d::Zero();  // world position of voxel (0,0,0)'s centre, mm
@@ -55,22 +60,21 @@ class SdfGrid {
   // Adopts a finished table/pool layout as is (the voxelizer builds it directly). Validates the
   // spec, the table size and every pool index; checks the memory budget. Throws InputError on a
   // mismatch, ResourceError over the budget.
-  static SdfGrid fromLayout(const GridSpec& spec, std::vector<uint32_t> table,
-                            std::vector<uint8_t> pool);
+  static SdfGrid fromLayout(const GridSpec& spec, std::vector<uint32_t> table, BrickPool pool);
 
   const GridSpec& spec() const { return spec_; }
   Vec3i brickDims() const { return brickDims_; }
 
-  uint8_t get(int i, int j, int k) const;   // outside the grid: 0
+  uint8_t get(int i, int j, int k) const;  // outside the grid: 0
   // Allocates the brick (filled with its uniform value) when needed, so it is not thread-safe;
   // voxels outside the grid are ignored.
   void set(int i, int j, int k, uint8_t v);
   static uint8_t encode(double d, double w);
   static double decode(uint8_t v, double w);
 
-  float sample(const Vec3d& p) const;      // trilinear byte value at world p (mm)
-  double distance(const Vec3d& p) const;   // signed mm from the trilinear value, clamped to ±w
-  Vec3d gradient(const Vec3d& p) const;    // of the byte field, central differences
+  float sample(const Vec3d& p) const;     // trilinear byte value at world p (mm)
+  double distance(const Vec3d& p) const;  // signed mm from the trilinear value, clamped to ±w
+  Vec3d gradient(const Vec3d& p) const;   // of the byte field, central differences
   bool inside(const Vec3d& p) const { return sample(p) > 128.0f; }
   // Marches o + t·dir (dir unit) from t = 0 to tMax in steps ≤ half a voxel, and bisects the first
   // crossing of the 128 level to within tol mm. Returns t or nullopt.
@@ -92,14 +96,14 @@ class SdfGrid {
 
   // Raw layout, for serialisation and device upload.
   const std::vector<uint32_t>& table() const { return table_; }
-  const std::vector<uint8_t>& pool() const { return pool_; }
+  const BrickPool& pool() const { return pool_; }
 
  private:
   static constexpr int kBrickVoxels = kBrick * kBrick * kBrick;
   GridSpec spec_;
   Vec3i brickDims_ = Vec3i::Zero();
   std::vector<uint32_t> table_;  // kOutside | kInside | pool index + 2
-  std::vector<uint8_t> pool_;    // allocated bricks, kBrickVoxels each, x fastest
+  BrickPool pool_;               // allocated bricks, kBrickVoxels each, x fastest
 };
 
 }  // namespace voxcam

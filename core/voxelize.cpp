@@ -100,7 +100,8 @@ vox::Setup prepare(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions
   for (size_t t = 0; t < nt; ++t) {
     const int* r = &range[t * 6];
     for (int cj = r[2]; cj <= r[3] && r[0] <= r[1]; ++cj)
-      for (int ci = r[0]; ci <= r[1]; ++ci) s.colTris[fill[size_t(ci) + size_t(s.bx) * cj]++] = uint32_t(t);
+      for (int ci = r[0]; ci <= r[1]; ++ci)
+        s.colTris[fill[size_t(ci) + size_t(s.bx) * cj]++] = uint32_t(t);
   }
   s.poolIndex.assign(nbricks, 0);
   size_t n = 0;
@@ -209,7 +210,8 @@ void prepareColumnTris(const vox::Setup& s, int cbx, int cby, std::vector<ColTri
     c.r = std::sqrt(r2) * (1 + 1e-9) + 1e-12;
     out.push_back(c);
   }
-  const double cx = s.ox + s.voxel * (cbx * kB + 0.5 * (kB - 1)), cy = s.oy + s.voxel * (cby * kB + 0.5 * (kB - 1));
+  const double cx = s.ox + s.voxel * (cbx * kB + 0.5 * (kB - 1)),
+               cy = s.oy + s.voxel * (cby * kB + 0.5 * (kB - 1));
   auto key = [&](const ColTri& c) {
     return (c.ctr[0] - cx) * (c.ctr[0] - cx) + (c.ctr[1] - cy) * (c.ctr[1] - cy);
   };
@@ -220,7 +222,7 @@ void prepareColumnTris(const vox::Setup& s, int cbx, int cby, std::vector<ColTri
 }
 
 void brickColumn(const vox::Setup& s, int cbx, int cby, std::vector<uint32_t>& table,
-                 std::vector<uint8_t>& pool) {
+                 BrickPool& pool) {
   ColumnCrossings cc;
   columnCrossings(s, cbx, cby, cc);
   const int S = s.sub, side = kB * S;
@@ -262,7 +264,9 @@ void brickColumn(const vox::Setup& s, int cbx, int cby, std::vector<uint32_t>& t
               // Loop bounds only (the plane test below decides): reciprocals instead of
               // divisions, widened by 1e-6 voxel against their rounding.
               const double x = s.ox + s.voxel * i, y = s.oy + s.voxel * j;
-              const double zg = (t.a[2] - (nrm[0] * (x - t.a[0]) + nrm[1] * (y - t.a[1])) * c.invNz - s.oz) * invVoxel;
+              const double zg =
+                  (t.a[2] - (nrm[0] * (x - t.a[0]) + nrm[1] * (y - t.a[1])) * c.invNz - s.oz) *
+                  invVoxel;
               ka = std::max(k0, int(std::floor(zg - c.halfG - 1e-6)));
               kb = std::min(k1, int(std::ceil(zg + c.halfG + 1e-6)));
             }
@@ -270,7 +274,8 @@ void brickColumn(const vox::Setup& s, int cbx, int cby, std::vector<uint32_t>& t
               const double p[3] = {s.ox + s.voxel * i, s.oy + s.voxel * j, s.oz + s.voxel * k};
               const int l = (i - cbx * kB) + kB * ((j - cby * kB) + kB * (k - cbz * kB));
               if (c.planar) {
-                const double pd = nrm[0] * (p[0] - t.a[0]) + nrm[1] * (p[1] - t.a[1]) + nrm[2] * (p[2] - t.a[2]);
+                const double pd =
+                    nrm[0] * (p[0] - t.a[0]) + nrm[1] * (p[1] - t.a[1]) + nrm[2] * (p[2] - t.a[2]);
                 const double pd2 = pd * pd;
                 if (pd2 > band2 || pd2 >= d2[l]) continue;
               }
@@ -323,24 +328,27 @@ void brickColumn(const vox::Setup& s, int cbx, int cby, std::vector<uint32_t>& t
 
 GridSpec specFor(const Mesh& mesh, const VoxelizeOptions& opts) {
   if (!(opts.voxel > 0) || !std::isfinite(opts.voxel))
-    throw InputError("voxel size must be a positive number of mm, got " + std::to_string(opts.voxel),
-                     "--voxel");
+    throw InputError(
+        "voxel size must be a positive number of mm, got " + std::to_string(opts.voxel), "--voxel");
   const double margin =
       opts.margin >= 0 ? opts.margin : 0.5 * opts.rampVoxels * opts.voxel + 2 * opts.voxel;
   return GridSpec::covering(mesh.bounds(), opts.voxel, margin, opts.rampVoxels);
 }
 
-void validate(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts) {
+void throwIfOpen(const EdgeCounts& e) {
+  if (e.boundary || e.nonManifold)
+    throw InputError("mesh is not closed (" + std::to_string(e.boundary) + " boundary edges, " +
+                         std::to_string(e.nonManifold) +
+                         " non-manifold edges): voxelizing needs a watertight solid; repair it "
+                         "first (voxcam mesh --repair cannot fill holes)",
+                     "voxelize");
+}
+
+// checkClosed: the closed-mesh check here (the CUDA path runs it on the device instead).
+void validate(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts,
+              bool checkClosed) {
   if (mesh.triangles.empty()) throw InputError("mesh has no triangles", "voxelize");
-  if (opts.checkClosed) {
-    const EdgeCounts e = countOpenEdges(mesh);
-    if (e.boundary || e.nonManifold)
-      throw InputError("mesh is not closed (" + std::to_string(e.boundary) + " boundary edges, " +
-                           std::to_string(e.nonManifold) +
-                           " non-manifold edges): voxelizing needs a watertight solid; repair it "
-                           "first (voxcam mesh --repair cannot fill holes)",
-                       "voxelize");
-  }
+  if (checkClosed) throwIfOpen(countOpenEdges(mesh));
   const double area = mesh.area();
   // Bytes at voxel v on a grid over the same box: the grid, the voxelizer's own pool (bricks
   // within the band) and its triangle bins.
@@ -353,7 +361,8 @@ void validate(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opt
   const double needed = need(spec);
   if (needed <= double(memoryBudget())) return;
   char what[96];
-  std::snprintf(what, sizeof what, "voxelizing %zu triangles at %.4g mm", mesh.triangles.size(), spec.voxel);
+  std::snprintf(what, sizeof what, "voxelizing %zu triangles at %.4g mm", mesh.triangles.size(),
+                spec.voxel);
   // Bytes fall with the voxel: bisect for the finest voxel that fits (issue 10: say what fits).
   const Aabb box = spec.bounds();
   const auto fits = [&](double v) {
@@ -462,7 +471,8 @@ VoxelBricks voxelizeBricksCpu(const Mesh& mesh, const GridSpec& spec, const Voxe
   return out;
 }
 
-VoxelBricks voxelizeBricksCuda(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts) {
+VoxelBricks voxelizeBricksCuda(const Mesh& mesh, const GridSpec& spec,
+                               const VoxelizeOptions& opts) {
 #if defined(VOXCAM_HAVE_CUDA)
   VoxelBricks out;
   if (!vox::hostSetupRequested()) {  // setup and binning on the device too (voxelize_setup.h)
@@ -491,7 +501,8 @@ SdfGrid adoptBricks(const GridSpec& spec, VoxelBricks&& bricks) {
   const size_t nAlloc = bricks.pool.size() / kBV;
   std::vector<int64_t> owner(nAlloc, -1);
   for (size_t b = 0; b < nb; ++b)
-    if (bricks.table[b] >= 2 && size_t(bricks.table[b] - 2) < nAlloc) owner[bricks.table[b] - 2] = int64_t(b);
+    if (bricks.table[b] >= 2 && size_t(bricks.table[b] - 2) < nAlloc)
+      owner[bricks.table[b] - 2] = int64_t(b);
   std::vector<uint8_t> keep(nAlloc, 0);
   parallelFor(
       int64_t(nAlloc),
@@ -509,8 +520,8 @@ SdfGrid adoptBricks(const GridSpec& spec, VoxelBricks&& bricks) {
                 if (i >= cx || j >= cy || k >= cz) src[i + kB * (j + kB * k)] = 0;
         const uint8_t first = src[0];
         bool uniform = first == 0 || first == 255;
-        for (int l = 0; l < kBV && uniform; ++l) uniform = src[l] == first || (l % kB) >= cx ||
-                                                           (l / kB) % kB >= cy || l / (kB * kB) >= cz;
+        for (int l = 0; l < kBV && uniform; ++l)
+          uniform = src[l] == first || (l % kB) >= cx || (l / kB) % kB >= cy || l / (kB * kB) >= cz;
         keep[size_t(p)] = uniform ? (first == 255 ? 2 : 1) : 0;  // 0: keep; 1/2: outside/inside
       },
       256);
@@ -526,12 +537,13 @@ SdfGrid adoptBricks(const GridSpec& spec, VoxelBricks&& bricks) {
     }
   }
   if (kept != nAlloc) {
-    std::vector<uint8_t> pool(kept * kBV);
+    BrickPool pool(kept * kBV);
     parallelFor(
         int64_t(nAlloc),
         [&](int64_t p) {
           if (owner[size_t(p)] < 0 || keep[size_t(p)] != 0) return;
-          std::copy_n(bricks.pool.data() + size_t(p) * kBV, kBV, pool.data() + size_t(rank[size_t(p)]) * kBV);
+          std::copy_n(bricks.pool.data() + size_t(p) * kBV, kBV,
+                      pool.data() + size_t(rank[size_t(p)]) * kBV);
         },
         256);
     bricks.pool.swap(pool);
@@ -547,10 +559,23 @@ SdfGrid sdfGridFromBricks(const GridSpec& spec, const VoxelBricks& bricks) {
 }
 
 SdfGrid voxelize(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts) {
-  validate(mesh, spec, opts);
   const Backend b = resolveBackend(opts.backend);
-  VoxelBricks bricks =
-      b == Backend::Cuda ? voxelizeBricksCuda(mesh, spec, opts) : voxelizeBricksCpu(mesh, spec, opts);
+#if defined(VOXCAM_HAVE_CUDA)
+  if (b == Backend::Cuda && !vox::hostSetupRequested()) {
+    // All on the device: the closed-mesh check, the bricks and adoptBricks' compaction; only the
+    // kept bricks come back (vox::voxelizeGridDevice).
+    validate(mesh, spec, opts, false);
+    EdgeCounts e;
+    VoxelBricks bricks;
+    vox::voxelizeGridDevice(mesh, spec, opts, bricks.table, bricks.pool,
+                            opts.checkClosed ? &e : nullptr);
+    throwIfOpen(e);
+    return SdfGrid::fromLayout(spec, std::move(bricks.table), std::move(bricks.pool));
+  }
+#endif
+  validate(mesh, spec, opts, opts.checkClosed);
+  VoxelBricks bricks = b == Backend::Cuda ? voxelizeBricksCuda(mesh, spec, opts)
+                                          : voxelizeBricksCpu(mesh, spec, opts);
   return adoptBricks(spec, std::move(bricks));
 }
 

@@ -22,13 +22,13 @@ namespace voxcam {
 enum class VoxelizeMethod { NarrowBand, Supersample };
 
 struct VoxelizeOptions {
-  double voxel = 0.5;        // mm
-  double margin = -1;        // mm of empty space around the mesh box; < 0: ramp + 2 voxels
-  double rampVoxels = 4.0;   // SdfGrid ramp
+  double voxel = 0.5;       // mm
+  double margin = -1;       // mm of empty space around the mesh box; < 0: ramp + 2 voxels
+  double rampVoxels = 4.0;  // SdfGrid ramp
   VoxelizeMethod method = VoxelizeMethod::NarrowBand;
-  int supersample = 8;       // sub-samples per axis for Supersample
+  int supersample = 8;             // sub-samples per axis for Supersample
   Backend backend = Backend::Cpu;  // Auto resolves through resolveBackend
-  bool checkClosed = true;   // refuse meshes with boundary or non-manifold edges
+  bool checkClosed = true;         // refuse meshes with boundary or non-manifold edges
 };
 
 // Voxelizes a closed mesh on the grid covering its box (+margin). Throws InputError when the mesh
@@ -48,7 +48,7 @@ EdgeCounts countOpenEdges(const Mesh& mesh);
 // SdfGrid. Exposed so the CPU and CUDA paths can be compared byte for byte.
 struct VoxelBricks {
   std::vector<uint32_t> table;  // kSdfBrickOutside | kSdfBrickInside | pool index + 2
-  std::vector<uint8_t> pool;    // 512 bytes per allocated brick, x fastest
+  BrickPool pool;               // 512 bytes per allocated brick, x fastest
 };
 VoxelBricks voxelizeBricksCpu(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts);
 // CUDA twin (voxelize_cuda.cu); throws NotImplementedError when CUDA was not built.

@@ -14,15 +14,17 @@
 //   3. one thread per other brick: uniform tag by the parity of its first voxel.
 #include <cuda_runtime.h>
 
-#include <cub/device/device_scan.cuh>
-
 #include <algorithm>
 #include <cstdlib>
+#include <cub/device/device_radix_sort.cuh>
+#include <cub/device/device_scan.cuh>
+#include <mutex>
 #include <string>
 #include <utility>
 
 #include "core/cuda_steps.h"
 #include "core/errors.h"
+#include "core/memory.h"
 #include "core/voxelize.h"
 #include "core/voxelize_setup.h"
 
@@ -35,7 +37,8 @@ constexpr int kMaxCross = 32;
 
 void check(cudaError_t e, const char* what) {
   if (e == cudaSuccess) return;
-  if (e == cudaErrorMemoryAllocation) throw ResourceError(std::string(what) + ": out of GPU memory");
+  if (e == cudaErrorMemoryAllocation)
+    throw ResourceError(std::string(what) + ": out of GPU memory");
   throw InternalError(std::string(what) + ": " + cudaGetErrorString(e));
 }
 
@@ -107,8 +110,9 @@ __global__ void crossingsKernel(Params p, const Tri* tris, const uint32_t* colSt
 constexpr int kChunk = 64;
 
 // MinBlocks: blocks per SM the compiler must fit (1: 94 registers, no spills; 2: 64 registers,
-// about 100 bytes spilled): chosen at run time (VOXCAM_CUDA_VOXELIZE_BLOCKS) so the device can
-// compare both.
+// about 100 bytes spilled). 2 is the default: on an H100 the 1M-triangle benchmark's kernel took
+// 25.9 ms with it against 39.6 ms with 1 (the spills cost less than the lost occupancy);
+// VOXCAM_CUDA_VOXELIZE_BLOCKS=1 picks the other so the device can compare both.
 template <int MinBlocks>
 __global__ void __launch_bounds__(kB* kB* kB, MinBlocks)
     narrowBandKernel(Params p, const Tri* tris, const uint32_t* colStart, const uint32_t* colTris,
@@ -127,7 +131,8 @@ __global__ void __launch_bounds__(kB* kB* kB, MinBlocks)
   const double pt[3] = {p.ox + p.voxel * i, p.oy + p.voxel * j, p.oz + p.voxel * k};
   // This thread's share of the parity work: column cc, triangles l / 64, l / 64 + 8, ...
   const int cc = l % (kB * kB);
-  const double cx = p.ox + p.voxel * (cbx * kB + cc % kB), cy = p.oy + p.voxel * (cby * kB + cc / kB);
+  const double cx = p.ox + p.voxel * (cbx * kB + cc % kB),
+               cy = p.oy + p.voxel * (cby * kB + cc / kB);
   if (l < kB * kB) sPar[l] = 0;
   const double band2 = p.band * p.band;
   double d2 = 1e300;
@@ -326,6 +331,77 @@ __global__ void brickListKernel(long long nb, const uint8_t* alloc8, const uint3
   if (b < nb && alloc8[b]) bricks[poolIndex[b]] = uint32_t(b);
 }
 
+// --- adoptBricks (voxelize.cpp) on the device ---
+
+// One block per allocated brick, one thread per voxel: voxels beyond the grid's far faces set to 0,
+// then keep[p] = 1 for a brick to keep, else 0 and tag[p] its uniform tag (all in-grid voxels 0
+// or all 255), exactly adoptBricks' test.
+__global__ void uniformBrickKernel(Params p, const uint32_t* bricks, uint8_t* pool, uint32_t* keep,
+                                   uint32_t* tag) {
+  const uint32_t pi = blockIdx.x;
+  const uint32_t b = bricks[pi];
+  const int l = threadIdx.x;
+  const int li = l % kB, lj = (l / kB) % kB, lk = l / (kB * kB);
+  const int cbx = int(b % p.bx), cby = int((b / p.bx) % p.by), cbz = int(b / (p.bx * p.by));
+  const int cx = min(kB, p.nx - kB * cbx), cy = min(kB, p.ny - kB * cby),
+            cz = min(kB, p.nz - kB * cbz);
+  uint8_t* src = pool + size_t(pi) * (kB * kB * kB);
+  const bool inGrid = li < cx && lj < cy && lk < cz;
+  if (!inGrid) src[l] = 0;
+  __syncthreads();
+  const uint8_t first = src[0];  // voxel (0,0,0) is always in the grid
+  const bool same = !inGrid || src[l] == first;
+  const bool uniform = __syncthreads_and(same) && (first == 0 || first == 255);
+  if (l == 0) {
+    keep[pi] = uniform ? 0u : 1u;
+    tag[pi] = first == 255 ? kSdfBrickInside : kSdfBrickOutside;
+  }
+}
+
+// One block per allocated brick: the table entry of its brick (rank + 2 or the tag) and, for a
+// kept brick, its bytes at its rank in the compacted pool.
+__global__ void compactBrickKernel(const uint32_t* bricks, const uint8_t* pool,
+                                   const uint32_t* keep, const uint32_t* rank, const uint32_t* tag,
+                                   uint32_t* table, uint8_t* out) {
+  const uint32_t pi = blockIdx.x;
+  const int l = threadIdx.x;
+  if (keep[pi]) {
+    out[size_t(rank[pi]) * (kB * kB * kB) + l] = pool[size_t(pi) * (kB * kB * kB) + l];
+    if (l == 0) table[bricks[pi]] = rank[pi] + 2;
+  } else if (l == 0) {
+    table[bricks[pi]] = tag[pi];
+  }
+}
+
+// --- countOpenEdges (voxelize.cpp) on the device ---
+
+// One thread per triangle: its three edges as (min << 32 | max) keys.
+__global__ void edgeKeysKernel(const int* idx, long long nt, unsigned long long* keys) {
+  const long long t = blockIdx.x * (long long)blockDim.x + threadIdx.x;
+  if (t >= nt) return;
+  for (int k = 0; k < 3; ++k) {
+    unsigned long long a = uint32_t(idx[3 * t + k]), b = uint32_t(idx[3 * t + (k + 1) % 3]);
+    if (a > b) {
+      const unsigned long long c = a;
+      a = b;
+      b = c;
+    }
+    keys[3 * t + k] = (a << 32) | b;
+  }
+}
+
+// One thread per sorted key: at the start of each run of equal keys, its length counted —
+// 1: a boundary edge, > 2: non-manifold.
+__global__ void edgeRunsKernel(const unsigned long long* keys, long long n,
+                               unsigned long long* counts) {
+  const long long i = blockIdx.x * (long long)blockDim.x + threadIdx.x;
+  if (i >= n || (i > 0 && keys[i - 1] == keys[i])) return;
+  long long j = i + 1;
+  while (j < n && keys[j] == keys[i]) ++j;
+  if (j - i == 1) atomicAdd(counts, 1ull);
+  if (j - i > 2) atomicAdd(counts + 1, 1ull);
+}
+
 // The brick layout on the device, whoever prepared it.
 struct DeviceLayout {
   Params p;
@@ -335,29 +411,28 @@ struct DeviceLayout {
   Buf<uint8_t> alloc;
 };
 
-// The brick kernels on a prepared layout, then the download.
-void runBricks(const DeviceLayout& L, cudasteps::Timer& timer, std::vector<uint32_t>& table,
-               std::vector<uint8_t>& pool) {
+// The brick kernels on a prepared layout: the table and the (uncompacted) pool on the device.
+void computeBricks(const DeviceLayout& L, cudasteps::Timer& timer, Buf<uint32_t>& dTable,
+                   Buf<uint8_t>& dPool) {
   const Params& p = L.p;
   const size_t nb = L.nb;
-  Buf<uint32_t> dTable(nb);
-  Buf<uint8_t> dPool(L.allocated * kB * kB * kB);
+  dTable = Buf<uint32_t>(nb);
+  dPool = Buf<uint8_t>(L.allocated * kB * kB * kB);
   if (p.sub == 1) {
     const char* env = std::getenv("VOXCAM_CUDA_VOXELIZE_BLOCKS");
-    const bool two = env && std::string(env) == "2";
+    const bool two = !(env && std::string(env) == "1");
     if (L.allocated && two)
-      narrowBandKernel<2><<<unsigned(L.allocated), kB * kB * kB>>>(p, L.tris.d, L.colStart.d,
-                                                                   L.colTris.d, L.bricks.d, dPool.d);
+      narrowBandKernel<2><<<unsigned(L.allocated), kB * kB * kB>>>(
+          p, L.tris.d, L.colStart.d, L.colTris.d, L.bricks.d, dPool.d);
     else if (L.allocated)
-      narrowBandKernel<1><<<unsigned(L.allocated), kB * kB * kB>>>(p, L.tris.d, L.colStart.d,
-                                                                   L.colTris.d, L.bricks.d, dPool.d);
+      narrowBandKernel<1><<<unsigned(L.allocated), kB * kB * kB>>>(
+          p, L.tris.d, L.colStart.d, L.colTris.d, L.bricks.d, dPool.d);
     check(cudaGetLastError(), "voxelize bricks");
     timer.mark("bricks kernel");
     const size_t ncol = size_t(p.bx) * p.by;
     if (ncol)
-      narrowTagsKernel<<<unsigned((ncol + 127) / 128), 128>>>(p, L.tris.d, L.colStart.d,
-                                                              L.colTris.d, L.alloc.d,
-                                                              L.poolIndex.d, dTable.d);
+      narrowTagsKernel<<<unsigned((ncol + 127) / 128), 128>>>(
+          p, L.tris.d, L.colStart.d, L.colTris.d, L.alloc.d, L.poolIndex.d, dTable.d);
     check(cudaGetLastError(), "voxelize tags");
     timer.mark("tags kernel");
   } else {
@@ -369,7 +444,7 @@ void runBricks(const DeviceLayout& L, cudasteps::Timer& timer, std::vector<uint3
     check(cudaMemset(overflow.d, 0, sizeof(int)), "cudaMemset");
     if (ncols)
       crossingsKernel<<<unsigned((ncols + 255) / 256), 256>>>(p, L.tris.d, L.colStart.d,
-                                                             L.colTris.d, cz.d, cn.d, overflow.d);
+                                                              L.colTris.d, cz.d, cn.d, overflow.d);
     check(cudaGetLastError(), "voxelize crossings");
     timer.mark("crossings kernel");
     // The overflow flag is read after the last kernel (one sync): an overflowing column keeps its
@@ -393,18 +468,106 @@ void runBricks(const DeviceLayout& L, cudasteps::Timer& timer, std::vector<uint3
                           std::to_string(kMaxCross) + " times; use --backend cpu");
   }
   check(cudaDeviceSynchronize(), "voxelize");
-  table.resize(nb);
-  pool.resize(dPool.n);
-  if (nb)
-    check(cudaMemcpy(table.data(), dTable.d, nb * sizeof(uint32_t), cudaMemcpyDeviceToHost),
-          "download");
-  if (dPool.n) check(cudaMemcpy(pool.data(), dPool.d, dPool.n, cudaMemcpyDeviceToHost), "download");
+}
+
+// Pinned staging for the downloads, kept between calls (grown as needed): a pageable copy ran at
+// a third of the link's speed, and the driver's bounce buffers first-touched the destination on
+// one thread. From the staging the bytes go to their vectors on all threads (parallelCopy).
+struct PinnedStaging {
+  std::mutex mu;
+  void* p = nullptr;
+  size_t bytes = 0;
+  void* reserve(size_t n) {
+    if (n <= bytes) return p;
+    if (p) cudaFreeHost(p);
+    p = nullptr;
+    bytes = 0;
+    check(cudaHostAlloc(&p, n, cudaHostAllocDefault), "pinned staging");
+    bytes = n;
+    return p;
+  }
+};
+
+PinnedStaging& pinnedStaging() {
+  static PinnedStaging* s = new PinnedStaging;  // never destroyed: the driver may be gone at exit
+  return *s;
+}
+
+void download(const Buf<uint32_t>& dTable, const Buf<uint8_t>& dPool, cudasteps::Timer& timer,
+              std::vector<uint32_t>& table, BrickPool& pool) {
+  const size_t tb = dTable.n * sizeof(uint32_t);
+  PinnedStaging& st = pinnedStaging();
+  std::lock_guard<std::mutex> lock(st.mu);
+  char* h = static_cast<char*>(st.reserve(std::max<size_t>(tb + dPool.n, 1)));
+  if (tb) check(cudaMemcpy(h, dTable.d, tb, cudaMemcpyDeviceToHost), "download");
+  if (dPool.n) check(cudaMemcpy(h + tb, dPool.d, dPool.n, cudaMemcpyDeviceToHost), "download");
   timer.mark("download");
+  table.resize(dTable.n);
+  pool.resize(dPool.n);  // unconstructed (BrickPool): first touched by the copy
+  parallelCopy(table.data(), h, tb);
+  parallelCopy(pool.data(), h + tb, dPool.n);
+  timer.mark("host copy");
+}
+
+// The brick kernels on a prepared layout, then the download.
+void runBricks(const DeviceLayout& L, cudasteps::Timer& timer, std::vector<uint32_t>& table,
+               BrickPool& pool) {
+  Buf<uint32_t> dTable;
+  Buf<uint8_t> dPool;
+  computeBricks(L, timer, dTable, dPool);
+  download(dTable, dPool, timer, table, pool);
+}
+
+// adoptBricks on the device (uniformBrickKernel, a rank scan, compactBrickKernel): dTable
+// updated, dPool replaced by the kept bricks.
+void compactOnDevice(const DeviceLayout& L, cudasteps::Timer& timer, Buf<uint32_t>& dTable,
+                     Buf<uint8_t>& dPool) {
+  const size_t n = L.allocated;
+  if (n == 0) return;
+  constexpr int kBV = kB * kB * kB;
+  Buf<uint32_t> keep(n + 1), rank(n + 1), tag(n);
+  check(cudaMemset(keep.d + n, 0, sizeof(uint32_t)), "cudaMemset");
+  uniformBrickKernel<<<unsigned(n), kBV>>>(L.p, L.bricks.d, dPool.d, keep.d, tag.d);
+  check(cudaGetLastError(), "voxelize uniform bricks");
+  size_t tmpN = 0;
+  check(cub::DeviceScan::ExclusiveSum(nullptr, tmpN, keep.d, rank.d, int(n + 1)), "scan");
+  Buf<unsigned char> tmp(std::max<size_t>(tmpN, 1));
+  check(cub::DeviceScan::ExclusiveSum(tmp.d, tmpN, keep.d, rank.d, int(n + 1)), "scan");
+  uint32_t kept = 0;
+  check(cudaMemcpy(&kept, rank.d + n, sizeof(uint32_t), cudaMemcpyDeviceToHost), "download");
+  Buf<uint8_t> out(size_t(kept) * kBV);
+  compactBrickKernel<<<unsigned(n), kBV>>>(L.bricks.d, dPool.d, keep.d, rank.d, tag.d, dTable.d,
+                                           out.d);
+  check(cudaGetLastError(), "voxelize compaction");
+  dPool = std::move(out);
+  timer.mark("compaction kernels");
+}
+
+// countOpenEdges on the device from the uploaded index array.
+EdgeCounts openEdgesOnDevice(const Buf<int>& idx, size_t nt) {
+  EdgeCounts c;
+  const size_t ne = 3 * nt;
+  if (ne == 0) return c;
+  Buf<unsigned long long> keys(ne), sorted(ne), counts(2);
+  check(cudaMemset(counts.d, 0, 2 * sizeof(unsigned long long)), "cudaMemset");
+  edgeKeysKernel<<<unsigned((nt + 255) / 256), 256>>>(idx.d, (long long)nt, keys.d);
+  check(cudaGetLastError(), "voxelize edge keys");
+  size_t tmpN = 0;
+  check(cub::DeviceRadixSort::SortKeys(nullptr, tmpN, keys.d, sorted.d, ne), "sort");
+  Buf<unsigned char> tmp(std::max<size_t>(tmpN, 1));
+  check(cub::DeviceRadixSort::SortKeys(tmp.d, tmpN, keys.d, sorted.d, ne), "sort");
+  edgeRunsKernel<<<unsigned((ne + 255) / 256), 256>>>(sorted.d, (long long)ne, counts.d);
+  check(cudaGetLastError(), "voxelize edge runs");
+  unsigned long long h[2] = {0, 0};
+  check(cudaMemcpy(h, counts.d, sizeof(h), cudaMemcpyDeviceToHost), "download");
+  c.boundary = size_t(h[0]);
+  c.nonManifold = size_t(h[1]);
+  return c;
 }
 
 }  // namespace
 
-void voxelizeBricksDevice(const Setup& s, std::vector<uint32_t>& table, std::vector<uint8_t>& pool) {
+void voxelizeBricksDevice(const Setup& s, std::vector<uint32_t>& table, BrickPool& pool) {
   cudasteps::Timer timer;
   DeviceLayout L;
   L.p = Params{s.nx, s.ny, s.nz, s.bx, s.by, s.bz, s.sub, s.ox, s.oy, s.oz, s.voxel, s.w, s.band};
@@ -426,8 +589,11 @@ void voxelizeBricksDevice(const Setup& s, std::vector<uint32_t>& table, std::vec
   timer.finish();
 }
 
-void voxelizeBricksDeviceMesh(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts,
-                              std::vector<uint32_t>& table, std::vector<uint8_t>& pool) {
+namespace {
+
+// voxelizeBricksDeviceMesh (compact = false) and voxelizeGridDevice (compact = true).
+void deviceMesh(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts,
+                std::vector<uint32_t>& table, BrickPool& pool, bool compact, EdgeCounts* edges) {
   // The scalars of prepare() (voxelize.cpp): keep the two in step (PlannerGpu.Voxelize* compare).
   const int sub = opts.method == VoxelizeMethod::Supersample ? opts.supersample : 1;
   if (sub < 1 || sub > 16) throw InputError("supersample must be in 1..16", "voxelize");
@@ -452,6 +618,11 @@ void voxelizeBricksDeviceMesh(const Mesh& mesh, const GridSpec& spec, const Voxe
   Buf<double> xyz(mesh.vertices.empty() ? nullptr : mesh.vertices[0].data(), 3 * nv);
   Buf<int> idx(mesh.triangles.empty() ? nullptr : mesh.triangles[0].data(), 3 * nt);
   timer.mark("upload mesh");
+  if (edges) {
+    *edges = openEdgesOnDevice(idx, nt);
+    timer.mark("closed-mesh check");
+    if (edges->boundary || edges->nonManifold) return;  // the caller reports it
+  }
   L.tris = Buf<Tri>(nt);
   Buf<uint32_t> count(ncol + 1), alloc32(L.nb + 1);
   L.alloc = Buf<uint8_t>(L.nb);
@@ -462,8 +633,8 @@ void voxelizeBricksDeviceMesh(const Mesh& mesh, const GridSpec& spec, const Voxe
   check(cudaMemset(bad.d, 0, sizeof(int)), "cudaMemset");
   if (nt)
     triSetupKernel<<<unsigned((nt + 255) / 256), 256>>>(p, xyz.d, (long long)nv, idx.d,
-                                                         (long long)nt, L.tris.d, count.d,
-                                                         L.alloc.d, alloc32.d, bad.d);
+                                                        (long long)nt, L.tris.d, count.d, L.alloc.d,
+                                                        alloc32.d, bad.d);
   check(cudaGetLastError(), "voxelize setup");
   // Column offsets and pool ranks: exclusive prefix sums over ncol + 1 and nb + 1 entries (the
   // last entry, 0, gives the totals).
@@ -471,18 +642,23 @@ void voxelizeBricksDeviceMesh(const Mesh& mesh, const GridSpec& spec, const Voxe
   L.poolIndex = Buf<uint32_t>(L.nb + 1);
   size_t tmpA = 0, tmpB = 0;
   check(cub::DeviceScan::ExclusiveSum(nullptr, tmpA, count.d, L.colStart.d, int(ncol + 1)), "scan");
-  check(cub::DeviceScan::ExclusiveSum(nullptr, tmpB, alloc32.d, L.poolIndex.d, int(L.nb + 1)), "scan");
+  check(cub::DeviceScan::ExclusiveSum(nullptr, tmpB, alloc32.d, L.poolIndex.d, int(L.nb + 1)),
+        "scan");
   Buf<unsigned char> tmp(std::max<size_t>(std::max(tmpA, tmpB), 1));
   size_t tmpN = tmp.n;
   check(cub::DeviceScan::ExclusiveSum(tmp.d, tmpN, count.d, L.colStart.d, int(ncol + 1)), "scan");
   tmpN = tmp.n;
-  check(cub::DeviceScan::ExclusiveSum(tmp.d, tmpN, alloc32.d, L.poolIndex.d, int(L.nb + 1)), "scan");
+  check(cub::DeviceScan::ExclusiveSum(tmp.d, tmpN, alloc32.d, L.poolIndex.d, int(L.nb + 1)),
+        "scan");
   uint32_t totals[2] = {0, 0};
   int badIndex = 0;
-  check(cudaMemcpy(&totals[0], L.colStart.d + ncol, sizeof(uint32_t), cudaMemcpyDeviceToHost), "download");
-  check(cudaMemcpy(&totals[1], L.poolIndex.d + L.nb, sizeof(uint32_t), cudaMemcpyDeviceToHost), "download");
+  check(cudaMemcpy(&totals[0], L.colStart.d + ncol, sizeof(uint32_t), cudaMemcpyDeviceToHost),
+        "download");
+  check(cudaMemcpy(&totals[1], L.poolIndex.d + L.nb, sizeof(uint32_t), cudaMemcpyDeviceToHost),
+        "download");
   check(cudaMemcpy(&badIndex, bad.d, sizeof(int), cudaMemcpyDeviceToHost), "download");
-  if (badIndex) throw InputError("a triangle refers to a vertex the mesh does not have", "voxelize");
+  if (badIndex)
+    throw InputError("a triangle refers to a vertex the mesh does not have", "voxelize");
   timer.mark("setup kernels");
   L.allocated = totals[1];
   L.colTris = Buf<uint32_t>(totals[0]);
@@ -492,15 +668,31 @@ void voxelizeBricksDeviceMesh(const Mesh& mesh, const GridSpec& spec, const Voxe
         "copy");
   if (nt)
     binFillKernel<<<unsigned((nt + 255) / 256), 256>>>(p, L.tris.d, (long long)nt, count.d,
-                                                        L.colTris.d);
+                                                       L.colTris.d);
   check(cudaGetLastError(), "voxelize bins");
   if (L.nb)
     brickListKernel<<<unsigned((L.nb + 255) / 256), 256>>>((long long)L.nb, L.alloc.d,
                                                            L.poolIndex.d, L.bricks.d);
   check(cudaGetLastError(), "voxelize brick list");
   timer.mark("bins kernels");
-  runBricks(L, timer, table, pool);
+  Buf<uint32_t> dTable;
+  Buf<uint8_t> dPool;
+  computeBricks(L, timer, dTable, dPool);
+  if (compact) compactOnDevice(L, timer, dTable, dPool);
+  download(dTable, dPool, timer, table, pool);
   timer.finish();
+}
+
+}  // namespace
+
+void voxelizeBricksDeviceMesh(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts,
+                              std::vector<uint32_t>& table, BrickPool& pool) {
+  deviceMesh(mesh, spec, opts, table, pool, false, nullptr);
+}
+
+void voxelizeGridDevice(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts,
+                        std::vector<uint32_t>& table, BrickPool& pool, EdgeCounts* edges) {
+  deviceMesh(mesh, spec, opts, table, pool, true, edges);
 }
 
 }  // namespace voxcam::vox

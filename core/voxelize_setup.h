@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <vector>
 
+#include "core/voxelize.h"
 #include "core/voxelize_impl.h"
 
 namespace voxcam {
@@ -23,10 +24,10 @@ struct Setup {
   double w = 1;     // ramp half-width, mm
   double band = 1;  // triangles farther than this from a voxel do not change its byte, mm
   int sub = 1;      // sub-samples per axis (1: narrow band)
-  std::vector<uint32_t> colStart;  // bx·by + 1 offsets into colTris
-  std::vector<uint32_t> colTris;   // triangle indices per brick column (xy box grown by band)
-  std::vector<uint8_t> alloc;      // per brick: 1 when computed voxel by voxel
-  std::vector<uint32_t> poolIndex; // per brick: rank among allocated bricks
+  std::vector<uint32_t> colStart;   // bx·by + 1 offsets into colTris
+  std::vector<uint32_t> colTris;    // triangle indices per brick column (xy box grown by band)
+  std::vector<uint8_t> alloc;       // per brick: 1 when computed voxel by voxel
+  std::vector<uint32_t> poolIndex;  // per brick: rank among allocated bricks
   size_t allocated = 0;
 };
 
@@ -42,7 +43,7 @@ inline double subOffset(int s, int sub) { return (s + 0.5) / sub - 0.5; }
 
 // CUDA twin of the CPU brick loop (voxelize_cuda.cu): fills table and pool (pool sized
 // allocated · 512). Throws ResourceError/InternalError on device failures.
-void voxelizeBricksDevice(const Setup& s, std::vector<uint32_t>& table, std::vector<uint8_t>& pool);
+void voxelizeBricksDevice(const Setup& s, std::vector<uint32_t>& table, BrickPool& pool);
 
 // The same with the setup on the device too (voxelize_cuda.cu): the triangles, their brick-column
 // bins, the allocation marks and pool ranks are built there from the mesh's vertex and index
@@ -51,7 +52,17 @@ void voxelizeBricksDevice(const Setup& s, std::vector<uint32_t>& table, std::vec
 // bounds up to rounding). Throws InputError for a triangle index outside the vertex array,
 // ResourceError/InternalError on device failures.
 void voxelizeBricksDeviceMesh(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts,
-                              std::vector<uint32_t>& table, std::vector<uint8_t>& pool);
+                              std::vector<uint32_t>& table, BrickPool& pool);
+
+// voxelize()'s CUDA path: voxelizeBricksDeviceMesh, then on the device what adoptBricks
+// (voxelize.cpp) does on the host — far-face voxels outside the grid zeroed, allocated bricks that
+// came out uniform turned into tags, the pool compacted in brick order — so only the kept bricks
+// come back: the layout SdfGrid::fromLayout adopts as is (the same bytes as adoptBricks of
+// voxelizeBricksDeviceMesh's output). With `edges`, the closed-mesh check of validate() runs on
+// the device as well (edge keys radix-sorted, runs counted): the same counts as countOpenEdges,
+// checked before any brick is computed.
+void voxelizeGridDevice(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts,
+                        std::vector<uint32_t>& table, BrickPool& pool, EdgeCounts* edges);
 
 // VOXCAM_CUDA_VOXELIZE_HOST_SETUP=1: voxelizeBricksCuda prepares on the host (prepare +
 // voxelizeBricksDevice) instead, to compare the two.

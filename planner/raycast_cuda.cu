@@ -46,11 +46,11 @@ struct DeviceSdfGrid::Impl {
   cuda::DeviceBuffer<int> top;
   SdfGridView view;
   GridSpec spec;
-  std::mutex mu;                  // casts on one grid share the output buffer: one at a time
-  cuda::GrowBuffer<float> out;    // the last cast's heights
+  std::mutex mu;                // casts on one grid share the output buffer: one at a time
+  cuda::GrowBuffer<float> out;  // the last cast's heights
   explicit Impl(const SdfGrid& g)
       : table(g.table()),
-        pool(g.pool()),
+        pool(g.pool().data(), g.pool().size()),
         top(size_t(g.brickDims().x()) * size_t(g.brickDims().y())),
         spec(g.spec()) {
     timer.mark("upload grid");
@@ -91,14 +91,17 @@ HeightMap DeviceSdfGrid::cast(const MachiningPlane& plane, const HeightMap& layo
   cudasteps::Timer timer(st);
   float* d = impl_->out.reserve(size_t(n));
   const dim3 block(kTileX, kTileY);
-  const dim3 grid(unsigned((out.nx + kTileX - 1) / kTileX), unsigned((out.ny + kTileY - 1) / kTileY));
-  if (grid.y > 65535) throw ResourceError("ray grid too tall for one CUDA launch; use --backend cpu");
+  const dim3 grid(unsigned((out.nx + kTileX - 1) / kTileX),
+                  unsigned((out.ny + kTileY - 1) / kTileY));
+  if (grid.y > 65535)
+    throw ResourceError("ray grid too tall for one CUDA launch; use --backend cpu");
   castKernel<<<grid, block, 0, st>>>(impl_->view, impl_->top.get(), out.origin.x(), out.origin.y(),
                                      out.spacing, out.nx, out.ny, zTop, zBottom, d);
   cuda::check(cudaGetLastError(), "raycast kernel");
   timer.mark("kernel");
-  cuda::check(cudaMemcpyAsync(out.z.data(), d, size_t(n) * sizeof(float), cudaMemcpyDeviceToHost, st),
-              "download");
+  cuda::check(
+      cudaMemcpyAsync(out.z.data(), d, size_t(n) * sizeof(float), cudaMemcpyDeviceToHost, st),
+      "download");
   cuda::check(cudaStreamSynchronize(st), "raycast kernel");  // also reports a failed kernel
   timer.mark("download");
   timer.finish();

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <string>
 
 #include "core/errors.h"
 #include "core/parallel.h"
@@ -25,12 +26,16 @@ namespace {
 Mesh randomPart(uint32_t seed, int res = 80) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(0, 1);
-  struct Bump { double x, y, h, s; };
+  struct Bump {
+    double x, y, h, s;
+  };
   std::vector<Bump> bumps;
-  for (int k = 0; k < 8; ++k) bumps.push_back({12 * u(rng), 10 * u(rng), 3 * u(rng) - 1, 0.8 + 2 * u(rng)});
+  for (int k = 0; k < 8; ++k)
+    bumps.push_back({12 * u(rng), 10 * u(rng), 3 * u(rng) - 1, 0.8 + 2 * u(rng)});
   auto f = [bumps](double x, double y) {
     double z = 4;
-    for (const auto& b : bumps) z += b.h * std::exp(-((x - b.x) * (x - b.x) + (y - b.y) * (y - b.y)) / (b.s * b.s));
+    for (const auto& b : bumps)
+      z += b.h * std::exp(-((x - b.x) * (x - b.x) + (y - b.y) * (y - b.y)) / (b.s * b.s));
     return z;
   };
   return heightFieldMesh(f, 0, 12, 0, 10, res, res, 0.0);
@@ -53,7 +58,8 @@ TEST(PlannerGpu, VoxelizeMatchesCpu) {
       ASSERT_EQ(a.table, b.table);
       ASSERT_EQ(a.pool.size(), b.pool.size());
       int maxDiff = 0;
-      for (size_t k = 0; k < a.pool.size(); ++k) maxDiff = std::max(maxDiff, std::abs(int(a.pool[k]) - int(b.pool[k])));
+      for (size_t k = 0; k < a.pool.size(); ++k)
+        maxDiff = std::max(maxDiff, std::abs(int(a.pool[k]) - int(b.pool[k])));
       EXPECT_LE(maxDiff, 1) << "seed " << seed;  // rounding of sqrt/encode at a .5 tie at most
     }
   }
@@ -114,7 +120,8 @@ TEST(PlannerGpu, VoxelizeGridsMatchCpu) {
   ASSERT_EQ(a.table(), b.table());
   ASSERT_EQ(a.pool().size(), b.pool().size());
   int maxDiff = 0;
-  for (size_t k = 0; k < a.pool().size(); ++k) maxDiff = std::max(maxDiff, std::abs(int(a.pool()[k]) - int(b.pool()[k])));
+  for (size_t k = 0; k < a.pool().size(); ++k)
+    maxDiff = std::max(maxDiff, std::abs(int(a.pool()[k]) - int(b.pool()[k])));
   EXPECT_LE(maxDiff, 1);
 }
 
@@ -124,7 +131,8 @@ TEST(PlannerGpu, DropAndStampMatchCpu) {
   std::uniform_real_distribution<double> u(0, 1);
   HeightMap part(Vec2d(0, 0), 0.1, 150, 120), blank(Vec2d(0, 0), 0.1, 150, 120);
   for (auto& z : part.z) z = float(5 + 2 * u(rng));
-  for (size_t k = 0; k < part.z.size(); k += 17) part.z[k] = std::numeric_limits<float>::quiet_NaN();
+  for (size_t k = 0; k < part.z.size(); k += 17)
+    part.z[k] = std::numeric_limits<float>::quiet_NaN();
   for (auto& z : blank.z) z = float(9 + u(rng));
   for (const char* tool : {"ball:6", "bull:4:1", "vee:5:60"}) {
     const Cutter c = Cutter::parse(tool);
@@ -276,4 +284,72 @@ TEST(PlannerGpu, VoxelizeHostAndDeviceSetupMatchCpu) {
   o.voxel = 0.2;
   const GridSpec spec = GridSpec::covering(bad.bounds(), o.voxel, 0.6, o.rampVoxels);
   EXPECT_THROW(voxelizeBricksCuda(bad, spec, o), InputError);
+}
+
+// voxelize() on CUDA runs the closed-mesh check and adoptBricks' compaction on the device
+// (vox::voxelizeGridDevice): the grid equals the host's adoption of the device's raw bricks, byte
+// for byte, both methods, odd sizes included; an open mesh is refused with the CPU's message, and
+// checkClosed = false lets it through as on the CPU.
+TEST(PlannerGpu, VoxelizeCompactedOnDeviceMatchesHostAdoption) {
+  REQUIRE_DEVICE();
+  for (int res : {5, 60}) {
+    const Mesh m = randomPart(40 + uint32_t(res), res);
+    for (VoxelizeMethod method : {VoxelizeMethod::NarrowBand, VoxelizeMethod::Supersample}) {
+      VoxelizeOptions o;
+      o.voxel = res == 5 ? 0.29 : 0.13;
+      o.method = method;
+      o.supersample = 3;
+      o.backend = Backend::Cuda;
+      const double margin = 0.5 * o.rampVoxels * o.voxel + 2 * o.voxel;
+      const GridSpec spec = GridSpec::covering(m.bounds(), o.voxel, margin, o.rampVoxels);
+      const SdfGrid dev = voxelize(m, spec, o);
+      const SdfGrid host = sdfGridFromBricks(spec, voxelizeBricksCuda(m, spec, o));
+      ASSERT_EQ(dev.table(), host.table()) << res;
+      ASSERT_EQ(dev.pool(), host.pool()) << res;
+      EXPECT_GT(dev.allocatedBricks(), 0u);
+    }
+  }
+  // An octahedron of 8 large facets: most bricks of its facets' band boxes lie far from them and
+  // come out uniform, inside and outside, so the compaction has work to do.
+  {
+    Mesh oct;
+    const double r = 3.1;
+    oct.vertices = {Vec3d(r, 0.2, 0.1),  Vec3d(-r, 0.2, 0.1), Vec3d(0.1, r, 0.2),
+                    Vec3d(0.1, -r, 0.2), Vec3d(0.2, 0.1, r),  Vec3d(0.2, 0.1, -r)};
+    oct.triangles = {{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
+                     {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}};
+    VoxelizeOptions o;
+    o.voxel = 0.07;
+    o.backend = Backend::Cuda;
+    const double margin = 0.5 * o.rampVoxels * o.voxel + 2 * o.voxel;
+    const GridSpec spec = GridSpec::covering(oct.bounds(), o.voxel, margin, o.rampVoxels);
+    const SdfGrid dev = voxelize(oct, spec, o);
+    const VoxelBricks raw = voxelizeBricksCuda(oct, spec, o);
+    const SdfGrid host = sdfGridFromBricks(spec, raw);
+    ASSERT_EQ(dev.table(), host.table());
+    ASSERT_EQ(dev.pool(), host.pool());
+    EXPECT_LT(dev.allocatedBricks() * 512, raw.pool.size() / 2);  // most were uniform
+    EXPECT_GT(dev.sample(Vec3d(0.1, 0.1, 0.1)), 250.0f);          // the centre is inside
+  }
+  Mesh open = randomPart(3, 20);
+  open.triangles.pop_back();
+  VoxelizeOptions o;
+  o.voxel = 0.3;
+  std::string cpuMsg, gpuMsg;
+  try {
+    o.backend = Backend::Cpu;
+    voxelize(open, o);
+  } catch (const InputError& e) {
+    cpuMsg = e.what();
+  }
+  try {
+    o.backend = Backend::Cuda;
+    voxelize(open, o);
+  } catch (const InputError& e) {
+    gpuMsg = e.what();
+  }
+  EXPECT_FALSE(cpuMsg.empty());
+  EXPECT_EQ(gpuMsg, cpuMsg);
+  o.checkClosed = false;
+  EXPECT_NO_THROW(voxelize(open, o));
 }

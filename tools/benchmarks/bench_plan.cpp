@@ -34,7 +34,8 @@ double envOr(const char* name, double fallback) {
 }
 
 double freeform(double x, double y) {
-  return 25 + 12 * std::sin(x / 11) * std::cos(y / 8) + 6 * std::exp(-((x - 60) * (x - 60) + (y - 40) * (y - 40)) / 300) +
+  return 25 + 12 * std::sin(x / 11) * std::cos(y / 8) +
+         6 * std::exp(-((x - 60) * (x - 60) + (y - 40) * (y - 40)) / 300) +
          2 * std::sin((x + y) / 5);
 }
 
@@ -118,7 +119,9 @@ bench::BenchResult steppedCuda(const std::function<void()>& f, int runs) {
   return r;
 }
 
-std::string card(Backend b) { return b == Backend::Cuda ? cudaDeviceName() : "CPU " + std::to_string(cpuThreads()) + " threads"; }
+std::string card(Backend b) {
+  return b == Backend::Cuda ? cudaDeviceName() : "CPU " + std::to_string(cpuThreads()) + " threads";
+}
 
 bench::BenchResult voxelizeCase(Backend b) {
   if (b == Backend::Cuda && !cudaAvailable()) return skipNoDevice();
@@ -134,8 +137,9 @@ bench::BenchResult voxelizeCase(Backend b) {
   } else {
     r.seconds = bench::timeMedian(run, 3);
   }
-  r.metrics.insert(r.metrics.begin(), {{"triangles", double(c.mesh.size())}, {"voxel mm", c.voxel},
-                                       {"bricks", double(bricks)}});
+  r.metrics.insert(
+      r.metrics.begin(),
+      {{"triangles", double(c.mesh.size())}, {"voxel mm", c.voxel}, {"bricks", double(bricks)}});
   r.note = card(b);
   return r;
 }
@@ -213,19 +217,26 @@ bench::BenchResult wholeCase(Backend b) {
   size_t bytes = 0;
   bench::BenchResult r;
   double postS = 0;
-  r.seconds = bench::timeMedian([&] {
-    res = planMesh(c.mesh, o);
-    const auto tp = std::chrono::steady_clock::now();
-    std::ostringstream out;
-    gcode::writeProgram(res.toolpath, gcode::PostOptions{}, out);
-    bytes = out.str().size();
-    postS = std::chrono::duration<double>(std::chrono::steady_clock::now() - tp).count();
-  }, 1);
+  r.seconds = bench::timeMedian(
+      [&] {
+        res = planMesh(c.mesh, o);
+        const auto tp = std::chrono::steady_clock::now();
+        std::ostringstream out;
+        gcode::writeProgram(res.toolpath, gcode::PostOptions{}, out);
+        bytes = out.str().size();
+        postS = std::chrono::duration<double>(std::chrono::steady_clock::now() - tp).count();
+      },
+      1);
   const auto& s = res.stats;
   // finish s includes mesh drop s (sharp cells, exact drops on the triangles).
-  r.metrics = {{"voxelize s", s.voxelizeS}, {"raycast s", s.raycastS}, {"finish s", s.finishS},
-               {"mesh drop s", s.meshDropS}, {"mesh checked", double(s.meshChecked)},
-               {"link s", s.linkS}, {"G-code text s", postS}, {"CL points", double(s.finishPoints)},
+  r.metrics = {{"voxelize s", s.voxelizeS},
+               {"raycast s", s.raycastS},
+               {"finish s", s.finishS},
+               {"mesh drop s", s.meshDropS},
+               {"mesh checked", double(s.meshChecked)},
+               {"link s", s.linkS},
+               {"G-code text s", postS},
+               {"CL points", double(s.finishPoints)},
                {"G-code bytes", double(bytes)}};
   r.note = card(b);
   return r;
@@ -235,9 +246,10 @@ bench::BenchResult wholeCase(Backend b) {
 
 VOXCAM_BENCH("plan/voxelize cpu") { return voxelizeCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/voxelize cuda") { return voxelizeCase(Backend::Cuda); }
-// The same with the narrow-band kernel built for 2 blocks per SM (64 registers, some spills).
-VOXCAM_BENCH("plan/voxelize cuda 2 blocks/SM") {
-  setenv("VOXCAM_CUDA_VOXELIZE_BLOCKS", "2", 1);
+// The same with the narrow-band kernel built for 1 block per SM (94 registers, no spills; the
+// default is 2, voxelize_cuda.cu).
+VOXCAM_BENCH("plan/voxelize cuda 1 block/SM") {
+  setenv("VOXCAM_CUDA_VOXELIZE_BLOCKS", "1", 1);
   bench::BenchResult r = voxelizeCase(Backend::Cuda);
   unsetenv("VOXCAM_CUDA_VOXELIZE_BLOCKS");
   return r;
