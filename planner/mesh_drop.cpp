@@ -3,84 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 #include "core/errors.h"
+#include "planner/mesh_drop_device.h"
 
 namespace voxcam::planner {
-
-namespace {
-
-// Plan-view barycentric inside test (the triangle is not vertical), with a relative slack so a
-// contact exactly on an edge is not lost between facet and edge (the edge catches it anyway).
-bool insideXy(const Vec3d& a, const Vec3d& b, const Vec3d& c, double px, double py) {
-  const double d = (b.x() - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (b.y() - a.y());
-  if (d == 0) return false;
-  const double u = ((b.x() - px) * (c.y() - py) - (c.x() - px) * (b.y() - py)) / d;
-  const double v = ((c.x() - px) * (a.y() - py) - (a.x() - px) * (c.y() - py)) / d;
-  const double w = 1 - u - v;
-  constexpr double kEps = -1e-12;
-  return u >= kEps && v >= kEps && w >= kEps;
-}
-
-// Ball of radius R, centre over (x, y): highest centre z touching segment a-b, or -inf.
-double ballEdge(const Vec3d& a, const Vec3d& b, double x, double y, double R) {
-  const double ex = b.x() - a.x(), ey = b.y() - a.y(), ez = b.z() - a.z();
-  const double l2 = ex * ex + ey * ey;
-  if (l2 < 1e-24) return -kInf;  // vertical edge: its upper corner is the contact
-  const double l = std::sqrt(l2);
-  const double ux = ex / l, uy = ey / l;
-  const double wx = x - a.x(), wy = y - a.y();
-  const double d = ux * wy - uy * wx;  // plan distance from the edge's line
-  if (std::abs(d) >= R) return -kInf;
-  const double rr = std::sqrt(R * R - d * d);  // the ball's section in the edge's vertical plane
-  const double m = ez / l;                     // slope along the edge
-  const double k = std::sqrt(1 + m * m);
-  const double tc = ux * wx + uy * wy;
-  const double t = tc + rr * m / k;  // foot of the contact on the edge
-  if (t < 0 || t > l) return -kInf;
-  return a.z() + m * tc + rr * k;
-}
-
-// Flat disc of radius R, centre (x, y): highest z where segment a-b crosses the disc's rim.
-double flatEdge(const Vec3d& a, const Vec3d& b, double x, double y, double R) {
-  const double ex = b.x() - a.x(), ey = b.y() - a.y();
-  const double wx = a.x() - x, wy = a.y() - y;
-  const double A = ex * ex + ey * ey;
-  if (A < 1e-24) return -kInf;
-  const double B = 2 * (ex * wx + ey * wy), C = wx * wx + wy * wy - R * R;
-  const double disc = B * B - 4 * A * C;
-  if (disc < 0) return -kInf;
-  const double s = std::sqrt(disc);
-  double best = -kInf;
-  for (const double t : {(-B - s) / (2 * A), (-B + s) / (2 * A)})
-    if (t >= 0 && t <= 1) best = std::max(best, a.z() + t * (b.z() - a.z()));
-  return best;
-}
-
-// Squared distance from p to triangle abc (Ericson, Real-Time Collision Detection 5.1.5): no
-// square root, so it is a cheap exact test of whether a ball meets the triangle at all.
-double pointTriangleDist2(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c) {
-  const Vec3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return ap.squaredNorm();
-  const Vec3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return bp.squaredNorm();
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return (ap - (d1 / (d1 - d3)) * ab).squaredNorm();
-  const Vec3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return cp.squaredNorm();
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return (ap - (d2 / (d2 - d6)) * ac).squaredNorm();
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
-    return (bp - ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b)).squaredNorm();
-  const double denom = 1.0 / (va + vb + vc);
-  return (ap - ab * (vb * denom) - ac * (vc * denom)).squaredNorm();
-}
-
-}  // namespace
 
 bool MeshDrop::supports(const Cutter& c) {
   return c.kind() == CutterKind::Ball || c.kind() == CutterKind::Flat;
@@ -97,19 +26,23 @@ MeshDrop::MeshDrop(const Mesh& mesh, const Cutter& cutter) {
   tris_.reserve(mesh.size());
   double edgeSum = 0;
   for (size_t f = 0; f < mesh.size(); ++f) {
-    Tri t;
-    t.a = mesh.corner(f, 0), t.b = mesh.corner(f, 1), t.c = mesh.corner(f, 2);
-    Vec3d n = (t.b - t.a).cross(t.c - t.a);
+    const Vec3d a = mesh.corner(f, 0), b = mesh.corner(f, 1), c = mesh.corner(f, 2);
+    Vec3d n = (b - a).cross(c - a);
     const double len = n.norm();
     if (!(len > 0)) continue;
     n /= len;
     // A closed part is first touched from above on faces that look up, or on their edges and
     // corners; faces looking down are reached only through material.
     if (n.z() < -1e-9) continue;
-    t.n = n.z() > 1e-12 ? n : Vec3d::Zero();
-    t.x0 = std::min({t.a.x(), t.b.x(), t.c.x()}), t.x1 = std::max({t.a.x(), t.b.x(), t.c.x()});
-    t.y0 = std::min({t.a.y(), t.b.y(), t.c.y()}), t.y1 = std::max({t.a.y(), t.b.y(), t.c.y()});
-    t.zmax = std::max({t.a.z(), t.b.z(), t.c.z()});
+    if (!(n.z() > 1e-12)) n = Vec3d::Zero();
+    detail::MeshDropTri t;
+    t.ax = a.x(), t.ay = a.y(), t.az = a.z();
+    t.bx = b.x(), t.by = b.y(), t.bz = b.z();
+    t.cx = c.x(), t.cy = c.y(), t.cz = c.z();
+    t.nx = n.x(), t.ny = n.y(), t.nz = n.z();
+    t.x0 = std::min({a.x(), b.x(), c.x()}), t.x1 = std::max({a.x(), b.x(), c.x()});
+    t.y0 = std::min({a.y(), b.y(), c.y()}), t.y1 = std::max({a.y(), b.y(), c.y()});
+    t.zmax = std::max({a.z(), b.z(), c.z()});
     edgeSum += (t.x1 - t.x0) + (t.y1 - t.y0);
     tris_.push_back(t);
   }
@@ -127,14 +60,14 @@ MeshDrop::MeshDrop(const Mesh& mesh, const Cutter& cutter) {
     return std::clamp(int(std::floor((y - origin_.y()) / bucket_)), 0, nby_ - 1);
   };
   start_.assign(size_t(nbx_) * nby_ + 1, 0);
-  for (const Tri& t : tris_)
+  for (const detail::MeshDropTri& t : tris_)
     for (int j = bj(t.y0); j <= bj(t.y1); ++j)
       for (int i = bi(t.x0); i <= bi(t.x1); ++i) ++start_[size_t(i) + size_t(nbx_) * j + 1];
   for (size_t k = 1; k < start_.size(); ++k) start_[k] += start_[k - 1];
   items_.resize(size_t(start_.back()));
   std::vector<int> fill(start_.begin(), start_.end() - 1);
   for (int f = 0; f < int(tris_.size()); ++f) {
-    const Tri& t = tris_[size_t(f)];
+    const detail::MeshDropTri& t = tris_[size_t(f)];
     for (int j = bj(t.y0); j <= bj(t.y1); ++j)
       for (int i = bi(t.x0); i <= bi(t.x1); ++i) {
         items_[size_t(fill[size_t(i) + size_t(nbx_) * j]++)] = f;
@@ -156,96 +89,64 @@ MeshDrop::MeshDrop(const Mesh& mesh, const Cutter& cutter) {
     if (start_[b] < start_[b + 1]) bucketTop_[b] = itemTop_[size_t(start_[b])];
 }
 
-double MeshDrop::triDrop(const Tri& t, double x, double y, double best) const {
-  const double R = radius_;
-  const Vec3d* v[3] = {&t.a, &t.b, &t.c};
-  if (ball_) {
-    // Centre heights; the tip is R lower (best is returned untouched when nothing is higher).
-    double zc = -kInf;
-    for (int k = 0; k < 3; ++k) {
-      const double dx = x - v[k]->x(), dy = y - v[k]->y(), d2 = dx * dx + dy * dy;
-      if (d2 < R * R) zc = std::max(zc, v[k]->z() + std::sqrt(R * R - d2));
-    }
-    for (int k = 0; k < 3; ++k) zc = std::max(zc, ballEdge(*v[k], *v[(k + 1) % 3], x, y, R));
-    if (t.n.z() > 0) {
-      const Vec3d& n = t.n;
-      const double z = t.a.z() + (R - n.x() * (x - t.a.x()) - n.y() * (y - t.a.y())) / n.z();
-      if (z > zc && insideXy(t.a, t.b, t.c, x - R * n.x(), y - R * n.y())) zc = z;
-    }
-    return std::max(best, zc - R);
-  }
-  double z = best;
-  for (int k = 0; k < 3; ++k) {
-    const double dx = x - v[k]->x(), dy = y - v[k]->y();
-    if (dx * dx + dy * dy <= R * R) z = std::max(z, v[k]->z());
-  }
-  for (int k = 0; k < 3; ++k) z = std::max(z, flatEdge(*v[k], *v[(k + 1) % 3], x, y, R));
-  if (t.n.z() > 0) {
-    // The plane's highest point over the disc lies on its rim, uphill from the centre.
-    const double gx = -t.n.x() / t.n.z(), gy = -t.n.y() / t.n.z(), g = std::hypot(gx, gy);
-    const double px = g > 0 ? x + R * gx / g : x, py = g > 0 ? y + R * gy / g : y;
-    const double zp = t.a.z() + gx * (px - t.a.x()) + gy * (py - t.a.y());
-    if (zp > z && insideXy(t.a, t.b, t.c, px, py)) z = zp;
-  }
-  return z;
-}
+MeshDrop::~MeshDrop() = default;
 
-double MeshDrop::planeDrop(const Tri& t, double x, double y) const {
-  const Vec3d& n = t.n;
-  const double zp = t.a.z() - (n.x() * (x - t.a.x()) + n.y() * (y - t.a.y())) / n.z();
-  if (ball_) return zp + radius_ / n.z() - radius_;  // the centre R from the plane
-  return zp + radius_ * std::sqrt(n.x() * n.x() + n.y() * n.y()) / n.z();  // the rim uphill
-}
-
-bool MeshDrop::below(double top, double tip, double d2) const {
-  // top <= tip + h(d), h(d) = R − √(R² − d²) for the ball and 0 for the flat: no sqrt needed.
-  if (!ball_) return top <= tip;
-  const double u = tip + radius_ - top;  // how far the centre is above `top`
-  return u >= 0 && radius_ * radius_ - d2 <= u * u;
+detail::MeshDropView MeshDrop::view() const {
+  detail::MeshDropView v;
+  v.tris = tris_.data();
+  v.start = start_.data();
+  v.items = items_.data();
+  v.itemTop = itemTop_.data();
+  v.bucketTop = bucketTop_.data();
+  v.nTris = tris_.size();
+  v.nItems = items_.size();
+  v.ox = origin_.x(), v.oy = origin_.y();
+  v.bucket = bucket_;
+  v.radius = radius_;
+  v.nbx = nbx_, v.nby = nby_;
+  v.ball = ball_;
+  return v;
 }
 
 double MeshDrop::dropZ(double x, double y, double atLeast) const {
-  const double R = radius_, R2 = R * R;
-  const int ci0 = std::max(int(std::floor((x - R - origin_.x()) / bucket_)), 0);
-  const int ci1 = std::min(int(std::floor((x + R - origin_.x()) / bucket_)), nbx_ - 1);
-  const int cj0 = std::max(int(std::floor((y - R - origin_.y()) / bucket_)), 0);
-  const int cj1 = std::min(int(std::floor((y + R - origin_.y()) / bucket_)), nby_ - 1);
-  double best = atLeast;
-  for (int j = cj0; j <= cj1; ++j) {
-    const double by0 = origin_.y() + j * bucket_;
-    const double bdy = std::max({by0 - y, 0.0, y - by0 - bucket_});
-    for (int i = ci0; i <= ci1; ++i) {
-      const size_t b = size_t(i) + size_t(nbx_) * j;
-      // The bucket's square is no nearer than this to the axis: where the cutter clears its
-      // highest corner there, it clears all its triangles (items are sorted highest first).
-      const double bx0 = origin_.x() + i * bucket_;
-      const double bdx = std::max({bx0 - x, 0.0, x - bx0 - bucket_});
-      const double bd2 = bdx * bdx + bdy * bdy;
-      if (bd2 > R2 || below(bucketTop_[b], best, bd2)) continue;
-      for (int k = start_[b]; k < start_[b + 1]; ++k) {
-        if (below(itemTop_[size_t(k)], best, bd2)) break;
-        const Tri& t = tris_[size_t(items_[size_t(k)])];
-        // A triangle in several buckets may be met again: it is then no longer above the
-        // cutter (best already holds its drop) and costs only the tests below. A triangle that
-        // lifts the tip has a point above the cutter, in a bucket whose test keeps it.
-        const double dx = std::max({t.x0 - x, 0.0, x - t.x1});
-        const double dy = std::max({t.y0 - y, 0.0, y - t.y1});
-        const double d2 = dx * dx + dy * dy;
-        if (d2 > R2 || below(t.zmax, best, d2)) continue;
-        // The drop on the triangle's whole plane bounds the drop on the triangle.
-        if (t.n.z() > 0.05 && planeDrop(t, x, y) <= best) continue;
-        // A ball lifts above `best` only on a triangle that meets the region above its lower
-        // half; a triangle wholly below the centre does that only by meeting the ball itself.
-        // On a convex patch every facet's plane passes the plane test, this one rejects all but
-        // the few the ball really touches.
-        if (ball_ && t.zmax < best + R &&
-            pointTriangleDist2(Vec3d(x, y, best + R), t.a, t.b, t.c) >= R2)
-          continue;
-        best = triDrop(t, x, y, best);
-      }
-    }
+  return detail::meshDropZ(view(), x, y, atLeast);
+}
+
+void MeshDrop::dropMany(const double* xy, const double* atLeast, size_t n, double* z,
+                        Backend backend) const {
+  if (n == 0) return;
+  if (!xy || !z) throw InputError("exact mesh drop: no point or result array", "planner");
+  for (size_t k = 0; k < n; ++k)
+    if (!std::isfinite(xy[2 * k]) || !std::isfinite(xy[2 * k + 1]) ||
+        (atLeast && std::isnan(atLeast[k])))
+      throw InputError("exact mesh drop at a non-finite point (point " + std::to_string(k) + ")",
+                       "planner");
+  bool cuda = false;
+  if (backend == Backend::Cuda) {
+    cuda = resolveBackend(Backend::Cuda) == Backend::Cuda;  // UsageError without a device
+  } else if (backend == Backend::Auto && cudaAvailable()) {
+    const std::lock_guard<std::mutex> lock(deviceMu_);
+    cuda = device_ || n >= kCudaMinBatch;
   }
-  return best;
+  if (!cuda) {
+    const detail::MeshDropView v = view();
+    parallelFor(
+        int64_t(n),
+        [&](int64_t k) {
+          z[k] = detail::meshDropZ(v, xy[2 * k], xy[2 * k + 1], atLeast ? atLeast[k] : -kInf);
+        },
+        64);
+    return;
+  }
+  const std::lock_guard<std::mutex> lock(deviceMu_);
+  try {
+    if (!device_) device_ = std::make_unique<detail::MeshDropDevice>(view());
+    device_->drop(xy, atLeast, n, z);
+  } catch (const Error&) {
+    throw;
+  } catch (const std::runtime_error& e) {
+    throw ResourceError(e.what(), "exact mesh drop --backend cuda");
+  }
 }
 
 std::vector<uint8_t> sharpCells(const HeightMap& top, double tol, double ballRadius) {
@@ -336,7 +237,11 @@ std::vector<uint8_t> sharpCells(const HeightMap& top, double tol, double ballRad
 
 MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
                          const std::vector<uint8_t>& sharp, std::vector<std::vector<Vec3d>>& passes,
-                         double chordTol) {
+                         double chordTol, Backend backend) {
+  if (sharp.size() != size_t(layout.nx) * size_t(layout.ny))
+    throw InputError("liftOnMesh: the sharp-cell mask has " + std::to_string(sharp.size()) +
+                         " cells, the layout " + std::to_string(size_t(layout.nx) * layout.ny),
+                     "planner");
   // Which CL cells see a sharp cell under their cutter. A flagged feature lies within half a
   // spacing of a sharp cell's ray along the test's direction (s/√2 on a diagonal), the contact
   // within R of the CL point in plan, and a CL point within s/√2 of its cell's ray: a cell is near
@@ -386,68 +291,168 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
     const int j = int(std::lround((q.y() - layout.origin.y()) / layout.spacing));
     return i < 0 || j < 0 || i >= nx || j >= ny || near[size_t(i) + size_t(nx) * j];
   };
-  struct PassStats {
-    size_t checked = 0, lifted = 0, inserted = 0;
-    double maxLift = 0;
-  };
-  std::vector<PassStats> ps(passes.size());
+  // The drops of the serial algorithm (per pass: re-drop the near points, then halve each
+  // sagging chord depth first) in batches: the near points of all passes in one, then each
+  // halving depth of all chords in one. A drop depends only on its point and bound, so the same
+  // points get the same drops and the passes come out as the serial loop made them.
+  const size_t np = passes.size();
+  std::vector<size_t> first(np + 1, 0);  // per pass: its first checked point in the batch
+  std::vector<std::vector<uint8_t>> flags(np);
   parallelFor(
-      int64_t(passes.size()),
+      int64_t(np),
       [&](int64_t pi) {
-        std::vector<Vec3d>& pass = passes[size_t(pi)];
-        PassStats& st = ps[size_t(pi)];
-        std::vector<uint8_t> flag(pass.size(), 0);
-        for (size_t k = 0; k < pass.size(); ++k) {
-          Vec3d& q = pass[k];
-          if (!isNear(q)) continue;
-          flag[k] = 1;
-          ++st.checked;
-          const double z = drop.dropZ(q.x(), q.y(), q.z());
-          if (z > q.z() + 1e-6) ++st.lifted;
-          st.maxLift = std::max(st.maxLift, z - q.z());
-          q.z() = z;
-        }
-        std::vector<Vec3d> out;
-        out.reserve(pass.size());
-        // Midpoints of a sagging chord, in order, each on the mesh drop.
-        auto refine = [&](auto&& self, const Vec3d& a, const Vec3d& b, int depth) -> void {
-          const Vec3d m = 0.5 * (a + b);
-          const double z = drop.dropZ(m.x(), m.y(), m.z() + chordTol);
-          if (z <= m.z() + chordTol) return;
-          const Vec3d mid(m.x(), m.y(), z);
-          if (depth > 1) self(self, a, mid, depth - 1);
-          out.push_back(mid);
-          ++st.inserted;
-          if (depth > 1) self(self, mid, b, depth - 1);
-        };
+        const std::vector<Vec3d>& pass = passes[size_t(pi)];
+        std::vector<uint8_t>& flag = flags[size_t(pi)];
+        flag.assign(pass.size(), 0);
+        size_t c = 0;
+        for (size_t k = 0; k < pass.size(); ++k) c += flag[k] = isNear(pass[k]);
+        first[size_t(pi) + 1] = c;
+      },
+      16);
+  for (size_t p = 0; p < np; ++p) first[p + 1] += first[p];
+  const size_t nCheck = first[np];
+  std::vector<double> xy(2 * nCheck), lo(nCheck), z(nCheck);
+  auto forPoints = [&](auto&& f) {  // f(pass, k, batch index) over the checked points
+    parallelFor(
+        int64_t(np),
+        [&](int64_t pi) {
+          size_t q = first[size_t(pi)];
+          const std::vector<uint8_t>& flag = flags[size_t(pi)];
+          for (size_t k = 0; k < flag.size(); ++k)
+            if (flag[k]) f(passes[size_t(pi)], k, q++);
+        },
+        16);
+  };
+  forPoints([&](std::vector<Vec3d>& pass, size_t k, size_t q) {
+    xy[2 * q] = pass[k].x(), xy[2 * q + 1] = pass[k].y();
+    lo[q] = pass[k].z();
+  });
+  drop.dropMany(xy.data(), lo.data(), nCheck, z.data(), backend);
+  MeshLiftStats st;
+  st.checked = nCheck;
+  for (size_t q = 0; q < nCheck; ++q) {
+    if (z[q] > lo[q] + 1e-6) ++st.lifted;
+    st.maxLift = std::max(st.maxLift, z[q] - lo[q]);
+  }
+  forPoints([&](std::vector<Vec3d>& pass, size_t k, size_t q) { pass[k].z() = z[q]; });
+
+  // Chords to halve: one node per tried midpoint, the roots per pass in order of their chord.
+  struct Chord {
+    Vec3d a, b, mid;
+    int depth = 0;
+    bool kept = false;  // the midpoint sagged: inserted, and its halves tried when depth > 1
+    int32_t left = -1, right = -1;
+  };
+  std::vector<size_t> firstRoot(np + 1, 0);
+  std::vector<std::vector<size_t>> rootAt(np);  // per pass: chord k−1 → k of each root
+  parallelFor(
+      int64_t(np),
+      [&](int64_t pi) {
+        const std::vector<Vec3d>& pass = passes[size_t(pi)];
+        const std::vector<uint8_t>& flag = flags[size_t(pi)];
         // Slope of the chord k−1 → k in its plan direction (0 when vertical).
         auto slope = [&](size_t k) {
           const double l = (pass[k].head<2>() - pass[k - 1].head<2>()).norm();
           return l > 0 ? (pass[k].z() - pass[k - 1].z()) / l : 0.0;
         };
+        for (size_t k = 1; k < pass.size(); ++k) {
+          if (!flag[k - 1] && !flag[k]) continue;
+          // Only where the path bends down next to the chord can the chord sag into the part: a
+          // bend of Δ in slope over the chord (length L) sags by about Δ·L/2 at a kink inside.
+          const double L = (pass[k].head<2>() - pass[k - 1].head<2>()).norm();
+          const double s = slope(k);
+          const double bend = std::max(k >= 2 ? slope(k - 1) - s : kInf,
+                                       k + 1 < pass.size() ? s - slope(k + 1) : kInf);
+          if (bend * L > chordTol) rootAt[size_t(pi)].push_back(k);
+        }
+        firstRoot[size_t(pi) + 1] = rootAt[size_t(pi)].size();
+      },
+      16);
+  for (size_t p = 0; p < np; ++p) firstRoot[p + 1] += firstRoot[p];
+  std::vector<Chord> chords(firstRoot[np]);
+  parallelFor(
+      int64_t(np),
+      [&](int64_t pi) {
+        const std::vector<Vec3d>& pass = passes[size_t(pi)];
+        for (size_t r = 0; r < rootAt[size_t(pi)].size(); ++r) {
+          Chord& c = chords[firstRoot[size_t(pi)] + r];
+          const size_t k = rootAt[size_t(pi)][r];
+          c.a = pass[k - 1], c.b = pass[k], c.depth = 4;
+        }
+      },
+      16);
+  // Round by round: the midpoints of this depth's chords in one batch; a sagging one is kept and,
+  // above depth 1, its two halves are the next round's chords.
+  for (size_t begin = 0, end = chords.size(); begin < end; begin = end, end = chords.size()) {
+    const size_t n = end - begin;
+    xy.resize(2 * n), lo.resize(n), z.resize(n);
+    parallelFor(
+        int64_t(n),
+        [&](int64_t q) {
+          Chord& c = chords[begin + size_t(q)];
+          const Vec3d m = 0.5 * (c.a + c.b);
+          c.mid = m;
+          xy[2 * q] = m.x(), xy[2 * q + 1] = m.y();
+          lo[size_t(q)] = m.z() + chordTol;
+        },
+        4096);
+    drop.dropMany(xy.data(), lo.data(), n, z.data(), backend);
+    for (size_t q = 0; q < n; ++q) {
+      Chord& c = chords[begin + q];
+      if (z[q] <= c.mid.z() + chordTol) continue;
+      c.kept = true;
+      c.mid.z() = z[q];
+      ++st.inserted;
+      if (c.depth > 1) {
+        const Vec3d a = c.a, b = c.b, mid = c.mid;
+        const int depth = c.depth - 1;
+        c.left = int32_t(chords.size());
+        c.right = int32_t(chords.size() + 1);
+        chords.push_back(Chord{a, mid, Vec3d::Zero(), depth});  // invalidates c
+        chords.push_back(Chord{mid, b, Vec3d::Zero(), depth});
+      }
+    }
+  }
+  // The passes with the kept midpoints in order (each chord: its left half, its midpoint, its
+  // right half).
+  parallelFor(
+      int64_t(np),
+      [&](int64_t pi) {
+        std::vector<Vec3d>& pass = passes[size_t(pi)];
+        const std::vector<size_t>& roots = rootAt[size_t(pi)];
+        if (roots.empty()) return;
+        std::vector<Vec3d> out;
+        out.reserve(pass.size());
+        auto emit = [&](auto&& self, int32_t c) -> void {
+          const Chord& ch = chords[size_t(c)];
+          if (!ch.kept) return;
+          if (ch.left >= 0) self(self, ch.left);
+          out.push_back(ch.mid);
+          if (ch.right >= 0) self(self, ch.right);
+        };
+        size_t r = 0;
         for (size_t k = 0; k < pass.size(); ++k) {
-          if (k > 0 && (flag[k - 1] || flag[k])) {
-            // Only where the path bends down next to the chord can the chord sag into the part: a
-            // bend of Δ in slope over the chord (length L) sags by about Δ·L/2 at a kink inside.
-            const double L = (pass[k].head<2>() - pass[k - 1].head<2>()).norm();
-            const double s = slope(k);
-            const double bend = std::max(k >= 2 ? slope(k - 1) - s : kInf,
-                                         k + 1 < pass.size() ? s - slope(k + 1) : kInf);
-            if (bend * L > chordTol) refine(refine, pass[k - 1], pass[k], 4);
-          }
+          if (r < roots.size() && roots[r] == k) emit(emit, int32_t(firstRoot[size_t(pi)] + r++));
           out.push_back(pass[k]);
         }
         pass.swap(out);
       },
-      1);
-  MeshLiftStats st;
-  for (const PassStats& p : ps) {
-    st.checked += p.checked;
-    st.lifted += p.lifted;
-    st.inserted += p.inserted;
-    st.maxLift = std::max(st.maxLift, p.maxLift);
-  }
+      4);
   return st;
 }
+
+#if !defined(VOXCAM_HAVE_CUDA)
+// Without CUDA kernels there are no device tables (dropMany's Cuda is refused before this).
+namespace detail {
+struct MeshDropDevice::Impl {};
+MeshDropDevice::MeshDropDevice(const MeshDropView&) {
+  throw NotImplementedError("the exact mesh drop on CUDA: this build has no CUDA kernels");
+}
+MeshDropDevice::~MeshDropDevice() = default;
+void MeshDropDevice::drop(const double*, const double*, size_t, double*) {
+  throw NotImplementedError("the exact mesh drop on CUDA: this build has no CUDA kernels");
+}
+}  // namespace detail
+#endif
 
 }  // namespace voxcam::planner

@@ -15,48 +15,62 @@
 // error, ≤ voxel/64 quantisation on planes, plus a kink below sharpTol); tests/planner/
 // mesh_drop_test.cpp checks both on a ridge and a V groove between rays.
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <vector>
 
 #include "core/cutter.h"
 #include "core/height_map.h"
 #include "core/mesh.h"
 #include "core/parallel.h"
+#include "planner/mesh_drop_math.h"
 
 namespace voxcam::planner {
+
+namespace detail {
+class MeshDropDevice;
+}
 
 class MeshDrop {
  public:
   // Buckets the mesh's triangles (those not facing down) in plan view. Throws InputError when
   // the cutter has no closed form here (see supports).
   MeshDrop(const Mesh& mesh, const Cutter& cutter);
+  ~MeshDrop();
+  MeshDrop(const MeshDrop&) = delete;
+  MeshDrop& operator=(const MeshDrop&) = delete;
   static bool supports(const Cutter& cutter);
 
   // Lowest gouge-free tip z at (x, y), or `atLeast` when that is higher (-inf when no triangle
   // lies under the cutter): a known lower bound lets most triangles be skipped unvisited.
   double dropZ(double x, double y, double atLeast = -kInf) const;
+  // z[k] = dropZ(xy[2k], xy[2k + 1], atLeast ? atLeast[k] : -inf) for k < n, the same bits on
+  // every backend. Cpu: OpenMP threads; Cuda: one GPU thread per point, the tables uploaded on
+  // the first such call and kept; Auto: Cuda where a device is present, except for a batch
+  // below kCudaMinBatch before the tables are on the GPU (the upload would dominate). Throws
+  // InputError for a non-finite x, y or NaN bound, ResourceError when CUDA fails (GPU memory),
+  // UsageError for a forced Cuda without a device.
+  void dropMany(const double* xy, const double* atLeast, size_t n, double* z,
+                Backend backend = Backend::Auto) const;
+  static constexpr size_t kCudaMinBatch = 4096;
   double radius() const { return radius_; }
 
  private:
-  struct Tri {
-    Vec3d a, b, c;
-    Vec3d n;  // unit normal, n.z() > 0 (facet contact); zero for a vertical triangle
-    double x0, y0, x1, y1, zmax;
-  };
-  double triDrop(const Tri& t, double x, double y, double best) const;
-  // Is a point at height `top`, plan distance² d2 from the axis, on or below the cutter's
-  // surface with the tip at `tip`?
-  bool below(double top, double tip, double d2) const;
-  double planeDrop(const Tri& t, double x, double y) const;  // on the triangle's plane
+  detail::MeshDropView view() const;
 
   bool ball_ = true;
   double radius_ = 0;
   Vec2d origin_ = Vec2d::Zero();
   double bucket_ = 1;
   int nbx_ = 0, nby_ = 0;
-  std::vector<Tri> tris_;
+  std::vector<detail::MeshDropTri> tris_;
   std::vector<int> start_, items_;  // CSR: triangles per bucket, highest first
   std::vector<double> itemTop_;     // per item: its triangle's zmax
   std::vector<double> bucketTop_;   // per bucket: its highest zmax (-inf when empty)
+  // The tables on the GPU, made by the first Cuda dropMany; the lock also serialises the device
+  // calls (their point buffers are reused).
+  mutable std::mutex deviceMu_;
+  mutable std::unique_ptr<detail::MeshDropDevice> device_;
 };
 
 // Cells of a part height map (NaN = air) where a sharp feature may lie between rays: a convex
@@ -82,8 +96,11 @@ struct MeshLiftStats {
 // `chordTol` below the mesh drop there (up to 4 times): rolling over a ridge the CL path bends
 // with the cutter's radius, and a chord between two gouge-free points sags into the ridge by
 // δ²(1 + slope²)^{3/2}/(8R) (13 µm for δ = 0.2 mm, slope 1, R = 1.5 mm).
+// The drops run as batches on `backend` (MeshDrop::dropMany): every checked point of every pass
+// in one, then one per halving round; the result is the same on every backend. Throws
+// InputError when `sharp` does not cover `layout`.
 MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
                          const std::vector<uint8_t>& sharp, std::vector<std::vector<Vec3d>>& passes,
-                         double chordTol = 0.001);
+                         double chordTol = 0.001, Backend backend = Backend::Auto);
 
 }  // namespace voxcam::planner

@@ -213,7 +213,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
     const std::vector<uint8_t> sharp = sharpCells(partTop, o.sharpTol, ballR);
     if (std::find(sharp.begin(), sharp.end(), uint8_t(1)) != sharp.end()) {
       if (!meshDrop) meshDrop = std::make_unique<MeshDrop>(part, finish);
-      const MeshLiftStats ls = liftOnMesh(*meshDrop, partTop, sharp, passes, o.chordTol);
+      const MeshLiftStats ls = liftOnMesh(*meshDrop, partTop, sharp, passes, o.chordTol, st.backend);
       st.meshChecked = ls.checked;
       st.meshLifted = ls.lifted;
       st.meshInserted = ls.inserted;

@@ -1,7 +1,9 @@
 // CUDA equals CPU for the planner's kernels on random parts: voxelize (both methods), the
-// height-map ray cast, the gouge-free update and blank stamping. Skips without a device.
+// height-map ray cast, the gouge-free update, blank stamping and the exact mesh drop (batched
+// drops and liftOnMesh). Skips without a device.
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <random>
 
 #include "core/errors.h"
@@ -10,6 +12,8 @@
 #include "core/voxelize_setup.h"
 #include "planner/gouge_free.h"
 #include "planner/machining_plane.h"
+#include "planner/mesh_drop.h"
+#include "planner/mesh_drop_cases.h"
 #include "planner/raycast_device.h"
 #include "planner/test_parts.h"
 
@@ -276,4 +280,90 @@ TEST(PlannerGpu, VoxelizeHostAndDeviceSetupMatchCpu) {
   o.voxel = 0.2;
   const GridSpec spec = GridSpec::covering(bad.bounds(), o.voxel, 0.6, o.rampVoxels);
   EXPECT_THROW(voxelizeBricksCuda(bad, spec, o), InputError);
+}
+
+namespace {
+
+// Bit-for-bit equal drops (mesh_drop_math.h: the same code, no FMA contraction on either side);
+// on a mismatch, how many and by how much.
+void expectSameDrops(const std::vector<double>& a, const std::vector<double>& b,
+                     const std::string& what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  size_t bad = 0, first = a.size();
+  double worst = 0;
+  for (size_t k = 0; k < a.size(); ++k)
+    if (std::memcmp(&a[k], &b[k], sizeof(double)) != 0) {
+      if (!bad++) first = k;
+      worst = std::max(worst, std::abs(a[k] - b[k]));
+    }
+  EXPECT_EQ(bad, 0u) << what << ": " << bad << " of " << a.size() << " differ, worst by " << worst
+                     << " mm, first at " << first;
+}
+
+}  // namespace
+
+// A 200k-triangle freeform part (a ridge between vertices, bumps): 50k random points with and
+// without lower bounds, ball and flat ends, on the GPU equal the CPU's drops.
+TEST(PlannerGpu, MeshDropManyMatchesCpu) {
+  REQUIRE_DEVICE();
+  const Mesh part = testcases::freeformPart(317);
+  ASSERT_GT(part.size(), 200000u);
+  const testcases::DropQueries q = testcases::randomQueries(50000, 5);
+  const size_t n = q.atLeast.size();
+  for (const char* tool : {"ball:3", "flat:4", "ball:1"}) {
+    const MeshDrop d(part, Cutter::parse(tool));
+    for (bool bounded : {false, true}) {
+      const double* lo = bounded ? q.atLeast.data() : nullptr;
+      std::vector<double> a(n), b(n);
+      d.dropMany(q.xy.data(), lo, n, a.data(), Backend::Cpu);
+      d.dropMany(q.xy.data(), lo, n, b.data(), Backend::Cuda);
+      expectSameDrops(a, b, std::string(tool) + (bounded ? " bounded" : " unbounded"));
+    }
+  }
+}
+
+// One MeshDrop's device tables and buffers serve calls of growing and shrinking sizes (and Auto,
+// which stays on the GPU once the tables are there); far points find no triangle on both.
+TEST(PlannerGpu, MeshDropManyBatchSizesMatchCpu) {
+  REQUIRE_DEVICE();
+  const Mesh part = testcases::freeformPart(80);
+  const MeshDrop d(part, Cutter::parse("ball:2"));
+  for (size_t n : {size_t(1), size_t(5000), size_t(0), size_t(300), size_t(20000), size_t(7)}) {
+    testcases::DropQueries q = testcases::randomQueries(n, uint32_t(n) + 3);
+    if (n > 2) {
+      q.xy[0] = 1e300, q.xy[1] = -1e300;  // beyond int's range: no bucket
+      q.xy[2] = -4e9;
+    }
+    for (Backend gpu : {Backend::Cuda, Backend::Auto}) {
+      std::vector<double> a(n), b(n);
+      d.dropMany(q.xy.data(), q.atLeast.data(), n, a.data(), Backend::Cpu);
+      d.dropMany(q.xy.data(), q.atLeast.data(), n, b.data(), gpu);
+      expectSameDrops(a, b, "n = " + std::to_string(n));
+    }
+  }
+}
+
+// liftOnMesh's batches on the GPU give the CPU's passes: the same points lifted, the same
+// midpoints inserted in the same order.
+TEST(PlannerGpu, MeshDropLiftMatchesCpu) {
+  REQUIRE_DEVICE();
+  const Mesh part = testcases::freeformPart(120);
+  for (const char* tool : {"ball:3", "flat:2"}) {
+    const MeshDrop d(part, Cutter::parse(tool));
+    const testcases::LiftCase c = testcases::liftCase(d, 0.1);
+    std::vector<std::vector<Vec3d>> a = c.passes, b = c.passes;
+    const MeshLiftStats sa = liftOnMesh(d, c.layout, c.sharp, a, 0.001, Backend::Cpu);
+    const MeshLiftStats sb = liftOnMesh(d, c.layout, c.sharp, b, 0.001, Backend::Cuda);
+    EXPECT_GT(sa.lifted, 10u) << tool;
+    EXPECT_GT(sa.inserted, 10u) << tool;
+    EXPECT_EQ(sa.checked, sb.checked) << tool;
+    EXPECT_EQ(sa.lifted, sb.lifted) << tool;
+    EXPECT_EQ(sa.inserted, sb.inserted) << tool;
+    EXPECT_EQ(sa.maxLift, sb.maxLift) << tool;
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t p = 0; p < a.size(); ++p) {
+      ASSERT_EQ(a[p].size(), b[p].size()) << tool << " pass " << p;
+      for (size_t k = 0; k < a[p].size(); ++k) ASSERT_EQ(a[p][k], b[p][k]) << tool << " " << p;
+    }
+  }
 }

@@ -1,0 +1,103 @@
+// CUDA twin of MeshDrop::dropZ (mesh_drop.cpp): one thread per point, the same detail::meshDropZ
+// (mesh_drop_math.h) on the same tables, so the two backends give the same bits. This file is
+// compiled with --fmad=false (planner/CMakeLists.txt): nvcc would otherwise contract a·b + c
+// into FMAs the host (built with -ffp-contract=off) does not form, and the drops would differ in
+// the last bits. The tables are uploaded once per MeshDrop; point and result buffers are reused
+// across calls (liftOnMesh's rounds).
+#include <cuda_runtime.h>
+
+#include <stdexcept>
+#include <string>
+
+#include "planner/mesh_drop_device.h"
+
+namespace voxcam::planner::detail {
+
+namespace {
+
+// std::runtime_error, not a voxcam error: MeshDrop reports it as a ResourceError with its context.
+void check(cudaError_t e, const char* what) {
+  if (e == cudaSuccess) return;
+  throw std::runtime_error(std::string("exact mesh drop on CUDA: ") + what + ": " +
+                           cudaGetErrorString(e));
+}
+
+template <typename T>
+struct Buffer {
+  T* d_ = nullptr;
+  size_t cap_ = 0;
+  Buffer() = default;
+  Buffer(const Buffer&) = delete;
+  Buffer& operator=(const Buffer&) = delete;
+  ~Buffer() {
+    if (d_) cudaFree(d_);
+  }
+  T* reserve(size_t n) {
+    if (n <= cap_) return d_;
+    if (d_) cudaFree(d_);
+    d_ = nullptr;
+    cap_ = 0;
+    const size_t want = n + n / 4;
+    check(cudaMalloc(&d_, want * sizeof(T)), "cudaMalloc");
+    cap_ = want;
+    return d_;
+  }
+  T* upload(const T* host, size_t n) {
+    T* d = reserve(n > 0 ? n : 1);
+    if (n) check(cudaMemcpy(d, host, n * sizeof(T), cudaMemcpyHostToDevice), "upload");
+    return d;
+  }
+};
+
+__global__ void dropKernel(MeshDropView v, const double2* __restrict__ xy,
+                           const double* __restrict__ atLeast, long long n,
+                           double* __restrict__ z) {
+  const long long k = blockIdx.x * (long long)blockDim.x + threadIdx.x;
+  if (k >= n) return;
+  const double2 p = xy[k];
+  z[k] = meshDropZ(v, p.x, p.y, atLeast ? atLeast[k] : -dropInf());
+}
+
+}  // namespace
+
+struct MeshDropDevice::Impl {
+  Buffer<MeshDropTri> tris;
+  Buffer<int> start, items;
+  Buffer<double> itemTop, bucketTop;
+  Buffer<double2> xy;
+  Buffer<double> atLeast, z;
+  MeshDropView view;
+};
+
+MeshDropDevice::MeshDropDevice(const MeshDropView& host) : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  const size_t buckets = size_t(host.nbx) * size_t(host.nby);
+  m.view = host;
+  m.view.tris = m.tris.upload(host.tris, host.nTris);
+  m.view.start = m.start.upload(host.start, buckets + 1);
+  m.view.items = m.items.upload(host.items, host.nItems);
+  m.view.itemTop = m.itemTop.upload(host.itemTop, host.nItems);
+  m.view.bucketTop = m.bucketTop.upload(host.bucketTop, buckets);
+}
+
+MeshDropDevice::~MeshDropDevice() = default;
+
+void MeshDropDevice::drop(const double* xy, const double* atLeast, size_t n, double* z) {
+  if (n == 0) return;
+  Impl& m = *impl_;
+  double2* dxy = m.xy.reserve(n);
+  check(cudaMemcpy(dxy, xy, n * sizeof(double2), cudaMemcpyHostToDevice), "upload points");
+  double* dlo = nullptr;
+  if (atLeast) {
+    dlo = m.atLeast.reserve(n);
+    check(cudaMemcpy(dlo, atLeast, n * sizeof(double), cudaMemcpyHostToDevice), "upload bounds");
+  }
+  double* dz = m.z.reserve(n);
+  constexpr int kThreads = 128;
+  dropKernel<<<unsigned((n + kThreads - 1) / kThreads), kThreads>>>(m.view, dxy, dlo, (long long)n,
+                                                                    dz);
+  check(cudaGetLastError(), "kernel launch");
+  check(cudaMemcpy(z, dz, n * sizeof(double), cudaMemcpyDeviceToHost), "kernel");
+}
+
+}  // namespace voxcam::planner::detail

@@ -1,0 +1,239 @@
+#pragma once
+// The exact mesh drop's per-point math (planner/mesh_drop.h), written once for MeshDrop::dropZ on
+// the host and the CUDA kernel of mesh_drop_cuda.cu: plain doubles, no Eigen, no std:: calls that
+// differ between host and device. Bit-identical results need the same operation order on both
+// sides: no FMA contraction (mesh_drop.cpp is built with -ffp-contract=off, mesh_drop_cuda.cu with
+// --fmad=false, planner/CMakeLists.txt), sqrt and division are IEEE-rounded on both, and
+// hypot (not correctly rounded in CUDA's libdevice) is not used.
+#include <cmath>
+#include <cstddef>
+
+#include "core/hd.h"
+
+namespace voxcam::planner::detail {
+
+// One upward-looking triangle of the drop (MeshDrop's constructor fills them).
+struct MeshDropTri {
+  double ax, ay, az, bx, by, bz, cx, cy, cz;
+  double nx, ny, nz;  // unit normal, nz > 0 (facet contact); zero for a vertical triangle
+  double x0, y0, x1, y1, zmax;
+};
+
+// The drop's tables as raw pointers (host or device memory) and the grid parameters.
+struct MeshDropView {
+  const MeshDropTri* tris = nullptr;
+  const int* start = nullptr;  // CSR over buckets: nbx·nby + 1 entries
+  const int* items = nullptr;  // triangle per item, highest first in each bucket
+  const double* itemTop = nullptr;
+  const double* bucketTop = nullptr;
+  size_t nTris = 0, nItems = 0;
+  double ox = 0, oy = 0, bucket = 1, radius = 0;
+  int nbx = 0, nby = 0;
+  bool ball = true;
+};
+
+VOXCAM_HD_INLINE double dropInf() { return HUGE_VAL; }
+// std::max / std::min semantics (the first argument when neither is less), on host and device.
+VOXCAM_HD_INLINE double dmax(double a, double b) { return a < b ? b : a; }
+VOXCAM_HD_INLINE double dmin(double a, double b) { return b < a ? b : a; }
+VOXCAM_HD_INLINE int imax(int a, int b) { return a < b ? b : a; }
+VOXCAM_HD_INLINE int imin(int a, int b) { return b < a ? b : a; }
+// floor(v) as an int in [lo, hi], lo for NaN: far and non-finite points index no out-of-range
+// bucket (a plain int(v) is undefined beyond int's range and differs between host and device).
+VOXCAM_HD_INLINE int clampFloor(double v, int lo, int hi) {
+  v = floor(v);
+  if (!(v >= lo)) return lo;
+  if (v > hi) return hi;
+  return int(v);
+}
+
+// Plan-view barycentric inside test (the triangle is not vertical), with a relative slack so a
+// contact exactly on an edge is not lost between facet and edge (the edge catches it anyway).
+VOXCAM_HD_INLINE bool insideXy(const MeshDropTri& t, double px, double py) {
+  const double d = (t.bx - t.ax) * (t.cy - t.ay) - (t.cx - t.ax) * (t.by - t.ay);
+  if (d == 0) return false;
+  const double u = ((t.bx - px) * (t.cy - py) - (t.cx - px) * (t.by - py)) / d;
+  const double v = ((t.cx - px) * (t.ay - py) - (t.ax - px) * (t.cy - py)) / d;
+  const double w = 1 - u - v;
+  constexpr double kEps = -1e-12;
+  return u >= kEps && v >= kEps && w >= kEps;
+}
+
+// Ball of radius R, centre over (x, y): highest centre z touching segment a-b, or -inf.
+VOXCAM_HD_INLINE double ballEdge(double ax, double ay, double az, double bx, double by, double bz,
+                                 double x, double y, double R) {
+  const double ex = bx - ax, ey = by - ay, ez = bz - az;
+  const double l2 = ex * ex + ey * ey;
+  if (l2 < 1e-24) return -dropInf();  // vertical edge: its upper corner is the contact
+  const double l = sqrt(l2);
+  const double ux = ex / l, uy = ey / l;
+  const double wx = x - ax, wy = y - ay;
+  const double d = ux * wy - uy * wx;  // plan distance from the edge's line
+  if (fabs(d) >= R) return -dropInf();
+  const double rr = sqrt(R * R - d * d);  // the ball's section in the edge's vertical plane
+  const double m = ez / l;                // slope along the edge
+  const double k = sqrt(1 + m * m);
+  const double tc = ux * wx + uy * wy;
+  const double t = tc + rr * m / k;  // foot of the contact on the edge
+  if (t < 0 || t > l) return -dropInf();
+  return az + m * tc + rr * k;
+}
+
+// Flat disc of radius R, centre (x, y): highest z where segment a-b crosses the disc's rim.
+VOXCAM_HD_INLINE double flatEdge(double ax, double ay, double az, double bx, double by, double bz,
+                                 double x, double y, double R) {
+  const double ex = bx - ax, ey = by - ay;
+  const double wx = ax - x, wy = ay - y;
+  const double A = ex * ex + ey * ey;
+  if (A < 1e-24) return -dropInf();
+  const double B = 2 * (ex * wx + ey * wy), C = wx * wx + wy * wy - R * R;
+  const double disc = B * B - 4 * A * C;
+  if (disc < 0) return -dropInf();
+  const double s = sqrt(disc);
+  double best = -dropInf();
+  const double t0 = (-B - s) / (2 * A), t1 = (-B + s) / (2 * A);
+  if (t0 >= 0 && t0 <= 1) best = dmax(best, az + t0 * (bz - az));
+  if (t1 >= 0 && t1 <= 1) best = dmax(best, az + t1 * (bz - az));
+  return best;
+}
+
+// Squared distance from p to triangle abc (Ericson, Real-Time Collision Detection 5.1.5): no
+// square root, so it is a cheap exact test of whether a ball meets the triangle at all. Sums of
+// three products left to right.
+VOXCAM_HD_INLINE double pointTriangleDist2(double px, double py, double pz, const MeshDropTri& t) {
+  const double abx = t.bx - t.ax, aby = t.by - t.ay, abz = t.bz - t.az;
+  const double acx = t.cx - t.ax, acy = t.cy - t.ay, acz = t.cz - t.az;
+  const double apx = px - t.ax, apy = py - t.ay, apz = pz - t.az;
+  auto dot = [](double a0, double a1, double a2, double b0, double b1, double b2) {
+    return a0 * b0 + a1 * b1 + a2 * b2;
+  };
+  auto sq = [](double a0, double a1, double a2) { return a0 * a0 + a1 * a1 + a2 * a2; };
+  const double d1 = dot(abx, aby, abz, apx, apy, apz), d2 = dot(acx, acy, acz, apx, apy, apz);
+  if (d1 <= 0 && d2 <= 0) return sq(apx, apy, apz);
+  const double bpx = px - t.bx, bpy = py - t.by, bpz = pz - t.bz;
+  const double d3 = dot(abx, aby, abz, bpx, bpy, bpz), d4 = dot(acx, acy, acz, bpx, bpy, bpz);
+  if (d3 >= 0 && d4 <= d3) return sq(bpx, bpy, bpz);
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+    const double s = d1 / (d1 - d3);
+    return sq(apx - s * abx, apy - s * aby, apz - s * abz);
+  }
+  const double cpx = px - t.cx, cpy = py - t.cy, cpz = pz - t.cz;
+  const double d5 = dot(abx, aby, abz, cpx, cpy, cpz), d6 = dot(acx, acy, acz, cpx, cpy, cpz);
+  if (d6 >= 0 && d5 <= d6) return sq(cpx, cpy, cpz);
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+    const double s = d2 / (d2 - d6);
+    return sq(apx - s * acx, apy - s * acy, apz - s * acz);
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double s = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return sq(bpx - s * (t.cx - t.bx), bpy - s * (t.cy - t.by), bpz - s * (t.cz - t.bz));
+  }
+  const double denom = 1.0 / (va + vb + vc);
+  const double sb = vb * denom, sc = vc * denom;
+  return sq(apx - abx * sb - acx * sc, apy - aby * sb - acy * sc, apz - abz * sb - acz * sc);
+}
+
+// The drop on one triangle: the higher of `best` and the triangle's contact.
+VOXCAM_HD_INLINE double triDrop(const MeshDropView& v, const MeshDropTri& t, double x, double y,
+                                double best) {
+  const double R = v.radius;
+  const double vx[3] = {t.ax, t.bx, t.cx}, vy[3] = {t.ay, t.by, t.cy}, vz[3] = {t.az, t.bz, t.cz};
+  if (v.ball) {
+    // Centre heights; the tip is R lower (best is returned untouched when nothing is higher).
+    double zc = -dropInf();
+    for (int k = 0; k < 3; ++k) {
+      const double dx = x - vx[k], dy = y - vy[k], d2 = dx * dx + dy * dy;
+      if (d2 < R * R) zc = dmax(zc, vz[k] + sqrt(R * R - d2));
+    }
+    for (int k = 0; k < 3; ++k) {
+      const int e = (k + 1) % 3;
+      zc = dmax(zc, ballEdge(vx[k], vy[k], vz[k], vx[e], vy[e], vz[e], x, y, R));
+    }
+    if (t.nz > 0) {
+      const double z = t.az + (R - t.nx * (x - t.ax) - t.ny * (y - t.ay)) / t.nz;
+      if (z > zc && insideXy(t, x - R * t.nx, y - R * t.ny)) zc = z;
+    }
+    return dmax(best, zc - R);
+  }
+  double z = best;
+  for (int k = 0; k < 3; ++k) {
+    const double dx = x - vx[k], dy = y - vy[k];
+    if (dx * dx + dy * dy <= R * R) z = dmax(z, vz[k]);
+  }
+  for (int k = 0; k < 3; ++k) {
+    const int e = (k + 1) % 3;
+    z = dmax(z, flatEdge(vx[k], vy[k], vz[k], vx[e], vy[e], vz[e], x, y, R));
+  }
+  if (t.nz > 0) {
+    // The plane's highest point over the disc lies on its rim, uphill from the centre.
+    const double gx = -t.nx / t.nz, gy = -t.ny / t.nz, g = sqrt(gx * gx + gy * gy);
+    const double px = g > 0 ? x + R * gx / g : x, py = g > 0 ? y + R * gy / g : y;
+    const double zp = t.az + gx * (px - t.ax) + gy * (py - t.ay);
+    if (zp > z && insideXy(t, px, py)) z = zp;
+  }
+  return z;
+}
+
+// The drop on the triangle's whole plane (a bound on the drop on the triangle).
+VOXCAM_HD_INLINE double planeDrop(const MeshDropView& v, const MeshDropTri& t, double x, double y) {
+  const double zp = t.az - (t.nx * (x - t.ax) + t.ny * (y - t.ay)) / t.nz;
+  if (v.ball) return zp + v.radius / t.nz - v.radius;             // the centre R from the plane
+  return zp + v.radius * sqrt(t.nx * t.nx + t.ny * t.ny) / t.nz;  // the rim uphill
+}
+
+// Is a point at height `top`, plan distance² d2 from the axis, on or below the cutter's surface
+// with the tip at `tip`? top <= tip + h(d), h(d) = R − √(R² − d²) for the ball and 0 for the
+// flat: no sqrt needed.
+VOXCAM_HD_INLINE bool below(const MeshDropView& v, double top, double tip, double d2) {
+  if (!v.ball) return top <= tip;
+  const double u = tip + v.radius - top;  // how far the centre is above `top`
+  return u >= 0 && v.radius * v.radius - d2 <= u * u;
+}
+
+// MeshDrop::dropZ: lowest gouge-free tip z at (x, y), or atLeast when that is higher.
+VOXCAM_HD_INLINE double meshDropZ(const MeshDropView& v, double x, double y, double atLeast) {
+  const double R = v.radius, R2 = R * R;
+  const int ci0 = clampFloor((x - R - v.ox) / v.bucket, 0, v.nbx);
+  const int ci1 = clampFloor((x + R - v.ox) / v.bucket, -1, v.nbx - 1);
+  const int cj0 = clampFloor((y - R - v.oy) / v.bucket, 0, v.nby);
+  const int cj1 = clampFloor((y + R - v.oy) / v.bucket, -1, v.nby - 1);
+  double best = atLeast;
+  for (int j = cj0; j <= cj1; ++j) {
+    const double by0 = v.oy + j * v.bucket;
+    const double bdy = dmax(dmax(by0 - y, 0.0), y - by0 - v.bucket);
+    for (int i = ci0; i <= ci1; ++i) {
+      const size_t b = size_t(i) + size_t(v.nbx) * size_t(j);
+      // The bucket's square is no nearer than this to the axis: where the cutter clears its
+      // highest corner there, it clears all its triangles (items are sorted highest first).
+      const double bx0 = v.ox + i * v.bucket;
+      const double bdx = dmax(dmax(bx0 - x, 0.0), x - bx0 - v.bucket);
+      const double bd2 = bdx * bdx + bdy * bdy;
+      if (bd2 > R2 || below(v, v.bucketTop[b], best, bd2)) continue;
+      for (int k = v.start[b]; k < v.start[b + 1]; ++k) {
+        if (below(v, v.itemTop[k], best, bd2)) break;
+        const MeshDropTri& t = v.tris[v.items[k]];
+        // A triangle in several buckets may be met again: it is then no longer above the
+        // cutter (best already holds its drop) and costs only the tests below. A triangle that
+        // lifts the tip has a point above the cutter, in a bucket whose test keeps it.
+        const double dx = dmax(dmax(t.x0 - x, 0.0), x - t.x1);
+        const double dy = dmax(dmax(t.y0 - y, 0.0), y - t.y1);
+        const double d2 = dx * dx + dy * dy;
+        if (d2 > R2 || below(v, t.zmax, best, d2)) continue;
+        // The drop on the triangle's whole plane bounds the drop on the triangle.
+        if (t.nz > 0.05 && planeDrop(v, t, x, y) <= best) continue;
+        // A ball lifts above `best` only on a triangle that meets the region above its lower
+        // half; a triangle wholly below the centre does that only by meeting the ball itself.
+        // On a convex patch every facet's plane passes the plane test, this one rejects all but
+        // the few the ball really touches.
+        if (v.ball && t.zmax < best + R && pointTriangleDist2(x, y, best + R, t) >= R2) continue;
+        best = triDrop(v, t, x, y, best);
+      }
+    }
+  }
+  return best;
+}
+
+}  // namespace voxcam::planner::detail
