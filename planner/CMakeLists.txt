@@ -13,9 +13,10 @@ voxcam_library(planner
   PUBLIC_DEPS voxcam::core)
 target_link_libraries(voxcam_planner PUBLIC voxcam::gcode)
 # The exact mesh drop (mesh_drop_math.h) gives the same bits on host and device: no FMA
-# contraction on either side (the kernel is built with --fmad=false below).
+# contraction on either side (the kernel is built with --fmad=false below). No errno from sqrt
+# (nothing reads it) lets gcc inline sqrtsd without the libm fallback: same results, ~1% faster.
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  set_source_files_properties(mesh_drop.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+  set_source_files_properties(mesh_drop.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-fno-math-errno")
 endif()
 if(VOXCAM_HAVE_CUDA)
   target_sources(voxcam_planner PRIVATE raycast_cuda.cu gouge_free_cuda.cu mesh_drop_cuda.cu)

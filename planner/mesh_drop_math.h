@@ -32,6 +32,14 @@ struct MeshDropView {
   bool ball = true;
 };
 
+// Out of line on the host: the contact math runs for few triangles per query, and inlined into
+// meshDropZ's pruning loop it slowed that loop by ~10% (gcc 12). Inlined on the device.
+#if defined(__CUDA_ARCH__)
+#define VOXCAM_HD_OUTLINE VOXCAM_HD_INLINE
+#else
+#define VOXCAM_HD_OUTLINE VOXCAM_HD inline __attribute__((noinline))
+#endif
+
 VOXCAM_HD_INLINE double dropInf() { return HUGE_VAL; }
 // std::max / std::min semantics (the first argument when neither is less), on host and device.
 VOXCAM_HD_INLINE double dmax(double a, double b) { return a < b ? b : a; }
@@ -137,20 +145,19 @@ VOXCAM_HD_INLINE double pointTriangleDist2(double px, double py, double pz, cons
 }
 
 // The drop on one triangle: the higher of `best` and the triangle's contact.
-VOXCAM_HD_INLINE double triDrop(const MeshDropView& v, const MeshDropTri& t, double x, double y,
-                                double best) {
-  const double R = v.radius;
-  const double vx[3] = {t.ax, t.bx, t.cx}, vy[3] = {t.ay, t.by, t.cy}, vz[3] = {t.az, t.bz, t.cz};
-  if (v.ball) {
+VOXCAM_HD_OUTLINE double triDrop(bool ball, double R, const MeshDropTri& t, double x, double y,
+                                 double best) {
+  const double* c[3] = {&t.ax, &t.bx, &t.cx};  // corners: x, y, z contiguous
+  if (ball) {
     // Centre heights; the tip is R lower (best is returned untouched when nothing is higher).
     double zc = -dropInf();
     for (int k = 0; k < 3; ++k) {
-      const double dx = x - vx[k], dy = y - vy[k], d2 = dx * dx + dy * dy;
-      if (d2 < R * R) zc = dmax(zc, vz[k] + sqrt(R * R - d2));
+      const double dx = x - c[k][0], dy = y - c[k][1], d2 = dx * dx + dy * dy;
+      if (d2 < R * R) zc = dmax(zc, c[k][2] + sqrt(R * R - d2));
     }
     for (int k = 0; k < 3; ++k) {
       const int e = (k + 1) % 3;
-      zc = dmax(zc, ballEdge(vx[k], vy[k], vz[k], vx[e], vy[e], vz[e], x, y, R));
+      zc = dmax(zc, ballEdge(c[k][0], c[k][1], c[k][2], c[e][0], c[e][1], c[e][2], x, y, R));
     }
     if (t.nz > 0) {
       const double z = t.az + (R - t.nx * (x - t.ax) - t.ny * (y - t.ay)) / t.nz;
@@ -160,12 +167,12 @@ VOXCAM_HD_INLINE double triDrop(const MeshDropView& v, const MeshDropTri& t, dou
   }
   double z = best;
   for (int k = 0; k < 3; ++k) {
-    const double dx = x - vx[k], dy = y - vy[k];
-    if (dx * dx + dy * dy <= R * R) z = dmax(z, vz[k]);
+    const double dx = x - c[k][0], dy = y - c[k][1];
+    if (dx * dx + dy * dy <= R * R) z = dmax(z, c[k][2]);
   }
   for (int k = 0; k < 3; ++k) {
     const int e = (k + 1) % 3;
-    z = dmax(z, flatEdge(vx[k], vy[k], vz[k], vx[e], vy[e], vz[e], x, y, R));
+    z = dmax(z, flatEdge(c[k][0], c[k][1], c[k][2], c[e][0], c[e][1], c[e][2], x, y, R));
   }
   if (t.nz > 0) {
     // The plane's highest point over the disc lies on its rim, uphill from the centre.
@@ -194,7 +201,8 @@ VOXCAM_HD_INLINE bool below(const MeshDropView& v, double top, double tip, doubl
 }
 
 // MeshDrop::dropZ: lowest gouge-free tip z at (x, y), or atLeast when that is higher.
-VOXCAM_HD_INLINE double meshDropZ(const MeshDropView& v, double x, double y, double atLeast) {
+VOXCAM_HD_INLINE double meshDropZ(const MeshDropView& view, double x, double y, double atLeast) {
+  const MeshDropView v = view;  // a local the out-of-line calls cannot see: kept in registers
   const double R = v.radius, R2 = R * R;
   const int ci0 = clampFloor((x - R - v.ox) / v.bucket, 0, v.nbx);
   const int ci1 = clampFloor((x + R - v.ox) / v.bucket, -1, v.nbx - 1);
@@ -212,7 +220,8 @@ VOXCAM_HD_INLINE double meshDropZ(const MeshDropView& v, double x, double y, dou
       const double bdx = dmax(dmax(bx0 - x, 0.0), x - bx0 - v.bucket);
       const double bd2 = bdx * bdx + bdy * bdy;
       if (bd2 > R2 || below(v, v.bucketTop[b], best, bd2)) continue;
-      for (int k = v.start[b]; k < v.start[b + 1]; ++k) {
+      const int kEnd = v.start[b + 1];  // not re-read after each out-of-line call
+      for (int k = v.start[b]; k < kEnd; ++k) {
         if (below(v, v.itemTop[k], best, bd2)) break;
         const MeshDropTri& t = v.tris[v.items[k]];
         // A triangle in several buckets may be met again: it is then no longer above the
@@ -229,7 +238,7 @@ VOXCAM_HD_INLINE double meshDropZ(const MeshDropView& v, double x, double y, dou
         // On a convex patch every facet's plane passes the plane test, this one rejects all but
         // the few the ball really touches.
         if (v.ball && t.zmax < best + R && pointTriangleDist2(x, y, best + R, t) >= R2) continue;
-        best = triDrop(v, t, x, y, best);
+        best = triDrop(v.ball, R, t, x, y, best);
       }
     }
   }
