@@ -129,13 +129,18 @@ void MeshDrop::dropMany(const double* xy, const double* atLeast, size_t n, doubl
     cuda = device_ || n >= kCudaMinBatch;
   }
   if (!cuda) {
+    // Blocks of kBlock points, scheduled 64 blocks at a time (parallelFor): a thread keeps runs
+    // of neighbouring points (a pass's) and their triangles in its cache.
+    constexpr int64_t kBlock = 32;
     const detail::MeshDropView v = view();
-    parallelFor(
-        int64_t(n),
-        [&](int64_t k) {
-          z[k] = detail::meshDropZ(v, xy[2 * k], xy[2 * k + 1], atLeast ? atLeast[k] : -kInf);
-        },
-        64);
+    parallelFor((int64_t(n) + kBlock - 1) / kBlock,
+                [&](int64_t blk) {
+                  const int64_t end = std::min(int64_t(n), (blk + 1) * kBlock);
+                  for (int64_t k = blk * kBlock; k < end; ++k)
+                    z[k] = detail::meshDropZ(v, xy[2 * k], xy[2 * k + 1],
+                                             atLeast ? atLeast[k] : -kInf);
+                },
+                2);
     return;
   }
   const std::lock_guard<std::mutex> lock(deviceMu_);
