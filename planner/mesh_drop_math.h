@@ -32,8 +32,8 @@ struct MeshDropView {
   bool ball = true;
 };
 
-// Out of line on the host: the contact math runs for few triangles per query, and inlined into
-// meshDropZ's pruning loop it slowed that loop by ~10% (gcc 12). Inlined on the device.
+// triDrop out of line on the host: it runs for few of the triangles a query tests, and inlined
+// into meshDropZ's pruning loop it made that loop a few % slower (gcc 12). Inlined on the device.
 #if defined(__CUDA_ARCH__)
 #define VOXCAM_HD_OUTLINE VOXCAM_HD_INLINE
 #else
@@ -41,11 +41,8 @@ struct MeshDropView {
 #endif
 
 VOXCAM_HD_INLINE double dropInf() { return HUGE_VAL; }
-// std::max / std::min semantics (the first argument when neither is less), on host and device.
+// std::max's semantics (the first argument when neither is less), on host and device.
 VOXCAM_HD_INLINE double dmax(double a, double b) { return a < b ? b : a; }
-VOXCAM_HD_INLINE double dmin(double a, double b) { return b < a ? b : a; }
-VOXCAM_HD_INLINE int imax(int a, int b) { return a < b ? b : a; }
-VOXCAM_HD_INLINE int imin(int a, int b) { return b < a ? b : a; }
 // floor(v) as an int in [lo, hi], lo for NaN: far and non-finite points index no out-of-range
 // bucket (a plain int(v) is undefined beyond int's range and differs between host and device).
 VOXCAM_HD_INLINE int clampFloor(double v, int lo, int hi) {
