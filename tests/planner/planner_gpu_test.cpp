@@ -356,6 +356,7 @@ TEST(PlannerGpu, VoxelizeCompactedOnDeviceMatchesHostAdoption) {
   EXPECT_EQ(gpuMsg, cpuMsg);
   o.checkClosed = false;
   EXPECT_NO_THROW(voxelize(open, o));
+}
 
 namespace {
 
