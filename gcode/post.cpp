@@ -2,15 +2,20 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <mutex>
 #include <ostream>
 #include <sstream>
+#include <vector>
 
 #include "core/errors.h"
 #include "core/memory.h"
@@ -333,46 +338,139 @@ class Builder {
   bool coolant_ = false;
 };
 
+// Writes the items as text. Each motion block names only the words that changed, so a block's
+// text depends on the machine state the blocks before it left (the last text of each axis, the
+// modal motion and feed words, G93/G94). That state after item j is a function of the last items
+// before j that set it, so the items are cut into chunks written in parallel, each starting from
+// the state found by looking back from its first item (State::before); the chunks' texts are
+// joined in order, byte-identical to writing them in one pass.
 class Writer {
  public:
-  Writer(const Toolpath& tp, const PostOptions& o, std::ostream& out) : tp_(tp), o_(o), out_(out) {
-    last_[3] = fmtAxis(3, 0.0);
+  // Items per parallel chunk (the last may be shorter); VOXCAM_POST_CHUNK_ITEMS overrides it, so
+  // the tests can cut small programs into many chunks.
+  static size_t chunkItems() {
+    const char* e = std::getenv("VOXCAM_POST_CHUNK_ITEMS");
+    const long long v = e ? std::atoll(e) : 0;
+    return v > 0 ? size_t(v) : size_t(16384);
   }
+
+  Writer(const Toolpath& tp, const PostOptions& o, std::ostream& out) : tp_(tp), o_(o), out_(out) {}
 
   void write(const ItemList& items) {
     header();
-    for (const Item& it : items) {
-      switch (it.type) {
-        case Item::OpComment:
-          out_ << "(" << sanitizeComment(it.op->name.empty() ? "operation" : it.op->name) << ")\n";
-          break;
-        case Item::ToolChange:
-          toolChange(it);
-          break;
-        case Item::Spindle:
-          if (it.spindle == 0) {
-            out_ << "M5\n";
-          } else {
-            out_ << "S" << fmtNum(std::abs(it.spindle), 0, false)
-                 << (it.spindle > 0 ? " M3\n" : " M4\n");
-          }
-          break;
-        case Item::Coolant:
-          out_ << (it.coolant ? "M8\n" : "M9\n");
-          break;
-        case Item::Motion:
-          motion(it);
-          break;
+    const size_t kChunk = chunkItems();
+    const size_t n = items.size(), nChunks = (n + kChunk - 1) / kChunk;
+    std::vector<std::string> text(nChunks);
+    std::vector<State> endState(nChunks);
+    // Tool changes before each chunk (grbl's pause before every change but the first).
+    std::vector<int> changesBefore(nChunks + 1, 0);
+    for (size_t c = 0; c < nChunks; ++c) {
+      int k = 0;
+      for (size_t i = c * kChunk; i < std::min(n, (c + 1) * kChunk); ++i)
+        k += items[i].type == Item::ToolChange;
+      changesBefore[c + 1] = changesBefore[c] + k;
+    }
+    std::exception_ptr err;
+    std::mutex errMu;
+#pragma omp parallel for schedule(dynamic, 1) if (nChunks > 1)
+    for (int64_t c = 0; c < int64_t(nChunks); ++c) {
+      try {
+        const size_t c0 = size_t(c) * kChunk, c1 = std::min(n, c0 + kChunk);
+        State st = before(items, c0);
+        st.toolChanges = changesBefore[size_t(c)];
+        std::string& out = text[size_t(c)];
+        out.reserve((c1 - c0) * 24);
+        for (size_t i = c0; i < c1; ++i) item(items[i], st, out);
+        endState[size_t(c)] = std::move(st);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(errMu);
+        if (!err) err = std::current_exception();
       }
     }
-    footer();
+    if (err) std::rethrow_exception(err);
+    for (const std::string& t : text) out_.write(t.data(), std::streamsize(t.size()));
+    footer(nChunks ? endState.back().g93 : false);
   }
 
  private:
+  // What the blocks written so far leave behind.
+  struct State {
+    std::array<std::string, 4> last;  // the text of each axis's last value
+    std::array<double, 4> lastV{};    // the value last[i] was formatted from
+    std::array<bool, 4> lastSet{false, false, false, false};
+    std::string lastF;
+    int motion = -1;
+    bool g93 = false;
+    int toolChanges = 0;
+  };
+
   bool fanuc() const { return o_.dialect == PostDialect::Fanuc; }
   double toUnits(double mm) const { return o_.inch ? mm / kMmPerInch : mm; }
   std::string fmtAxis(int axis, double v) const {
     return fmtNum(axis == 3 ? v : toUnits(v), o_.decimals, fanuc());
+  }
+  static int modeOf(const Move& m) {
+    return m.kind == MoveKind::Rapid ? 0 : m.kind == MoveKind::Feed ? 1 : (m.cw ? 2 : 3);
+  }
+
+  // The state before item c0: each axis's text from the last motion before it that may name the
+  // axis (motion() formats every such value and keeps it, whether or not the word is written),
+  // the motion mode of the last motion, G93 and the F word of the last feed motion.
+  State before(const ItemList& items, size_t c0) const {
+    State st;
+    st.last[3] = fmtAxis(3, 0.0);  // A is 0 until named: a first A 0 is not written
+    std::array<bool, 4> found{false, false, false, false};
+    bool foundMotion = false, foundFeed = false;
+    for (size_t j = c0; j-- > 0;) {
+      const Item& it = items[j];
+      if (it.type != Item::Motion) continue;
+      const Move& m = it.move;
+      if (!foundMotion) {
+        st.motion = modeOf(m);
+        foundMotion = true;
+      }
+      if (!foundFeed && m.kind != MoveKind::Rapid) {
+        st.g93 = m.inverseTime;
+        st.lastF = feedWord(it);
+        foundFeed = true;
+      }
+      bool all = foundMotion && foundFeed;
+      for (int i = 0; i < 4; ++i) {
+        if (!found[size_t(i)] && it.axes[size_t(i)]) {
+          st.last[size_t(i)] = fmtAxis(i, m.to[i]);
+          st.lastV[size_t(i)] = m.to[i];
+          st.lastSet[size_t(i)] = true;
+          found[size_t(i)] = true;
+        }
+        all = all && found[size_t(i)];
+      }
+      if (all) break;
+    }
+    return st;
+  }
+
+  void item(const Item& it, State& st, std::string& out) const {
+    switch (it.type) {
+      case Item::OpComment:
+        out += "(" + sanitizeComment(it.op->name.empty() ? "operation" : it.op->name) + ")\n";
+        break;
+      case Item::ToolChange:
+        toolChange(it, st, out);
+        break;
+      case Item::Spindle:
+        if (it.spindle == 0) {
+          out += "M5\n";
+        } else {
+          out += "S" + fmtNum(std::abs(it.spindle), 0, false) + (it.spindle > 0 ? " M3\n" : " M4\n");
+        }
+        break;
+      case Item::Coolant:
+        out += it.coolant ? "M8\n" : "M9\n";
+        break;
+      case Item::Motion:
+        motion(it, st, out);
+        break;
+    }
   }
 
   void header() {
@@ -400,33 +498,32 @@ class Writer {
     out_ << "G90 G94 G17 G40 G49 G80\n";
   }
 
-  void footer() {
-    if (g93_) out_ << "G94\n";  // leave the control in its power-on feed mode
+  void footer(bool g93) {
+    if (g93) out_ << "G94\n";  // leave the control in its power-on feed mode
     out_ << "M5\nM9\n";
     out_ << (fanuc() ? "M30\n%\n" : "M30\n");
   }
 
-  void toolChange(const Item& it) {
+  void toolChange(const Item& it, State& st, std::string& out) const {
     char buf[64];
     switch (o_.dialect) {
       case PostDialect::LinuxCNC:
-        out_ << "T" << it.tool << " M6\n"
-             << "G43 H" << it.tool << "\n";
+        out += "T" + std::to_string(it.tool) + " M6\nG43 H" + std::to_string(it.tool) + "\n";
         break;
       case PostDialect::Fanuc:
         std::snprintf(buf, sizeof buf, "T%02d M06\nG43 H%02d\n", it.tool, it.tool);
-        out_ << buf;
+        out += buf;
         break;
       case PostDialect::Grbl:
         // grbl 1.1 rejects M6 and has no tool table: pause for a manual change after the first.
-        if (toolChanges_ > 0) out_ << "M0 (change to T" << it.tool << ")\n";
-        out_ << "T" << it.tool << "\n";
+        if (st.toolChanges > 0) out += "M0 (change to T" + std::to_string(it.tool) + ")\n";
+        out += "T" + std::to_string(it.tool) + "\n";
         break;
     }
-    ++toolChanges_;
+    ++st.toolChanges;
   }
 
-  std::string feedWord(const Item& it) {
+  std::string feedWord(const Item& it) const {
     if (it.move.inverseTime) {
       // Enough significant digits that the time survives rounding.
       const double f = it.inverseF;
@@ -434,41 +531,41 @@ class Writer {
       dec = std::clamp(dec, 0, 9);
       return word('F', fmtNum(f, dec, fanuc()));
     }
-    return word('F',
-                fmtNum(it.rotaryOnly ? it.move.feed : toUnits(it.move.feed), o_.decimals, fanuc()));
+    return word('F', fmtNum(it.rotaryOnly ? it.move.feed : toUnits(it.move.feed), o_.decimals,
+                            fanuc()));
   }
 
-  void motion(const Item& it) {
+  void motion(const Item& it, State& st, std::string& out) const {
     const Move& m = it.move;
     std::string line;
     if (m.kind != MoveKind::Rapid) {
-      if (m.inverseTime && !g93_) {
+      if (m.inverseTime && !st.g93) {
         line += "G93 ";
-        g93_ = true;
-        lastF_.clear();
-      } else if (!m.inverseTime && g93_) {
+        st.g93 = true;
+        st.lastF.clear();
+      } else if (!m.inverseTime && st.g93) {
         line += "G94 ";
-        g93_ = false;
-        lastF_.clear();  // the G93 number is not a rate: state F again
+        st.g93 = false;
+        st.lastF.clear();  // the G93 number is not a rate: state F again
       }
     }
-    const int mode = m.kind == MoveKind::Rapid ? 0 : m.kind == MoveKind::Feed ? 1 : (m.cw ? 2 : 3);
-    if (mode != motion_) {
+    const int mode = modeOf(m);
+    if (mode != st.motion) {
       line += word('G', std::to_string(mode));
       line += ' ';
-      motion_ = mode;
+      st.motion = mode;
     }
     static const char kAxis[4] = {'X', 'Y', 'Z', 'A'};
     for (int i = 0; i < 4; ++i) {
-      if (!it.axes[i]) continue;
-      if (lastSet_[i] && m.to[i] == lastV_[i]) continue;  // formats to last_[i] again
+      if (!it.axes[size_t(i)]) continue;
+      if (st.lastSet[size_t(i)] && m.to[i] == st.lastV[size_t(i)]) continue;  // the same text
       const std::string w = fmtAxis(i, m.to[i]);
-      lastV_[i] = m.to[i];
-      lastSet_[i] = true;
-      if (w != last_[i]) {
+      st.lastV[size_t(i)] = m.to[i];
+      st.lastSet[size_t(i)] = true;
+      if (w != st.last[size_t(i)]) {
         line += word(kAxis[i], w);
         line += ' ';
-        last_[i] = w;
+        st.last[size_t(i)] = w;
       }
     }
     if (m.kind == MoveKind::Arc) {
@@ -491,25 +588,19 @@ class Writer {
     }
     if (m.kind != MoveKind::Rapid) {
       const std::string f = feedWord(it);
-      if (f != lastF_ || m.inverseTime) {
+      if (f != st.lastF || m.inverseTime) {
         line += f + " ";
-        lastF_ = f;
+        st.lastF = f;
       }
     }
     if (!line.empty() && line.back() == ' ') line.pop_back();
-    out_ << line << "\n";
+    out += line;
+    out += '\n';
   }
 
   const Toolpath& tp_;
   const PostOptions& o_;
   std::ostream& out_;
-  std::array<std::string, 4> last_;
-  std::array<double, 4> lastV_{};  // the value last_[i] was formatted from
-  std::array<bool, 4> lastSet_{false, false, false, false};
-  std::string lastF_;
-  int motion_ = -1;
-  bool g93_ = false;
-  int toolChanges_ = 0;
 };
 
 }  // namespace

@@ -378,3 +378,63 @@ TEST(Post, RotaryOnlyFeedIsDegreesPerMinute) {
     EXPECT_TRUE(sawRotary);
   }
 }
+
+// The writer cuts the items into chunks written in parallel, each from the state it finds by
+// looking back (post.cpp): every cut must give the one-pass text byte for byte — the golden
+// program (two tools, arcs, G93 in and out, a retract), each dialect, inch and mm, cut after
+// every item and at odd sizes, and a 50k-point program across the default chunk size.
+TEST(Post, ChunkedWritingEqualsOnePass) {
+  Toolpath tp = simplePath();
+  Toolpath c = circlePath(Vec2d(3, -2), 20, 0, 180, 2);
+  c.operations[0].name = "circle";
+  c.operations[0].tool = 2;
+  c.operations[0].toolSpec = "flat:10";
+  tp.operations.push_back(c.operations[0]);
+  Operation r;
+  r.name = "rotary";
+  r.tool = 3;
+  r.toolSpec = "flat:4";
+  r.rotary = true;
+  r.feed = 500;
+  r.points = {{{0, 0, 8, 0}, PointKind::Rapid},   {{5, 0, 8, 45}, PointKind::Feed},
+              {{10, 0, 8, 45}, PointKind::Feed},  {{10, 0, 8, 90}, PointKind::Feed},
+              {{10, 0, 8.5, 90}, PointKind::Rapid}, {{12, 1, 8, 120}, PointKind::Feed}};
+  tp.operations.push_back(r);
+  tp.operations.push_back(simplePath().operations[0]);  // back to tool 1
+  auto withChunk = [&](const Toolpath& t, const PostOptions& o, const char* chunk) {
+    if (chunk)
+      setenv("VOXCAM_POST_CHUNK_ITEMS", chunk, 1);
+    else
+      unsetenv("VOXCAM_POST_CHUNK_ITEMS");
+    std::string s = post(t, o);
+    unsetenv("VOXCAM_POST_CHUNK_ITEMS");
+    return s;
+  };
+  for (PostDialect d : {PostDialect::LinuxCNC, PostDialect::Grbl, PostDialect::Fanuc})
+    for (bool inch : {false, true}) {
+      PostOptions o;
+      o.dialect = d;
+      o.inch = inch;
+      o.arcFitting = true;
+      o.inverseTimeRotary = true;
+      const std::string one = withChunk(tp, o, "1000000000");
+      EXPECT_GT(lines(one).size(), 40u);
+      for (const char* k : {"1", "2", "3", "5", "7", "64"})
+        EXPECT_EQ(withChunk(tp, o, k), one) << "chunk " << k << " dialect " << int(d);
+    }
+  // Across the default chunk: a long raster (rows with plunges, repeated values and rapids).
+  Toolpath big;
+  Operation op;
+  op.name = "finish";
+  for (int i = 0; i < 50000; ++i) {
+    const int row = i / 500, k = i % 500;
+    const double x = 0.1 * (row % 2 ? 499 - k : k), y = 0.3 * row;
+    const double z = std::round(20 * std::sin(0.05 * x + 0.1 * y)) / 20;  // many repeats
+    op.points.push_back({{x, y, z, 0}, k == 0 ? PointKind::Plunge : PointKind::Feed});
+    if (k == 499) op.points.push_back({{x, y, 5, 0}, PointKind::Rapid});
+  }
+  big.operations.push_back(op);
+  const std::string one = withChunk(big, PostOptions{}, "1000000000");
+  EXPECT_EQ(withChunk(big, PostOptions{}, nullptr), one);
+  EXPECT_EQ(withChunk(big, PostOptions{}, "333"), one);
+}
