@@ -5,6 +5,7 @@
 
 #include "core/errors.h"
 #include "core/parallel.h"
+#include "planner/plan_buckets.h"
 #include "planner/raycast_impl.h"
 
 namespace voxcam::planner {
@@ -119,19 +120,21 @@ class VerticalHits {
  public:
   explicit VerticalHits(const Mesh& mesh) {
     const Aabb box = mesh.bounds();
-    tris_.reserve(mesh.size());
     double edgeSum = 0;
-    for (size_t f = 0; f < mesh.size(); ++f) {
-      Tri t;
-      t.a = mesh.corner(f, 0), t.b = mesh.corner(f, 1), t.c = mesh.corner(f, 2);
-      t.det = (t.b.x() - t.a.x()) * (t.c.y() - t.a.y()) - (t.c.x() - t.a.x()) * (t.b.y() - t.a.y());
-      if (!(std::abs(t.det) > 0)) continue;  // vertical: its top edge is a neighbour's edge
-      t.x0 = std::min({t.a.x(), t.b.x(), t.c.x()}), t.x1 = std::max({t.a.x(), t.b.x(), t.c.x()});
-      t.y0 = std::min({t.a.y(), t.b.y(), t.c.y()}), t.y1 = std::max({t.a.y(), t.b.y(), t.c.y()});
-      t.zmax = std::max({t.a.z(), t.b.z(), t.c.z()});
-      edgeSum += (t.x1 - t.x0) + (t.y1 - t.y0);
-      tris_.push_back(t);
-    }
+    tris_ = detail::keptTriangles<Tri>(
+        mesh.size(),
+        [&](size_t f, Tri& t, double& edge) {
+          t.a = mesh.corner(f, 0), t.b = mesh.corner(f, 1), t.c = mesh.corner(f, 2);
+          t.det = (t.b.x() - t.a.x()) * (t.c.y() - t.a.y()) -
+                  (t.c.x() - t.a.x()) * (t.b.y() - t.a.y());
+          if (!(std::abs(t.det) > 0)) return false;  // vertical: its top edge is a neighbour's
+          t.x0 = std::min({t.a.x(), t.b.x(), t.c.x()}), t.x1 = std::max({t.a.x(), t.b.x(), t.c.x()});
+          t.y0 = std::min({t.a.y(), t.b.y(), t.c.y()}), t.y1 = std::max({t.a.y(), t.b.y(), t.c.y()});
+          t.zmax = std::max({t.a.z(), t.b.z(), t.c.z()});
+          edge = (t.x1 - t.x0) + (t.y1 - t.y0);
+          return true;
+        },
+        edgeSum);
     if (box.empty() || tris_.empty()) return;
     bucket_ = std::max(edgeSum / (2.0 * double(tris_.size())), 1e-3);
     ox_ = box.min.x(), oy_ = box.min.y();
@@ -140,25 +143,14 @@ class VerticalHits {
       bucket_ *= 2;
     nbx_ = std::max(1, int(std::ceil((box.max.x() - ox_) / bucket_)) + 1);
     nby_ = std::max(1, int(std::ceil((box.max.y() - oy_) / bucket_)) + 1);
-    start_.assign(size_t(nbx_) * nby_ + 1, 0);
-    for (const Tri& t : tris_)
-      for (int j = bj(t.y0); j <= bj(t.y1); ++j)
-        for (int i = bi(t.x0); i <= bi(t.x1); ++i) ++start_[size_t(i) + size_t(nbx_) * j + 1];
-    for (size_t k = 1; k < start_.size(); ++k) start_[k] += start_[k - 1];
-    items_.resize(size_t(start_.back()));
-    std::vector<int> fill(start_.begin(), start_.end() - 1);
-    for (int f = 0; f < int(tris_.size()); ++f) {
-      const Tri& t = tris_[size_t(f)];
-      for (int j = bj(t.y0); j <= bj(t.y1); ++j)
-        for (int i = bi(t.x0); i <= bi(t.x1); ++i) items_[size_t(fill[size_t(i) + size_t(nbx_) * j]++)] = f;
-    }
-    parallelFor(
-        int64_t(nbx_) * nby_,
-        [&](int64_t b) {
-          std::sort(items_.begin() + start_[size_t(b)], items_.begin() + start_[size_t(b) + 1],
-                    [&](int p, int q) { return tris_[size_t(p)].zmax > tris_[size_t(q)].zmax; });
+    detail::buildBucketLists(
+        tris_.size(), size_t(nbx_) * size_t(nby_),
+        [&](size_t f, auto&& g) {
+          const Tri& t = tris_[f];
+          for (int j = bj(t.y0), j1 = bj(t.y1); j <= j1; ++j)
+            for (int i = bi(t.x0), i1 = bi(t.x1); i <= i1; ++i) g(size_t(i) + size_t(nbx_) * j);
         },
-        4096);
+        [&](size_t f) { return tris_[f].zmax; }, start_, items_);
   }
 
   // Highest z where the vertical line through (x, y) meets the mesh, at most zTop; -inf if none.
@@ -190,7 +182,7 @@ class VerticalHits {
   };
   int bi(double x) const { return std::clamp(int(std::floor((x - ox_) / bucket_)), 0, nbx_ - 1); }
   int bj(double y) const { return std::clamp(int(std::floor((y - oy_) / bucket_)), 0, nby_ - 1); }
-  std::vector<Tri> tris_;
+  std::vector<Tri, NoInitAllocator<Tri>> tris_;
   double ox_ = 0, oy_ = 0, bucket_ = 1;
   int nbx_ = 1, nby_ = 1;
   std::vector<int> start_, items_;  // CSR: triangles per bucket, highest first

@@ -8,6 +8,7 @@
 
 #include "core/errors.h"
 #include "planner/mesh_drop_device.h"
+#include "planner/plan_buckets.h"
 
 namespace voxcam::planner {
 
@@ -23,29 +24,30 @@ MeshDrop::MeshDrop(const Mesh& mesh, const Cutter& cutter) {
   radius_ = cutter.radius();
   Aabb box = mesh.bounds();
   if (box.empty()) throw InputError("exact mesh drop on an empty mesh", "planner");
-  tris_.reserve(mesh.size());
   double edgeSum = 0;
-  for (size_t f = 0; f < mesh.size(); ++f) {
-    const Vec3d a = mesh.corner(f, 0), b = mesh.corner(f, 1), c = mesh.corner(f, 2);
-    Vec3d n = (b - a).cross(c - a);
-    const double len = n.norm();
-    if (!(len > 0)) continue;
-    n /= len;
-    // A closed part is first touched from above on faces that look up, or on their edges and
-    // corners; faces looking down are reached only through material.
-    if (n.z() < -1e-9) continue;
-    if (!(n.z() > 1e-12)) n = Vec3d::Zero();
-    detail::MeshDropTri t;
-    t.ax = a.x(), t.ay = a.y(), t.az = a.z();
-    t.bx = b.x(), t.by = b.y(), t.bz = b.z();
-    t.cx = c.x(), t.cy = c.y(), t.cz = c.z();
-    t.nx = n.x(), t.ny = n.y(), t.nz = n.z();
-    t.x0 = std::min({a.x(), b.x(), c.x()}), t.x1 = std::max({a.x(), b.x(), c.x()});
-    t.y0 = std::min({a.y(), b.y(), c.y()}), t.y1 = std::max({a.y(), b.y(), c.y()});
-    t.zmax = std::max({a.z(), b.z(), c.z()});
-    edgeSum += (t.x1 - t.x0) + (t.y1 - t.y0);
-    tris_.push_back(t);
-  }
+  tris_ = detail::keptTriangles<detail::MeshDropTri>(
+      mesh.size(),
+      [&](size_t f, detail::MeshDropTri& t, double& edge) {
+        const Vec3d a = mesh.corner(f, 0), b = mesh.corner(f, 1), c = mesh.corner(f, 2);
+        Vec3d n = (b - a).cross(c - a);
+        const double len = n.norm();
+        if (!(len > 0)) return false;
+        n /= len;
+        // A closed part is first touched from above on faces that look up, or on their edges
+        // and corners; faces looking down are reached only through material.
+        if (n.z() < -1e-9) return false;
+        if (!(n.z() > 1e-12)) n = Vec3d::Zero();
+        t.ax = a.x(), t.ay = a.y(), t.az = a.z();
+        t.bx = b.x(), t.by = b.y(), t.bz = b.z();
+        t.cx = c.x(), t.cy = c.y(), t.cz = c.z();
+        t.nx = n.x(), t.ny = n.y(), t.nz = n.z();
+        t.x0 = std::min({a.x(), b.x(), c.x()}), t.x1 = std::max({a.x(), b.x(), c.x()});
+        t.y0 = std::min({a.y(), b.y(), c.y()}), t.y1 = std::max({a.y(), b.y(), c.y()});
+        t.zmax = std::max({a.z(), b.z(), c.z()});
+        edge = (t.x1 - t.x0) + (t.y1 - t.y0);
+        return true;
+      },
+      edgeSum);
   // Buckets about the size of a triangle and no smaller than a tenth of the cutter: a query
   // visits (2R / bucket + 1)² buckets, a triangle sits in a few.
   const double typical = tris_.empty() ? 1.0 : edgeSum / (2.0 * double(tris_.size()));
@@ -59,28 +61,14 @@ MeshDrop::MeshDrop(const Mesh& mesh, const Cutter& cutter) {
   auto bj = [&](double y) {
     return std::clamp(int(std::floor((y - origin_.y()) / bucket_)), 0, nby_ - 1);
   };
-  start_.assign(size_t(nbx_) * nby_ + 1, 0);
-  for (const detail::MeshDropTri& t : tris_)
-    for (int j = bj(t.y0); j <= bj(t.y1); ++j)
-      for (int i = bi(t.x0); i <= bi(t.x1); ++i) ++start_[size_t(i) + size_t(nbx_) * j + 1];
-  for (size_t k = 1; k < start_.size(); ++k) start_[k] += start_[k - 1];
-  items_.resize(size_t(start_.back()));
-  std::vector<int> fill(start_.begin(), start_.end() - 1);
-  for (int f = 0; f < int(tris_.size()); ++f) {
-    const detail::MeshDropTri& t = tris_[size_t(f)];
-    for (int j = bj(t.y0); j <= bj(t.y1); ++j)
-      for (int i = bi(t.x0); i <= bi(t.x1); ++i) {
-        items_[size_t(fill[size_t(i) + size_t(nbx_) * j]++)] = f;
-      }
-  }
-  // Highest first: a query stops in a bucket at the first triangle the cutter clears.
-  parallelFor(
-      int64_t(nbx_) * nby_,
-      [&](int64_t b) {
-        std::sort(items_.begin() + start_[size_t(b)], items_.begin() + start_[size_t(b) + 1],
-                  [&](int p, int q) { return tris_[size_t(p)].zmax > tris_[size_t(q)].zmax; });
+  detail::buildBucketLists(
+      tris_.size(), size_t(nbx_) * size_t(nby_),
+      [&](size_t f, auto&& g) {
+        const detail::MeshDropTri& t = tris_[f];
+        for (int j = bj(t.y0), j1 = bj(t.y1); j <= j1; ++j)
+          for (int i = bi(t.x0), i1 = bi(t.x1); i <= i1; ++i) g(size_t(i) + size_t(nbx_) * j);
       },
-      4096);
+      [&](size_t f) { return tris_[f].zmax; }, start_, items_);
   // The tops beside the lists, so the pruning tests read contiguous memory, not the triangles.
   itemTop_.resize(items_.size());
   for (size_t k = 0; k < items_.size(); ++k) itemTop_[k] = tris_[size_t(items_[k])].zmax;

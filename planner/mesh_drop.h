@@ -21,6 +21,7 @@
 
 #include "core/cutter.h"
 #include "core/height_map.h"
+#include "core/memory.h"
 #include "core/mesh.h"
 #include "core/parallel.h"
 #include "planner/mesh_drop_math.h"
@@ -63,7 +64,7 @@ class MeshDrop {
   Vec2d origin_ = Vec2d::Zero();
   double bucket_ = 1;
   int nbx_ = 0, nby_ = 0;
-  std::vector<detail::MeshDropTri> tris_;
+  std::vector<detail::MeshDropTri, NoInitAllocator<detail::MeshDropTri>> tris_;
   std::vector<int> start_, items_;  // CSR: triangles per bucket, highest first
   std::vector<double> itemTop_;     // per item: its triangle's zmax
   std::vector<double> bucketTop_;   // per bucket: its highest zmax (-inf when empty)

@@ -17,6 +17,7 @@
 #include "gcode/post.h"
 #include "planner/gouge_free.h"
 #include "planner/machining_plane.h"
+#include "planner/mesh_drop.h"
 #include "planner/plan_job.h"
 #include "planner/raycast_device.h"
 #include "planner/roughing.h"
@@ -266,5 +267,25 @@ VOXCAM_BENCH("plan/raycast cuda") { return raycastCase(Backend::Cuda); }
 VOXCAM_BENCH("plan/raycast cuda resident") { return raycastResidentCase(); }
 VOXCAM_BENCH("plan/gouge-free cpu") { return gougeCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/gouge-free cuda") { return gougeCase(Backend::Cuda); }
+// The mesh structures the whole plan builds on the 1M-triangle part: MeshDrop's plan-view buckets
+// (ball 6) and the sharp-cell re-cast of the part height map on the mesh (its own buckets and the
+// vertical hits), each timed alone (median of 3).
+VOXCAM_BENCH("plan/mesh buckets") {
+  Ctx& c = ctx();
+  bench::BenchResult r;
+  const Cutter ball = Cutter::ball(6);
+  const double dropS = bench::timeMedian([&] { MeshDrop d(c.mesh, ball); }, 3);
+  const double hitsS = bench::timeMedian(
+      [&] {
+        HeightMap t = c.top;
+        refineHeightsOnMesh(t, c.mesh, c.plane.p0.z() + 1.0, Backend::Cpu);
+      },
+      3);
+  r.seconds = dropS + hitsS;
+  r.metrics = {{"MeshDrop build s", dropS}, {"mesh re-cast s", hitsS},
+               {"triangles", double(c.mesh.size())}};
+  r.note = std::to_string(cpuThreads()) + " threads";
+  return r;
+}
 VOXCAM_BENCH("plan/whole cpu") { return wholeCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/whole cuda") { return wholeCase(Backend::Cuda); }
