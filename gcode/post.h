@@ -22,7 +22,9 @@ struct PostOptions {
   std::string programName;         // header comment; Fanuc O number if it is all digits
 };
 
-// Writes the program. Throws UsageError for bad options (decimals outside 0..9, tolerance <= 0),
+// Writes the program (the text of chunks of 16384 blocks is formatted on all threads, each from
+// the modal state the blocks before it leave; VOXCAM_POST_CHUNK_ITEMS=N sets the chunk, for
+// tests: the output is the same for every N). Throws UsageError for bad options (decimals outside 0..9, tolerance <= 0),
 // InputError for a Toolpath with non-finite coordinates or feeds <= 0.
 void writeProgram(const Toolpath& tp, const PostOptions& opts, std::ostream& out);
 // The same into a file, written under a temporary name and renamed, so a failure leaves no
