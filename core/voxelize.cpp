@@ -345,8 +345,7 @@ void throwIfOpen(const EdgeCounts& e) {
 }
 
 // checkClosed: the closed-mesh check here (the CUDA path runs it on the device instead).
-void validate(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts,
-              bool checkClosed) {
+void validate(const Mesh& mesh, const GridSpec& spec, bool checkClosed) {
   if (mesh.triangles.empty()) throw InputError("mesh has no triangles", "voxelize");
   if (checkClosed) throwIfOpen(countOpenEdges(mesh));
   const double area = mesh.area();
@@ -564,7 +563,7 @@ SdfGrid voxelize(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& 
   if (b == Backend::Cuda && !vox::hostSetupRequested()) {
     // All on the device: the closed-mesh check, the bricks and adoptBricks' compaction; only the
     // kept bricks come back (vox::voxelizeGridDevice).
-    validate(mesh, spec, opts, false);
+    validate(mesh, spec, false);
     EdgeCounts e;
     VoxelBricks bricks;
     vox::voxelizeGridDevice(mesh, spec, opts, bricks.table, bricks.pool,
@@ -573,7 +572,7 @@ SdfGrid voxelize(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& 
     return SdfGrid::fromLayout(spec, std::move(bricks.table), std::move(bricks.pool));
   }
 #endif
-  validate(mesh, spec, opts, opts.checkClosed);
+  validate(mesh, spec, opts.checkClosed);
   VoxelBricks bricks = b == Backend::Cuda ? voxelizeBricksCuda(mesh, spec, opts)
                                           : voxelizeBricksCpu(mesh, spec, opts);
   return adoptBricks(spec, std::move(bricks));

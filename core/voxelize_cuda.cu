@@ -477,6 +477,9 @@ struct PinnedStaging {
   std::mutex mu;
   void* p = nullptr;
   size_t bytes = 0;
+  ~PinnedStaging() {
+    if (p) cudaFreeHost(p);  // an error at exit (the runtime already gone) changes nothing
+  }
   void* reserve(size_t n) {
     if (n <= bytes) return p;
     if (p) cudaFreeHost(p);
@@ -489,8 +492,10 @@ struct PinnedStaging {
 };
 
 PinnedStaging& pinnedStaging() {
-  static PinnedStaging* s = new PinnedStaging;  // never destroyed: the driver may be gone at exit
-  return *s;
+  // Freed at exit (compute-sanitizer's leak check sees it freed): the runtime was initialised by
+  // the first CUDA call, before this object, so it is torn down after it.
+  static PinnedStaging s;
+  return s;
 }
 
 void download(const Buf<uint32_t>& dTable, const Buf<uint8_t>& dPool, cudasteps::Timer& timer,

@@ -1108,7 +1108,9 @@ Measurement Measurer::Impl::run() const {
   // On CUDA the sampler writes the samples into the device's pinned staging as it makes them;
   // the device's buffers are then ours until the evaluation is done.
   std::unique_lock<std::mutex> cudaLock;
+#if defined(VOXCAM_HAVE_CUDA)
   if (be == Backend::Cuda) cudaLock = std::unique_lock<std::mutex>(cudaMutex);
+#endif
   auto tPhase = Clock::now();
   bool staged = false;
   m.samples = sampleSurface(&m.spacing,
@@ -1168,7 +1170,7 @@ Measurement Measurer::Impl::run() const {
   };
   if (be == Backend::Cuda) {
     evaluateOnDevice(m, staged, pass1);
-    cudaLock.unlock();
+    if (cudaLock.owns_lock()) cudaLock.unlock();
   } else {
     parallelFor(
         int64_t(S.size()),

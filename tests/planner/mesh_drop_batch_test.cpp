@@ -163,7 +163,9 @@ TEST(MeshDropBatch, BadInputIsAnError) {
   d.dropMany(far, bound, 2, z, Backend::Cpu);
   EXPECT_EQ(z[0], -kInf);
   EXPECT_EQ(z[1], 7);
-  if (!cudaAvailable()) EXPECT_THROW(d.dropMany(xy, nullptr, 2, z, Backend::Cuda), UsageError);
+  if (!cudaAvailable()) {
+    EXPECT_THROW(d.dropMany(xy, nullptr, 2, z, Backend::Cuda), UsageError);
+  }
   // The sharp-cell mask must cover the layout.
   const LiftCase c = liftCase(d, 0.5);
   std::vector<std::vector<Vec3d>> passes = c.passes;
