@@ -154,15 +154,17 @@ struct Measurement {
   Backend backend = Backend::Cpu;
   double evaluateSeconds = 0, kernelSeconds = 0, transferSeconds = 0;
   size_t deviceTier2Samples = 0, hostFallbackSamples = 0;
-  // Wall time of each phase of run() (s), for the benchmark's breakdown: surface sampling; the
-  // per-sample pass (evaluateSeconds, = device + correct on CUDA); uncut classification with the
-  // two passes over the samples that gather every sum, list and the histogram; gouge regions with
-  // the refinement of their bottoms and of the scallop peaks (side by side); the exact
-  // confirmation; the residual / scallop statistics with the judgement of the refined peaks; the
-  // histogram (now counted in the uncut pass, so ~0). On CUDA, `device` is the
-  // device call (staging, transfers, kernels, the residual pre-filter) and `correct` the host's
-  // pass after it (CGAL corrections where needed, storing every sample); `hostCorrected` the
-  // samples the pre-filter left to the host's residual check.
+  // Wall time of each phase of run() (s), for the benchmark's breakdown: surface sampling (on
+  // CUDA it also writes the device's pinned staging); the per-sample pass (evaluateSeconds,
+  // = device + correct on CUDA; on the CPU it is followed by the first statistics pass, counted
+  // in uncut); uncut classification with the passes over the samples that gather every sum,
+  // list and the histogram; gouge regions with the refinement of their bottoms and of the
+  // scallop peaks (in lockstep); the exact confirmation; the residual / scallop statistics with
+  // the judgement of the refined peaks; the histogram (counted in the uncut pass, so ~0). On
+  // CUDA, `device` is the device call (transfers, kernels, the residual pre-filter) and `correct`
+  // the host's pass after it (CGAL corrections where needed, storing every sample, the first
+  // statistics pass block by block); `hostCorrected` the samples the pre-filter left to the
+  // host's residual check.
   struct Phases {
     double sample = 0, device = 0, correct = 0, uncut = 0, gouge = 0, confirm = 0, residual = 0,
            histogram = 0;
