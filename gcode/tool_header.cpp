@@ -61,9 +61,14 @@ bool parseToolComment(std::string_view comment, ToolDef& out) {
   if (i + 1 >= s.size() || s[i] != 'T' || !std::isdigit(static_cast<unsigned char>(s[i + 1])))
     return false;
   ++i;
+  // A tool number beyond any tool table (fuzz_gcode: "(T1888…8)" overflowed int) is not a tool
+  // header: the comment is left alone.
+  constexpr int kMaxTool = 999999;
   int number = 0;
-  while (i < s.size() && std::isdigit(static_cast<unsigned char>(s[i])))
+  while (i < s.size() && std::isdigit(static_cast<unsigned char>(s[i]))) {
     number = number * 10 + (s[i++] - '0');
+    if (number > kMaxTool) return false;
+  }
   // "T1 M6" or "T1 : …" — the rest must describe a tool.
   ToolDef t;
   t.number = number;

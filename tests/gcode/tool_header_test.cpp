@@ -40,6 +40,11 @@ TEST(ToolHeader, OtherPosts) {
   EXPECT_FALSE(parseToolComment("Tool: 1/4 in Carbide End Mill", t));
   EXPECT_FALSE(parseToolComment("T1 M6", t));
   EXPECT_FALSE(parseToolComment("3MM CRB 2FL 12 LOC", t));
+  // A tool number past any table is no header (fuzz_gcode found it overflowing an int).
+  EXPECT_FALSE(parseToolComment("T188888888888888888888 D=6 - FLAT END MILL", t));
+  EXPECT_FALSE(parseToolComment("T1000000 D=6", t));
+  ASSERT_TRUE(parseToolComment("T999999 D=6 - FLAT END MILL", t));
+  EXPECT_EQ(t.number, 999999);
 }
 
 TEST(ToolHeader, InchProgramConvertsToMm) {
