@@ -795,17 +795,17 @@ struct Measurer::Impl {
 
   // The per-sample pass on the device (alongNormal of every sample), then the mesh corrections
   // on the host; samples the device could not hold are measured whole on the host. The samples
-  // go to the device through pinned staging, written by the sampler as it makes them (else here,
-  // in parallel); the device then flags the few
-  // samples whose residual check could change them (measure_post_cuda.h: a part triangle within
-  // T − tol + margin of p + T·n), so the host asks CGAL only for those and for the gouging ones
-  // (correctGouge), and otherwise just stores the device's reading.
+  // go to the device through pinned staging, written by the sampler as it makes them; the
+  // device then flags the few samples whose residual check could change them
+  // (measure_post_cuda.h: a part triangle within T − tol + margin of p + T·n), so the host asks
+  // CGAL only for those and for the gouging ones (correctGouge), and otherwise just stores the
+  // device's reading.
   //
   // The store pass runs in the statistics' blocks (kStatBlk) and calls onBlock(block, first, end)
   // on each block right after storing it, while its samples are still in cache.
   //
   // The caller holds cudaMutex from the staging (sampleSurface's stage: stageOnDevice) to the end
-  // of this call (the pinned buffers are reused); `staged`: the samples are staged already.
+  // of this call (the pinned buffers are reused); the samples are staged already.
   // The device's data is uploaded on the first call (ensureCuda).
   void ensureCuda() const {
 #if defined(VOXCAM_HAVE_CUDA)
@@ -852,7 +852,7 @@ struct Measurer::Impl {
 #endif
   }
 
-  void evaluateOnDevice(Measurement& m, bool staged,
+  void evaluateOnDevice(Measurement& m,
                         const std::function<void(size_t, size_t, size_t)>& onBlock) const {
 #if defined(VOXCAM_HAVE_CUDA)
     using Clock = std::chrono::steady_clock;
@@ -864,19 +864,6 @@ struct Measurer::Impl {
     const detail::MeasureResult* res = nullptr;
     ensureCuda();
     try {
-      double* pn = staged ? nullptr : cuda->stage(S.size());
-      if (pn)
-        parallelFor(
-            int64_t(S.size()),
-            [&](int64_t i) {
-              const SurfaceSample& s = S[size_t(i)];
-              double* o = pn + 6 * size_t(i);
-              for (int a = 0; a < 3; ++a) {
-                o[a] = s.p[a];
-                o[3 + a] = s.n[a];
-              }
-            },
-            4096);
       res = cuda->evaluateStaged(S.size(), hostIdx, &t);
       post->residualFlags(cuda->deviceSamples(), cuda->deviceResults(), S.size(), residualCheckFrom,
                           residualTol(), kResidualFilterMargin, flagged, &postS);
@@ -914,7 +901,6 @@ struct Measurer::Impl {
     m.phases.correct = std::chrono::duration<double>(Clock::now() - t1).count();
 #else
     (void)m;
-    (void)staged;
     (void)onBlock;
     throw UsageError("this voxcam was built without CUDA", "measure --backend cuda");
 #endif
@@ -1112,14 +1098,11 @@ Measurement Measurer::Impl::run() const {
   if (be == Backend::Cuda) cudaLock = std::unique_lock<std::mutex>(cudaMutex);
 #endif
   auto tPhase = Clock::now();
-  bool staged = false;
-  m.samples = sampleSurface(&m.spacing,
-                            be == Backend::Cuda ? std::function<double*(size_t)>([&](size_t n) {
-                              staged = true;
-                              return stageOnDevice(n);
-                            })
-                                                : std::function<double*(size_t)>(),
-                            &m.partArea);
+  m.samples = sampleSurface(
+      &m.spacing,
+      be == Backend::Cuda ? std::function<double*(size_t)>([&](size_t n) { return stageOnDevice(n); })
+                          : std::function<double*(size_t)>(),
+      &m.partArea);
   SampleVector& S = m.samples;
   const double h = m.spacing;
   m.phases.sample = since(tPhase);
@@ -1169,7 +1152,7 @@ Measurement Measurer::Impl::run() const {
     blkA[bi] = std::move(B);
   };
   if (be == Backend::Cuda) {
-    evaluateOnDevice(m, staged, pass1);
+    evaluateOnDevice(m, pass1);
     if (cudaLock.owns_lock()) cudaLock.unlock();
   } else {
     parallelFor(
