@@ -225,6 +225,27 @@ Toolpath circlePath(Vec2d c, double r, double fromDeg, double toDeg, double step
   return tp;
 }
 
+// The golden files' program: simplePath, a fitted circle and a rotary move, two tools.
+Toolpath goldenPath() {
+  Toolpath tp = simplePath();
+  Toolpath c = circlePath(Vec2d(3, -2), 20, 0, 180, 2);
+  c.operations[0].name = "circle";
+  c.operations[0].tool = 2;
+  c.operations[0].toolSpec = "flat:10";
+  tp.operations.push_back(c.operations[0]);
+  Operation r;
+  r.name = "rotary";
+  r.tool = 2;
+  r.toolSpec = "flat:10";
+  r.rotary = true;
+  r.feed = 500;
+  r.points = {{{0, 0, 8, 0}, PointKind::Rapid},
+              {{5, 0, 8, 45}, PointKind::Feed},
+              {{10, 0, 8, 45}, PointKind::Feed}};
+  tp.operations.push_back(r);
+  return tp;
+}
+
 }  // namespace
 
 TEST(Post, ArcFittingFindsTheCircle) {
@@ -309,22 +330,7 @@ TEST(Post, InverseTimeForRotaryMoves) {
 // Golden files: the three dialects of one program with arcs, G93 and two tools, byte for byte.
 // VOXCAM_UPDATE_GOLDEN=1 rewrites them (inspect the diff before committing).
 TEST(Post, GoldenPrograms) {
-  Toolpath tp = simplePath();
-  Toolpath c = circlePath(Vec2d(3, -2), 20, 0, 180, 2);
-  c.operations[0].name = "circle";
-  c.operations[0].tool = 2;
-  c.operations[0].toolSpec = "flat:10";
-  tp.operations.push_back(c.operations[0]);
-  Operation r;
-  r.name = "rotary";
-  r.tool = 2;
-  r.toolSpec = "flat:10";
-  r.rotary = true;
-  r.feed = 500;
-  r.points = {{{0, 0, 8, 0}, PointKind::Rapid},
-              {{5, 0, 8, 45}, PointKind::Feed},
-              {{10, 0, 8, 45}, PointKind::Feed}};
-  tp.operations.push_back(r);
+  const Toolpath tp = goldenPath();
   const fs::path dir = fs::path(VOXCAM_TEST_DATA).parent_path() / "gcode" / "golden";
   for (PostDialect d : {PostDialect::LinuxCNC, PostDialect::Grbl, PostDialect::Fanuc}) {
     PostOptions o;
@@ -384,22 +390,13 @@ TEST(Post, RotaryOnlyFeedIsDegreesPerMinute) {
 // program (two tools, arcs, G93 in and out, a retract), each dialect, inch and mm, cut after
 // every item and at odd sizes, and a 50k-point program across the default chunk size.
 TEST(Post, ChunkedWritingEqualsOnePass) {
-  Toolpath tp = simplePath();
-  Toolpath c = circlePath(Vec2d(3, -2), 20, 0, 180, 2);
-  c.operations[0].name = "circle";
-  c.operations[0].tool = 2;
-  c.operations[0].toolSpec = "flat:10";
-  tp.operations.push_back(c.operations[0]);
-  Operation r;
-  r.name = "rotary";
+  Toolpath tp = goldenPath();
+  Operation& r = tp.operations.back();  // the rotary move, on a third tool and longer
   r.tool = 3;
   r.toolSpec = "flat:4";
-  r.rotary = true;
-  r.feed = 500;
-  r.points = {{{0, 0, 8, 0}, PointKind::Rapid},   {{5, 0, 8, 45}, PointKind::Feed},
-              {{10, 0, 8, 45}, PointKind::Feed},  {{10, 0, 8, 90}, PointKind::Feed},
-              {{10, 0, 8.5, 90}, PointKind::Rapid}, {{12, 1, 8, 120}, PointKind::Feed}};
-  tp.operations.push_back(r);
+  r.points.push_back({{10, 0, 8, 90}, PointKind::Feed});
+  r.points.push_back({{10, 0, 8.5, 90}, PointKind::Rapid});
+  r.points.push_back({{12, 1, 8, 120}, PointKind::Feed});
   tp.operations.push_back(simplePath().operations[0]);  // back to tool 1
   auto withChunk = [&](const Toolpath& t, const PostOptions& o, const char* chunk) {
     if (chunk)
