@@ -45,17 +45,31 @@ size_t reference(char* buf, double v, int dec, bool keepPoint) {
 
 }  // namespace
 
-size_t formatNumber(char* buf, double v, int dec, bool keepPoint) {
-  if (dec < 0 || dec > 9 || !std::isfinite(v)) return reference(buf, v, dec, keepPoint);
+bool numberKey(double v, int dec, int64_t& key) {
+  if (dec < 0 || dec > 9 || !std::isfinite(v)) return false;
   const double p = v * kPow10[dec];
   // |p| < 2^53 / 8: the product's rounding error (≤ |p|·2^-53) stays far below the 1e-6 margin.
-  if (!(std::abs(p) < 1e15)) return reference(buf, v, dec, keepPoint);
+  if (!(std::abs(p) < 1e15)) return false;
   // floor by truncation (std::floor is a libm call on the x86-64 baseline, without SSE4.1).
   int64_t fl = int64_t(p);
   if (double(fl) > p) --fl;
   const double fr = p - double(fl);  // exact: |p| < 2^50
-  if (std::abs(fr - 0.5) < 1e-6) return reference(buf, v, dec, keepPoint);  // a tie or near it
-  const int64_t r = fl + (fr > 0.5 ? 1 : 0);
+  if (std::abs(fr - 0.5) < 1e-6) return false;  // a tie or near it: to_chars decides
+  key = fl + (fr > 0.5 ? 1 : 0);
+  return true;
+}
+
+bool sameNumberText(double a, double b, int dec, bool keepPoint) {
+  int64_t ka = 0, kb = 0;
+  if (numberKey(a, dec, ka) && numberKey(b, dec, kb)) return ka == kb;
+  char ta[kNumberBuffer], tb[kNumberBuffer];
+  const size_t na = formatNumber(ta, a, dec, keepPoint), nb = formatNumber(tb, b, dec, keepPoint);
+  return na == nb && std::memcmp(ta, tb, na) == 0;
+}
+
+size_t formatNumber(char* buf, double v, int dec, bool keepPoint) {
+  int64_t r = 0;
+  if (!numberKey(v, dec, r)) return reference(buf, v, dec, keepPoint);
   if (r == 0) return trim(buf, 0, keepPoint);  // "0" / "0." (a negative zero included)
   // The digits of |r| least significant first (divisions by the constant 10 only), padded so
   // that the integer part has at least one digit; the point goes `dec` digits from the right.

@@ -36,6 +36,16 @@ std::string fmtNum(double v, int dec, bool keepPoint) { return formatNumber(v, d
 
 std::string trimNum(double v) { return fmtNum(v, 4, false); }
 
+// Whether two values of an axis (mm, A in degrees) are written as the same text. Compared as
+// rounded integers where the number formatter's fast path applies: a million-point finish
+// formatted two strings a point just to see that one had not changed.
+bool sameAxisText(const PostOptions& o, int axis, double a, double b) {
+  if (a == b) return true;
+  const bool fanuc = o.dialect == PostDialect::Fanuc;
+  if (axis == 3 || !o.inch) return sameNumberText(a, b, o.decimals, fanuc);
+  return sameNumberText(a / kMmPerInch, b / kMmPerInch, o.decimals, fanuc);
+}
+
 // A word: letter + number (appending avoids GCC 12's false -Wrestrict on "F" + std::string).
 std::string word(char letter, const std::string& value) {
   std::string w(1, letter);
@@ -114,16 +124,13 @@ class Builder {
 
  private:
   double toUnits(double mm) const { return o_.inch ? mm / kMmPerInch : mm; }
-  std::string fmtAxis(int axis, double v) const {
-    return fmtNum(axis == 3 ? v : toUnits(v), o_.decimals, o_.dialect == PostDialect::Fanuc);
-  }
+  bool sameAxisText(int axis, double a, double b) const { return gcode::sameAxisText(o_, axis, a, b); }
 
   // Whether the block to `t` (restricted to `axes`) would name any word.
   bool changes(const Vec4d& t, const std::array<bool, 4>& axes) const {
     for (int i = 0; i < 4; ++i) {
       if (!axes[i]) continue;
-      if (known_[i] && t[i] == pos_[i]) continue;  // the same number: the same text
-      if (!known_[i] || fmtAxis(i, t[i]) != fmtAxis(i, pos_[i])) return true;
+      if (!known_[i] || !sameAxisText(i, t[i], pos_[i])) return true;
     }
     return false;
   }
@@ -164,7 +171,7 @@ class Builder {
     Item& it = addMotion(MoveKind::Feed, t, feed);
     Move& m = it.move;
     const double dA = m.to[3] - m.from[3];
-    if (o_.inverseTimeRotary && fmtAxis(3, m.to[3]) != fmtAxis(3, m.from[3])) {
+    if (o_.inverseTimeRotary && !sameAxisText(3, m.to[3], m.from[3])) {
       // G93: F = 1/T, T = L/feed minutes, L = √(Δx²+Δy²+Δz² + (ΔA_rad·R̄)²) with R̄ the mean
       // distance of the tip from the A axis (the X axis) at start and end; a pure rotation with
       // the tip on the axis uses |ΔA| in degrees (feed read as deg/min, as LinuxCNC does).
@@ -558,7 +565,10 @@ class Writer {
     static const char kAxis[4] = {'X', 'Y', 'Z', 'A'};
     for (int i = 0; i < 4; ++i) {
       if (!it.axes[size_t(i)]) continue;
-      if (st.lastSet[size_t(i)] && m.to[i] == st.lastV[size_t(i)]) continue;  // the same text
+      if (st.lastSet[size_t(i)] && gcode::sameAxisText(o_, i, m.to[i], st.lastV[size_t(i)])) {
+        st.lastV[size_t(i)] = m.to[i];  // last[i] is its text too
+        continue;
+      }
       const std::string w = fmtAxis(i, m.to[i]);
       st.lastV[size_t(i)] = m.to[i];
       st.lastSet[size_t(i)] = true;

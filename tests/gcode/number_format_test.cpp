@@ -61,3 +61,38 @@ TEST(NumberFormat, SpecialValues) {
 }
 
 }  // namespace
+
+// sameNumberText (the post's "did this word change" test) agrees with comparing the texts, on
+// neighbouring values that round together or apart, zeros of both signs, ties and huge values.
+TEST(NumberFormat, SameTextEqualsComparingTexts) {
+  using voxcam::gcode::numberKey;
+  using voxcam::gcode::sameNumberText;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> mm(-500, 500), jitter(-2e-4, 2e-4);
+  size_t same = 0, differ = 0;
+  const auto check = [&](double a, double b, int dec, bool keep) {
+    const bool texts = formatNumber(a, dec, keep) == formatNumber(b, dec, keep);
+    ASSERT_EQ(sameNumberText(a, b, dec, keep), texts)
+        << "a=" << a << " b=" << b << " dec=" << dec << " keepPoint=" << keep;
+    (texts ? same : differ)++;
+  };
+  for (int n = 0; n < 200000; ++n) {
+    const int dec = int(rng() % 10);
+    const double a = mm(rng), b = a + jitter(rng) * std::pow(10.0, 4 - dec);
+    check(a, b, dec, n % 2 == 0);
+  }
+  // Both outcomes occur often: the random pairs do test something.
+  EXPECT_GT(same, 20000u);
+  EXPECT_GT(differ, 20000u);
+  for (int dec = 0; dec <= 9; ++dec) {
+    const double q = std::pow(10.0, dec);
+    for (double a : {0.0, -0.0, -0.4 / q, 0.4 / q, 0.5 / q, -0.5 / q, 2.5 / q, 1e15, -3e20})
+      for (double b : {0.0, -0.0, -0.4 / q, 0.4 / q, 0.5 / q, 0.6 / q, 3.0 / q, 1e15})
+        for (bool keep : {false, true}) check(a, b, dec, keep);
+  }
+  int64_t k = 7;
+  EXPECT_TRUE(numberKey(-0.00004, 4, k));
+  EXPECT_EQ(k, 0);  // "-0" is "0"
+  EXPECT_FALSE(numberKey(0.00005, 4, k));  // a near tie: to_chars decides
+  EXPECT_FALSE(numberKey(std::numeric_limits<double>::quiet_NaN(), 4, k));
+}
