@@ -262,7 +262,14 @@ SdfGrid SdfGrid::fromLayout(const GridSpec& spec, std::vector<uint32_t> table, B
 
 uint8_t SdfGrid::get(int i, int j, int k) const { return view().get(i, j, k); }
 
+void SdfGrid::attachDeviceCopy(std::shared_ptr<const SdfGridDeviceCopy> copy) {
+  if (copy && (copy->tableEntries != table_.size() || copy->poolBytes != pool_.size()))
+    throw InternalError("device copy of a voxel grid does not match its layout");
+  device_ = std::move(copy);
+}
+
 void SdfGrid::set(int i, int j, int k, uint8_t v) {
+  device_.reset();  // the bytes may change
   const Vec3i& n = spec_.dims;
   if (i < 0 || j < 0 || k < 0 || i >= n.x() || j >= n.y() || k >= n.z()) return;
   const size_t b = size_t(i / kB) + size_t(brickDims_.x()) *
@@ -388,6 +395,7 @@ std::optional<double> SdfGrid::raycast(const Vec3d& o, const Vec3d& dir, double 
 }
 
 size_t SdfGrid::compact() {
+  device_.reset();
   const size_t nAlloc = pool_.size() / kBV;
   if (nAlloc == 0) return 0;
   std::vector<int64_t> owner(nAlloc, -1);

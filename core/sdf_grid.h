@@ -12,6 +12,7 @@
 // (SdfGridView, sdf_grid_view.h) is the same on CPU and GPU.
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -24,6 +25,15 @@ namespace voxcam {
 // The pool of allocated bricks: its bytes are written by whoever fills it (a 40 MB pool from the
 // GPU voxelizer is copied in on all threads, not zero-filled first on one); NoInitAllocator.
 using BrickPool = std::vector<uint8_t, NoInitAllocator<uint8_t>>;
+
+// A grid's table and pool bytes in GPU memory, in the host's layout (SdfGrid::deviceCopy). Made
+// by the CUDA voxelizer from its own result buffers, which it would otherwise free; the
+// shared_ptr's deleter frees them. Device pointers: dereferenced only in device code.
+struct SdfGridDeviceCopy {
+  const uint32_t* table = nullptr;
+  const uint8_t* pool = nullptr;
+  size_t tableEntries = 0, poolBytes = 0;
+};
 
 struct GridSpec {
   Vec3d origin = Vec3d::Zero();  // world position of voxel (0,0,0)'s centre, mm
@@ -98,12 +108,20 @@ class SdfGrid {
   const std::vector<uint32_t>& table() const { return table_; }
   const BrickPool& pool() const { return pool_; }
 
+  // The same bytes in GPU memory where whoever built the grid left them there (the CUDA
+  // voxelizer), so a ray cast on the device uploads nothing; null otherwise. Copies of the grid
+  // share it; set() and compact() drop it, so it never describes other bytes than the host's.
+  const std::shared_ptr<const SdfGridDeviceCopy>& deviceCopy() const { return device_; }
+  // Attaches a device copy; throws InternalError when its sizes do not match the host layout.
+  void attachDeviceCopy(std::shared_ptr<const SdfGridDeviceCopy> copy);
+
  private:
   static constexpr int kBrickVoxels = kBrick * kBrick * kBrick;
   GridSpec spec_;
   Vec3i brickDims_ = Vec3i::Zero();
   std::vector<uint32_t> table_;  // kOutside | kInside | pool index + 2
   BrickPool pool_;               // allocated bricks, kBrickVoxels each, x fastest
+  std::shared_ptr<const SdfGridDeviceCopy> device_;  // see deviceCopy()
 };
 
 }  // namespace voxcam

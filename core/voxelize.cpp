@@ -566,10 +566,14 @@ SdfGrid voxelize(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& 
     validate(mesh, spec, false);
     EdgeCounts e;
     VoxelBricks bricks;
+    std::shared_ptr<const SdfGridDeviceCopy> device;
     vox::voxelizeGridDevice(mesh, spec, opts, bricks.table, bricks.pool,
-                            opts.checkClosed ? &e : nullptr);
+                            opts.checkClosed ? &e : nullptr, &device);
     throwIfOpen(e);
-    return SdfGrid::fromLayout(spec, std::move(bricks.table), std::move(bricks.pool));
+    SdfGrid g = SdfGrid::fromLayout(spec, std::move(bricks.table), std::move(bricks.pool));
+    // The bytes stay on the device too: a ray cast of this grid on CUDA uploads nothing.
+    g.attachDeviceCopy(std::move(device));
+    return g;
   }
 #endif
   validate(mesh, spec, opts.checkClosed);

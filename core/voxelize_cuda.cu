@@ -597,8 +597,15 @@ void voxelizeBricksDevice(const Setup& s, std::vector<uint32_t>& table, BrickPoo
 namespace {
 
 // voxelizeBricksDeviceMesh (compact = false) and voxelizeGridDevice (compact = true).
+// The result's device buffers, kept for SdfGrid::deviceCopy (their destructors free them).
+struct OwnedDeviceCopy : SdfGridDeviceCopy {
+  Buf<uint32_t> tableBuf;
+  Buf<uint8_t> poolBuf;
+};
+
 void deviceMesh(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts,
-                std::vector<uint32_t>& table, BrickPool& pool, bool compact, EdgeCounts* edges) {
+                std::vector<uint32_t>& table, BrickPool& pool, bool compact, EdgeCounts* edges,
+                std::shared_ptr<const SdfGridDeviceCopy>* device) {
   // The scalars of prepare() (voxelize.cpp): keep the two in step (PlannerGpu.Voxelize* compare).
   const int sub = opts.method == VoxelizeMethod::Supersample ? opts.supersample : 1;
   if (sub < 1 || sub > 16) throw InputError("supersample must be in 1..16", "voxelize");
@@ -685,6 +692,14 @@ void deviceMesh(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& o
   computeBricks(L, timer, dTable, dPool);
   if (compact) compactOnDevice(L, timer, dTable, dPool);
   download(dTable, dPool, timer, table, pool);
+  if (device) {
+    auto own = std::make_shared<OwnedDeviceCopy>();
+    own->tableBuf = std::move(dTable);
+    own->poolBuf = std::move(dPool);
+    own->table = own->tableBuf.d, own->tableEntries = own->tableBuf.n;
+    own->pool = own->poolBuf.d, own->poolBytes = own->poolBuf.n;
+    *device = std::move(own);
+  }
   timer.finish();
 }
 
@@ -692,12 +707,13 @@ void deviceMesh(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& o
 
 void voxelizeBricksDeviceMesh(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts,
                               std::vector<uint32_t>& table, BrickPool& pool) {
-  deviceMesh(mesh, spec, opts, table, pool, false, nullptr);
+  deviceMesh(mesh, spec, opts, table, pool, false, nullptr, nullptr);
 }
 
 void voxelizeGridDevice(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts,
-                        std::vector<uint32_t>& table, BrickPool& pool, EdgeCounts* edges) {
-  deviceMesh(mesh, spec, opts, table, pool, true, edges);
+                        std::vector<uint32_t>& table, BrickPool& pool, EdgeCounts* edges,
+                        std::shared_ptr<const SdfGridDeviceCopy>* device) {
+  deviceMesh(mesh, spec, opts, table, pool, true, edges, device);
 }
 
 }  // namespace voxcam::vox

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <memory>
 #include <vector>
 
 #include "core/voxelize.h"
@@ -60,9 +61,11 @@ void voxelizeBricksDeviceMesh(const Mesh& mesh, const GridSpec& spec, const Voxe
 // come back: the layout SdfGrid::fromLayout adopts as is (the same bytes as adoptBricks of
 // voxelizeBricksDeviceMesh's output). With `edges`, the closed-mesh check of validate() runs on
 // the device as well (edge keys radix-sorted, runs counted): the same counts as countOpenEdges,
-// checked before any brick is computed.
+// checked before any brick is computed. With `device`, the result's device buffers are kept there
+// (SdfGrid::deviceCopy) instead of freed.
 void voxelizeGridDevice(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts,
-                        std::vector<uint32_t>& table, BrickPool& pool, EdgeCounts* edges);
+                        std::vector<uint32_t>& table, BrickPool& pool, EdgeCounts* edges,
+                        std::shared_ptr<const SdfGridDeviceCopy>* device = nullptr);
 
 // VOXCAM_CUDA_VOXELIZE_HOST_SETUP=1: voxelizeBricksCuda prepares on the host (prepare +
 // voxelizeBricksDevice) instead, to compare the two.

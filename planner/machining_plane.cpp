@@ -110,15 +110,12 @@ HeightMap castHeightMapCuda(const SdfGrid&, const MachiningPlane&, const HeightM
 }
 #endif
 
-namespace {
-
 // The mesh's highest crossing with vertical lines: its triangles (those with a plan projection)
 // binned in plan view, highest first per bucket. A vertical ray is what a general ray query (CGAL's
 // AABB tree) spent most of its time generalising: here a point visits one bucket and stops at the
 // first triangle whose top is below the best hit.
-class VerticalHits {
- public:
-  explicit VerticalHits(const Mesh& mesh) {
+struct MeshHeights::Impl {
+  explicit Impl(const Mesh& mesh) {
     const Aabb box = mesh.bounds();
     double edgeSum = 0;
     tris_ = detail::keptTriangles<Tri>(
@@ -175,7 +172,6 @@ class VerticalHits {
     return best;
   }
 
- private:
   struct Tri {
     Vec3d a, b, c;
     double det, x0, y0, x1, y1, zmax;
@@ -188,11 +184,18 @@ class VerticalHits {
   std::vector<int> start_, items_;  // CSR: triangles per bucket, highest first
 };
 
-}  // namespace
+MeshHeights::MeshHeights(const Mesh& part) : impl_(std::make_unique<Impl>(part)) {}
+MeshHeights::~MeshHeights() = default;
+MeshHeights::MeshHeights(MeshHeights&&) noexcept = default;
+MeshHeights& MeshHeights::operator=(MeshHeights&&) noexcept = default;
+double MeshHeights::below(double x, double y, double zTop) const { return impl_->below(x, y, zTop); }
 
 void refineHeightsOnMesh(HeightMap& top, const Mesh& part, double zStart, Backend backend) {
-  const VerticalHits q(part);
   (void)backend;  // the buckets live on the host
+  refineHeightsOnMesh(top, MeshHeights(part), zStart);
+}
+
+void refineHeightsOnMesh(HeightMap& top, const MeshHeights& q, double zStart) {
   // Only cells near a sharp feature need the mesh: next to air (a silhouette edge), next to a
   // step steeper than 45°, or where the surface bends by more than a quarter spacing across one
   // cell (a crease). Smooth stretches keep the voxel height, which is accurate there, and a CGAL

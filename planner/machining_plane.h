@@ -6,6 +6,8 @@
 // with in-plane axes u, v. The part's bounding box is projected onto it (eq. 4.1), each projection
 // expressed in the plane's parameters s, t (eq. 4.2–4.4), and P0 moved to the minimum (s, t) so
 // the bounded plane spans [0, umax] × [0, vmax]. Rays leave a grid on that rectangle along −n.
+#include <memory>
+
 #include "core/height_map.h"
 #include "core/mesh.h"
 #include "core/math.h"
@@ -62,6 +64,25 @@ HeightMap castHeightMapCuda(const SdfGrid& grid, const MachiningPlane& plane,
 // Only cells at sharp features are re-cast (next to air, a step over 45° or a crease; see the
 // code): elsewhere the voxel height is accurate and the mesh query would only cost time.
 void refineHeightsOnMesh(HeightMap& top, const Mesh& part, double zStart, Backend backend);
+
+// The part's triangles (those with a plan projection) binned in plan view, highest first per
+// bucket, for refineHeightsOnMesh's vertical queries: built once on all threads, and reusable,
+// so a plan can build it on another thread while the part is voxelized.
+class MeshHeights {
+ public:
+  explicit MeshHeights(const Mesh& part);
+  ~MeshHeights();
+  MeshHeights(MeshHeights&&) noexcept;
+  MeshHeights& operator=(MeshHeights&&) noexcept;
+  // Highest z where the vertical line through (x, y) meets the mesh, at most zTop; -inf if none.
+  double below(double x, double y, double zTop) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+// The same with the buckets built beforehand.
+void refineHeightsOnMesh(HeightMap& top, const MeshHeights& hits, double zStart);
 
 // Per brick column (bx + BX·by) the index of its highest brick that is not uniform-outside, or −1:
 // the raycast's skip table, shared with the CUDA path.

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <memory>
 
 #include "core/blank_spec.h"
@@ -67,19 +68,33 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   if (!(o.feed > 0) || !(o.plungeFeed > 0) || !(o.spindle > 0))
     throw UsageError("feeds and spindle speed must be positive", "--feed");
 
-  // 1. Voxel model of the part.
-  auto t = std::chrono::steady_clock::now();
-  VoxelizeOptions vo;
-  vo.voxel = o.voxel;
-  vo.method = o.voxelizeMethod;
-  vo.backend = st.backend;
-  const SdfGrid partGrid = voxelize(part, vo);
-  st.voxelizeS = seconds(t);
+  // stats.steps: each lap records the wall time since the previous one.
+  auto lapStart = std::chrono::steady_clock::now();
+  const auto lap = [&](const char* name) {
+    const auto now = std::chrono::steady_clock::now();
+    st.steps.emplace_back(name, std::chrono::duration<double>(now - lapStart).count());
+    lapStart = now;
+  };
+  lap("setup");
 
-  // 2. Stock: the blank's voxel model (box or mesh); default the part's box, 1 mm above its top.
+  // On CUDA the host mostly waits while the device voxelizes and casts: the mesh structures the
+  // finishing needs (the plan-view buckets of the mesh re-cast and of the exact drop) are built
+  // meanwhile on other threads. On the CPU they would only compete for the same cores, so there
+  // they are built where they are needed. The futures are declared after `finish` and `part`'s
+  // uses, so they are joined (their destructors wait) before anything they read goes away.
+  const bool overlap = st.backend == Backend::Cuda;
+  const bool wantMeshDrop = o.meshDrop && MeshDrop::supports(finish);
+  std::future<std::unique_ptr<MeshHeights>> heightsAhead;
+  std::future<std::unique_ptr<MeshDrop>> dropAhead;
+  if (overlap && o.meshHeights)
+    heightsAhead = std::async(std::launch::async, [&] { return std::make_unique<MeshHeights>(part); });
+  if (overlap && wantMeshDrop)
+    dropAhead = std::async(std::launch::async, [&] { return std::make_unique<MeshDrop>(part, finish); });
+
+  // 1. The stock's extent: the blank's box or mesh; default the part's box, 1 mm above its top.
   const Aabb pbox = part.bounds();
   Aabb sbox;
-  std::unique_ptr<SdfGrid> stockGrid;
+  std::unique_ptr<Mesh> blankMesh;
   if (o.blank.empty()) {
     sbox = pbox;
     sbox.max.z() += 1.0;
@@ -88,19 +103,13 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
     if (b.kind == BlankSpec::Cylinder)
       throw UsageError("a cylinder blank needs the 4-axis planner; 'voxcam plan' is 3-axis", "--blank");
     if (b.kind == BlankSpec::Box) sbox = b.box;
-  }
-  if (!o.blank.empty() && BlankSpec::parse(o.blank).kind == BlankSpec::Mesh) {
-    const Mesh bm = loadMesh(BlankSpec::parse(o.blank).meshPath);
-    stockGrid = std::make_unique<SdfGrid>(voxelize(bm, vo));
-    sbox = bm.bounds();
-  } else {
-    const GridSpec gs = GridSpec::covering(sbox, o.voxel, 3 * o.voxel, partGrid.spec().rampVoxels);
-    stockGrid = std::make_unique<SdfGrid>(
-        SdfGrid::fromSdf(gs, [&](const Vec3d& p) { return boxSdf(sbox, p); }));
+    if (b.kind == BlankSpec::Mesh) {
+      blankMesh = std::make_unique<Mesh>(loadMesh(b.meshPath));
+      sbox = blankMesh->bounds();
+    }
   }
 
-  // 3. Machining plane above both, bounded by the part box grown by the largest tool radius.
-  t = std::chrono::steady_clock::now();
+  // 2. Machining plane above both, bounded by the part box grown by the largest tool radius.
   const double reach = std::max(finish.radius(), rough ? rough->radius() + o.allowance : 0.0);
   Aabb all = pbox;
   all.extend(sbox);
@@ -111,10 +120,52 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   const HeightMap layout = rayGrid(plane, spacing);
   RaycastOptions ro;
   ro.backend = st.backend;
+
+  // 3. Voxel models of the part and the stock, and the stock's height map. A box stock's model
+  //    (an SDF sampled on the host) and its cast run on the host beside the CUDA voxelizer (the
+  //    cast's element math is shared, raycast_impl.h: the same floats as on the device).
+  VoxelizeOptions vo;
+  vo.voxel = o.voxel;
+  vo.method = o.voxelizeMethod;
+  vo.backend = st.backend;
+  const auto stockTopOf = [&](Backend b) {
+    std::unique_ptr<SdfGrid> stockGrid;
+    if (blankMesh) {
+      stockGrid = std::make_unique<SdfGrid>(voxelize(*blankMesh, vo));
+    } else {
+      const GridSpec gs = GridSpec::covering(sbox, o.voxel, 3 * o.voxel, vo.rampVoxels);
+      stockGrid = std::make_unique<SdfGrid>(
+          SdfGrid::fromSdf(gs, [&](const Vec3d& p) { return boxSdf(sbox, p); }));
+    }
+    RaycastOptions sro = ro;
+    sro.backend = b;
+    return castHeightMap(*stockGrid, plane, layout, sro);
+  };
+  std::future<HeightMap> stockAhead;
+  if (overlap && !blankMesh) stockAhead = std::async(std::launch::async, stockTopOf, Backend::Cpu);
+
+  auto t = std::chrono::steady_clock::now();
+  const SdfGrid partGrid = voxelize(part, vo);
+  st.voxelizeS = seconds(t);
+  lap("voxelize");
+
+  t = std::chrono::steady_clock::now();
   HeightMap partTop = castHeightMap(partGrid, plane, layout, ro);
-  if (o.meshHeights) refineHeightsOnMesh(partTop, part, plane.p0.z() + 1.0, st.backend);
-  const HeightMap stockTop = castHeightMap(*stockGrid, plane, layout, ro);
+  lap("cast part");
+  if (o.meshHeights) {
+    if (heightsAhead.valid()) {
+      const std::unique_ptr<MeshHeights> hits = heightsAhead.get();
+      lap("mesh buckets (wait)");
+      refineHeightsOnMesh(partTop, *hits, plane.p0.z() + 1.0);
+    } else {
+      refineHeightsOnMesh(partTop, part, plane.p0.z() + 1.0, st.backend);
+    }
+    lap("mesh re-cast");
+  }
+  const bool stockWasAhead = stockAhead.valid();
+  const HeightMap stockTop = stockWasAhead ? stockAhead.get() : stockTopOf(st.backend);
   st.raycastS = seconds(t);
+  lap(stockWasAhead ? "stock model and cast (wait)" : "stock model and cast");
   const double floorZ = pbox.min.z();
   const double stockTopZ = std::isnan(stockTop.maxValue()) ? pbox.max.z() : stockTop.maxValue();
   const double safeZ = std::isnan(o.safeZ) ? stockTopZ + 5.0 : o.safeZ;
@@ -134,6 +185,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   // Drops see walls guarded (gouge_free.h, guarantee (3)): steeper than atan(2) ≈ 63°.
   const HeightMap partSafe = guardSteepJumps(partTop, 2 * spacing);
   const DropMap finishPart(partSafe, finishKernel);
+  lap("finish drop map");
   // The stock as the finishing tool sees it (lowered by roughing below).
   std::unique_ptr<DropKernel> roughKernel, roughGrownKernel;
   std::unique_ptr<DropMap> roughStock;
@@ -173,6 +225,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
     op.points = linkPasses(passes, dr, roughStock.get(), rl, &entryTops);
     tp.operations.push_back(std::move(op));
     st.roughS = seconds(t);
+    lap("roughing");
   }
 
   // 5. Finishing over the part silhouette grown by the tool radius.
@@ -180,6 +233,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   const HeightMap stockNow = roughStock ? roughStock->heightMap() : stockTop;
   const DropMap finishStock(stockNow, finishKernel);
   const Region region = silhouetteRegion(partTop, finish.radius());
+  lap("finish stock map, region");
   FinishingOptions fo;
   fo.interval = interval;
   fo.angleDeg = o.angleDeg;
@@ -189,7 +243,8 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   std::unique_ptr<MeshDrop> meshDrop;
   if (o.strategy == FinishStrategy::SteepAndShallow) {
     // The contours follow the exact drop on the mesh where there is one (steep_shallow.h).
-    if (o.meshDrop && MeshDrop::supports(finish)) meshDrop = std::make_unique<MeshDrop>(part, finish);
+    if (dropAhead.valid()) meshDrop = dropAhead.get();
+    else if (wantMeshDrop) meshDrop = std::make_unique<MeshDrop>(part, finish);
     SteepShallowOptions so;
     so.raster = fo;
     so.steepAngleDeg = o.steepAngleDeg;
@@ -203,7 +258,8 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   } else {
     passes = finishingPasses(finishPart, &finishStock, region, floorZ, fo, st.backend);
   }
-  if (o.meshDrop && MeshDrop::supports(finish)) {
+  lap("finishing passes");
+  if (wantMeshDrop) {
     // Guarantee (2) of gouge_free.h is first order at a ridge between rays: the exact drop on
     // the triangles closes it for the CL points whose cutter reaches a sharp cell.
     const auto tm = std::chrono::steady_clock::now();
@@ -211,9 +267,13 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
     // cells where it can exceed sharpTol (a flat end's rim keeps every steep cell).
     const double ballR = finish.kind() == CutterKind::Ball ? finish.radius() : 0.0;
     const std::vector<uint8_t> sharp = sharpCells(partTop, o.sharpTol, ballR);
+    lap("sharp cells");
     if (std::find(sharp.begin(), sharp.end(), uint8_t(1)) != sharp.end()) {
+      if (!meshDrop && dropAhead.valid()) meshDrop = dropAhead.get();
       if (!meshDrop) meshDrop = std::make_unique<MeshDrop>(part, finish);
+      lap("mesh drop buckets (wait)");
       const MeshLiftStats ls = liftOnMesh(*meshDrop, partTop, sharp, passes, o.chordTol, st.backend);
+      lap("lift on mesh");
       st.meshChecked = ls.checked;
       st.meshLifted = ls.lifted;
       st.meshInserted = ls.inserted;
@@ -228,6 +288,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
     removeCollinear(passes[size_t(k)], o.chordTol);
   }, 4);
   for (const auto& p : passes) st.finishPoints += p.size();
+  lap("staircase, collinear");
   DropRequest dr;
   dr.part = &finishPart;
   dr.floorZ = floorZ;
@@ -243,6 +304,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   op.points = linkPasses(passes, dr, &finishStock, lo);
   tp.operations.push_back(std::move(op));
   st.linkS = seconds(t);
+  lap("link");
   st.totalS = seconds(t0);
   return res;
 }

@@ -3,6 +3,8 @@
 // optional z-level roughing (stock lowered by it) → gouge-free finishing raster → linked Toolpath
 // → G-code through gcode/post.h.
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "core/mesh.h"
 #include "core/parallel.h"
@@ -64,6 +66,8 @@ struct PlanStats {
   double finishInterval = 0;
   size_t steepCells = 0, contourPasses = 0, contourPoints = 0;  // steep_and_shallow
   Backend backend = Backend::Cpu;
+  // Every step's wall seconds in the order run (benchmarks): the totals above, finer.
+  std::vector<std::pair<std::string, double>> steps;
 };
 
 struct PlanResult {

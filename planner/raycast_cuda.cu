@@ -1,6 +1,7 @@
 // CUDA twin of castHeightMap (machining_plane.cpp): one thread per ray, the same
 // detail::castDown as the CPU loop. The grid is uploaded once into a DeviceSdfGrid; its column
-// skip table (topBricks) is built on the device from the uploaded brick table. A cast launches
+// skip table (topBricks) is built on the device from the uploaded brick table. A grid the CUDA
+// voxelizer made still has its bytes on the device (SdfGrid::deviceCopy): nothing is uploaded. A cast launches
 // 32 × 8 ray tiles (neighbouring rays read the same bricks, so a block's reads share cache lines)
 // on the grid's own stream into a reused output buffer: no allocation per cast once warm.
 #include <mutex>
@@ -41,6 +42,8 @@ __global__ void topKernel(const uint32_t* table, int bx, int by, int bz, int* to
 struct DeviceSdfGrid::Impl {
   cuda::Stream stream;
   cudasteps::Timer timer;  // first, so that its first mark precedes the uploads
+  // The grid's own device copy where it has one (the CUDA voxelizer's result), else an upload.
+  std::shared_ptr<const SdfGridDeviceCopy> resident;
   cuda::DeviceBuffer<uint32_t> table;
   cuda::DeviceBuffer<uint8_t> pool;
   cuda::DeviceBuffer<int> top;
@@ -49,18 +52,19 @@ struct DeviceSdfGrid::Impl {
   std::mutex mu;                // casts on one grid share the output buffer: one at a time
   cuda::GrowBuffer<float> out;  // the last cast's heights
   explicit Impl(const SdfGrid& g)
-      : table(g.table()),
-        pool(g.pool().data(), g.pool().size()),
+      : resident(g.deviceCopy()),
+        table(resident ? nullptr : g.table().data(), resident ? 0 : g.table().size()),
+        pool(resident ? nullptr : g.pool().data(), resident ? 0 : g.pool().size()),
         top(size_t(g.brickDims().x()) * size_t(g.brickDims().y())),
         spec(g.spec()) {
-    timer.mark("upload grid");
+    timer.mark(resident ? "grid resident" : "upload grid");
     view = g.view();
-    view.table = table.get();
-    view.pool = pool.get();
+    view.table = resident ? resident->table : table.get();
+    view.pool = resident ? resident->pool : pool.get();
     const Vec3i bd = g.brickDims();
     const long long nc = (long long)bd.x() * bd.y();
     if (nc > 0) {
-      topKernel<<<unsigned((nc + 255) / 256), 256>>>(table.get(), bd.x(), bd.y(), bd.z(),
+      topKernel<<<unsigned((nc + 255) / 256), 256>>>(view.table, bd.x(), bd.y(), bd.z(),
                                                      top.get());
       cuda::check(cudaGetLastError(), "raycast skip table");
     }

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 #include <random>
 #include <string>
 #ifdef _OPENMP
@@ -369,6 +370,29 @@ TEST(SdfGrid, CompactFreesBricksThatBecameUniform) {
   // Setting a uniform brick's own value allocates nothing.
   g.set(0, 0, 0, 0);
   EXPECT_EQ(g.allocatedBricks(), before - cleared);
+}
+
+// A device copy (here a stand-in without device memory: only the host side is tested) must
+// describe the host layout, is shared by copies of the grid and is dropped by whatever may change
+// the bytes: set() and compact().
+TEST(SdfGrid, DeviceCopyFollowsTheHostBytes) {
+  SdfGrid g = sphereGrid(kSphere, kV);
+  auto copy = std::make_shared<SdfGridDeviceCopy>();
+  copy->tableEntries = g.table().size();
+  copy->poolBytes = g.pool().size() + 1;
+  EXPECT_THROW(g.attachDeviceCopy(copy), InternalError);
+  EXPECT_FALSE(g.deviceCopy());
+  copy->poolBytes = g.pool().size();
+  g.attachDeviceCopy(copy);
+  EXPECT_EQ(g.deviceCopy().get(), copy.get());
+  SdfGrid h = g;
+  EXPECT_EQ(h.deviceCopy().get(), copy.get());
+  h.set(1, 1, 1, 200);
+  EXPECT_FALSE(h.deviceCopy());
+  EXPECT_TRUE(g.deviceCopy());
+  g.compact();
+  EXPECT_FALSE(g.deviceCopy());
+  EXPECT_EQ(copy.use_count(), 1);  // nobody else holds the bytes
 }
 
 TEST(SdfGrid, InvalidSpecsAreInputErrors) {

@@ -112,6 +112,43 @@ TEST(PlannerGpu, ResidentGridCastsMatchCpu) {
   }
 }
 
+// The CUDA voxelizer leaves its grid's bytes on the device (SdfGrid::deviceCopy): a cast from
+// them gives the same heights, bit for bit, as a cast that uploads the host's bytes, and a
+// mutation of a copy of the grid drops only that copy's device bytes.
+TEST(PlannerGpu, VoxelizedGridCastsFromItsDeviceCopy) {
+  REQUIRE_DEVICE();
+  const Mesh m = randomPart(11);
+  VoxelizeOptions o;
+  o.voxel = 0.15;
+  o.backend = Backend::Cuda;
+  const SdfGrid g = voxelize(m, o);
+  ASSERT_TRUE(g.deviceCopy());
+  EXPECT_EQ(g.deviceCopy()->tableEntries, g.table().size());
+  EXPECT_EQ(g.deviceCopy()->poolBytes, g.pool().size());
+  SdfGrid uploaded = g;
+  uploaded.attachDeviceCopy(nullptr);
+  const MachiningPlane plane = MachiningPlane::above(m.bounds(), 1.0, 2.0);
+  const HeightMap layout = rayGrid(plane, 0.07);
+  const HeightMap a = castHeightMapCuda(g, plane, layout), b = castHeightMapCuda(uploaded, plane, layout),
+                  c = castHeightMap(g, plane, layout);
+  ASSERT_EQ(a.z.size(), b.z.size());
+  size_t hits = 0;
+  for (size_t k = 0; k < a.z.size(); ++k) {
+    ASSERT_EQ(std::memcmp(&a.z[k], &b.z[k], sizeof(float)), 0) << k;
+    if (std::isnan(c.z[k])) {
+      EXPECT_TRUE(std::isnan(a.z[k])) << k;
+      continue;
+    }
+    ASSERT_NEAR(a.z[k], c.z[k], 1e-5) << k;
+    ++hits;
+  }
+  EXPECT_GT(hits, a.z.size() / 2);
+  SdfGrid edited = g;
+  edited.set(10, 10, 10, 255);
+  EXPECT_FALSE(edited.deviceCopy());
+  EXPECT_TRUE(g.deviceCopy());
+}
+
 // The voxelizer on both backends into whole SdfGrids (uniform bricks folded into tags).
 TEST(PlannerGpu, VoxelizeGridsMatchCpu) {
   REQUIRE_DEVICE();

@@ -5,6 +5,7 @@
 // (top-grid cells per side, 500 → 1M triangles) scale it down on small machines.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <functional>
 #include <map>
@@ -175,6 +176,30 @@ bench::BenchResult raycastResidentCase() {
   return r;
 }
 
+// castHeightMap on CUDA of the grid the CUDA voxelizer made, as the whole plan casts it: the grid's
+// bytes are still on the device (SdfGrid::deviceCopy), so the call uploads nothing.
+bench::BenchResult raycastVoxelizedOnDeviceCase() {
+  if (!cudaAvailable()) return skipNoDevice();
+  Ctx& c = ctx();
+  VoxelizeOptions o;
+  o.voxel = c.voxel;
+  o.backend = Backend::Cuda;
+  const SdfGrid g = voxelize(c.mesh, o);
+  RaycastOptions ro;
+  ro.backend = Backend::Cuda;
+  HeightMap top;
+  bench::BenchResult r = steppedCuda([&] { top = castHeightMap(g, c.plane, c.layout, ro); }, 15);
+  // The same heights as the cast of the host's grid (the voxelizers agree byte for byte).
+  size_t differ = 0;
+  for (size_t k = 0; k < top.z.size(); ++k)
+    differ += !(top.z[k] == c.top.z[k] || (std::isnan(top.z[k]) && std::isnan(c.top.z[k])));
+  r.metrics.insert(r.metrics.begin(), {{"rays", double(c.layout.z.size())},
+                                       {"rays/s", c.layout.z.size() / r.seconds},
+                                       {"heights unlike the CPU cast", double(differ)}});
+  r.note = card(Backend::Cuda) + ", grid from the CUDA voxelizer";
+  return r;
+}
+
 bench::BenchResult gougeCase(Backend b) {
   if (b == Backend::Cuda && !cudaAvailable()) return skipNoDevice();
   Ctx& c = ctx();
@@ -239,6 +264,8 @@ bench::BenchResult wholeCase(Backend b) {
                {"G-code text s", postS},
                {"CL points", double(s.finishPoints)},
                {"G-code bytes", double(bytes)}};
+  // Every step of the plan (PlanStats::steps), for the breakdown.
+  for (const auto& [name, sec] : s.steps) r.metrics.push_back({"step " + name + " s", sec});
   r.note = card(b);
   return r;
 }
@@ -265,6 +292,7 @@ VOXCAM_BENCH("plan/voxelize cuda host setup") {
 VOXCAM_BENCH("plan/raycast cpu") { return raycastCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/raycast cuda") { return raycastCase(Backend::Cuda); }
 VOXCAM_BENCH("plan/raycast cuda resident") { return raycastResidentCase(); }
+VOXCAM_BENCH("plan/raycast cuda voxelized on cuda") { return raycastVoxelizedOnDeviceCase(); }
 VOXCAM_BENCH("plan/gouge-free cpu") { return gougeCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/gouge-free cuda") { return gougeCase(Backend::Cuda); }
 // The mesh structures the whole plan builds on the 1M-triangle part: MeshDrop's plan-view buckets
