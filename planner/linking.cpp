@@ -1,8 +1,10 @@
 #include "planner/linking.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/errors.h"
+#include "core/parallel.h"
 
 namespace voxcam::planner {
 
@@ -93,60 +95,83 @@ std::vector<ToolpathPoint> linkPasses(const std::vector<std::vector<Vec3d>>& pas
                                       const DropRequest& drop, const DropMap* stock,
                                       const LinkOptions& opts,
                                       const std::vector<double>* entryTops) {
-  std::vector<ToolpathPoint> out;
-  auto emit = [&](const Vec3d& p, PointKind k) {
-    ToolpathPoint t;
-    t.p = Vec4d(p.x(), p.y(), p.z(), 0.0);
-    t.kind = k;
-    out.push_back(t);
+  // Each link depends only on the pass before it (its last point) and the pass itself, so the
+  // links are decided on all threads (their probes and mesh drops were most of a million-point
+  // finish's linking), then the points are written in parallel at precomputed offsets.
+  std::vector<size_t> used;  // the non-empty passes, in order
+  for (size_t pi = 0; pi < passes.size(); ++pi)
+    if (!passes[pi].empty()) used.push_back(pi);
+  struct Link {
+    bool connected = false;  // stays down from the previous pass (a Feed to the first point)
+    Vec3d start = Vec3d::Zero();  // otherwise: the entry (plunge or ramp start) at approach z
   };
-  bool down = false;  // at cutting depth after a pass
-  Vec3d last = Vec3d::Zero();
-  for (size_t pi = 0; pi < passes.size(); ++pi) {
+  std::vector<Link> links(used.size());
+  parallelFor(int64_t(used.size()), [&](int64_t q) {
+    const size_t pi = used[size_t(q)];
     const auto& pass = passes[pi];
-    if (pass.empty()) continue;
     const Vec3d first = pass.front();
-    bool connected = false;
-    if (down) {
+    Link& l = links[size_t(q)];
+    if (q > 0) {
+      const Vec3d last = passes[used[size_t(q) - 1]].back();
       const double gap = (first - last).head<2>().norm();
-      if (gap <= opts.maxStayDown && straightMoveClear(drop, last, first, opts.mesh)) {
-        emit(first, PointKind::Feed);
-        connected = true;
-      } else {
-        emit(Vec3d(last.x(), last.y(), opts.safeZ), PointKind::Rapid);
+      l.connected = gap <= opts.maxStayDown && straightMoveClear(drop, last, first, opts.mesh);
+    }
+    if (l.connected) return;
+    double top = first.z();
+    if (entryTops && pi < entryTops->size()) {
+      top = std::max(top, (*entryTops)[pi]);
+    } else if (stock) {
+      long long a, b;
+      stock->latticeOf(first.x(), first.y(), a, b);
+      const float s = stock->dropAt(a, b);
+      if (s > 0.5f * detail::kNoMaterial) top = std::max(top, double(s));
+    }
+    const double approach = std::min(opts.safeZ, top + opts.clearance);
+    l.start = Vec3d(first.x(), first.y(), approach);
+    // Ramp backwards along the pass's first direction when the ramp line is clear.
+    if (opts.rampAngleDeg > 0 && pass.size() > 1 && approach > first.z()) {
+      Vec2d d = (pass[1] - pass[0]).head<2>();
+      if (d.norm() > 0) {
+        d.normalize();
+        const double L = (approach - first.z()) / std::tan(degToRad(opts.rampAngleDeg));
+        const Vec3d s(first.x() - L * d.x(), first.y() - L * d.y(), approach);
+        if (straightMoveClear(drop, s, first, opts.mesh)) l.start = s;
       }
     }
-    if (!connected) {
-      double top = first.z();
-      if (entryTops && pi < entryTops->size()) {
-        top = std::max(top, (*entryTops)[pi]);
-      } else if (stock) {
-        long long a, b;
-        stock->latticeOf(first.x(), first.y(), a, b);
-        const float s = stock->dropAt(a, b);
-        if (s > 0.5f * detail::kNoMaterial) top = std::max(top, double(s));
-      }
-      const double approach = std::min(opts.safeZ, top + opts.clearance);
-      Vec3d start(first.x(), first.y(), approach);
-      // Ramp backwards along the pass's first direction when the ramp line is clear.
-      if (opts.rampAngleDeg > 0 && pass.size() > 1 && approach > first.z()) {
-        Vec2d d = (pass[1] - pass[0]).head<2>();
-        if (d.norm() > 0) {
-          d.normalize();
-          const double L = (approach - first.z()) / std::tan(degToRad(opts.rampAngleDeg));
-          const Vec3d s(first.x() - L * d.x(), first.y() - L * d.y(), approach);
-          if (straightMoveClear(drop, s, first, opts.mesh)) start = s;
-        }
-      }
-      emit(Vec3d(start.x(), start.y(), opts.safeZ), PointKind::Rapid);
-      emit(start, PointKind::Rapid);
-      emit(first, PointKind::Plunge);
+  }, 1);
+
+  // Points per pass: after the first, a Feed (connected) or a retract; an entry (rapid over,
+  // rapid down, plunge) unless connected; the pass's other points. A final retract.
+  std::vector<size_t> at(used.size() + 1, 0);
+  for (size_t q = 0; q < used.size(); ++q)
+    at[q + 1] = at[q] + (q > 0 ? 1 : 0) + (links[q].connected ? 0 : 3) + passes[used[q]].size() - 1;
+  std::vector<ToolpathPoint> out(at.back() + (used.empty() ? 0 : 1));
+  const auto put = [](ToolpathPoint* o, const Vec3d& p, PointKind k) {
+    o->p = Vec4d(p.x(), p.y(), p.z(), 0.0);
+    o->kind = k;
+    return o + 1;
+  };
+  parallelFor(int64_t(used.size()), [&](int64_t qq) {
+    const size_t q = size_t(qq);
+    const auto& pass = passes[used[q]];
+    const Link& l = links[q];
+    ToolpathPoint* o = out.data() + at[q];
+    if (q > 0) {
+      const Vec3d last = passes[used[q - 1]].back();
+      o = l.connected ? put(o, pass.front(), PointKind::Feed)
+                      : put(o, Vec3d(last.x(), last.y(), opts.safeZ), PointKind::Rapid);
     }
-    for (size_t k = 1; k < pass.size(); ++k) emit(pass[k], PointKind::Feed);
-    last = pass.back();
-    down = true;
+    if (!l.connected) {
+      o = put(o, Vec3d(l.start.x(), l.start.y(), opts.safeZ), PointKind::Rapid);
+      o = put(o, l.start, PointKind::Rapid);
+      o = put(o, pass.front(), PointKind::Plunge);
+    }
+    for (size_t k = 1; k < pass.size(); ++k) o = put(o, pass[k], PointKind::Feed);
+  }, 16);
+  if (!used.empty()) {
+    const Vec3d last = passes[used.back()].back();
+    put(&out.back(), Vec3d(last.x(), last.y(), opts.safeZ), PointKind::Rapid);
   }
-  if (down) emit(Vec3d(last.x(), last.y(), opts.safeZ), PointKind::Rapid);
   return out;
 }
 

@@ -1,9 +1,11 @@
 #include "planner/path_template.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/errors.h"
 #include "core/memory.h"
+#include "core/parallel.h"
 
 namespace voxcam::planner {
 
@@ -107,8 +109,11 @@ std::vector<TemplatePass> rasterTemplate(const Region& region, const RasterOptio
   for (double o = omin; o <= omax + 1e-9; o += opts.interval) offsets.push_back(o);
   if (offsets.back() < omax - 1e-9) offsets.push_back(omax);
   const long npts = long(std::floor((tmax - tmin) / step + 1e-9)) + 1;
-  for (size_t r = 0; r < offsets.size(); ++r) {
-    std::vector<TemplatePass> row;
+  // Rows are independent: built on all threads (a million-point raster), joined in row order.
+  std::vector<std::vector<TemplatePass>> rows(offsets.size());
+  parallelFor(int64_t(offsets.size()), [&](int64_t rr) {
+    const size_t r = size_t(rr);
+    std::vector<TemplatePass>& row = rows[r];
     TemplatePass cur;
     cur.row = int(r);
     for (long k = 0; k <= npts; ++k) {
@@ -129,8 +134,12 @@ std::vector<TemplatePass> rasterTemplate(const Region& region, const RasterOptio
       std::reverse(row.begin(), row.end());
       for (auto& p : row) std::reverse(p.pts.begin(), p.pts.end());
     }
+  }, 16);
+  size_t n = 0;
+  for (const auto& row : rows) n += row.size();
+  out.reserve(n);
+  for (auto& row : rows)
     for (auto& p : row) out.push_back(std::move(p));
-  }
   return out;
 }
 

@@ -117,7 +117,6 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   bound.max.z() = all.max.z();
   const MachiningPlane plane = MachiningPlane::above(bound, 1.0, reach + o.voxel);
   const double spacing = o.raySpacing > 0 ? o.raySpacing : o.voxel;
-  const HeightMap layout = rayGrid(plane, spacing);
   RaycastOptions ro;
   ro.backend = st.backend;
 
@@ -128,7 +127,10 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   vo.voxel = o.voxel;
   vo.method = o.voxelizeMethod;
   vo.backend = st.backend;
+  // The ray layout is made after the part's voxelization (whose errors name what fits), and by
+  // the host-side stock cast for itself.
   const auto stockTopOf = [&](Backend b) {
+    const HeightMap layout = rayGrid(plane, spacing);
     std::unique_ptr<SdfGrid> stockGrid;
     if (blankMesh) {
       stockGrid = std::make_unique<SdfGrid>(voxelize(*blankMesh, vo));
@@ -150,6 +152,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   lap("voxelize");
 
   t = std::chrono::steady_clock::now();
+  const HeightMap layout = rayGrid(plane, spacing);
   HeightMap partTop = castHeightMap(partGrid, plane, layout, ro);
   lap("cast part");
   if (o.meshHeights) {

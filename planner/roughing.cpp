@@ -1,5 +1,6 @@
 #include "planner/roughing.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/errors.h"
@@ -11,13 +12,13 @@ namespace {
 
 // Flattens template passes into one point list (for one batched drop) and back.
 std::vector<Vec3d> flatten(const std::vector<TemplatePass>& t, std::vector<size_t>& starts) {
-  std::vector<Vec3d> pts;
-  starts.clear();
-  for (const auto& p : t) {
-    starts.push_back(pts.size());
-    for (const Vec2d& q : p.pts) pts.emplace_back(q.x(), q.y(), 0.0);
-  }
-  starts.push_back(pts.size());
+  starts.assign(1, 0);
+  for (const auto& p : t) starts.push_back(starts.back() + p.pts.size());
+  std::vector<Vec3d> pts(starts.back());
+  parallelFor(int64_t(t.size()), [&](int64_t k) {
+    Vec3d* o = pts.data() + starts[size_t(k)];
+    for (const Vec2d& q : t[size_t(k)].pts) *o++ = Vec3d(q.x(), q.y(), 0.0);
+  }, 16);
   return pts;
 }
 
@@ -121,13 +122,15 @@ std::vector<std::vector<Vec3d>> finishingPasses(const DropMap& part, const DropM
     req.depthOfCut = opts.maxDepth;
   }
   dropPoints(req, pts, backend);
-  std::vector<std::vector<Vec3d>> out;
-  out.reserve(tmpl.size());
-  for (size_t t = 0; t + 1 < starts.size(); ++t) {
+  std::vector<std::vector<Vec3d>> out(tmpl.size());
+  parallelFor(int64_t(tmpl.size()), [&](int64_t tt) {
+    const size_t t = size_t(tt);
     std::vector<Vec3d> p(pts.begin() + long(starts[t]), pts.begin() + long(starts[t + 1]));
     dedupe(p);
-    if (!p.empty()) out.push_back(std::move(p));
-  }
+    out[t] = std::move(p);
+  }, 16);
+  out.erase(std::remove_if(out.begin(), out.end(), [](const auto& p) { return p.empty(); }),
+            out.end());
   return out;
 }
 
