@@ -19,6 +19,7 @@
 
 #include "core/errors.h"
 #include "core/memory.h"
+#include "core/parallel.h"
 #include "gcode/number_format.h"
 
 namespace voxcam::gcode {
@@ -169,6 +170,11 @@ class Builder {
   void feedTo(const Vec4d& t, double feed) {
     if (!changes(t, {true, true, true, true})) return;
     Item& it = addMotion(MoveKind::Feed, t, feed);
+    feedDetails(it, feed);
+  }
+
+  // What a feed move adds to its item beyond addMotion's words: G93's F, or a rotary-only rate.
+  void feedDetails(Item& it, double feed) const {
     Move& m = it.move;
     const double dA = m.to[3] - m.from[3];
     if (o_.inverseTimeRotary && !sameAxisText(3, m.to[3], m.from[3])) {
@@ -282,6 +288,11 @@ class Builder {
     const ToolpathPoint& first = op.points.front();
     // Enter at the safe height: XY (and A) first, then down.
     addMotionIf(MoveKind::Rapid, first.p, 0, {true, true, false, true});
+    if (!o_.arcFitting && known_[0] && known_[1] && known_[2] && known_[3] && !serialBuild()) {
+      emitPointsInParallel(op);
+      retract();
+      return;
+    }
     for (size_t i = 0; i < op.points.size(); ++i) {
       const ToolpathPoint& pt = op.points[i];
       switch (pt.kind) {
@@ -310,6 +321,54 @@ class Builder {
       }
     }
     retract();
+  }
+
+  // VOXCAM_POST_SERIAL_BUILD=1 keeps the one-point-at-a-time loop, for the tests to compare.
+  static bool serialBuild() {
+    const char* e = std::getenv("VOXCAM_POST_SERIAL_BUILD");
+    return e && e[0] == '1';
+  }
+
+  // The point loop of emitOp without arc fitting, every axis known: each point names all axes,
+  // so it is written exactly when some axis's text differs from the last written point's. Text
+  // equality is an equivalence, and a skipped point has the last written point's texts, so that
+  // is when its text differs from the point just before it: decided for all points at once. The
+  // items (each from the last written point) are then made on all threads.
+  void emitPointsInParallel(const Operation& op) {
+    const size_t n = op.points.size();
+    const Vec4d start = pos_;
+    std::vector<uint8_t> emit(n);
+    parallelFor(int64_t(n), [&](int64_t kk) {
+      const size_t k = size_t(kk);
+      const Vec4d& t = op.points[k].p;
+      const Vec4d& prev = k ? op.points[k - 1].p : start;
+      bool any = false;
+      for (int i = 0; i < 4 && !any; ++i) any = !sameAxisText(i, t[i], prev[i]);
+      emit[k] = any;
+    }, 8192);
+    std::vector<size_t> idx;
+    idx.reserve(n);
+    for (size_t k = 0; k < n; ++k)
+      if (emit[k]) idx.push_back(k);
+    if (idx.empty()) return;
+    const size_t base = items_.size();
+    items_.resize(base + idx.size());  // unconstructed (NoInitAllocator): each written below
+    parallelFor(int64_t(idx.size()), [&](int64_t jj) {
+      const size_t j = size_t(jj);
+      const ToolpathPoint& pt = op.points[idx[j]];
+      Item& it = *::new (static_cast<void*>(&items_[base + j])) Item();
+      Move& m = it.move;
+      const bool rapid = pt.kind == PointKind::Rapid;
+      const double feed = pt.kind == PointKind::Plunge ? op.plungeFeed : op.feed;
+      m.kind = rapid ? MoveKind::Rapid : MoveKind::Feed;
+      m.from = j ? op.points[idx[j - 1]].p : start;
+      m.to = pt.p;
+      m.feed = rapid ? 0 : feed;
+      m.tool = tool_;
+      m.spindle = spindle_;
+      if (!rapid) feedDetails(it, feed);
+    }, 8192);
+    pos_ = op.points[idx.back()].p;
   }
 
   void addMotionIf(MoveKind k, const Vec4d& t, double feed, std::array<bool, 4> axes) {

@@ -435,3 +435,70 @@ TEST(Post, ChunkedWritingEqualsOnePass) {
   EXPECT_EQ(withChunk(big, PostOptions{}, nullptr), one);
   EXPECT_EQ(withChunk(big, PostOptions{}, "333"), one);
 }
+
+// The post's parallel point loop (no arc fitting: the points written are those whose text
+// differs from the point before) gives the serial loop's program: rasters with plunges, rapids,
+// values that round together at 4 decimals (below and across the point's last digit), A turns
+// with and without G93, inch, every dialect.
+TEST(Post, ParallelBuildEqualsSerial) {
+  Toolpath tp;
+  Operation op;
+  op.name = "finish";
+  op.feed = 900;
+  op.plungeFeed = 250;
+  for (int i = 0; i < 60000; ++i) {
+    const int row = i / 600, k = i % 600;
+    const double x = 0.05 * (row % 2 ? 599 - k : k), y = 0.25 * row;
+    // z repeats in runs and steps by amounts below, at and across the rounding of the words.
+    const double z = 3 + std::round(8 * std::sin(0.07 * x + 0.1 * y)) / 8 + (k % 7) * 0.00002;
+    const double a = (row % 5 == 0) ? 0.01 * k : 0.0;
+    op.points.push_back({{x, y, z, a}, k == 0 ? PointKind::Plunge : PointKind::Feed});
+    if (k % 97 == 0) op.points.push_back({{x, y, z, a}, PointKind::Feed});  // a duplicate
+    if (k == 599) op.points.push_back({{x, y, 8, a}, PointKind::Rapid});
+  }
+  tp.operations.push_back(op);
+  op.name = "second";
+  op.tool = 2;
+  op.points.resize(20000);
+  tp.operations.push_back(op);
+  const auto build = [&](const PostOptions& o, bool serial) {
+    if (serial)
+      setenv("VOXCAM_POST_SERIAL_BUILD", "1", 1);
+    else
+      unsetenv("VOXCAM_POST_SERIAL_BUILD");
+    std::string s = post(tp, o);
+    unsetenv("VOXCAM_POST_SERIAL_BUILD");
+    return s;
+  };
+  for (PostDialect d : {PostDialect::LinuxCNC, PostDialect::Grbl, PostDialect::Fanuc})
+    for (bool inch : {false, true})
+      for (bool g93 : {false, true}) {
+        PostOptions o;
+        o.dialect = d;
+        o.inch = inch;
+        o.inverseTimeRotary = g93;
+        const std::string serial = build(o, true);
+        // Points were skipped (the duplicates and repeated words): the test sees the skipping.
+        EXPECT_LT(lines(serial).size(), 80000u);
+        EXPECT_GT(lines(serial).size(), 40000u);
+        // Compared line by line: gtest's diff of two 60k-line strings would exhaust memory.
+        const auto a = lines(build(o, false)), b = lines(serial);
+        ASSERT_EQ(a.size(), b.size()) << "dialect " << int(d) << " inch " << inch << " G93 " << g93;
+        for (size_t k = 0; k < a.size(); ++k)
+          ASSERT_EQ(a[k], b[k]) << "line " << k << " dialect " << int(d) << " inch " << inch
+                                << " G93 " << g93;
+      }
+  // The moves too (postedMoves runs the same builder).
+  setenv("VOXCAM_POST_SERIAL_BUILD", "1", 1);
+  const MoveList serialMoves = postedMoves(tp, PostOptions{});
+  unsetenv("VOXCAM_POST_SERIAL_BUILD");
+  const MoveList moves = postedMoves(tp, PostOptions{});
+  ASSERT_EQ(moves.size(), serialMoves.size());
+  for (size_t k = 0; k < moves.size(); ++k) {
+    ASSERT_EQ(moves[k].from, serialMoves[k].from) << k;
+    ASSERT_EQ(moves[k].to, serialMoves[k].to) << k;
+    ASSERT_EQ(moves[k].feed, serialMoves[k].feed) << k;
+    ASSERT_EQ(moves[k].kind, serialMoves[k].kind) << k;
+    ASSERT_EQ(moves[k].inverseTime, serialMoves[k].inverseTime) << k;
+  }
+}
