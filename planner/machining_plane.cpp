@@ -80,6 +80,31 @@ std::vector<int> topBricks(const SdfGrid& grid) {
   return top;
 }
 
+namespace {
+
+// Per voxel column (i + nx·j): the highest layer holding a non-zero byte, or -1. Found from the
+// top of the column's highest brick that is not outside (topBricks), so it reads a few voxels per
+// column; a ray then starts its march just above the highest of its four columns instead of at the
+// top of their highest brick (most of the layers castDown would read are zero).
+std::vector<int> topLayers(const SdfGridView& g, const std::vector<int>& top) {
+  std::vector<int> out(size_t(g.nx) * size_t(g.ny));
+  parallelFor(
+      g.ny,
+      [&](int64_t jj) {
+        const int j = int(jj);
+        for (int i = 0; i < g.nx; ++i) {
+          int k = (top[size_t(i / kSdfBrick) + size_t(g.bx) * size_t(j / kSdfBrick)] + 1) * kSdfBrick - 1;
+          k = std::min(k, g.nz - 1);
+          while (k >= 0 && g.get(i, j, k) == 0) --k;
+          out[size_t(i) + size_t(g.nx) * size_t(j)] = k;
+        }
+      },
+      8);
+  return out;
+}
+
+}  // namespace
+
 HeightMap castHeightMap(const SdfGrid& grid, const MachiningPlane& plane, const HeightMap& layout,
                         const RaycastOptions& opts) {
   if (resolveBackend(opts.backend) == Backend::Cuda)
@@ -88,15 +113,28 @@ HeightMap castHeightMap(const SdfGrid& grid, const MachiningPlane& plane, const 
   HeightMap out = layout;
   const SdfGridView g = grid.view();
   const std::vector<int> top = topBricks(grid);
+  const std::vector<int> first = topLayers(g, top);
   const double zTop = plane.p0.z();
   const double zBottom = opts.maxDepth >= 0 ? zTop - opts.maxDepth : grid.spec().origin.z() - grid.spec().voxel;
   const int nx = out.nx;
+  // The same crossing as detail::castDown (the CUDA kernel's), from a lower start: marchDown.
   parallelFor(
       int64_t(out.ny),
       [&](int64_t j) {
         for (int i = 0; i < nx; ++i) {
           const Vec2d p = out.position(i, int(j));
-          out.at(i, int(j)) = detail::castDown(g, top.data(), p.x(), p.y(), zTop, zBottom);
+          float& z = out.at(i, int(j));
+          detail::RayCell c;
+          z = std::numeric_limits<float>::quiet_NaN();
+          if (!detail::rayCell(g, p.x(), p.y(), c)) continue;
+          int hi = -1;
+          for (int dj = 0; dj <= 1; ++dj)
+            for (int di = 0; di <= 1; ++di) {
+              const int ii = c.i + di, jj = c.j + dj;
+              if (ii < 0 || jj < 0 || ii >= g.nx || jj >= g.ny) continue;
+              hi = std::max(hi, first[size_t(ii) + size_t(g.nx) * size_t(jj)]);
+            }
+          if (hi >= 0) z = detail::marchDown(g, c, hi + 1, zTop, zBottom);
         }
       },
       8);

@@ -17,37 +17,35 @@ VOXCAM_HD_INLINE float layerValue(const SdfGridView& g, int i, int j, int k, flo
   return a + ty * (b - a);
 }
 
-// z (mm) of the first 128 crossing going down the vertical line (x, y) from zTop, or NaN. The
-// trilinear sample (SdfGridView::sample) at fixed x, y is linear in z between voxel layers, so the
-// crossing between the last layer below 128 and the first at or above is exact. topBrick is the
-// column skip table (topBricks()).
-VOXCAM_HD_INLINE float castDown(const SdfGridView& g, const int* topBrick, double x, double y,
-                                double zTop, double zBottom) {
-  const float kNaN = std::numeric_limits<float>::quiet_NaN();
+// The ray's stencil: the grid column (i, j) at or below (x, y) and the fractions (tx, ty) to the
+// next; false when the bilinear stencil lies wholly outside the grid.
+struct RayCell {
+  int i, j;
+  float tx, ty;
+};
+VOXCAM_HD_INLINE bool rayCell(const SdfGridView& g, double x, double y, RayCell& c) {
   const double gx = (x - g.ox) / g.voxel, gy = (y - g.oy) / g.voxel;
   const double fx = floor(gx), fy = floor(gy);
-  if (fx < -1 || fy < -1 || fx >= g.nx || fy >= g.ny) return kNaN;
-  const int i = int(fx), j = int(fy);
-  const float tx = float(gx - fx), ty = float(gy - fy);
-  // Highest brick any of the four columns of the stencil touches.
-  int top = -1;
-  for (int dj = 0; dj <= 1; ++dj)
-    for (int di = 0; di <= 1; ++di) {
-      const int ii = i + di, jj = j + dj;
-      if (ii < 0 || jj < 0 || ii >= g.nx || jj >= g.ny) continue;
-      const int t = topBrick[ii / kSdfBrick + g.bx * (jj / kSdfBrick)];
-      top = t > top ? t : top;
-    }
-  if (top < 0) return kNaN;
-  int k = (top + 1) * kSdfBrick;  // first layer of the brick above: all zero
+  if (fx < -1 || fy < -1 || fx >= g.nx || fy >= g.ny) return false;
+  c.i = int(fx), c.j = int(fy);
+  c.tx = float(gx - fx), c.ty = float(gy - fy);
+  return true;
+}
+
+// The march of castDown from layer k, where all four stencil columns are 0 at and above k (or
+// k = nz): the crossing is the same from any such k, so a caller with a finer skip table than
+// castDown's may start lower.
+VOXCAM_HD_INLINE float marchDown(const SdfGridView& g, const RayCell& c, int k, double zTop,
+                                 double zBottom) {
+  const float kNaN = std::numeric_limits<float>::quiet_NaN();
   const double kTopD = floor((zTop - g.oz) / g.voxel);
   if (kTopD < k) k = int(kTopD);
   if (k >= g.nz) k = g.nz;  // layer nz is outside the grid: 0
   const int kBottom = int(ceil((zBottom - g.oz) / g.voxel)) - 1;
-  float above = k >= g.nz ? 0.0f : layerValue(g, i, j, k, tx, ty);
+  float above = k >= g.nz ? 0.0f : layerValue(g, c.i, c.j, k, c.tx, c.ty);
   if (above >= 128.0f) return float(g.oz + g.voxel * k);  // starts inside (plane inside the part)
   for (int kk = k - 1; kk >= kBottom && kk >= -1; --kk) {
-    const float v = kk < 0 ? 0.0f : layerValue(g, i, j, kk, tx, ty);
+    const float v = kk < 0 ? 0.0f : layerValue(g, c.i, c.j, kk, c.tx, c.ty);
     if (v >= 128.0f) {
       // f(z) linear between layer kk (v) and kk+1 (above); root of f = 128.
       const double t = double(v - 128.0f) / double(v - above);
@@ -56,6 +54,28 @@ VOXCAM_HD_INLINE float castDown(const SdfGridView& g, const int* topBrick, doubl
     above = v;
   }
   return kNaN;
+}
+
+// z (mm) of the first 128 crossing going down the vertical line (x, y) from zTop, or NaN. The
+// trilinear sample (SdfGridView::sample) at fixed x, y is linear in z between voxel layers, so the
+// crossing between the last layer below 128 and the first at or above is exact. topBrick is the
+// column skip table (topBricks()).
+VOXCAM_HD_INLINE float castDown(const SdfGridView& g, const int* topBrick, double x, double y,
+                                double zTop, double zBottom) {
+  const float kNaN = std::numeric_limits<float>::quiet_NaN();
+  RayCell c;
+  if (!rayCell(g, x, y, c)) return kNaN;
+  // Highest brick any of the four columns of the stencil touches.
+  int top = -1;
+  for (int dj = 0; dj <= 1; ++dj)
+    for (int di = 0; di <= 1; ++di) {
+      const int ii = c.i + di, jj = c.j + dj;
+      if (ii < 0 || jj < 0 || ii >= g.nx || jj >= g.ny) continue;
+      const int t = topBrick[ii / kSdfBrick + g.bx * (jj / kSdfBrick)];
+      top = t > top ? t : top;
+    }
+  if (top < 0) return kNaN;
+  return marchDown(g, c, (top + 1) * kSdfBrick, zTop, zBottom);  // the brick above: all zero
 }
 
 }  // namespace voxcam::planner::detail

@@ -2,11 +2,14 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstring>
 #include <random>
 
 #include "core/errors.h"
 #include "core/mesh_query.h"
 #include "core/voxelize.h"
+#include "planner/machining_plane.h"
+#include "planner/raycast_impl.h"
 #include "planner/test_parts.h"
 
 using namespace voxcam;
@@ -151,4 +154,41 @@ TEST(Voxelize, HeightFieldMatchesAnalyticTop) {
       ASSERT_TRUE(t);
       EXPECT_NEAR(5 - *t, f(x, y), 0.01) << x << "," << y;
     }
+}
+
+// The host cast starts each ray just above its stencil's highest non-zero voxel (a finer skip
+// table than the CUDA kernel's brick tops, machining_plane.cpp): the heights are castDown's, bit
+// for bit, on a part with walls, overhang-free steps, a plane below zTop and rays past the grid.
+TEST(Raycast, HostSkipTableGivesCastDownsHeights) {
+  auto f = [](double x, double y) {
+    return 2.0 + 0.8 * std::sin(x / 1.3) * std::cos(y / 2.1) + (x > 6 ? 1.5 : 0.0) + (y > 7 ? -1.0 : 0.0);
+  };
+  const Mesh m = heightFieldMesh(f, 0, 10, 0, 10, 120, 120, 0.0);
+  VoxelizeOptions o;
+  o.voxel = 0.13;
+  const SdfGrid g = voxelize(m, o);
+  const SdfGridView v = g.view();
+  const std::vector<int> top = topBricks(g);
+  for (double zTopOffset : {1.0, -1.2}) {  // above everything; below the part's top
+    MachiningPlane plane = MachiningPlane::above(m.bounds(), 1.0, 1.5);
+    plane.p0.z() = m.bounds().max.z() + zTopOffset;
+    const HeightMap layout = rayGrid(plane, 0.071);
+    for (double depth : {-1.0, 2.5}) {
+      RaycastOptions ro;
+      ro.maxDepth = depth;
+      const HeightMap h = castHeightMap(g, plane, layout, ro);
+      const double zTop = plane.p0.z();
+      const double zBottom = depth >= 0 ? zTop - depth : g.spec().origin.z() - g.spec().voxel;
+      size_t hits = 0;
+      for (int j = 0; j < h.ny; ++j)
+        for (int i = 0; i < h.nx; ++i) {
+          const Vec2d p = h.position(i, j);
+          const float want = detail::castDown(v, top.data(), p.x(), p.y(), zTop, zBottom);
+          const float got = h.at(i, j);
+          ASSERT_EQ(std::memcmp(&want, &got, sizeof(float)), 0) << i << "," << j << " " << want << " " << got;
+          hits += !std::isnan(got);
+        }
+      EXPECT_GT(hits, size_t(h.nx) * size_t(h.ny) / 8);
+    }
+  }
 }
