@@ -39,11 +39,13 @@ vox::Setup prepare(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions
   if (s.sub < 1 || s.sub > 16) throw InputError("supersample must be in 1..16", "voxelize");
 
   const size_t nt = mesh.triangles.size();
+  // Both written in full by the parallel pass below (NoInitAllocator: a serial value-initialising
+  // resize first-touched these 100 MB on one thread).
   s.tris.resize(nt);
   // Per triangle: its brick-column range and brick-layer range (ci0, ci1, cj0, cj1, cz0, cz1),
-  // ci1 < ci0 when it is nowhere near a voxel. Parallel; the binning below is a cheap serial pass
-  // in triangle order (deterministic lists).
-  std::vector<int> range(nt * 6);
+  // ci1 < ci0 when it is nowhere near a voxel (then only those two are set). Parallel; the
+  // binning below is a cheap serial pass in triangle order (deterministic lists).
+  std::vector<int, NoInitAllocator<int>> range(nt * 6);
   parallelFor(
       int64_t(nt),
       [&](int64_t tt) {
@@ -99,7 +101,8 @@ vox::Setup prepare(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions
   std::vector<uint32_t> fill(s.colStart.begin(), s.colStart.end() - 1);
   for (size_t t = 0; t < nt; ++t) {
     const int* r = &range[t * 6];
-    for (int cj = r[2]; cj <= r[3] && r[0] <= r[1]; ++cj)
+    if (r[1] < r[0]) continue;
+    for (int cj = r[2]; cj <= r[3]; ++cj)
       for (int ci = r[0]; ci <= r[1]; ++ci)
         s.colTris[fill[size_t(ci) + size_t(s.bx) * cj]++] = uint32_t(t);
   }
@@ -112,9 +115,11 @@ vox::Setup prepare(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions
 }
 
 // Crossings of the sub-columns of one brick column, sorted per sub-column (CSR).
+// With each crossing its triangle (the narrow band seeds its voxels' distances with it).
 struct ColumnCrossings {
   std::vector<uint32_t> start;
   std::vector<double> z;
+  std::vector<uint32_t> tri;
   const double* at(int c, int& n) const {
     n = int(start[c + 1] - start[c]);
     return z.data() + start[c];
@@ -124,14 +129,25 @@ struct ColumnCrossings {
 void columnCrossings(const vox::Setup& s, int cbx, int cby, ColumnCrossings& out) {
   const int S = s.sub, side = kB * S;
   const int ncols = side * side;
-  std::vector<std::pair<int, double>> hits;
+  // (sub-column, z, triangle): sorted, the z of each sub-column ascend as they did without the
+  // triangle (equal z are interchangeable for the parity).
+  struct Hit {
+    int c;
+    double z;
+    uint32_t t;
+    bool operator<(const Hit& o) const {
+      return c < o.c || (c == o.c && (z < o.z || (z == o.z && t < o.t)));
+    }
+  };
+  std::vector<Hit> hits;
   const size_t col = size_t(cbx) + size_t(s.bx) * cby;
   const double sv = s.voxel / S;
   // Sub-column (u, v) sits at voxel centre + subOffset: world = origin + voxel·(i + off).
   const double x0 = s.ox + s.voxel * (cbx * kB + vox::subOffset(0, S));
   const double y0 = s.oy + s.voxel * (cby * kB + vox::subOffset(0, S));
   for (uint32_t q = s.colStart[col]; q < s.colStart[col + 1]; ++q) {
-    const vox::Tri& t = s.tris[s.colTris[q]];
+    const uint32_t ti = s.colTris[q];
+    const vox::Tri& t = s.tris[ti];
     const double lx = std::min({t.a[0], t.b[0], t.c[0]}), hx = std::max({t.a[0], t.b[0], t.c[0]});
     const double ly = std::min({t.a[1], t.b[1], t.c[1]}), hy = std::max({t.a[1], t.b[1], t.c[1]});
     // A little slack (1e-6 mm): the exact test below decides, the range only has to be a superset
@@ -146,15 +162,17 @@ void columnCrossings(const vox::Setup& s, int cbx, int cby, ColumnCrossings& out
         const double px = s.ox + s.voxel * (i + vox::subOffset(u % S, S));
         const double py = s.oy + s.voxel * (j + vox::subOffset(v % S, S));
         double z;
-        if (vox::columnCrossing(t, px, py, &z)) hits.emplace_back(u + side * v, z);
+        if (vox::columnCrossing(t, px, py, &z)) hits.push_back({u + side * v, z, ti});
       }
   }
   std::sort(hits.begin(), hits.end());
   out.start.assign(ncols + 1, 0);
   out.z.resize(hits.size());
+  out.tri.resize(hits.size());
   for (size_t h = 0; h < hits.size(); ++h) {
-    ++out.start[hits[h].first + 1];
-    out.z[h] = hits[h].second;
+    ++out.start[hits[h].c + 1];
+    out.z[h] = hits[h].z;
+    out.tri[h] = hits[h].t;
   }
   for (int c = 0; c < ncols; ++c) out.start[c + 1] += out.start[c];
 }
@@ -165,14 +183,19 @@ struct ColTri {
   const vox::Tri* t;
   double lo[3], hi[3], nrm[3], ctr[3], r;
   double invNz, halfG;  // 1/n_z; band/|n_z| in voxels (the band's z half-height on a column)
+  // Unit in-plane outward normals of the edges ab, bc, ca (edge bound in narrowBrick; edge e
+  // starts at vertex e).
+  double em[3][3];
   int i0, i1, j0, j1, k0, k1;
-  bool planar, steep;
+  bool planar, steep, edges;
 };
 
 // The column's triangles, nearest (centroid to column centre, in xy) first: the early best
 // distances are then small and the plane / sphere bounds skip most exact queries.
 void prepareColumnTris(const vox::Setup& s, int cbx, int cby, std::vector<ColTri>& out) {
   const size_t col = size_t(cbx) + size_t(s.bx) * cby;
+  std::vector<ColTri> tmp;
+  tmp.reserve(s.colStart[col + 1] - s.colStart[col]);
   out.clear();
   out.reserve(s.colStart[col + 1] - s.colStart[col]);
   for (uint32_t q = s.colStart[col]; q < s.colStart[col + 1]; ++q) {
@@ -208,17 +231,177 @@ void prepareColumnTris(const vox::Setup& s, int cbx, int cby, std::vector<ColTri
       r2 = std::max(r2, dx * dx + dy * dy + dz * dz);
     }
     c.r = std::sqrt(r2) * (1 + 1e-9) + 1e-12;
-    out.push_back(c);
+    // Edge normals n × edge, for triangles that are not slivers (|n| unrounded ≥ 1e-3 of the
+    // longest edge squared: the normal and these are then good to ~1e-13 relative).
+    c.edges = false;
+    if (c.planar) {
+      const double* v[3] = {t.a, t.b, t.c};
+      double e2max = 0;
+      for (int e = 0; e < 3; ++e) {
+        const double* u = v[e];
+        const double* w = v[(e + 1) % 3];
+        const double d[3] = {w[0] - u[0], w[1] - u[1], w[2] - u[2]};
+        e2max = std::max(e2max, vox::dot3(d, d));
+        double* m = c.em[e];
+        m[0] = d[1] * c.nrm[2] - d[2] * c.nrm[1];
+        m[1] = d[2] * c.nrm[0] - d[0] * c.nrm[2];
+        m[2] = d[0] * c.nrm[1] - d[1] * c.nrm[0];
+        const double ml = std::sqrt(vox::dot3(m, m));
+        if (ml > 0)
+          for (int k = 0; k < 3; ++k) m[k] /= ml;
+      }
+      c.edges = nl >= 1e-3 * e2max;
+    }
+    tmp.push_back(c);
   }
   const double cx = s.ox + s.voxel * (cbx * kB + 0.5 * (kB - 1)),
                cy = s.oy + s.voxel * (cby * kB + 0.5 * (kB - 1));
-  auto key = [&](const ColTri& c) {
-    return (c.ctr[0] - cx) * (c.ctr[0] - cx) + (c.ctr[1] - cy) * (c.ctr[1] - cy);
-  };
-  std::sort(out.begin(), out.end(), [&](const ColTri& a, const ColTri& b) {
-    const double ka = key(a), kb = key(b);
-    return ka < kb || (ka == kb && a.t < b.t);
-  });
+  // Sorted by key through an index (a ColTri is ~250 bytes: moving them took the sort's time).
+  std::vector<std::pair<double, uint32_t>> order(tmp.size());
+  for (size_t q = 0; q < tmp.size(); ++q) {
+    const ColTri& c = tmp[q];
+    order[q] = {(c.ctr[0] - cx) * (c.ctr[0] - cx) + (c.ctr[1] - cy) * (c.ctr[1] - cy), uint32_t(q)};
+  }
+  // Ties by triangle (tmp is in colTris order, ascending triangle index = ascending address).
+  std::sort(order.begin(), order.end());
+  for (const auto& o : order) out.push_back(tmp[o.second]);
+}
+
+// d2 (squared) and dl (its root) of one brick, z fastest (d2[lk + 8·(li + 8·lj)]): the least exact
+// point-triangle distance over the column's triangles whose band reaches the voxel. The plane and
+// sphere bounds only skip exact queries that cannot lower the best (see below), so the minimum is
+// that of all pairs.
+//
+// Arithmetic per pair is that of the plain loop (same expressions, same association), only
+// hoisted: the xy parts of the plane distance and of the sphere test are per voxel column. The
+// tests of one column's voxels are independent (each writes only its own voxel), so they are
+// evaluated branch-free into a bit mask first and only the survivors branch: the plane test
+// rejects ~60 % of the pairs in no predictable pattern, and its mispredictions were most of the
+// loop's time. Scene constants are copied to locals: the stores to d2 could alias them.
+void narrowBrick(const vox::Setup& s, const std::vector<ColTri>& ct, const ColumnCrossings& cc,
+                 int cbx, int cby, int cbz, double* d2, double* dl) {
+  std::fill(d2, d2 + kBV, kInf);
+  std::fill(dl, dl + kBV, kInf);
+  const double ox = s.ox, oy = s.oy, oz = s.oz, voxel = s.voxel, band = s.band;
+  const double zlo = oz + voxel * (cbz * kB), zhi = zlo + voxel * (kB - 1);
+  const double band2 = band * band, invVoxel = 1.0 / voxel;
+  const int bi = cbx * kB, bj = cby * kB, bk = cbz * kB;
+  // Seeds: a voxel within the band vertically of a crossing of its column gets its exact
+  // distance to that triangle first. On most of a surface that is the nearest triangle or close
+  // to it, so the bounds below then skip nearly every other exact query (the column order alone
+  // left ~7 exact queries per band voxel). Only pairs within the band are taken, all of them
+  // pairs the loop below would also consider, so the minimum is unchanged.
+  for (int lj = 0; lj < kB; ++lj)
+    for (int li = 0; li < kB; ++li) {
+      int n;
+      const double* zs = cc.at(li + kB * lj, n);
+      const uint32_t* ts = cc.tri.data() + (zs - cc.z.data());
+      const double x = ox + voxel * (bi + li), y = oy + voxel * (bj + lj);
+      for (int h = 0; h < n; ++h) {
+        const double zc = zs[h];
+        if (zc < zlo - band || zc > zhi + band) continue;
+        const int ka = std::max(0, int(std::ceil((zc - band - zlo) * invVoxel - 1e-6)));
+        const int kb = std::min(kB - 1, int(std::floor((zc + band - zlo) * invVoxel + 1e-6)));
+        const vox::Tri& t = s.tris[ts[h]];
+        for (int lk = ka; lk <= kb; ++lk) {
+          const int l = lk + kB * (li + kB * lj);
+          const double p[3] = {x, y, oz + voxel * (bk + lk)};
+          const double q = vox::pointTriangleDist2(p, t);
+          if (q <= band2 && q < d2[l]) {
+            d2[l] = q;
+            dl[l] = std::sqrt(q);
+          }
+        }
+      }
+    }
+  // Per triangle and brick: the z terms of every bound for the brick's 8 layers (z − a_z for the
+  // plane, (z − centre_z)² for the sphere, z − v_z for the edges), so a voxel column's tests are
+  // 8 independent lanes the compiler vectorises.
+  alignas(64) double zk[kB], dza[kB], ez2[kB], dze[3][kB];
+  for (int lk = 0; lk < kB; ++lk) zk[lk] = oz + voxel * (bk + lk);
+  for (const ColTri& c : ct) {
+    if (c.hi[2] < zlo || c.lo[2] > zhi || c.i1 < c.i0) continue;
+    const vox::Tri& t = *c.t;
+    const int i0 = std::max(c.i0, bi), i1 = std::min(c.i1, bi + kB - 1);
+    const int j0 = std::max(c.j0, bj), j1 = std::min(c.j1, bj + kB - 1);
+    const int k0 = std::max(c.k0, bk), k1 = std::min(c.k1, bk + kB - 1);
+    if (i1 < i0 || j1 < j0 || k1 < k0) continue;
+    const double n0 = c.nrm[0], n1 = c.nrm[1], n2 = c.nrm[2];
+    const double a0 = t.a[0], a1 = t.a[1], a2 = t.a[2];
+    const double c0 = c.ctr[0], c1 = c.ctr[1], c2 = c.ctr[2], r = c.r;
+    const double* v[3] = {t.a, t.b, t.c};
+    // A sliver's edge normals are not trusted: zero, the edge bound is then the plane bound.
+    double m[3][3] = {};
+    if (c.edges)
+      for (int e = 0; e < 3; ++e)
+        for (int k = 0; k < 3; ++k) m[e][k] = c.em[e][k];
+    for (int lk = 0; lk < kB; ++lk) {
+      dza[lk] = zk[lk] - a2;
+      const double ez = zk[lk] - c2;
+      ez2[lk] = ez * ez;
+      for (int e = 0; e < 3; ++e) dze[e][lk] = zk[lk] - v[e][2];
+    }
+    const double invNz = c.invNz, halfG = c.halfG;
+    for (int j = j0; j <= j1; ++j) {
+      const double y = oy + voxel * j;
+      for (int i = i0; i <= i1; ++i) {
+        const double x = ox + voxel * i;
+        int ka = k0 - bk, kb = k1 - bk;
+        if (!c.steep) {
+          // Loop bounds only (the plane test below decides): reciprocals instead of
+          // divisions, widened by 1e-6 voxel against their rounding. Clamped to the brick
+          // before the conversion, so truncation of the shifted value is the floor.
+          const double zg = (a2 - (n0 * (x - a0) + n1 * (y - a1)) * invNz - oz) * invVoxel - bk;
+          const double lo = std::clamp(zg - halfG - 1e-6, -1.0, double(kB));
+          const double hi = std::clamp(zg + halfG + 1e-6, -1.0, double(kB));
+          ka = std::max(ka, int(lo + 1.0) - 1);  // floor
+          const int fh = int(hi + 1.0) - 1;
+          kb = std::min(kb, fh + (double(fh) < hi));  // ceil
+        }
+        if (kb < ka) continue;
+        const double ex = x - c0, ey = y - c1, e2xy = ex * ex + ey * ey;
+        const int l0 = kB * ((i - bi) + kB * (j - bj));
+        double* cd2 = d2 + l0;
+        double* cdl = dl + l0;
+        uint32_t mask = 0;
+        if (c.planar) {
+          const double pxy = n0 * (x - a0) + n1 * (y - a1);
+          double sxy[3];
+          for (int e = 0; e < 3; ++e) sxy[e] = m[e][0] * (x - v[e][0]) + m[e][1] * (y - v[e][1]);
+          // Lane lk survives the plane bound (farther than the band or than the current best:
+          // skip), the edge bound (dist² = pd² + the in-plane distance², which is at least the
+          // distance outside any edge's line, m_e·(p − v_e): skipped only when that beats the
+          // best by a relative 1e-9 plus 1e-12 mm², rounding being below 1e-13) and the
+          // bounding-sphere bound (dist ≥ |p − centre| − r, skipped when that beats the best by
+          // a relative 1e-9).
+          for (int lk = ka; lk <= kb; ++lk) {
+            const double pd = pxy + n2 * dza[lk];
+            const double pd2 = pd * pd;
+            double o = 0;
+            for (int e = 0; e < 3; ++e) o = std::max(o, sxy[e] + m[e][2] * dze[e][lk]);
+            const bool pass =
+                !(pd2 > band2) & !(pd2 >= cd2[lk]) & !(pd2 + o * o > cd2[lk] * (1 + 1e-9) + 1e-12);
+            mask |= uint32_t(pass) << lk;
+          }
+        } else {
+          for (int lk = ka; lk <= kb; ++lk) {
+            const double rc = r + cdl[lk];
+            mask |= uint32_t(!(e2xy + ez2[lk] > rc * rc * (1 + 1e-9))) << lk;
+          }
+        }
+        while (mask) {
+          const int lk = __builtin_ctz(mask);
+          mask &= mask - 1;
+          const double p[3] = {x, y, zk[lk]};
+          const double q = vox::pointTriangleDist2(p, t);
+          if (q < cd2[lk]) {
+            cd2[lk] = q;
+            cdl[lk] = std::sqrt(q);
+          }
+        }
+      }
+    }
+  }
 }
 
 void brickColumn(const vox::Setup& s, int cbx, int cby, std::vector<uint32_t>& table,
@@ -246,53 +429,7 @@ void brickColumn(const vox::Setup& s, int cbx, int cby, std::vector<uint32_t>& t
         prepareColumnTris(s, cbx, cby, ct);
         prepped = true;
       }
-      std::fill(d2.begin(), d2.end(), kInf);
-      std::fill(dl.begin(), dl.end(), kInf);
-      const double zlo = s.oz + s.voxel * (cbz * kB), zhi = zlo + s.voxel * (kB - 1);
-      const double band2 = s.band * s.band, invVoxel = 1.0 / s.voxel;
-      for (const ColTri& c : ct) {
-        if (c.hi[2] < zlo || c.lo[2] > zhi || c.i1 < c.i0) continue;
-        const vox::Tri& t = *c.t;
-        const int i0 = std::max(c.i0, cbx * kB), i1 = std::min(c.i1, cbx * kB + kB - 1);
-        const int j0 = std::max(c.j0, cby * kB), j1 = std::min(c.j1, cby * kB + kB - 1);
-        const int k0 = std::max(c.k0, cbz * kB), k1 = std::min(c.k1, cbz * kB + kB - 1);
-        const double* nrm = c.nrm;
-        for (int j = j0; j <= j1; ++j)
-          for (int i = i0; i <= i1; ++i) {
-            int ka = k0, kb = k1;
-            if (!c.steep) {
-              // Loop bounds only (the plane test below decides): reciprocals instead of
-              // divisions, widened by 1e-6 voxel against their rounding.
-              const double x = s.ox + s.voxel * i, y = s.oy + s.voxel * j;
-              const double zg =
-                  (t.a[2] - (nrm[0] * (x - t.a[0]) + nrm[1] * (y - t.a[1])) * c.invNz - s.oz) *
-                  invVoxel;
-              ka = std::max(k0, int(std::floor(zg - c.halfG - 1e-6)));
-              kb = std::min(k1, int(std::ceil(zg + c.halfG + 1e-6)));
-            }
-            for (int k = ka; k <= kb; ++k) {
-              const double p[3] = {s.ox + s.voxel * i, s.oy + s.voxel * j, s.oz + s.voxel * k};
-              const int l = (i - cbx * kB) + kB * ((j - cby * kB) + kB * (k - cbz * kB));
-              if (c.planar) {
-                const double pd =
-                    nrm[0] * (p[0] - t.a[0]) + nrm[1] * (p[1] - t.a[1]) + nrm[2] * (p[2] - t.a[2]);
-                const double pd2 = pd * pd;
-                if (pd2 > band2 || pd2 >= d2[l]) continue;
-              }
-              // Bounding-sphere bound: dist ≥ |p − centre| − r. Skipped only when that bound
-              // beats the current best by a relative 1e-9 (far above rounding), so the minimum
-              // is the same as without the test.
-              const double ex = p[0] - c.ctr[0], ey = p[1] - c.ctr[1], ez = p[2] - c.ctr[2];
-              const double rc = c.r + dl[l];
-              if (ex * ex + ey * ey + ez * ez > rc * rc * (1 + 1e-9)) continue;
-              const double q = vox::pointTriangleDist2(p, t);
-              if (q < d2[l]) {
-                d2[l] = q;
-                dl[l] = std::sqrt(q);
-              }
-            }
-          }
-      }
+      narrowBrick(s, ct, cc, cbx, cby, cbz, d2.data(), dl.data());
       for (int lk = 0; lk < kB; ++lk)
         for (int lj = 0; lj < kB; ++lj)
           for (int li = 0; li < kB; ++li) {
@@ -300,7 +437,7 @@ void brickColumn(const vox::Setup& s, int cbx, int cby, std::vector<uint32_t>& t
             int n;
             const double* zs = cc.at(li + side * lj, n);
             const double z = s.oz + s.voxel * (cbz * kB + lk);
-            const double d = std::min(std::sqrt(d2[l]), s.band);
+            const double d = std::min(std::sqrt(d2[lk + kB * (li + kB * lj)]), s.band);
             const bool in = vox::crossingsBelow(zs, n, z) & 1;
             out[l] = vox::encodeByte(in ? -d : d, s.w);
           }
@@ -462,7 +599,9 @@ VoxelBricks voxelizeBricksCpu(const Mesh& mesh, const GridSpec& spec, const Voxe
   const vox::Setup s = prepare(mesh, spec, opts);
   VoxelBricks out;
   out.table.assign(size_t(s.bx) * s.by * s.bz, kSdfBrickOutside);
-  out.pool.assign(s.allocated * kBV, 0);
+  // Every byte of every allocated brick is written by its column (brickColumn): no zero fill,
+  // so the pages are first touched by the threads that write them.
+  out.pool.resize(s.allocated * kBV);
   const int64_t ncol = int64_t(s.bx) * s.by;
   parallelFor(
       ncol, [&](int64_t c) { brickColumn(s, int(c % s.bx), int(c / s.bx), out.table, out.pool); },

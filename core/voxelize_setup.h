@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <vector>
 
+#include "core/memory.h"
 #include "core/voxelize.h"
 #include "core/voxelize_impl.h"
 
@@ -18,7 +19,7 @@ struct VoxelizeOptions;
 namespace voxcam::vox {
 
 struct Setup {
-  std::vector<Tri> tris;
+  std::vector<Tri, NoInitAllocator<Tri>> tris;  // every one written by prepare's parallel pass
   int nx = 0, ny = 0, nz = 0, bx = 0, by = 0, bz = 0;
   double ox = 0, oy = 0, oz = 0, voxel = 1;
   double w = 1;     // ramp half-width, mm
