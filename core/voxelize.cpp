@@ -8,6 +8,9 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "core/errors.h"
 #include "core/memory.h"
@@ -267,21 +270,19 @@ void prepareColumnTris(const vox::Setup& s, int cbx, int cby, std::vector<ColTri
   for (const auto& o : order) out.push_back(tmp[o.second]);
 }
 
-// d2 (squared) and dl (its root) of one brick, z fastest (d2[lk + 8·(li + 8·lj)]): the least exact
-// point-triangle distance over the column's triangles whose band reaches the voxel. The plane and
-// sphere bounds only skip exact queries that cannot lower the best (see below), so the minimum is
-// that of all pairs.
+// d2 of one brick, z fastest (d2[lk + 8·(li + 8·lj)]): the least squared exact point-triangle
+// distance over the column's triangles whose band reaches the voxel. The bounds only skip exact
+// queries that cannot lower the best (see below), so the minimum is that of all pairs.
 //
-// Arithmetic per pair is that of the plain loop (same expressions, same association), only
-// hoisted: the xy parts of the plane distance and of the sphere test are per voxel column. The
-// tests of one column's voxels are independent (each writes only its own voxel), so they are
-// evaluated branch-free into a bit mask first and only the survivors branch: the plane test
-// rejects ~60 % of the pairs in no predictable pattern, and its mispredictions were most of the
-// loop's time. Scene constants are copied to locals: the stores to d2 could alias them.
+// The plane distance is the plain loop's expression (same association), only hoisted: its xy
+// part per voxel column, its z part per brick layer. The tests of one column's voxels are
+// independent (each writes only its own voxel), so they are evaluated branch-free into a bit
+// mask and only the survivors branch: the plane test rejects ~60 % of the pairs in no
+// predictable pattern, and its mispredictions were most of the loop's time. Scene constants are
+// copied to locals: the stores to d2 could alias them.
 void narrowBrick(const vox::Setup& s, const std::vector<ColTri>& ct, const ColumnCrossings& cc,
-                 int cbx, int cby, int cbz, double* d2, double* dl) {
+                 int cbx, int cby, int cbz, double* d2) {
   std::fill(d2, d2 + kBV, kInf);
-  std::fill(dl, dl + kBV, kInf);
   const double ox = s.ox, oy = s.oy, oz = s.oz, voxel = s.voxel, band = s.band;
   const double zlo = oz + voxel * (cbz * kB), zhi = zlo + voxel * (kB - 1);
   const double band2 = band * band, invVoxel = 1.0 / voxel;
@@ -307,10 +308,7 @@ void narrowBrick(const vox::Setup& s, const std::vector<ColTri>& ct, const Colum
           const int l = lk + kB * (li + kB * lj);
           const double p[3] = {x, y, oz + voxel * (bk + lk)};
           const double q = vox::pointTriangleDist2(p, t);
-          if (q <= band2 && q < d2[l]) {
-            d2[l] = q;
-            dl[l] = std::sqrt(q);
-          }
+          if (q <= band2 && q < d2[l]) d2[l] = q;
         }
       }
     }
@@ -362,18 +360,42 @@ void narrowBrick(const vox::Setup& s, const std::vector<ColTri>& ct, const Colum
         const double ex = x - c0, ey = y - c1, e2xy = ex * ex + ey * ey;
         const int l0 = kB * ((i - bi) + kB * (j - bj));
         double* cd2 = d2 + l0;
-        double* cdl = dl + l0;
         uint32_t mask = 0;
         if (c.planar) {
           const double pxy = n0 * (x - a0) + n1 * (y - a1);
           double sxy[3];
           for (int e = 0; e < 3; ++e) sxy[e] = m[e][0] * (x - v[e][0]) + m[e][1] * (y - v[e][1]);
-          // Lane lk survives the plane bound (farther than the band or than the current best:
-          // skip), the edge bound (dist² = pd² + the in-plane distance², which is at least the
-          // distance outside any edge's line, m_e·(p − v_e): skipped only when that beats the
-          // best by a relative 1e-9 plus 1e-12 mm², rounding being below 1e-13) and the
-          // bounding-sphere bound (dist ≥ |p − centre| − r, skipped when that beats the best by
-          // a relative 1e-9).
+            // Lane lk survives the plane bound (farther than the band or than the current best:
+            // skip) and the edge bound (dist² = pd² + the in-plane distance², which is at least
+            // the distance outside any edge's line, m_e·(p − v_e): skipped only when that beats
+            // the best by a relative 1e-9 plus 1e-12 mm², rounding being below 1e-13). The
+            // bounding-sphere bound of the plain loop is left out: the edge bound is the tighter.
+#if defined(__SSE2__)
+          // Two lanes at a time (SSE2 is x86-64's baseline; IEEE operations, so the same
+          // values as the scalar loop). Lanes outside [ka, kb] are masked off after.
+          const __m128d vpxy = _mm_set1_pd(pxy), vn2 = _mm_set1_pd(n2), vband2 = _mm_set1_pd(band2),
+                        vrel = _mm_set1_pd(1 + 1e-9), vabs = _mm_set1_pd(1e-12);
+          const __m128d vs0 = _mm_set1_pd(sxy[0]), vs1 = _mm_set1_pd(sxy[1]),
+                        vs2 = _mm_set1_pd(sxy[2]);
+          const __m128d vm0 = _mm_set1_pd(m[0][2]), vm1 = _mm_set1_pd(m[1][2]),
+                        vm2 = _mm_set1_pd(m[2][2]);
+          for (int lk = ka & ~1; lk <= kb; lk += 2) {
+            const __m128d pd = _mm_add_pd(vpxy, _mm_mul_pd(vn2, _mm_load_pd(dza + lk)));
+            const __m128d pd2 = _mm_mul_pd(pd, pd);
+            __m128d o = _mm_setzero_pd();
+            o = _mm_max_pd(o, _mm_add_pd(vs0, _mm_mul_pd(vm0, _mm_load_pd(dze[0] + lk))));
+            o = _mm_max_pd(o, _mm_add_pd(vs1, _mm_mul_pd(vm1, _mm_load_pd(dze[1] + lk))));
+            o = _mm_max_pd(o, _mm_add_pd(vs2, _mm_mul_pd(vm2, _mm_load_pd(dze[2] + lk))));
+            const __m128d best = _mm_load_pd(cd2 + lk);
+            const __m128d thr = _mm_add_pd(_mm_mul_pd(best, vrel), vabs);
+            const __m128d lb = _mm_add_pd(pd2, _mm_mul_pd(o, o));
+            const __m128d rej =
+                _mm_or_pd(_mm_or_pd(_mm_cmpgt_pd(pd2, vband2), _mm_cmpge_pd(pd2, best)),
+                          _mm_cmpgt_pd(lb, thr));
+            mask |= uint32_t(~_mm_movemask_pd(rej) & 3) << lk;
+          }
+          mask &= (2u << kb) - (1u << ka);
+#else
           for (int lk = ka; lk <= kb; ++lk) {
             const double pd = pxy + n2 * dza[lk];
             const double pd2 = pd * pd;
@@ -383,9 +405,11 @@ void narrowBrick(const vox::Setup& s, const std::vector<ColTri>& ct, const Colum
                 !(pd2 > band2) & !(pd2 >= cd2[lk]) & !(pd2 + o * o > cd2[lk] * (1 + 1e-9) + 1e-12);
             mask |= uint32_t(pass) << lk;
           }
+#endif
         } else {
+          // A degenerate triangle: the bounding-sphere bound alone.
           for (int lk = ka; lk <= kb; ++lk) {
-            const double rc = r + cdl[lk];
+            const double rc = r + std::sqrt(cd2[lk]);
             mask |= uint32_t(!(e2xy + ez2[lk] > rc * rc * (1 + 1e-9))) << lk;
           }
         }
@@ -394,10 +418,7 @@ void narrowBrick(const vox::Setup& s, const std::vector<ColTri>& ct, const Colum
           mask &= mask - 1;
           const double p[3] = {x, y, zk[lk]};
           const double q = vox::pointTriangleDist2(p, t);
-          if (q < cd2[lk]) {
-            cd2[lk] = q;
-            cdl[lk] = std::sqrt(q);
-          }
+          if (q < cd2[lk]) cd2[lk] = q;
         }
       }
     }
@@ -410,7 +431,7 @@ void brickColumn(const vox::Setup& s, int cbx, int cby, std::vector<uint32_t>& t
   columnCrossings(s, cbx, cby, cc);
   const int S = s.sub, side = kB * S;
   const size_t col = size_t(cbx) + size_t(s.bx) * cby;
-  std::vector<double> d2(kBV), dl(kBV);
+  std::vector<double> d2(kBV);  // 16-byte aligned (malloc): narrowBrick's SSE2 loads
   std::vector<ColTri> ct;
   bool prepped = false;
   for (int cbz = 0; cbz < s.bz; ++cbz) {
@@ -429,7 +450,7 @@ void brickColumn(const vox::Setup& s, int cbx, int cby, std::vector<uint32_t>& t
         prepareColumnTris(s, cbx, cby, ct);
         prepped = true;
       }
-      narrowBrick(s, ct, cc, cbx, cby, cbz, d2.data(), dl.data());
+      narrowBrick(s, ct, cc, cbx, cby, cbz, d2.data());
       for (int lk = 0; lk < kB; ++lk)
         for (int lj = 0; lj < kB; ++lj)
           for (int li = 0; li < kB; ++li) {
