@@ -185,12 +185,11 @@ void columnCrossings(const vox::Setup& s, int cbx, int cby, ColumnCrossings& out
 struct ColTri {
   const vox::Tri* t;
   double lo[3], hi[3], nrm[3], ctr[3], r;
-  double invNz, halfG;  // 1/n_z; band/|n_z| in voxels (the band's z half-height on a column)
   // Unit in-plane outward normals of the edges ab, bc, ca (edge bound in narrowBrick; edge e
   // starts at vertex e).
   double em[3][3];
   int i0, i1, j0, j1, k0, k1;
-  bool planar, steep, edges;
+  bool planar, edges;
 };
 
 // The column's triangles, nearest (centroid to column centre, in xy) first: the early best
@@ -222,11 +221,6 @@ void prepareColumnTris(const vox::Setup& s, int cbx, int cby, std::vector<ColTri
     c.planar = nl > 0;
     if (c.planar)
       for (double& v : c.nrm) v /= nl;
-    // Columns cross the band around the plane over a z-range of ±band/|n_z|: loop over it only
-    // (voxels outside are skipped by the plane test anyway).
-    c.steep = !c.planar || std::abs(c.nrm[2]) < 0.05;
-    c.invNz = c.steep ? 0 : 1.0 / c.nrm[2];
-    c.halfG = c.steep ? 0 : s.band / std::abs(c.nrm[2]) / s.voxel;
     double r2 = 0;
     for (int k = 0; k < 3; ++k) c.ctr[k] = (t.a[k] + t.b[k] + t.c[k]) / 3;
     for (const double* v : {t.a, t.b, t.c}) {
@@ -339,24 +333,14 @@ void narrowBrick(const vox::Setup& s, const std::vector<ColTri>& ct, const Colum
       ez2[lk] = ez * ez;
       for (int e = 0; e < 3; ++e) dze[e][lk] = zk[lk] - v[e][2];
     }
-    const double invNz = c.invNz, halfG = c.halfG;
+    // A voxel column's lanes are the triangle's box layers: its plane's band covers ±band/|n_z|
+    // of them, but computing that per column (a floor and a ceil) cost more than the few extra
+    // lanes the vector tests below reject.
+    const int ka = k0 - bk, kb = k1 - bk;
     for (int j = j0; j <= j1; ++j) {
       const double y = oy + voxel * j;
       for (int i = i0; i <= i1; ++i) {
         const double x = ox + voxel * i;
-        int ka = k0 - bk, kb = k1 - bk;
-        if (!c.steep) {
-          // Loop bounds only (the plane test below decides): reciprocals instead of
-          // divisions, widened by 1e-6 voxel against their rounding. Clamped to the brick
-          // before the conversion, so truncation of the shifted value is the floor.
-          const double zg = (a2 - (n0 * (x - a0) + n1 * (y - a1)) * invNz - oz) * invVoxel - bk;
-          const double lo = std::clamp(zg - halfG - 1e-6, -1.0, double(kB));
-          const double hi = std::clamp(zg + halfG + 1e-6, -1.0, double(kB));
-          ka = std::max(ka, int(lo + 1.0) - 1);  // floor
-          const int fh = int(hi + 1.0) - 1;
-          kb = std::min(kb, fh + (double(fh) < hi));  // ceil
-        }
-        if (kb < ka) continue;
         const double ex = x - c0, ey = y - c1, e2xy = ex * ex + ey * ey;
         const int l0 = kB * ((i - bi) + kB * (j - bj));
         double* cd2 = d2 + l0;
