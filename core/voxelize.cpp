@@ -11,6 +11,9 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#endif
 
 #include "core/errors.h"
 #include "core/memory.h"
@@ -264,6 +267,71 @@ void prepareColumnTris(const vox::Setup& s, int cbx, int cby, std::vector<ColTri
   for (const auto& o : order) out.push_back(tmp[o.second]);
 }
 
+#if defined(__x86_64__) && defined(__GNUC__)
+// The planar-triangle column loop of narrowBrick four lanes at a time, for CPUs with AVX (chosen
+// at run time). AVX alone, not FMA: the same IEEE operations as the SSE2 loop, the same values.
+struct PlanarTriBrick {
+  int i0, i1, j0, j1, bi, bj, ka, kb;
+  double ox, oy, voxel, n0, n1, n2, a0, a1, band2;
+  const double (*m)[3];
+  const double* const* v;
+  const double* dza;
+  const double (*dze)[kB];
+  const double* zk;
+  const vox::Tri* t;
+  double* d2;
+};
+
+__attribute__((target("avx"))) void planarTriBrickAvx(const PlanarTriBrick& a) {
+  const __m256d vn2 = _mm256_set1_pd(a.n2), vband2 = _mm256_set1_pd(a.band2),
+                vrel = _mm256_set1_pd(1 + 1e-9), vabs = _mm256_set1_pd(1e-12);
+  const __m256d vm0 = _mm256_set1_pd(a.m[0][2]), vm1 = _mm256_set1_pd(a.m[1][2]),
+                vm2 = _mm256_set1_pd(a.m[2][2]);
+  const uint32_t range = (2u << a.kb) - (1u << a.ka);
+  for (int j = a.j0; j <= a.j1; ++j) {
+    const double y = a.oy + a.voxel * j;
+    for (int i = a.i0; i <= a.i1; ++i) {
+      const double x = a.ox + a.voxel * i;
+      double* cd2 = a.d2 + kB * ((i - a.bi) + kB * (j - a.bj));
+      const double pxy = a.n0 * (x - a.a0) + a.n1 * (y - a.a1);
+      const __m256d vpxy = _mm256_set1_pd(pxy);
+      const __m256d vs0 = _mm256_set1_pd(a.m[0][0] * (x - a.v[0][0]) + a.m[0][1] * (y - a.v[0][1]));
+      const __m256d vs1 = _mm256_set1_pd(a.m[1][0] * (x - a.v[1][0]) + a.m[1][1] * (y - a.v[1][1]));
+      const __m256d vs2 = _mm256_set1_pd(a.m[2][0] * (x - a.v[2][0]) + a.m[2][1] * (y - a.v[2][1]));
+      uint32_t mask = 0;
+      for (int lk = a.ka & ~3; lk <= a.kb; lk += 4) {
+        const __m256d pd = _mm256_add_pd(vpxy, _mm256_mul_pd(vn2, _mm256_load_pd(a.dza + lk)));
+        const __m256d pd2 = _mm256_mul_pd(pd, pd);
+        __m256d o = _mm256_setzero_pd();
+        o = _mm256_max_pd(o, _mm256_add_pd(vs0, _mm256_mul_pd(vm0, _mm256_load_pd(a.dze[0] + lk))));
+        o = _mm256_max_pd(o, _mm256_add_pd(vs1, _mm256_mul_pd(vm1, _mm256_load_pd(a.dze[1] + lk))));
+        o = _mm256_max_pd(o, _mm256_add_pd(vs2, _mm256_mul_pd(vm2, _mm256_load_pd(a.dze[2] + lk))));
+        const __m256d best = _mm256_loadu_pd(cd2 + lk);
+        const __m256d thr = _mm256_add_pd(_mm256_mul_pd(best, vrel), vabs);
+        const __m256d lb = _mm256_add_pd(pd2, _mm256_mul_pd(o, o));
+        const __m256d rej = _mm256_or_pd(_mm256_or_pd(_mm256_cmp_pd(pd2, vband2, _CMP_GT_OQ),
+                                                      _mm256_cmp_pd(pd2, best, _CMP_GE_OQ)),
+                                         _mm256_cmp_pd(lb, thr, _CMP_GT_OQ));
+        mask |= uint32_t(~_mm256_movemask_pd(rej) & 15) << lk;
+      }
+      mask &= range;
+      while (mask) {
+        const int lk = __builtin_ctz(mask);
+        mask &= mask - 1;
+        const double p[3] = {x, y, a.zk[lk]};
+        const double q = vox::pointTriangleDist2(p, *a.t);
+        if (q < cd2[lk]) cd2[lk] = q;
+      }
+    }
+  }
+}
+
+bool cpuHasAvx() {
+  static const bool has = __builtin_cpu_supports("avx");
+  return has;
+}
+#endif
+
 // d2 of one brick, z fastest (d2[lk + 8·(li + 8·lj)]): the least squared exact point-triangle
 // distance over the column's triangles whose band reaches the voxel. The bounds only skip exact
 // queries that cannot lower the best (see below), so the minimum is that of all pairs.
@@ -337,6 +405,14 @@ void narrowBrick(const vox::Setup& s, const std::vector<ColTri>& ct, const Colum
     // of them, but computing that per column (a floor and a ceil) cost more than the few extra
     // lanes the vector tests below reject.
     const int ka = k0 - bk, kb = k1 - bk;
+#if defined(__x86_64__) && defined(__GNUC__)
+    if (c.planar && cpuHasAvx()) {
+      const PlanarTriBrick a{i0, i1, j0, j1, bi,    bj, ka, kb,  ox,  oy, voxel, n0,
+                             n1, n2, a0, a1, band2, m,  v,  dza, dze, zk, &t,    d2};
+      planarTriBrickAvx(a);
+      continue;
+    }
+#endif
     for (int j = j0; j <= j1; ++j) {
       const double y = oy + voxel * j;
       for (int i = i0; i <= i1; ++i) {
