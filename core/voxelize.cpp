@@ -196,7 +196,7 @@ struct ColTri {
 };
 
 // The column's triangles, nearest (centroid to column centre, in xy) first: the early best
-// distances are then small and the plane / sphere bounds skip most exact queries.
+// distances are then small and the bounds of narrowBrick skip most exact queries.
 void prepareColumnTris(const vox::Setup& s, int cbx, int cby, std::vector<ColTri>& out) {
   const size_t col = size_t(cbx) + size_t(s.bx) * cby;
   std::vector<ColTri> tmp;
@@ -333,15 +333,27 @@ bool cpuHasAvx() {
 #endif
 
 // d2 of one brick, z fastest (d2[lk + 8·(li + 8·lj)]): the least squared exact point-triangle
-// distance over the column's triangles whose band reaches the voxel. The bounds only skip exact
-// queries that cannot lower the best (see below), so the minimum is that of all pairs.
+// distance (vox::pointTriangleDist2) over the column's triangles whose band reaches the voxel.
 //
-// The plane distance is the plain loop's expression (same association), only hoisted: its xy
-// part per voxel column, its z part per brick layer. The tests of one column's voxels are
-// independent (each writes only its own voxel), so they are evaluated branch-free into a bit
-// mask and only the survivors branch: the plane test rejects ~60 % of the pairs in no
-// predictable pattern, and its mispredictions were most of the loop's time. Scene constants are
-// copied to locals: the stores to d2 could alias them.
+// Why the bytes are those of the plain loop (and of the CUDA kernel, which culls with the plane
+// bound only, in another order): the result is the minimum over every pair within the band, and
+// a pair is skipped only when a lower bound shows it cannot lower the voxel's best:
+//   plane   pd² = (n·(p − a))² ≥ the band² or ≥ the best: the plain loop's test and expression
+//           (same association, only hoisted: the xy part per voxel column, the z part per layer);
+//   edge    pd² + max(0, m_e·(p − v_e))² > best·(1 + 1e-9) + 1e-12 mm²: the in-plane distance to
+//           the triangle is at least the distance outside any edge's line (m_e the unit in-plane
+//           outward edge normal), and the margin is far above the rounding (< 1e-13 mm²; slivers,
+//           whose normal is less accurate, leave this bound out);
+//   sphere  for degenerate triangles only, the plain loop's test.
+// Seeds (below) are pairs within the band, ones the plain loop considers too. Where a bound sits
+// within rounding of the best, the plain loop and the CUDA kernel can already differ by an ulp of
+// d2; the byte changes only if that ulp crosses a rounding tie of encodeByte.
+//
+// The tests of one column's voxels are independent (each writes only its own voxel), so they are
+// evaluated branch-free into a bit mask, two or four lanes at a time, and only the survivors
+// branch: the plane test alone rejected ~60 % of the pairs in no predictable pattern, and its
+// mispredictions were most of the loop's time. Scene constants are copied to locals: the stores
+// to d2 could alias them.
 void narrowBrick(const vox::Setup& s, const std::vector<ColTri>& ct, const ColumnCrossings& cc,
                  int cbx, int cby, int cbz, double* d2) {
   std::fill(d2, d2 + kBV, kInf);
@@ -375,8 +387,7 @@ void narrowBrick(const vox::Setup& s, const std::vector<ColTri>& ct, const Colum
       }
     }
   // Per triangle and brick: the z terms of every bound for the brick's 8 layers (z − a_z for the
-  // plane, (z − centre_z)² for the sphere, z − v_z for the edges), so a voxel column's tests are
-  // 8 independent lanes the compiler vectorises.
+  // plane, (z − centre_z)² for the sphere, z − v_z for the edges), the lanes of a voxel column.
   alignas(64) double zk[kB], dza[kB], ez2[kB], dze[3][kB];
   for (int lk = 0; lk < kB; ++lk) zk[lk] = oz + voxel * (bk + lk);
   for (const ColTri& c : ct) {
@@ -425,11 +436,6 @@ void narrowBrick(const vox::Setup& s, const std::vector<ColTri>& ct, const Colum
           const double pxy = n0 * (x - a0) + n1 * (y - a1);
           double sxy[3];
           for (int e = 0; e < 3; ++e) sxy[e] = m[e][0] * (x - v[e][0]) + m[e][1] * (y - v[e][1]);
-            // Lane lk survives the plane bound (farther than the band or than the current best:
-            // skip) and the edge bound (dist² = pd² + the in-plane distance², which is at least
-            // the distance outside any edge's line, m_e·(p − v_e): skipped only when that beats
-            // the best by a relative 1e-9 plus 1e-12 mm², rounding being below 1e-13). The
-            // bounding-sphere bound of the plain loop is left out: the edge bound is the tighter.
 #if defined(__SSE2__)
           // Two lanes at a time (SSE2 is x86-64's baseline; IEEE operations, so the same
           // values as the scalar loop). Lanes outside [ka, kb] are masked off after.
