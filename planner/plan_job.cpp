@@ -24,10 +24,26 @@ double seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Box SDF (exact outside, max-norm inside): Lipschitz 1, as SdfGrid::fromSdf requires.
-double boxSdf(const Aabb& b, const Vec3d& p) {
-  const Vec3d q = (p - b.center()).cwiseAbs() - 0.5 * b.size();
-  return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
+// What the rays see of a box stock: its top face over its plan footprint (edges included), NaN
+// beside it; at most zTop (a ray that starts inside reports its start). Exact, where a voxel model
+// of the box and its cast rounded the top by up to a byte step (w/128) and lowered the rim within
+// a voxel of the walls; and building that model (every voxel near all six faces) cost 0.3 s of a
+// 1M-triangle plan on two cores, for a height map known in closed form.
+HeightMap boxTop(const Aabb& b, const HeightMap& layout, double zTop) {
+  HeightMap out = layout;
+  const float top = float(std::min(b.max.z(), zTop));
+  parallelFor(
+      out.ny,
+      [&](int64_t j) {
+        for (int i = 0; i < out.nx; ++i) {
+          const Vec2d p = out.position(i, int(j));
+          const bool in = p.x() >= b.min.x() && p.x() <= b.max.x() && p.y() >= b.min.y() &&
+                          p.y() <= b.max.y();
+          out.at(i, int(j)) = in ? top : std::numeric_limits<float>::quiet_NaN();
+        }
+      },
+      16);
+  return out;
 }
 
 }  // namespace
@@ -120,32 +136,12 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   RaycastOptions ro;
   ro.backend = st.backend;
 
-  // 3. Voxel models of the part and the stock, and the stock's height map. A box stock's model
-  //    (an SDF sampled on the host) and its cast run on the host beside the CUDA voxelizer (the
-  //    cast's element math is shared, raycast_impl.h: the same floats as on the device).
+  // 3. Voxel model of the part, and the height maps of part and stock: a mesh blank is voxelized
+  //    and cast like the part; a box's top is known exactly (boxTop).
   VoxelizeOptions vo;
   vo.voxel = o.voxel;
   vo.method = o.voxelizeMethod;
   vo.backend = st.backend;
-  // The ray layout is made after the part's voxelization (whose errors name what fits), and by
-  // the host-side stock cast for itself.
-  const auto stockTopOf = [&](Backend b) {
-    const HeightMap layout = rayGrid(plane, spacing);
-    std::unique_ptr<SdfGrid> stockGrid;
-    if (blankMesh) {
-      stockGrid = std::make_unique<SdfGrid>(voxelize(*blankMesh, vo));
-    } else {
-      const GridSpec gs = GridSpec::covering(sbox, o.voxel, 3 * o.voxel, vo.rampVoxels);
-      stockGrid = std::make_unique<SdfGrid>(
-          SdfGrid::fromSdf(gs, [&](const Vec3d& p) { return boxSdf(sbox, p); }));
-    }
-    RaycastOptions sro = ro;
-    sro.backend = b;
-    return castHeightMap(*stockGrid, plane, layout, sro);
-  };
-  std::future<HeightMap> stockAhead;
-  if (overlap && !blankMesh) stockAhead = std::async(std::launch::async, stockTopOf, Backend::Cpu);
-
   auto t = std::chrono::steady_clock::now();
   const SdfGrid partGrid = voxelize(part, vo);
   st.voxelizeS = seconds(t);
@@ -165,10 +161,11 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
     }
     lap("mesh re-cast");
   }
-  const bool stockWasAhead = stockAhead.valid();
-  const HeightMap stockTop = stockWasAhead ? stockAhead.get() : stockTopOf(st.backend);
+  const HeightMap stockTop = blankMesh
+                                 ? castHeightMap(voxelize(*blankMesh, vo), plane, layout, ro)
+                                 : boxTop(sbox, layout, plane.p0.z());
   st.raycastS = seconds(t);
-  lap(stockWasAhead ? "stock model and cast (wait)" : "stock model and cast");
+  lap("stock top");
   const double floorZ = pbox.min.z();
   const double stockTopZ = std::isnan(stockTop.maxValue()) ? pbox.max.z() : stockTop.maxValue();
   const double safeZ = std::isnan(o.safeZ) ? stockTopZ + 5.0 : o.safeZ;
