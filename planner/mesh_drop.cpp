@@ -12,6 +12,25 @@
 
 namespace voxcam::planner {
 
+namespace {
+
+// The slab about axis n (unit) through s holding the corners corner(0..n−1), padded outward by
+// far more than the rounding of its own sums.
+template <typename Corner>
+detail::MeshDropSlab slabOf(const Vec3d& n, const Vec3d& s, int count, Corner&& corner) {
+  double r = 0, hlo = kInf, hhi = -kInf;
+  for (int k = 0; k < count; ++k) {
+    const Vec3d w = corner(k) - s;
+    const double h = w.dot(n);
+    hlo = std::min(hlo, h), hhi = std::max(hhi, h);
+    r = std::max(r, (w - h * n).norm());
+  }
+  const double pad = 1e-9 * (1 + r + s.cwiseAbs().maxCoeff());
+  return {s.x(), s.y(), s.z(), n.x(), n.y(), n.z(), r + pad, hlo - pad, hhi + pad};
+}
+
+}  // namespace
+
 bool MeshDrop::supports(const Cutter& c) {
   return c.kind() == CutterKind::Ball || c.kind() == CutterKind::Flat;
 }
@@ -75,6 +94,55 @@ MeshDrop::MeshDrop(const Mesh& mesh, const Cutter& cutter) {
   bucketTop_.assign(size_t(nbx_) * nby_, -kInf);
   for (size_t b = 0; b + 1 < start_.size(); ++b)
     if (start_[b] < start_[b + 1]) bucketTop_[b] = itemTop_[size_t(start_[b])];
+  // The slabs of meshDropZ's skip test: per triangle about its own plane and the smallest of the
+  // spheres about its centroid and edge midpoints; per bucket about its items' summed normals
+  // (their area-weighted mean) and the centre of their box. A bucket of opposed walls and nothing
+  // else gets an endless slab that never skips.
+  auto corner = [](const detail::MeshDropTri& t, int k) {
+    const double* c = &t.ax + 3 * k;
+    return Vec3d(c[0], c[1], c[2]);
+  };
+  triSlab_.resize(tris_.size());
+  parallelFor(
+      int64_t(tris_.size()),
+      [&](int64_t f) {
+        const detail::MeshDropTri& t = tris_[size_t(f)];
+        const Vec3d a = corner(t, 0), b = corner(t, 1), c = corner(t, 2);
+        const Vec3d n = (b - a).cross(c - a).normalized();
+        const Vec3d centres[4] = {(a + b + c) / 3, 0.5 * (a + b), 0.5 * (b + c), 0.5 * (c + a)};
+        double bestR = kInf;
+        Vec3d s = centres[0];
+        for (const Vec3d& m : centres) {
+          const double r = std::max({(a - m).norm(), (b - m).norm(), (c - m).norm()});
+          if (r < bestR) bestR = r, s = m;
+        }
+        triSlab_[size_t(f)] = slabOf(n, s, 3, [&](int k) { return corner(t, k); });
+      },
+      4096);
+  bucketSlab_.resize(bucketTop_.size());
+  parallelFor(
+      int64_t(bucketTop_.size()),
+      [&](int64_t bb) {
+        const size_t b = size_t(bb);
+        const int k0 = start_[b], k1 = start_[b + 1];
+        Vec3d n = Vec3d::Zero(), lo = Vec3d::Constant(kInf), hi = Vec3d::Constant(-kInf);
+        for (int k = k0; k < k1; ++k) {
+          const detail::MeshDropTri& t = tris_[size_t(items_[size_t(k)])];
+          const Vec3d a = corner(t, 0), bc = corner(t, 1), c = corner(t, 2);
+          n += (bc - a).cross(c - a);
+          lo = lo.cwiseMin(a).cwiseMin(bc).cwiseMin(c);
+          hi = hi.cwiseMax(a).cwiseMax(bc).cwiseMax(c);
+        }
+        const double len = n.norm();
+        if (k1 == k0 || !(len > 0)) {
+          bucketSlab_[b] = {0, 0, 0, 0, 0, 1, kInf, -kInf, kInf};
+          return;
+        }
+        bucketSlab_[b] = slabOf(n / len, 0.5 * (lo + hi), 3 * (k1 - k0), [&](int k) {
+          return corner(tris_[size_t(items_[size_t(k0 + k / 3)])], k % 3);
+        });
+      },
+      256);
 }
 
 MeshDrop::~MeshDrop() = default;
@@ -86,6 +154,8 @@ detail::MeshDropView MeshDrop::view() const {
   v.items = items_.data();
   v.itemTop = itemTop_.data();
   v.bucketTop = bucketTop_.data();
+  v.triSlab = triSlab_.data();
+  v.bucketSlab = bucketSlab_.data();
   v.nTris = tris_.size();
   v.nItems = items_.size();
   v.ox = origin_.x(), v.oy = origin_.y();

@@ -68,6 +68,7 @@ class MeshDrop {
   std::vector<int> start_, items_;  // CSR: triangles per bucket, highest first
   std::vector<double> itemTop_;     // per item: its triangle's zmax
   std::vector<double> bucketTop_;   // per bucket: its highest zmax (-inf when empty)
+  std::vector<detail::MeshDropSlab> triSlab_, bucketSlab_;  // meshDropZ's skip test
   // The tables on the GPU, made by the first Cuda dropMany; the lock also serialises the device
   // calls (their point buffers are reused).
   mutable std::mutex deviceMu_;

@@ -64,6 +64,7 @@ struct MeshDropDevice::Impl {
   Buffer<MeshDropTri> tris;
   Buffer<int> start, items;
   Buffer<double> itemTop, bucketTop;
+  Buffer<MeshDropSlab> triSlab, bucketSlab;
   Buffer<double2> xy;
   Buffer<double> atLeast, z;
   MeshDropView view;
@@ -78,6 +79,8 @@ MeshDropDevice::MeshDropDevice(const MeshDropView& host) : impl_(std::make_uniqu
   m.view.items = m.items.upload(host.items, host.nItems);
   m.view.itemTop = m.itemTop.upload(host.itemTop, host.nItems);
   m.view.bucketTop = m.bucketTop.upload(host.bucketTop, buckets);
+  m.view.triSlab = m.triSlab.upload(host.triSlab, host.nTris);
+  m.view.bucketSlab = m.bucketSlab.upload(host.bucketSlab, buckets);
 }
 
 MeshDropDevice::~MeshDropDevice() = default;

@@ -19,6 +19,13 @@ struct MeshDropTri {
   double x0, y0, x1, y1, zmax;
 };
 
+// A slab of a plane bounding a set of triangles (one triangle or a bucket's): every corner p has
+// |(p − s) − ((p − s)·n) n| <= r and hlo <= (p − s)·n <= hhi, n a unit vector (MeshDrop's
+// constructor pads them outward). A cylinder of radius r about the axis n through s.
+struct MeshDropSlab {
+  double sx, sy, sz, nx, ny, nz, r, hlo, hhi;
+};
+
 // The drop's tables as raw pointers (host or device memory) and the grid parameters.
 struct MeshDropView {
   const MeshDropTri* tris = nullptr;
@@ -26,6 +33,8 @@ struct MeshDropView {
   const int* items = nullptr;  // triangle per item, highest first in each bucket
   const double* itemTop = nullptr;
   const double* bucketTop = nullptr;
+  const MeshDropSlab* triSlab = nullptr;     // per triangle
+  const MeshDropSlab* bucketSlab = nullptr;  // per bucket, over its items' triangles
   size_t nTris = 0, nItems = 0;
   double ox = 0, oy = 0, bucket = 1, radius = 0;
   int nbx = 0, nby = 0;
@@ -197,10 +206,29 @@ VOXCAM_HD_INLINE bool below(const MeshDropView& v, double top, double tip, doubl
   return u >= 0 && v.radius * v.radius - d2 <= u * u;
 }
 
+// Margin (mm) of slabClear over the ball's radius: far above the rounding of the slab test and
+// of pointTriangleDist2 (~1e-13 mm on a part of 100 mm), so a skip by slabClear is a triangle
+// the pointTriangleDist2 test of meshDropZ skips too, and the drop keeps its bits.
+constexpr double kSlabMargin = 1e-6;
+
+// Does the ball of radius Re about (x, y, cz) stay clear of the slab's cylinder? Its distance
+// to the cylinder is √(dh² + max(0, ρ − r)²), dh the distance along n past [hlo, hhi], ρ across.
+VOXCAM_HD_INLINE bool slabClear(const MeshDropSlab& q, double x, double y, double cz, double Re,
+                                double Re2) {
+  const double wx = x - q.sx, wy = y - q.sy, wz = cz - q.sz;
+  const double h = wx * q.nx + wy * q.ny + wz * q.nz;
+  const double dh = dmax(dmax(h - q.hhi, q.hlo - h), 0.0);
+  if (dh >= Re) return true;
+  const double rho2 = wx * wx + wy * wy + wz * wz - h * h;
+  const double lim = q.r + sqrt(Re2 - dh * dh);
+  return rho2 >= lim * lim;
+}
+
 // MeshDrop::dropZ: lowest gouge-free tip z at (x, y), or atLeast when that is higher.
 VOXCAM_HD_INLINE double meshDropZ(const MeshDropView& view, double x, double y, double atLeast) {
   const MeshDropView v = view;  // a local the out-of-line calls cannot see: kept in registers
   const double R = v.radius, R2 = R * R;
+  const double Re = R + kSlabMargin, Re2 = Re * Re;
   const int ci0 = clampFloor((x - R - v.ox) / v.bucket, 0, v.nbx);
   const int ci1 = clampFloor((x + R - v.ox) / v.bucket, -1, v.nbx - 1);
   const int cj0 = clampFloor((y - R - v.oy) / v.bucket, 0, v.nby);
@@ -217,10 +245,20 @@ VOXCAM_HD_INLINE double meshDropZ(const MeshDropView& view, double x, double y, 
       const double bdx = dmax(dmax(bx0 - x, 0.0), x - bx0 - v.bucket);
       const double bd2 = bdx * bdx + bdy * bdy;
       if (bd2 > R2 || below(v, v.bucketTop[b], best, bd2)) continue;
+      // Triangles wholly below the ball's centre lift it only by meeting it (the last test
+      // below): on a smooth patch a bucket's slab is thin, and most of the buckets the test above
+      // keeps are skipped here with all their triangles.
+      if (v.ball && v.bucketTop[b] < best + R &&
+          slabClear(v.bucketSlab[b], x, y, best + R, Re, Re2))
+        continue;
       const int kEnd = v.start[b + 1];  // not re-read after each out-of-line call
       for (int k = v.start[b]; k < kEnd; ++k) {
         if (below(v, v.itemTop[k], best, bd2)) break;
-        const MeshDropTri& t = v.tris[v.items[k]];
+        const int ti = v.items[k];
+        // The same per triangle, before its 136 bytes are read (itemTop[k] is its zmax).
+        if (v.ball && v.itemTop[k] < best + R && slabClear(v.triSlab[ti], x, y, best + R, Re, Re2))
+          continue;
+        const MeshDropTri& t = v.tris[ti];
         // A triangle in several buckets may be met again: it is then no longer above the
         // cutter (best already holds its drop) and costs only the tests below. A triangle that
         // lifts the tip has a point above the cutter, in a bucket whose test keeps it.

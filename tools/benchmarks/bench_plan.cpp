@@ -5,7 +5,10 @@
 // (top-grid cells per side, 500 → 1M triangles) scale it down on small machines.
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <functional>
 #include <map>
 #include <memory>
@@ -285,6 +288,53 @@ VOXCAM_BENCH("plan/mesh buckets") {
   r.metrics = {{"MeshDrop build s", dropS}, {"mesh re-cast s", hitsS},
                {"triangles", double(c.mesh.size())}};
   r.note = std::to_string(cpuThreads()) + " threads";
+  return r;
+}
+// liftOnMesh alone (ball 6, the whole plan's sharpTol 0.005 and chordTol 0.001) on the raster of
+// gouge-free cpu dropped by rows: MeshDrop, the sharp cells and the passes built once untimed, the
+// lift timed on a fresh copy of the passes (median of 3). About the points the whole plan checks.
+VOXCAM_BENCH("plan/mesh drop cpu") {
+  Ctx& c = ctx();
+  const Cutter ball = Cutter::ball(6);
+  const MeshDrop drop(c.mesh, ball);
+  const std::vector<uint8_t> sharp = sharpCells(c.top, 0.005, ball.radius());
+  DropRequest req;
+  req.part = c.map.get();
+  req.floorZ = 0;
+  std::vector<Vec3d> pts = c.pts;
+  dropPoints(req, pts, Backend::Cpu);
+  std::vector<std::vector<Vec3d>> rows;
+  for (size_t k = 0; k < pts.size(); ++k) {
+    if (k == 0 || pts[k].y() != pts[k - 1].y()) rows.emplace_back();
+    rows.back().push_back(pts[k]);
+  }
+  MeshLiftStats st;
+  std::vector<double> t;
+  std::vector<std::vector<Vec3d>> passes;
+  for (int rep = 0; rep < 3; ++rep) {
+    passes = rows;
+    t.push_back(bench::timeMedian(
+        [&] { st = liftOnMesh(drop, c.top, sharp, passes, 0.001, Backend::Cpu); }, 1));
+  }
+  std::sort(t.begin(), t.end());
+  // FNV-1a over the lifted passes' bits, in the note: a change in any point shows.
+  uint64_t h = 1469598103934665603ull;
+  for (const auto& p : passes)
+    for (const Vec3d& q : p)
+      for (int i = 0; i < 3; ++i) {
+        uint64_t b;
+        std::memcpy(&b, &q[i], 8);
+        h = (h ^ b) * 1099511628211ull;
+      }
+  bench::BenchResult r;
+  r.seconds = t[1];
+  r.metrics = {{"mesh checked", double(st.checked)},
+               {"lifted", double(st.lifted)},
+               {"inserted", double(st.inserted)},
+               {"max lift mm", st.maxLift}};
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  r.note = card(Backend::Cpu) + ", passes hash " + hex;
   return r;
 }
 VOXCAM_BENCH("plan/whole cpu") { return wholeCase(Backend::Cpu); }
