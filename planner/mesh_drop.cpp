@@ -18,13 +18,14 @@ namespace {
 // far more than the rounding of its own sums.
 template <typename Corner>
 detail::MeshDropSlab slabOf(const Vec3d& n, const Vec3d& s, int count, Corner&& corner) {
-  double r = 0, hlo = kInf, hhi = -kInf;
+  double r2 = 0, hlo = kInf, hhi = -kInf;
   for (int k = 0; k < count; ++k) {
     const Vec3d w = corner(k) - s;
     const double h = w.dot(n);
     hlo = std::min(hlo, h), hhi = std::max(hhi, h);
-    r = std::max(r, (w - h * n).norm());
+    r2 = std::max(r2, (w - h * n).squaredNorm());
   }
+  const double r = std::sqrt(r2);
   const double pad = 1e-9 * (1 + r + s.cwiseAbs().maxCoeff());
   return {s.x(), s.y(), s.z(), n.x(), n.y(), n.z(), r + pad, hlo - pad, hhi + pad};
 }
@@ -110,39 +111,92 @@ MeshDrop::MeshDrop(const Mesh& mesh, const Cutter& cutter) {
         const Vec3d a = corner(t, 0), b = corner(t, 1), c = corner(t, 2);
         const Vec3d n = (b - a).cross(c - a).normalized();
         const Vec3d centres[4] = {(a + b + c) / 3, 0.5 * (a + b), 0.5 * (b + c), 0.5 * (c + a)};
-        double bestR = kInf;
+        double bestR2 = kInf;
         Vec3d s = centres[0];
         for (const Vec3d& m : centres) {
-          const double r = std::max({(a - m).norm(), (b - m).norm(), (c - m).norm()});
-          if (r < bestR) bestR = r, s = m;
+          const double r2 =
+              std::max({(a - m).squaredNorm(), (b - m).squaredNorm(), (c - m).squaredNorm()});
+          if (r2 < bestR2) bestR2 = r2, s = m;
         }
         triSlab_[size_t(f)] = slabOf(n, s, 3, [&](int k) { return corner(t, k); });
       },
       4096);
+  // Per bucket: about its triangles' mean unit normal through the centre of their box.
+  constexpr detail::MeshDropSlab kEndless = {0, 0, 0, 0, 0, 1, kInf, -kInf, kInf};
   bucketSlab_.resize(bucketTop_.size());
   parallelFor(
       int64_t(bucketTop_.size()),
-      [&](int64_t bb) {
-        const size_t b = size_t(bb);
-        const int k0 = start_[b], k1 = start_[b + 1];
+      [&](int64_t b) {
+        const int k0 = start_[size_t(b)], k1 = start_[size_t(b) + 1];
         Vec3d n = Vec3d::Zero(), lo = Vec3d::Constant(kInf), hi = Vec3d::Constant(-kInf);
         for (int k = k0; k < k1; ++k) {
-          const detail::MeshDropTri& t = tris_[size_t(items_[size_t(k)])];
-          const Vec3d a = corner(t, 0), bc = corner(t, 1), c = corner(t, 2);
-          n += (bc - a).cross(c - a);
-          lo = lo.cwiseMin(a).cwiseMin(bc).cwiseMin(c);
-          hi = hi.cwiseMax(a).cwiseMax(bc).cwiseMax(c);
+          const size_t f = size_t(items_[size_t(k)]);
+          n += Vec3d(triSlab_[f].nx, triSlab_[f].ny, triSlab_[f].nz);
+          const detail::MeshDropTri& t = tris_[f];
+          lo = lo.cwiseMin(Vec3d(t.x0, t.y0, std::min({t.az, t.bz, t.cz})));
+          hi = hi.cwiseMax(Vec3d(t.x1, t.y1, t.zmax));
         }
         const double len = n.norm();
         if (k1 == k0 || !(len > 0)) {
-          bucketSlab_[b] = {0, 0, 0, 0, 0, 1, kInf, -kInf, kInf};
+          bucketSlab_[size_t(b)] = kEndless;
           return;
         }
-        bucketSlab_[b] = slabOf(n / len, 0.5 * (lo + hi), 3 * (k1 - k0), [&](int k) {
-          return corner(tris_[size_t(items_[size_t(k0 + k / 3)])], k % 3);
+        bucketSlab_[size_t(b)] = slabOf(n / len, 0.5 * (lo + hi), 3 * (k1 - k0), [&](int c) {
+          return corner(tris_[size_t(items_[size_t(k0 + c / 3)])], c % 3);
         });
       },
       256);
+  // Per block: about its buckets' mean axis, holding their cylinders (a cylinder's points are
+  // c + u + h·m, |u| <= r across m, h in [hlo, hhi]: along n within r·|m × n| + h·(m·n) of c's,
+  // across n within r + max|h|·|m × n| of c's).
+  constexpr int kB = detail::kMeshDropBlock;
+  nBlockX_ = (nbx_ + kB - 1) / kB;
+  const int nBlockY = (nby_ + kB - 1) / kB;
+  blockTop_.assign(size_t(nBlockX_) * nBlockY, -kInf);
+  blockSlab_.resize(blockTop_.size());
+  parallelFor(
+      int64_t(blockTop_.size()),
+      [&](int64_t k) {
+        const int i0 = int(k % nBlockX_) * kB, j0 = int(k / nBlockX_) * kB;
+        const int i1 = std::min(nbx_, i0 + kB), j1 = std::min(nby_, j0 + kB);
+        Vec3d n = Vec3d::Zero(), lo = Vec3d::Constant(kInf), hi = Vec3d::Constant(-kInf);
+        bool endless = false;
+        double& top = blockTop_[size_t(k)];
+        for (int j = j0; j < j1; ++j)
+          for (int i = i0; i < i1; ++i) {
+            const size_t b = size_t(i) + size_t(nbx_) * j;
+            if (start_[b] == start_[b + 1]) continue;
+            const detail::MeshDropSlab& q = bucketSlab_[b];
+            top = std::max(top, bucketTop_[b]);
+            endless = endless || !(q.r < kInf);
+            n += Vec3d(q.nx, q.ny, q.nz);
+            lo = lo.cwiseMin(Vec3d(q.sx, q.sy, q.sz)), hi = hi.cwiseMax(Vec3d(q.sx, q.sy, q.sz));
+          }
+        const double len = n.norm();
+        if (endless || !(len > 0)) {
+          blockSlab_[size_t(k)] = kEndless;
+          return;
+        }
+        n /= len;
+        const Vec3d s = 0.5 * (lo + hi);
+        double r = 0, hlo = kInf, hhi = -kInf;
+        for (int j = j0; j < j1; ++j)
+          for (int i = i0; i < i1; ++i) {
+            const size_t b = size_t(i) + size_t(nbx_) * j;
+            if (start_[b] == start_[b + 1]) continue;
+            const detail::MeshDropSlab& q = bucketSlab_[b];
+            const Vec3d m(q.nx, q.ny, q.nz), w = Vec3d(q.sx, q.sy, q.sz) - s;
+            const double a = m.dot(n), sine = m.cross(n).norm(), h = w.dot(n);
+            const double hm = std::max(std::abs(q.hlo), std::abs(q.hhi));
+            hlo = std::min(hlo, h - q.r * sine + std::min(q.hlo * a, q.hhi * a));
+            hhi = std::max(hhi, h + q.r * sine + std::max(q.hlo * a, q.hhi * a));
+            r = std::max(r, (w - h * n).norm() + q.r + hm * sine);
+          }
+        const double pad = 1e-9 * (1 + r + s.cwiseAbs().maxCoeff());
+        blockSlab_[size_t(k)] = {s.x(), s.y(),   s.z(),     n.x(),    n.y(),
+                                 n.z(), r + pad, hlo - pad, hhi + pad};
+      },
+      16);
 }
 
 MeshDrop::~MeshDrop() = default;
@@ -156,6 +210,9 @@ detail::MeshDropView MeshDrop::view() const {
   v.bucketTop = bucketTop_.data();
   v.triSlab = triSlab_.data();
   v.bucketSlab = bucketSlab_.data();
+  v.blockTop = blockTop_.data();
+  v.blockSlab = blockSlab_.data();
+  v.nBlockX = nBlockX_;
   v.nTris = tris_.size();
   v.nItems = items_.size();
   v.ox = origin_.x(), v.oy = origin_.y();

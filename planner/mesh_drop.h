@@ -68,7 +68,11 @@ class MeshDrop {
   std::vector<int> start_, items_;  // CSR: triangles per bucket, highest first
   std::vector<double> itemTop_;     // per item: its triangle's zmax
   std::vector<double> bucketTop_;   // per bucket: its highest zmax (-inf when empty)
-  std::vector<detail::MeshDropSlab> triSlab_, bucketSlab_;  // meshDropZ's skip test
+  // meshDropZ's skip test (filled in parallel: not zeroed first).
+  std::vector<detail::MeshDropSlab, NoInitAllocator<detail::MeshDropSlab>> triSlab_, bucketSlab_;
+  int nBlockX_ = 0;               // blocks of kMeshDropBlock² buckets per row
+  std::vector<double> blockTop_;  // per block: its highest zmax (-inf when empty)
+  std::vector<detail::MeshDropSlab, NoInitAllocator<detail::MeshDropSlab>> blockSlab_;
   // The tables on the GPU, made by the first Cuda dropMany; the lock also serialises the device
   // calls (their point buffers are reused).
   mutable std::mutex deviceMu_;

@@ -64,7 +64,8 @@ struct MeshDropDevice::Impl {
   Buffer<MeshDropTri> tris;
   Buffer<int> start, items;
   Buffer<double> itemTop, bucketTop;
-  Buffer<MeshDropSlab> triSlab, bucketSlab;
+  Buffer<MeshDropSlab> triSlab, bucketSlab, blockSlab;
+  Buffer<double> blockTop;
   Buffer<double2> xy;
   Buffer<double> atLeast, z;
   MeshDropView view;
@@ -81,6 +82,10 @@ MeshDropDevice::MeshDropDevice(const MeshDropView& host) : impl_(std::make_uniqu
   m.view.bucketTop = m.bucketTop.upload(host.bucketTop, buckets);
   m.view.triSlab = m.triSlab.upload(host.triSlab, host.nTris);
   m.view.bucketSlab = m.bucketSlab.upload(host.bucketSlab, buckets);
+  const size_t blocks =
+      size_t(host.nBlockX) * size_t((host.nby + kMeshDropBlock - 1) / kMeshDropBlock);
+  m.view.blockTop = m.blockTop.upload(host.blockTop, blocks);
+  m.view.blockSlab = m.blockSlab.upload(host.blockSlab, blocks);
 }
 
 MeshDropDevice::~MeshDropDevice() = default;

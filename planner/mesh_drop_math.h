@@ -7,6 +7,7 @@
 // hypot (not correctly rounded in CUDA's libdevice) is not used.
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 
 #include "core/hd.h"
 
@@ -26,6 +27,9 @@ struct MeshDropSlab {
   double sx, sy, sz, nx, ny, nz, r, hlo, hhi;
 };
 
+// Buckets per side of a block, meshDropZ's coarse skip.
+constexpr int kMeshDropBlock = 4;
+
 // The drop's tables as raw pointers (host or device memory) and the grid parameters.
 struct MeshDropView {
   const MeshDropTri* tris = nullptr;
@@ -35,6 +39,9 @@ struct MeshDropView {
   const double* bucketTop = nullptr;
   const MeshDropSlab* triSlab = nullptr;     // per triangle
   const MeshDropSlab* bucketSlab = nullptr;  // per bucket, over its items' triangles
+  const double* blockTop = nullptr;          // per block of kMeshDropBlock² buckets
+  const MeshDropSlab* blockSlab = nullptr;   // per block, over its buckets' triangles
+  int nBlockX = 0;                           // blocks per row: ⌈nbx / kMeshDropBlock⌉
   size_t nTris = 0, nItems = 0;
   double ox = 0, oy = 0, bucket = 1, radius = 0;
   int nbx = 0, nby = 0;
@@ -234,10 +241,42 @@ VOXCAM_HD_INLINE double meshDropZ(const MeshDropView& view, double x, double y, 
   const int cj0 = clampFloor((y - R - v.oy) / v.bucket, 0, v.nby);
   const int cj1 = clampFloor((y + R - v.oy) / v.bucket, -1, v.nby - 1);
   double best = atLeast;
+  // The blocks the cutter reaches (at most 8 × 8, as a bucket is at least R / 10), tested once
+  // with the starting bound by the bucket tests below: both only skip more as `best` rises, so
+  // a block skipped here has every bucket skipped by them later, and the buckets are still
+  // visited in the same order.
+  constexpr int kB = kMeshDropBlock;
+  const int bi0 = ci0 / kB, bj0 = cj0 / kB;
+  const int bw = ci1 >= ci0 ? ci1 / kB - bi0 + 1 : 0, bh = cj1 >= cj0 ? cj1 / kB - bj0 + 1 : 0;
+  const bool masked = bw <= 8 && bh <= 8;
+  uint64_t keep = ~uint64_t(0);  // bit 8q + p: block (bi0 + p, bj0 + q)
+  if (masked) {
+    keep = 0;
+    const double side = kB * v.bucket;
+    for (int q = 0; q < bh; ++q) {
+      const double y0 = v.oy + (bj0 + q) * side;
+      const double dy = dmax(dmax(y0 - y, 0.0), y - y0 - side);
+      for (int p = 0; p < bw; ++p) {
+        const size_t k = size_t(bi0 + p) + size_t(v.nBlockX) * size_t(bj0 + q);
+        const double x0 = v.ox + (bi0 + p) * side;
+        const double dx = dmax(dmax(x0 - x, 0.0), x - x0 - side);
+        const double d2 = dx * dx + dy * dy;
+        const bool skip = d2 > R2 || below(v, v.blockTop[k], best, d2) ||
+                          (v.ball && v.blockTop[k] < best + R &&
+                           slabClear(v.blockSlab[k], x, y, best + R, Re, Re2));
+        if (!skip) keep |= uint64_t(1) << (8 * q + p);
+      }
+    }
+  }
   for (int j = cj0; j <= cj1; ++j) {
     const double by0 = v.oy + j * v.bucket;
     const double bdy = dmax(dmax(by0 - y, 0.0), y - by0 - v.bucket);
+    const uint64_t rowKeep = masked ? keep >> (8 * (j / kB - bj0)) : ~uint64_t(0);
     for (int i = ci0; i <= ci1; ++i) {
+      if (masked && !((rowKeep >> (i / kB - bi0)) & 1)) {
+        i = (i / kB) * kB + kB - 1;  // the block's last bucket: the loop goes on at the next
+        continue;
+      }
       const size_t b = size_t(i) + size_t(v.nbx) * size_t(j);
       // The bucket's square is no nearer than this to the axis: where the cutter clears its
       // highest corner there, it clears all its triangles (items are sorted highest first).
