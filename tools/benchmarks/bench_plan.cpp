@@ -8,7 +8,6 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <functional>
 #include <map>
 #include <memory>
@@ -75,6 +74,15 @@ Ctx& ctx() {
     return k;
   }();
   return c;
+}
+
+// FNV-1a of n bytes as 16 hex digits: output that should not change shows in a bench's note.
+std::string fnv1a(const void* data, size_t n, uint64_t h = 1469598103934665603ull) {
+  const unsigned char* p = static_cast<const unsigned char*>(data);
+  for (size_t k = 0; k < n; ++k) h = (h ^ p[k]) * 1099511628211ull;
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  return hex;
 }
 
 bench::BenchResult skipNoDevice() {
@@ -219,6 +227,7 @@ bench::BenchResult wholeCase(Backend b) {
   o.backend = b;
   PlanResult res;
   size_t bytes = 0;
+  std::string program;
   bench::BenchResult r;
   double postS = 0;
   r.seconds = bench::timeMedian(
@@ -228,6 +237,7 @@ bench::BenchResult wholeCase(Backend b) {
         std::ostringstream out;
         gcode::writeProgram(res.toolpath, gcode::PostOptions{}, out);
         bytes = out.str().size();
+        program = out.str();
         postS = std::chrono::duration<double>(std::chrono::steady_clock::now() - tp).count();
       },
       1);
@@ -242,7 +252,7 @@ bench::BenchResult wholeCase(Backend b) {
                {"G-code text s", postS},
                {"CL points", double(s.finishPoints)},
                {"G-code bytes", double(bytes)}};
-  r.note = card(b);
+  r.note = card(b) + ", G-code hash " + fnv1a(program.data(), program.size());
   return r;
 }
 
@@ -317,24 +327,17 @@ VOXCAM_BENCH("plan/mesh drop cpu") {
         [&] { st = liftOnMesh(drop, c.top, sharp, passes, 0.001, Backend::Cpu); }, 1));
   }
   std::sort(t.begin(), t.end());
-  // FNV-1a over the lifted passes' bits, in the note: a change in any point shows.
-  uint64_t h = 1469598103934665603ull;
+  // The lifted passes' bits, hashed into the note: a change in any point shows.
+  std::vector<double> bits;
   for (const auto& p : passes)
-    for (const Vec3d& q : p)
-      for (int i = 0; i < 3; ++i) {
-        uint64_t b;
-        std::memcpy(&b, &q[i], 8);
-        h = (h ^ b) * 1099511628211ull;
-      }
+    for (const Vec3d& q : p) bits.insert(bits.end(), {q.x(), q.y(), q.z()});
   bench::BenchResult r;
   r.seconds = t[1];
   r.metrics = {{"mesh checked", double(st.checked)},
                {"lifted", double(st.lifted)},
                {"inserted", double(st.inserted)},
                {"max lift mm", st.maxLift}};
-  char hex[17];
-  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
-  r.note = card(Backend::Cpu) + ", passes hash " + hex;
+  r.note = card(Backend::Cpu) + ", passes hash " + fnv1a(bits.data(), bits.size() * sizeof(double));
   return r;
 }
 VOXCAM_BENCH("plan/whole cpu") { return wholeCase(Backend::Cpu); }
