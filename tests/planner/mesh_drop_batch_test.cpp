@@ -1,6 +1,7 @@
 // MeshDrop::dropMany equals dropZ point by point (bit for bit), ball and flat, with and without
-// lower bounds; the batched liftOnMesh gives the passes of the serial algorithm it replaced (a
-// copy of it is the reference here); bad input is an error. CUDA twins: planner_gpu_test.cpp.
+// lower bounds, and dropZ equals the drop over every triangle without culling; the batched
+// liftOnMesh gives the passes of the serial algorithm it replaced (a copy of it is the reference
+// here); bad input is an error. CUDA twins: planner_gpu_test.cpp.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -119,6 +120,43 @@ TEST(MeshDropBatch, CpuBatchEqualsDropZBallAndFlat) {
       }
       EXPECT_GT(onMesh, n / 3) << tool;  // most points really touch the mesh
     }
+  }
+}
+
+// The drop over every up-facing triangle with no culling at all (MeshDrop's triangles, made as its
+// constructor makes them): the bucket, block and slab skips of dropZ must never lose a contact.
+double dropOnEveryTriangle(const Mesh& mesh, const Cutter& cutter, double x, double y,
+                           double atLeast) {
+  double best = atLeast;
+  for (size_t f = 0; f < mesh.size(); ++f) {
+    const Vec3d a = mesh.corner(f, 0), b = mesh.corner(f, 1), c = mesh.corner(f, 2);
+    Vec3d n = (b - a).cross(c - a);
+    const double len = n.norm();
+    if (!(len > 0)) continue;
+    n /= len;
+    if (n.z() < -1e-9) continue;
+    if (!(n.z() > 1e-12)) n = Vec3d::Zero();
+    detail::MeshDropTri t{};
+    t.ax = a.x(), t.ay = a.y(), t.az = a.z(), t.bx = b.x(), t.by = b.y(), t.bz = b.z();
+    t.cx = c.x(), t.cy = c.y(), t.cz = c.z(), t.nx = n.x(), t.ny = n.y(), t.nz = n.z();
+    best = detail::triDrop(cutter.kind() == CutterKind::Ball, cutter.radius(), t, x, y, best);
+  }
+  return best;
+}
+
+TEST(MeshDropBatch, CulledDropEqualsTheDropOnEveryTriangle) {
+  const Mesh part = freeformPart(24);
+  const DropQueries q = randomQueries(400, 5);
+  for (const char* tool : {"ball:3", "ball:1", "flat:4"}) {
+    const Cutter cutter = Cutter::parse(tool);
+    const MeshDrop d(part, cutter);
+    for (size_t k = 0; k < q.atLeast.size(); ++k)
+      for (double lo : {-kInf, q.atLeast[k]}) {
+        const double x = q.xy[2 * k], y = q.xy[2 * k + 1];
+        const double ref = dropOnEveryTriangle(part, cutter, x, y, lo);
+        const double z = d.dropZ(x, y, lo);
+        ASSERT_TRUE(sameBits(z, ref)) << tool << " " << k << ": " << z << " vs " << ref;
+      }
   }
 }
 
