@@ -7,6 +7,7 @@
 // hypot (not correctly rounded in CUDA's libdevice) is not used.
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 
 #include "core/hd.h"
 
@@ -19,6 +20,16 @@ struct MeshDropTri {
   double x0, y0, x1, y1, zmax;
 };
 
+// A slab of a plane bounding a set of triangles (one triangle or a bucket's): every corner p has
+// |(p − s) − ((p − s)·n) n| <= r and hlo <= (p − s)·n <= hhi, n a unit vector (MeshDrop's
+// constructor pads them outward). A cylinder of radius r about the axis n through s.
+struct MeshDropSlab {
+  double sx, sy, sz, nx, ny, nz, r, hlo, hhi;
+};
+
+// Buckets per side of a block, meshDropZ's coarse skip.
+constexpr int kMeshDropBlock = 4;
+
 // The drop's tables as raw pointers (host or device memory) and the grid parameters.
 struct MeshDropView {
   const MeshDropTri* tris = nullptr;
@@ -26,6 +37,11 @@ struct MeshDropView {
   const int* items = nullptr;  // triangle per item, highest first in each bucket
   const double* itemTop = nullptr;
   const double* bucketTop = nullptr;
+  const MeshDropSlab* triSlab = nullptr;     // per triangle
+  const MeshDropSlab* bucketSlab = nullptr;  // per bucket, over its items' triangles
+  const double* blockTop = nullptr;          // per block of kMeshDropBlock² buckets
+  const MeshDropSlab* blockSlab = nullptr;   // per block, over its buckets' triangles
+  int nBlockX = 0;                           // blocks per row: ⌈nbx / kMeshDropBlock⌉
   size_t nTris = 0, nItems = 0;
   double ox = 0, oy = 0, bucket = 1, radius = 0;
   int nbx = 0, nby = 0;
@@ -197,19 +213,70 @@ VOXCAM_HD_INLINE bool below(const MeshDropView& v, double top, double tip, doubl
   return u >= 0 && v.radius * v.radius - d2 <= u * u;
 }
 
+// Margin (mm) of slabClear over the ball's radius: far above the rounding of the slab test and
+// of pointTriangleDist2 (~1e-13 mm on a part of 100 mm), so a skip by slabClear is a triangle
+// the pointTriangleDist2 test of meshDropZ skips too, and the drop keeps its bits.
+constexpr double kSlabMargin = 1e-6;
+
+// Does the ball of radius Re about (x, y, cz) stay clear of the slab's cylinder? Its distance
+// to the cylinder is √(dh² + max(0, ρ − r)²), dh the distance along n past [hlo, hhi], ρ across.
+VOXCAM_HD_INLINE bool slabClear(const MeshDropSlab& q, double x, double y, double cz, double Re,
+                                double Re2) {
+  const double wx = x - q.sx, wy = y - q.sy, wz = cz - q.sz;
+  const double h = wx * q.nx + wy * q.ny + wz * q.nz;
+  const double dh = dmax(dmax(h - q.hhi, q.hlo - h), 0.0);
+  if (dh >= Re) return true;
+  const double rho2 = wx * wx + wy * wy + wz * wz - h * h;
+  const double lim = q.r + sqrt(Re2 - dh * dh);
+  return rho2 >= lim * lim;
+}
+
 // MeshDrop::dropZ: lowest gouge-free tip z at (x, y), or atLeast when that is higher.
 VOXCAM_HD_INLINE double meshDropZ(const MeshDropView& view, double x, double y, double atLeast) {
   const MeshDropView v = view;  // a local the out-of-line calls cannot see: kept in registers
   const double R = v.radius, R2 = R * R;
+  const double Re = R + kSlabMargin, Re2 = Re * Re;
   const int ci0 = clampFloor((x - R - v.ox) / v.bucket, 0, v.nbx);
   const int ci1 = clampFloor((x + R - v.ox) / v.bucket, -1, v.nbx - 1);
   const int cj0 = clampFloor((y - R - v.oy) / v.bucket, 0, v.nby);
   const int cj1 = clampFloor((y + R - v.oy) / v.bucket, -1, v.nby - 1);
   double best = atLeast;
+  // The blocks the cutter reaches (at most 8 × 8, as a bucket is at least R / 10), tested once
+  // with the starting bound by the bucket tests below: both only skip more as `best` rises, so
+  // a block skipped here has every bucket skipped by them later, and the buckets are still
+  // visited in the same order.
+  constexpr int kB = kMeshDropBlock;
+  const int bi0 = ci0 / kB, bj0 = cj0 / kB;
+  const int bw = ci1 >= ci0 ? ci1 / kB - bi0 + 1 : 0, bh = cj1 >= cj0 ? cj1 / kB - bj0 + 1 : 0;
+  const bool masked = bw <= 8 && bh <= 8;
+  uint64_t keep = ~uint64_t(0);  // bit 8q + p: block (bi0 + p, bj0 + q)
+  if (masked) {
+    keep = 0;
+    const double side = kB * v.bucket;
+    for (int q = 0; q < bh; ++q) {
+      const double y0 = v.oy + (bj0 + q) * side;
+      const double dy = dmax(dmax(y0 - y, 0.0), y - y0 - side);
+      for (int p = 0; p < bw; ++p) {
+        const size_t k = size_t(bi0 + p) + size_t(v.nBlockX) * size_t(bj0 + q);
+        const double x0 = v.ox + (bi0 + p) * side;
+        const double dx = dmax(dmax(x0 - x, 0.0), x - x0 - side);
+        const double d2 = dx * dx + dy * dy;
+        const bool skip = d2 > R2 || below(v, v.blockTop[k], best, d2) ||
+                          (v.ball && v.blockTop[k] < best + R &&
+                           slabClear(v.blockSlab[k], x, y, best + R, Re, Re2));
+        if (!skip) keep |= uint64_t(1) << (8 * q + p);
+      }
+    }
+  }
   for (int j = cj0; j <= cj1; ++j) {
     const double by0 = v.oy + j * v.bucket;
     const double bdy = dmax(dmax(by0 - y, 0.0), y - by0 - v.bucket);
+    const uint64_t rowKeep = masked ? keep >> (8 * (j / kB - bj0)) : ~uint64_t(0);
     for (int i = ci0; i <= ci1; ++i) {
+      if (masked && !((rowKeep >> (i / kB - bi0)) & 1)) {
+        i = (i / kB) * kB + kB - 1;  // the block's last bucket: the loop goes on at the next
+        continue;
+      }
       const size_t b = size_t(i) + size_t(v.nbx) * size_t(j);
       // The bucket's square is no nearer than this to the axis: where the cutter clears its
       // highest corner there, it clears all its triangles (items are sorted highest first).
@@ -217,10 +284,20 @@ VOXCAM_HD_INLINE double meshDropZ(const MeshDropView& view, double x, double y, 
       const double bdx = dmax(dmax(bx0 - x, 0.0), x - bx0 - v.bucket);
       const double bd2 = bdx * bdx + bdy * bdy;
       if (bd2 > R2 || below(v, v.bucketTop[b], best, bd2)) continue;
+      // Triangles wholly below the ball's centre lift it only by meeting it (the last test
+      // below): on a smooth patch a bucket's slab is thin, and most of the buckets the test above
+      // keeps are skipped here with all their triangles.
+      if (v.ball && v.bucketTop[b] < best + R &&
+          slabClear(v.bucketSlab[b], x, y, best + R, Re, Re2))
+        continue;
       const int kEnd = v.start[b + 1];  // not re-read after each out-of-line call
       for (int k = v.start[b]; k < kEnd; ++k) {
         if (below(v, v.itemTop[k], best, bd2)) break;
-        const MeshDropTri& t = v.tris[v.items[k]];
+        const int ti = v.items[k];
+        // The same per triangle, before its 136 bytes are read (itemTop[k] is its zmax).
+        if (v.ball && v.itemTop[k] < best + R && slabClear(v.triSlab[ti], x, y, best + R, Re, Re2))
+          continue;
+        const MeshDropTri& t = v.tris[ti];
         // A triangle in several buckets may be met again: it is then no longer above the
         // cutter (best already holds its drop) and costs only the tests below. A triangle that
         // lifts the tip has a point above the cutter, in a bucket whose test keeps it.

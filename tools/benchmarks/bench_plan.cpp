@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <functional>
 #include <map>
@@ -73,6 +75,15 @@ Ctx& ctx() {
     return k;
   }();
   return c;
+}
+
+// FNV-1a of n bytes as 16 hex digits: output that should not change shows in a bench's note.
+std::string fnv1a(const void* data, size_t n, uint64_t h = 1469598103934665603ull) {
+  const unsigned char* p = static_cast<const unsigned char*>(data);
+  for (size_t k = 0; k < n; ++k) h = (h ^ p[k]) * 1099511628211ull;
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  return hex;
 }
 
 bench::BenchResult skipNoDevice() {
@@ -241,6 +252,7 @@ bench::BenchResult wholeCase(Backend b) {
   o.backend = b;
   PlanResult res;
   size_t bytes = 0;
+  std::string program;
   bench::BenchResult r;
   double postS = 0;
   r.seconds = bench::timeMedian(
@@ -250,6 +262,7 @@ bench::BenchResult wholeCase(Backend b) {
         std::ostringstream out;
         gcode::writeProgram(res.toolpath, gcode::PostOptions{}, out);
         bytes = out.str().size();
+        program = out.str();
         postS = std::chrono::duration<double>(std::chrono::steady_clock::now() - tp).count();
       },
       1);
@@ -266,7 +279,7 @@ bench::BenchResult wholeCase(Backend b) {
                {"G-code bytes", double(bytes)}};
   // Every step of the plan (PlanStats::steps), for the breakdown.
   for (const auto& [name, sec] : s.steps) r.metrics.push_back({"step " + name + " s", sec});
-  r.note = card(b);
+  r.note = card(b) + ", G-code hash " + fnv1a(program.data(), program.size());
   return r;
 }
 
@@ -313,6 +326,46 @@ VOXCAM_BENCH("plan/mesh buckets") {
   r.metrics = {{"MeshDrop build s", dropS}, {"mesh re-cast s", hitsS},
                {"triangles", double(c.mesh.size())}};
   r.note = std::to_string(cpuThreads()) + " threads";
+  return r;
+}
+// liftOnMesh alone (ball 6, the whole plan's sharpTol 0.005 and chordTol 0.001) on the raster of
+// gouge-free cpu dropped by rows: MeshDrop, the sharp cells and the passes built once untimed, the
+// lift timed on a fresh copy of the passes (median of 3). About the points the whole plan checks.
+VOXCAM_BENCH("plan/mesh drop cpu") {
+  Ctx& c = ctx();
+  const Cutter ball = Cutter::ball(6);
+  const MeshDrop drop(c.mesh, ball);
+  const std::vector<uint8_t> sharp = sharpCells(c.top, 0.005, ball.radius());
+  DropRequest req;
+  req.part = c.map.get();
+  req.floorZ = 0;
+  std::vector<Vec3d> pts = c.pts;
+  dropPoints(req, pts, Backend::Cpu);
+  std::vector<std::vector<Vec3d>> rows;
+  for (size_t k = 0; k < pts.size(); ++k) {
+    if (k == 0 || pts[k].y() != pts[k - 1].y()) rows.emplace_back();
+    rows.back().push_back(pts[k]);
+  }
+  MeshLiftStats st;
+  std::vector<double> t;
+  std::vector<std::vector<Vec3d>> passes;
+  for (int rep = 0; rep < 3; ++rep) {
+    passes = rows;
+    t.push_back(bench::timeMedian(
+        [&] { st = liftOnMesh(drop, c.top, sharp, passes, 0.001, Backend::Cpu); }, 1));
+  }
+  std::sort(t.begin(), t.end());
+  // The lifted passes' bits, hashed into the note: a change in any point shows.
+  std::vector<double> bits;
+  for (const auto& p : passes)
+    for (const Vec3d& q : p) bits.insert(bits.end(), {q.x(), q.y(), q.z()});
+  bench::BenchResult r;
+  r.seconds = t[1];
+  r.metrics = {{"mesh checked", double(st.checked)},
+               {"lifted", double(st.lifted)},
+               {"inserted", double(st.inserted)},
+               {"max lift mm", st.maxLift}};
+  r.note = card(Backend::Cpu) + ", passes hash " + fnv1a(bits.data(), bits.size() * sizeof(double));
   return r;
 }
 VOXCAM_BENCH("plan/whole cpu") { return wholeCase(Backend::Cpu); }
