@@ -227,6 +227,18 @@ double MeshDrop::dropZ(double x, double y, double atLeast) const {
   return detail::meshDropZ(view(), x, y, atLeast);
 }
 
+void MeshDrop::prepareDevice() const {
+  if (!cudaAvailable()) return;
+  const std::lock_guard<std::mutex> lock(deviceMu_);
+  try {
+    if (!device_) device_ = std::make_unique<detail::MeshDropDevice>(view());
+  } catch (const Error&) {
+    throw;
+  } catch (const std::runtime_error& e) {
+    throw ResourceError(e.what(), "exact mesh drop --backend cuda");
+  }
+}
+
 void MeshDrop::dropMany(const double* xy, const double* atLeast, size_t n, double* z,
                         Backend backend) const {
   if (n == 0) return;

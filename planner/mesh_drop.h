@@ -54,6 +54,10 @@ class MeshDrop {
   void dropMany(const double* xy, const double* atLeast, size_t n, double* z,
                 Backend backend = Backend::Auto) const;
   static constexpr size_t kCudaMinBatch = 4096;
+  // Uploads the tables for Cuda drops now where a device is present (a no-op otherwise or when
+  // done): a plan calls it on the thread that builds the MeshDrop beside the voxelizer, so the
+  // first batch does not wait for the upload. Throws ResourceError when GPU memory is short.
+  void prepareDevice() const;
   double radius() const { return radius_; }
 
  private:

@@ -105,7 +105,11 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   if (overlap && o.meshHeights)
     heightsAhead = std::async(std::launch::async, [&] { return std::make_unique<MeshHeights>(part); });
   if (overlap && wantMeshDrop)
-    dropAhead = std::async(std::launch::async, [&] { return std::make_unique<MeshDrop>(part, finish); });
+    dropAhead = std::async(std::launch::async, [&] {
+      auto d = std::make_unique<MeshDrop>(part, finish);
+      d->prepareDevice();  // the tables' upload overlaps the voxelizer too
+      return d;
+    });
 
   // 1. The stock's extent: the blank's box or mesh; default the part's box, 1 mm above its top.
   const Aabb pbox = part.bounds();
