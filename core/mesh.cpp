@@ -15,6 +15,7 @@
 #include <fstream>
 #include <system_error>
 #include <unordered_map>
+#include <vector>
 
 #include "core/errors.h"
 
@@ -59,6 +60,10 @@ std::string lowerExtension(const std::string& path) {
 
 // assimp 5.2's PLY reader loops for ever (seeking in place) on a header without `end_header`
 // (fuzz_mesh finding), so a PLY header is checked here before assimp sees the file.
+// The PLY header's grammar (Bourke's specification: format, element, property [list], comment,
+// obj_info, end_header; the C type names and their sized aliases). assimp 5.2 loops for ever on
+// some malformed headers (no end_header; a property type it does not know, found by tools/fuzz),
+// so a header that is not well formed is refused here, naming its line.
 void precheckPly(const std::string& path, const SourceLocation& where) {
   std::ifstream in(path, std::ios::binary);
   std::string head(64 * 1024, '\0');
@@ -67,6 +72,68 @@ void precheckPly(const std::string& path, const SourceLocation& where) {
   if (head.rfind("ply", 0) != 0) return;  // not PLY content: assimp reports the bad magic
   if (head.find("\nend_header") == std::string::npos)
     throw InputError("PLY header has no end_header line (within its first 64 KiB)", where);
+  static const char* kTypes[] = {"char",  "uchar",  "short",   "ushort", "int",   "uint",
+                                 "float", "double", "int8",    "uint8",  "int16", "uint16",
+                                 "int32", "uint32", "float32", "float64"};
+  const auto isType = [](const std::string& t, bool integer) {
+    for (const char* k : kTypes)
+      if (t == k) return !integer || (t.find("float") == std::string::npos && t != "double");
+    return false;
+  };
+  const auto bad = [&](int line, const std::string& why) {
+    throw InputError("PLY header line " + std::to_string(line) + ": " + why, where);
+  };
+  size_t at = 0;
+  bool inElement = false;
+  for (int line = 1; at < head.size(); ++line) {
+    const size_t end = std::min(head.find('\n', at), head.size());
+    std::string text = head.substr(at, end - at);
+    at = end + 1;
+    while (!text.empty() && (text.back() == '\r' || text.back() == ' ' || text.back() == '\t'))
+      text.pop_back();
+    std::vector<std::string> tok;
+    for (size_t i = 0; i < text.size();) {
+      while (i < text.size() && (text[i] == ' ' || text[i] == '\t')) ++i;
+      size_t j = i;
+      while (j < text.size() && text[j] != ' ' && text[j] != '\t') ++j;
+      if (j > i) tok.push_back(text.substr(i, j - i));
+      i = j;
+    }
+    if (line == 1) {
+      if (tok.size() != 1 || tok[0] != "ply") bad(line, "expected 'ply'");
+      continue;
+    }
+    if (tok.empty()) continue;  // a blank line carries nothing
+    const std::string& k = tok[0];
+    if (k == "comment" || k == "obj_info") continue;
+    if (k == "end_header") {
+      if (tok.size() != 1) bad(line, "text after end_header");
+      return;
+    }
+    if (k == "format") {
+      if (tok.size() != 3 ||
+          (tok[1] != "ascii" && tok[1] != "binary_little_endian" && tok[1] != "binary_big_endian"))
+        bad(line, "expected 'format ascii|binary_little_endian|binary_big_endian VERSION'");
+    } else if (k == "element") {
+      if (tok.size() != 3 || tok[2].empty() || tok[2].size() > 12 ||
+          tok[2].find_first_not_of("0123456789") != std::string::npos)
+        bad(line, "expected 'element NAME COUNT'");
+      inElement = true;
+    } else if (k == "property") {
+      if (!inElement) bad(line, "property before any element");
+      const bool list = tok.size() >= 2 && tok[1] == "list";
+      if (list ? (tok.size() != 5 || !isType(tok[2], true) || !isType(tok[3], false))
+               : (tok.size() != 3 || !isType(tok[1], false)))
+        bad(line,
+            "expected 'property TYPE NAME' or 'property list COUNT_TYPE TYPE NAME' with a "
+            "PLY type (char, uchar, short, ushort, int, uint, float, double or a sized name)");
+    } else {
+      std::string shown = k.substr(0, 40);  // printable, one line
+      for (char& c : shown)
+        if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f) c = '?';
+      bad(line, "unknown keyword '" + shown + "'");
+    }
+  }
 }
 
 uint32_t readLe32(const unsigned char* p) {

@@ -1,9 +1,10 @@
 // CUDA twin of castHeightMap (machining_plane.cpp): one thread per ray, the same
 // detail::castDown as the CPU loop. The grid is uploaded once into a DeviceSdfGrid; its column
 // skip table (topBricks) is built on the device from the uploaded brick table. A grid the CUDA
-// voxelizer made still has its bytes on the device (SdfGrid::deviceCopy): nothing is uploaded. A cast launches
-// 32 × 8 ray tiles (neighbouring rays read the same bricks, so a block's reads share cache lines)
-// on the grid's own stream into a reused output buffer: no allocation per cast once warm.
+// voxelizer made still has its bytes on the device (SdfGrid::deviceCopy): nothing is uploaded. A
+// cast launches 32 × 8 ray tiles (neighbouring rays read the same bricks, so a block's reads share
+// cache lines) on the grid's own stream into a reused output buffer: no allocation per cast once
+// warm.
 #include <mutex>
 
 #include "core/cuda_steps.h"
@@ -64,8 +65,7 @@ struct DeviceSdfGrid::Impl {
     const Vec3i bd = g.brickDims();
     const long long nc = (long long)bd.x() * bd.y();
     if (nc > 0) {
-      topKernel<<<unsigned((nc + 255) / 256), 256>>>(view.table, bd.x(), bd.y(), bd.z(),
-                                                     top.get());
+      topKernel<<<unsigned((nc + 255) / 256), 256>>>(view.table, bd.x(), bd.y(), bd.z(), top.get());
       cuda::check(cudaGetLastError(), "raycast skip table");
     }
     // The uploads and the skip table ran on the legacy stream; casts run on `stream`, which does

@@ -234,6 +234,53 @@ TEST(Mesh, MalformedPlyFacesAreNotACrash) {
   }
 }
 
+// precheckPly's header grammar: what exporters write (comments, obj_info, CRLF, sized type
+// names, blank lines, trailing blanks) loads; a malformed header is an InputError naming its line
+// (assimp 5.2 looped for ever on an unknown property type, found by tools/fuzz).
+TEST(Mesh, PlyHeaderGrammar) {
+  TempDir dir("mesh_ply_header");
+  const Mesh cube = unitCube();
+  const auto write = [&](const std::string& name, const std::string& header, const char* eol) {
+    std::ofstream ply(dir.file(name), std::ios::binary);
+    ply << header;
+    for (const auto& v : cube.vertices) ply << v.x() << " " << v.y() << " " << v.z() << eol;
+    for (const auto& t : cube.triangles) ply << "3 " << t[0] << " " << t[1] << " " << t[2] << eol;
+    return dir.file(name);
+  };
+  const std::string good =
+      "ply\r\nformat ascii 1.0\r\ncomment made by an exporter\r\nobj_info a b c\r\n\r\n"
+      "element vertex 8  \r\nproperty float32 x\r\nproperty float32 y\r\nproperty double z\r\n"
+      "element face 12\r\nproperty list uint8 int32 vertex_indices\r\nend_header\r\n";
+  const Mesh m = loadMesh(write("good.ply", good, "\r\n"));
+  EXPECT_EQ(m.size(), 12u);
+  EXPECT_NEAR(m.volume(), 1.0, 1e-12);
+  const std::string base =
+      "ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 12\nproperty list uchar int vertex_indices\nend_header\n";
+  const std::pair<std::string, std::string> broken[] = {
+      {"property float z", "property f^^loat z"},              // line 6: unknown type
+      {"property list uchar int", "property list float int"},  // line 8: float count type
+      {"element face 12", "element face twelve"},              // line 7: count not a number
+      {"format ascii 1.0", "format text 1.0"},                 // line 2
+      {"end_header", "end_header*0 0 0"},                      // line 9: text after it
+      {"element vertex 8", "vertex 8"},                        // line 3: unknown keyword
+  };
+  const int lineOf[] = {6, 8, 7, 2, 9, 3};
+  for (size_t k = 0; k < std::size(broken); ++k) {
+    std::string h = base;
+    h.replace(h.find(broken[k].first), broken[k].first.size(), broken[k].second);
+    const std::string path = write("bad" + std::to_string(k) + ".ply", h, "\n");
+    try {
+      (void)loadMesh(path);
+      ADD_FAILURE() << "loaded: " << broken[k].second;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("PLY header line " + std::to_string(lineOf[k])),
+                std::string::npos)
+          << e.what();
+    }
+  }
+}
+
 // A 3MF package is a zip; this writes one with stored (uncompressed) entries.
 void writeStoredZip(const std::string& path,
                     const std::vector<std::pair<std::string, std::string>>& files) {

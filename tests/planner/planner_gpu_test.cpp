@@ -129,7 +129,8 @@ TEST(PlannerGpu, VoxelizedGridCastsFromItsDeviceCopy) {
   uploaded.attachDeviceCopy(nullptr);
   const MachiningPlane plane = MachiningPlane::above(m.bounds(), 1.0, 2.0);
   const HeightMap layout = rayGrid(plane, 0.07);
-  const HeightMap a = castHeightMapCuda(g, plane, layout), b = castHeightMapCuda(uploaded, plane, layout),
+  const HeightMap a = castHeightMapCuda(g, plane, layout),
+                  b = castHeightMapCuda(uploaded, plane, layout),
                   c = castHeightMap(g, plane, layout);
   ASSERT_EQ(a.z.size(), b.z.size());
   size_t hits = 0;
