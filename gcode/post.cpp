@@ -124,7 +124,6 @@ class Builder {
   }
 
  private:
-  double toUnits(double mm) const { return o_.inch ? mm / kMmPerInch : mm; }
   bool sameAxisText(int axis, double a, double b) const { return gcode::sameAxisText(o_, axis, a, b); }
 
   // Whether the block to `t` (restricted to `axes`) would name any word.
@@ -141,23 +140,29 @@ class Builder {
     for (int i = 0; i < 4; ++i) {
       if (!axes[i]) t[i] = pos_[i];
     }
+    for (int i = 0; i < 4; ++i) {
+      // A word named once is known to the control; unnamed unknown axes stay unknown.
+      if (axes[i]) known_[i] = true;
+    }
+    items_.push_back(motionItem(kind, pos_, t, feed, axes));
+    pos_ = t;
+    return items_.back();
+  }
+
+  // A motion item from `from` to `t` with the current tool and spindle.
+  Item motionItem(MoveKind kind, const Vec4d& from, const Vec4d& t, double feed,
+                  const std::array<bool, 4>& axes) const {
     Item it;
     it.type = Item::Motion;
     Move& m = it.move;
     m.kind = kind;
-    m.from = pos_;
+    m.from = from;
     m.to = t;
     m.feed = kind == MoveKind::Rapid ? 0 : feed;
     m.tool = tool_;
     m.spindle = spindle_;
     it.axes = axes;
-    for (int i = 0; i < 4; ++i) {
-      // A word named once is known to the control; unnamed unknown axes stay unknown.
-      if (axes[i]) known_[i] = true;
-    }
-    pos_ = t;
-    items_.push_back(it);
-    return items_.back();
+    return it;
   }
 
   void retract() {
@@ -356,16 +361,11 @@ class Builder {
     parallelFor(int64_t(idx.size()), [&](int64_t jj) {
       const size_t j = size_t(jj);
       const ToolpathPoint& pt = op.points[idx[j]];
-      Item& it = *::new (static_cast<void*>(&items_[base + j])) Item();
-      Move& m = it.move;
       const bool rapid = pt.kind == PointKind::Rapid;
       const double feed = pt.kind == PointKind::Plunge ? op.plungeFeed : op.feed;
-      m.kind = rapid ? MoveKind::Rapid : MoveKind::Feed;
-      m.from = j ? op.points[idx[j - 1]].p : start;
-      m.to = pt.p;
-      m.feed = rapid ? 0 : feed;
-      m.tool = tool_;
-      m.spindle = spindle_;
+      Item& it = *::new (static_cast<void*>(&items_[base + j]))
+          Item(motionItem(rapid ? MoveKind::Rapid : MoveKind::Feed,
+                          j ? op.points[idx[j - 1]].p : start, pt.p, feed, {true, true, true, true}));
       if (!rapid) feedDetails(it, feed);
     }, 8192);
     pos_ = op.points[idx.back()].p;

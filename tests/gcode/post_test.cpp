@@ -58,6 +58,18 @@ std::string post(const Toolpath& tp, PostOptions o) {
   return s.str();
 }
 
+// f() with the environment variable `name` set to `value` (unset for nullptr), unset after.
+template <typename F>
+auto withEnv(const char* name, const char* value, F&& f) {
+  if (value)
+    setenv(name, value, 1);
+  else
+    unsetenv(name);
+  auto r = f();
+  unsetenv(name);
+  return r;
+}
+
 std::vector<std::string> lines(const std::string& s) {
   std::vector<std::string> v;
   std::istringstream in(s);
@@ -399,13 +411,7 @@ TEST(Post, ChunkedWritingEqualsOnePass) {
   r.points.push_back({{12, 1, 8, 120}, PointKind::Feed});
   tp.operations.push_back(simplePath().operations[0]);  // back to tool 1
   auto withChunk = [&](const Toolpath& t, const PostOptions& o, const char* chunk) {
-    if (chunk)
-      setenv("VOXCAM_POST_CHUNK_ITEMS", chunk, 1);
-    else
-      unsetenv("VOXCAM_POST_CHUNK_ITEMS");
-    std::string s = post(t, o);
-    unsetenv("VOXCAM_POST_CHUNK_ITEMS");
-    return s;
+    return withEnv("VOXCAM_POST_CHUNK_ITEMS", chunk, [&] { return post(t, o); });
   };
   for (PostDialect d : {PostDialect::LinuxCNC, PostDialect::Grbl, PostDialect::Fanuc})
     for (bool inch : {false, true}) {
@@ -462,13 +468,7 @@ TEST(Post, ParallelBuildEqualsSerial) {
   op.points.resize(20000);
   tp.operations.push_back(op);
   const auto build = [&](const PostOptions& o, bool serial) {
-    if (serial)
-      setenv("VOXCAM_POST_SERIAL_BUILD", "1", 1);
-    else
-      unsetenv("VOXCAM_POST_SERIAL_BUILD");
-    std::string s = post(tp, o);
-    unsetenv("VOXCAM_POST_SERIAL_BUILD");
-    return s;
+    return withEnv("VOXCAM_POST_SERIAL_BUILD", serial ? "1" : nullptr, [&] { return post(tp, o); });
   };
   for (PostDialect d : {PostDialect::LinuxCNC, PostDialect::Grbl, PostDialect::Fanuc})
     for (bool inch : {false, true})
@@ -489,9 +489,8 @@ TEST(Post, ParallelBuildEqualsSerial) {
                                 << " G93 " << g93;
       }
   // The moves too (postedMoves runs the same builder).
-  setenv("VOXCAM_POST_SERIAL_BUILD", "1", 1);
-  const MoveList serialMoves = postedMoves(tp, PostOptions{});
-  unsetenv("VOXCAM_POST_SERIAL_BUILD");
+  const MoveList serialMoves =
+      withEnv("VOXCAM_POST_SERIAL_BUILD", "1", [&] { return postedMoves(tp, PostOptions{}); });
   const MoveList moves = postedMoves(tp, PostOptions{});
   ASSERT_EQ(moves.size(), serialMoves.size());
   for (size_t k = 0; k < moves.size(); ++k) {
