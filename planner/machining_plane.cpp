@@ -127,13 +127,8 @@ HeightMap castHeightMap(const SdfGrid& grid, const MachiningPlane& plane, const 
           detail::RayCell c;
           z = std::numeric_limits<float>::quiet_NaN();
           if (!detail::rayCell(g, p.x(), p.y(), c)) continue;
-          int hi = -1;
-          for (int dj = 0; dj <= 1; ++dj)
-            for (int di = 0; di <= 1; ++di) {
-              const int ii = c.i + di, jj = c.j + dj;
-              if (ii < 0 || jj < 0 || ii >= g.nx || jj >= g.ny) continue;
-              hi = std::max(hi, first[size_t(ii) + size_t(g.nx) * size_t(jj)]);
-            }
+          const int hi = detail::stencilMax(
+              g, c, [&](int ii, int jj) { return first[size_t(ii) + size_t(g.nx) * size_t(jj)]; });
           if (hi >= 0) z = detail::marchDown(g, c, hi + 1, zTop, zBottom);
         }
       },

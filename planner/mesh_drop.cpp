@@ -14,8 +14,14 @@ namespace voxcam::planner {
 
 namespace {
 
-// The slab about axis n (unit) through s holding the corners corner(0..n−1), padded outward by
-// far more than the rounding of its own sums.
+// The slab about axis n (unit) through s of radius r and extent [hlo, hhi] along n, padded
+// outward by far more than the rounding of the sums that bounded it.
+detail::MeshDropSlab paddedSlab(const Vec3d& n, const Vec3d& s, double r, double hlo, double hhi) {
+  const double pad = 1e-9 * (1 + r + s.cwiseAbs().maxCoeff());
+  return {s.x(), s.y(), s.z(), n.x(), n.y(), n.z(), r + pad, hlo - pad, hhi + pad};
+}
+
+// The slab about axis n (unit) through s holding the corners corner(0..n−1) (paddedSlab).
 template <typename Corner>
 detail::MeshDropSlab slabOf(const Vec3d& n, const Vec3d& s, int count, Corner&& corner) {
   double r2 = 0, hlo = kInf, hhi = -kInf;
@@ -25,9 +31,7 @@ detail::MeshDropSlab slabOf(const Vec3d& n, const Vec3d& s, int count, Corner&& 
     hlo = std::min(hlo, h), hhi = std::max(hhi, h);
     r2 = std::max(r2, (w - h * n).squaredNorm());
   }
-  const double r = std::sqrt(r2);
-  const double pad = 1e-9 * (1 + r + s.cwiseAbs().maxCoeff());
-  return {s.x(), s.y(), s.z(), n.x(), n.y(), n.z(), r + pad, hlo - pad, hhi + pad};
+  return paddedSlab(n, s, std::sqrt(r2), hlo, hhi);
 }
 
 }  // namespace
@@ -192,9 +196,7 @@ MeshDrop::MeshDrop(const Mesh& mesh, const Cutter& cutter) {
             hhi = std::max(hhi, h + q.r * sine + std::max(q.hlo * a, q.hhi * a));
             r = std::max(r, (w - h * n).norm() + q.r + hm * sine);
           }
-        const double pad = 1e-9 * (1 + r + s.cwiseAbs().maxCoeff());
-        blockSlab_[size_t(k)] = {s.x(), s.y(),   s.z(),     n.x(),    n.y(),
-                                 n.z(), r + pad, hlo - pad, hhi + pad};
+        blockSlab_[size_t(k)] = paddedSlab(n, s, r, hlo, hhi);
       },
       16);
 }

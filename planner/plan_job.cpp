@@ -110,6 +110,10 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
       d->prepareDevice();  // the tables' upload overlaps the voxelizer too
       return d;
     });
+  // The MeshDrop for the exact drop: the one built ahead where there is one, else built now.
+  const auto takeMeshDrop = [&] {
+    return dropAhead.valid() ? dropAhead.get() : std::make_unique<MeshDrop>(part, finish);
+  };
 
   // 1. The stock's extent: the blank's box or mesh; default the part's box, 1 mm above its top.
   const Aabb pbox = part.bounds();
@@ -247,8 +251,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   std::unique_ptr<MeshDrop> meshDrop;
   if (o.strategy == FinishStrategy::SteepAndShallow) {
     // The contours follow the exact drop on the mesh where there is one (steep_shallow.h).
-    if (dropAhead.valid()) meshDrop = dropAhead.get();
-    else if (wantMeshDrop) meshDrop = std::make_unique<MeshDrop>(part, finish);
+    if (wantMeshDrop) meshDrop = takeMeshDrop();
     SteepShallowOptions so;
     so.raster = fo;
     so.steepAngleDeg = o.steepAngleDeg;
@@ -273,8 +276,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
     const std::vector<uint8_t> sharp = sharpCells(partTop, o.sharpTol, ballR);
     lap("sharp cells");
     if (std::find(sharp.begin(), sharp.end(), uint8_t(1)) != sharp.end()) {
-      if (!meshDrop && dropAhead.valid()) meshDrop = dropAhead.get();
-      if (!meshDrop) meshDrop = std::make_unique<MeshDrop>(part, finish);
+      if (!meshDrop) meshDrop = takeMeshDrop();
       lap("mesh drop buckets (wait)");
       const MeshLiftStats ls = liftOnMesh(*meshDrop, partTop, sharp, passes, o.chordTol, st.backend);
       lap("lift on mesh");

@@ -32,6 +32,21 @@ VOXCAM_HD_INLINE bool rayCell(const SdfGridView& g, double x, double y, RayCell&
   return true;
 }
 
+// The largest value(ii, jj) over the stencil's four columns that lie in the grid, or -1: the
+// highest brick (castDown) or voxel layer (the host cast's finer table) a ray must start above.
+template <typename F>
+VOXCAM_HD_INLINE int stencilMax(const SdfGridView& g, const RayCell& c, F&& value) {
+  int top = -1;
+  for (int dj = 0; dj <= 1; ++dj)
+    for (int di = 0; di <= 1; ++di) {
+      const int ii = c.i + di, jj = c.j + dj;
+      if (ii < 0 || jj < 0 || ii >= g.nx || jj >= g.ny) continue;
+      const int t = value(ii, jj);
+      top = t > top ? t : top;
+    }
+  return top;
+}
+
 // The march of castDown from layer k, where all four stencil columns are 0 at and above k (or
 // k = nz): the crossing is the same from any such k, so a caller with a finer skip table than
 // castDown's may start lower.
@@ -66,14 +81,8 @@ VOXCAM_HD_INLINE float castDown(const SdfGridView& g, const int* topBrick, doubl
   RayCell c;
   if (!rayCell(g, x, y, c)) return kNaN;
   // Highest brick any of the four columns of the stencil touches.
-  int top = -1;
-  for (int dj = 0; dj <= 1; ++dj)
-    for (int di = 0; di <= 1; ++di) {
-      const int ii = c.i + di, jj = c.j + dj;
-      if (ii < 0 || jj < 0 || ii >= g.nx || jj >= g.ny) continue;
-      const int t = topBrick[ii / kSdfBrick + g.bx * (jj / kSdfBrick)];
-      top = t > top ? t : top;
-    }
+  const int top = stencilMax(
+      g, c, [&](int ii, int jj) { return topBrick[ii / kSdfBrick + g.bx * (jj / kSdfBrick)]; });
   if (top < 0) return kNaN;
   return marchDown(g, c, (top + 1) * kSdfBrick, zTop, zBottom);  // the brick above: all zero
 }
