@@ -22,6 +22,7 @@
 #include <string>
 #include <utility>
 
+#include "core/cuda_buffer.cuh"
 #include "core/cuda_steps.h"
 #include "core/errors.h"
 #include "core/memory.h"
@@ -35,36 +36,10 @@ namespace {
 constexpr int kB = 8;
 constexpr int kMaxCross = 32;
 
-void check(cudaError_t e, const char* what) {
-  if (e == cudaSuccess) return;
-  if (e == cudaErrorMemoryAllocation)
-    throw ResourceError(std::string(what) + ": out of GPU memory");
-  throw InternalError(std::string(what) + ": " + cudaGetErrorString(e));
-}
+using cuda::check;
 
 template <typename T>
-struct Buf {
-  T* d = nullptr;
-  size_t n = 0;
-  Buf() = default;
-  explicit Buf(size_t count) : n(count) {
-    if (n) check(cudaMalloc(&d, n * sizeof(T)), "cudaMalloc");
-  }
-  Buf(const T* h, size_t count) : Buf(count) {
-    if (n) check(cudaMemcpy(d, h, n * sizeof(T), cudaMemcpyHostToDevice), "upload");
-  }
-  ~Buf() {
-    if (d) cudaFree(d);
-  }
-  Buf(const Buf&) = delete;
-  Buf& operator=(const Buf&) = delete;
-  Buf(Buf&& o) noexcept : d(o.d), n(o.n) { o.d = nullptr, o.n = 0; }
-  Buf& operator=(Buf&& o) noexcept {
-    std::swap(d, o.d);
-    std::swap(n, o.n);
-    return *this;
-  }
-};
+using Buf = cuda::DeviceBuffer<T>;
 
 struct Params {
   int nx, ny, nz, bx, by, bz, sub;
@@ -423,16 +398,17 @@ void computeBricks(const DeviceLayout& L, cudasteps::Timer& timer, Buf<uint32_t>
     const bool two = !(env && std::string(env) == "1");
     if (L.allocated && two)
       narrowBandKernel<2><<<unsigned(L.allocated), kB * kB * kB>>>(
-          p, L.tris.d, L.colStart.d, L.colTris.d, L.bricks.d, dPool.d);
+          p, L.tris.get(), L.colStart.get(), L.colTris.get(), L.bricks.get(), dPool.get());
     else if (L.allocated)
       narrowBandKernel<1><<<unsigned(L.allocated), kB * kB * kB>>>(
-          p, L.tris.d, L.colStart.d, L.colTris.d, L.bricks.d, dPool.d);
+          p, L.tris.get(), L.colStart.get(), L.colTris.get(), L.bricks.get(), dPool.get());
     check(cudaGetLastError(), "voxelize bricks");
     timer.mark("bricks kernel");
     const size_t ncol = size_t(p.bx) * p.by;
     if (ncol)
-      narrowTagsKernel<<<unsigned((ncol + 127) / 128), 128>>>(
-          p, L.tris.d, L.colStart.d, L.colTris.d, L.alloc.d, L.poolIndex.d, dTable.d);
+      narrowTagsKernel<<<unsigned((ncol + 127) / 128), 128>>>(p, L.tris.get(), L.colStart.get(),
+                                                              L.colTris.get(), L.alloc.get(),
+                                                              L.poolIndex.get(), dTable.get());
     check(cudaGetLastError(), "voxelize tags");
     timer.mark("tags kernel");
   } else {
@@ -441,28 +417,28 @@ void computeBricks(const DeviceLayout& L, cudasteps::Timer& timer, Buf<uint32_t>
     Buf<double> cz(ncols * kMaxCross);
     Buf<int> cn(ncols);
     Buf<int> overflow(1);
-    check(cudaMemset(overflow.d, 0, sizeof(int)), "cudaMemset");
+    check(cudaMemset(overflow.get(), 0, sizeof(int)), "cudaMemset");
     if (ncols)
-      crossingsKernel<<<unsigned((ncols + 255) / 256), 256>>>(p, L.tris.d, L.colStart.d,
-                                                              L.colTris.d, cz.d, cn.d, overflow.d);
+      crossingsKernel<<<unsigned((ncols + 255) / 256), 256>>>(
+          p, L.tris.get(), L.colStart.get(), L.colTris.get(), cz.get(), cn.get(), overflow.get());
     check(cudaGetLastError(), "voxelize crossings");
     timer.mark("crossings kernel");
     // The overflow flag is read after the last kernel (one sync): an overflowing column keeps its
     // first kMaxCross crossings, so the later kernels stay in bounds, and the result is thrown
     // away.
     if (L.allocated)
-      supersampleKernel<<<unsigned(L.allocated), kB * kB * kB>>>(p, L.bricks.d, cz.d, cn.d,
-                                                                 dPool.d);
+      supersampleKernel<<<unsigned(L.allocated), kB * kB * kB>>>(p, L.bricks.get(), cz.get(),
+                                                                 cn.get(), dPool.get());
     check(cudaGetLastError(), "voxelize bricks");
     timer.mark("bricks kernel");
     if (nb)
-      uniformKernel<<<unsigned((nb + 255) / 256), 256>>>(p, L.alloc.d, L.poolIndex.d, cz.d, cn.d,
-                                                         dTable.d);
+      uniformKernel<<<unsigned((nb + 255) / 256), 256>>>(p, L.alloc.get(), L.poolIndex.get(),
+                                                         cz.get(), cn.get(), dTable.get());
     check(cudaGetLastError(), "voxelize tags");
     check(cudaDeviceSynchronize(), "voxelize");
     timer.mark("tags kernel");
     int of = 0;
-    check(cudaMemcpy(&of, overflow.d, sizeof(int), cudaMemcpyDeviceToHost), "download");
+    check(cudaMemcpy(&of, overflow.get(), sizeof(int), cudaMemcpyDeviceToHost), "download");
     if (of)
       throw InternalError("voxelize on CUDA: a column crosses the surface more than " +
                           std::to_string(kMaxCross) + " times; use --backend cpu");
@@ -475,20 +451,7 @@ void computeBricks(const DeviceLayout& L, cudasteps::Timer& timer, Buf<uint32_t>
 // one thread. From the staging the bytes go to their vectors on all threads (parallelCopy).
 struct PinnedStaging {
   std::mutex mu;
-  void* p = nullptr;
-  size_t bytes = 0;
-  ~PinnedStaging() {
-    if (p) cudaFreeHost(p);  // an error at exit (the runtime already gone) changes nothing
-  }
-  void* reserve(size_t n) {
-    if (n <= bytes) return p;
-    if (p) cudaFreeHost(p);
-    p = nullptr;
-    bytes = 0;
-    check(cudaHostAlloc(&p, n, cudaHostAllocDefault), "pinned staging");
-    bytes = n;
-    return p;
-  }
+  cuda::PinnedBuffer<char> buf;
 };
 
 PinnedStaging& pinnedStaging() {
@@ -500,17 +463,18 @@ PinnedStaging& pinnedStaging() {
 
 void download(const Buf<uint32_t>& dTable, const Buf<uint8_t>& dPool, cudasteps::Timer& timer,
               std::vector<uint32_t>& table, BrickPool& pool) {
-  const size_t tb = dTable.n * sizeof(uint32_t);
+  const size_t tb = dTable.size() * sizeof(uint32_t);
   PinnedStaging& st = pinnedStaging();
   std::lock_guard<std::mutex> lock(st.mu);
-  char* h = static_cast<char*>(st.reserve(std::max<size_t>(tb + dPool.n, 1)));
-  if (tb) check(cudaMemcpy(h, dTable.d, tb, cudaMemcpyDeviceToHost), "download");
-  if (dPool.n) check(cudaMemcpy(h + tb, dPool.d, dPool.n, cudaMemcpyDeviceToHost), "download");
+  char* h = st.buf.reserve(std::max<size_t>(tb + dPool.size(), 1));
+  if (tb) check(cudaMemcpy(h, dTable.get(), tb, cudaMemcpyDeviceToHost), "download");
+  if (dPool.size())
+    check(cudaMemcpy(h + tb, dPool.get(), dPool.size(), cudaMemcpyDeviceToHost), "download");
   timer.mark("download");
-  table.resize(dTable.n);
-  pool.resize(dPool.n);  // unconstructed (BrickPool): first touched by the copy
+  table.resize(dTable.size());
+  pool.resize(dPool.size());  // unconstructed (BrickPool): first touched by the copy
   parallelCopy(table.data(), h, tb);
-  parallelCopy(pool.data(), h + tb, dPool.n);
+  parallelCopy(pool.data(), h + tb, dPool.size());
   timer.mark("host copy");
 }
 
@@ -531,18 +495,18 @@ void compactOnDevice(const DeviceLayout& L, cudasteps::Timer& timer, Buf<uint32_
   if (n == 0) return;
   constexpr int kBV = kB * kB * kB;
   Buf<uint32_t> keep(n + 1), rank(n + 1), tag(n);
-  check(cudaMemset(keep.d + n, 0, sizeof(uint32_t)), "cudaMemset");
-  uniformBrickKernel<<<unsigned(n), kBV>>>(L.p, L.bricks.d, dPool.d, keep.d, tag.d);
+  check(cudaMemset(keep.get() + n, 0, sizeof(uint32_t)), "cudaMemset");
+  uniformBrickKernel<<<unsigned(n), kBV>>>(L.p, L.bricks.get(), dPool.get(), keep.get(), tag.get());
   check(cudaGetLastError(), "voxelize uniform bricks");
   size_t tmpN = 0;
-  check(cub::DeviceScan::ExclusiveSum(nullptr, tmpN, keep.d, rank.d, int(n + 1)), "scan");
+  check(cub::DeviceScan::ExclusiveSum(nullptr, tmpN, keep.get(), rank.get(), int(n + 1)), "scan");
   Buf<unsigned char> tmp(std::max<size_t>(tmpN, 1));
-  check(cub::DeviceScan::ExclusiveSum(tmp.d, tmpN, keep.d, rank.d, int(n + 1)), "scan");
+  check(cub::DeviceScan::ExclusiveSum(tmp.get(), tmpN, keep.get(), rank.get(), int(n + 1)), "scan");
   uint32_t kept = 0;
-  check(cudaMemcpy(&kept, rank.d + n, sizeof(uint32_t), cudaMemcpyDeviceToHost), "download");
+  check(cudaMemcpy(&kept, rank.get() + n, sizeof(uint32_t), cudaMemcpyDeviceToHost), "download");
   Buf<uint8_t> out(size_t(kept) * kBV);
-  compactBrickKernel<<<unsigned(n), kBV>>>(L.bricks.d, dPool.d, keep.d, rank.d, tag.d, dTable.d,
-                                           out.d);
+  compactBrickKernel<<<unsigned(n), kBV>>>(L.bricks.get(), dPool.get(), keep.get(), rank.get(),
+                                           tag.get(), dTable.get(), out.get());
   check(cudaGetLastError(), "voxelize compaction");
   dPool = std::move(out);
   timer.mark("compaction kernels");
@@ -554,17 +518,17 @@ EdgeCounts openEdgesOnDevice(const Buf<int>& idx, size_t nt) {
   const size_t ne = 3 * nt;
   if (ne == 0) return c;
   Buf<unsigned long long> keys(ne), sorted(ne), counts(2);
-  check(cudaMemset(counts.d, 0, 2 * sizeof(unsigned long long)), "cudaMemset");
-  edgeKeysKernel<<<unsigned((nt + 255) / 256), 256>>>(idx.d, (long long)nt, keys.d);
+  check(cudaMemset(counts.get(), 0, 2 * sizeof(unsigned long long)), "cudaMemset");
+  edgeKeysKernel<<<unsigned((nt + 255) / 256), 256>>>(idx.get(), (long long)nt, keys.get());
   check(cudaGetLastError(), "voxelize edge keys");
   size_t tmpN = 0;
-  check(cub::DeviceRadixSort::SortKeys(nullptr, tmpN, keys.d, sorted.d, ne), "sort");
+  check(cub::DeviceRadixSort::SortKeys(nullptr, tmpN, keys.get(), sorted.get(), ne), "sort");
   Buf<unsigned char> tmp(std::max<size_t>(tmpN, 1));
-  check(cub::DeviceRadixSort::SortKeys(tmp.d, tmpN, keys.d, sorted.d, ne), "sort");
-  edgeRunsKernel<<<unsigned((ne + 255) / 256), 256>>>(sorted.d, (long long)ne, counts.d);
+  check(cub::DeviceRadixSort::SortKeys(tmp.get(), tmpN, keys.get(), sorted.get(), ne), "sort");
+  edgeRunsKernel<<<unsigned((ne + 255) / 256), 256>>>(sorted.get(), (long long)ne, counts.get());
   check(cudaGetLastError(), "voxelize edge runs");
   unsigned long long h[2] = {0, 0};
-  check(cudaMemcpy(h, counts.d, sizeof(h), cudaMemcpyDeviceToHost), "download");
+  check(cudaMemcpy(h, counts.get(), sizeof(h), cudaMemcpyDeviceToHost), "download");
   c.boundary = size_t(h[0]);
   c.nonManifold = size_t(h[1]);
   return c;
@@ -639,36 +603,41 @@ void deviceMesh(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& o
   Buf<uint32_t> count(ncol + 1), alloc32(L.nb + 1);
   L.alloc = Buf<uint8_t>(L.nb);
   Buf<int> bad(1);
-  check(cudaMemset(count.d, 0, count.n * sizeof(uint32_t)), "cudaMemset");
-  check(cudaMemset(alloc32.d, 0, alloc32.n * sizeof(uint32_t)), "cudaMemset");
-  if (L.nb) check(cudaMemset(L.alloc.d, 0, L.nb), "cudaMemset");
-  check(cudaMemset(bad.d, 0, sizeof(int)), "cudaMemset");
+  check(cudaMemset(count.get(), 0, count.size() * sizeof(uint32_t)), "cudaMemset");
+  check(cudaMemset(alloc32.get(), 0, alloc32.size() * sizeof(uint32_t)), "cudaMemset");
+  if (L.nb) check(cudaMemset(L.alloc.get(), 0, L.nb), "cudaMemset");
+  check(cudaMemset(bad.get(), 0, sizeof(int)), "cudaMemset");
   if (nt)
-    triSetupKernel<<<unsigned((nt + 255) / 256), 256>>>(p, xyz.d, (long long)nv, idx.d,
-                                                        (long long)nt, L.tris.d, count.d, L.alloc.d,
-                                                        alloc32.d, bad.d);
+    triSetupKernel<<<unsigned((nt + 255) / 256), 256>>>(p, xyz.get(), (long long)nv, idx.get(),
+                                                        (long long)nt, L.tris.get(), count.get(),
+                                                        L.alloc.get(), alloc32.get(), bad.get());
   check(cudaGetLastError(), "voxelize setup");
   // Column offsets and pool ranks: exclusive prefix sums over ncol + 1 and nb + 1 entries (the
   // last entry, 0, gives the totals).
   L.colStart = Buf<uint32_t>(ncol + 1);
   L.poolIndex = Buf<uint32_t>(L.nb + 1);
   size_t tmpA = 0, tmpB = 0;
-  check(cub::DeviceScan::ExclusiveSum(nullptr, tmpA, count.d, L.colStart.d, int(ncol + 1)), "scan");
-  check(cub::DeviceScan::ExclusiveSum(nullptr, tmpB, alloc32.d, L.poolIndex.d, int(L.nb + 1)),
+  check(cub::DeviceScan::ExclusiveSum(nullptr, tmpA, count.get(), L.colStart.get(), int(ncol + 1)),
         "scan");
+  check(
+      cub::DeviceScan::ExclusiveSum(nullptr, tmpB, alloc32.get(), L.poolIndex.get(), int(L.nb + 1)),
+      "scan");
   Buf<unsigned char> tmp(std::max<size_t>(std::max(tmpA, tmpB), 1));
-  size_t tmpN = tmp.n;
-  check(cub::DeviceScan::ExclusiveSum(tmp.d, tmpN, count.d, L.colStart.d, int(ncol + 1)), "scan");
-  tmpN = tmp.n;
-  check(cub::DeviceScan::ExclusiveSum(tmp.d, tmpN, alloc32.d, L.poolIndex.d, int(L.nb + 1)),
+  size_t tmpN = tmp.size();
+  check(
+      cub::DeviceScan::ExclusiveSum(tmp.get(), tmpN, count.get(), L.colStart.get(), int(ncol + 1)),
+      "scan");
+  tmpN = tmp.size();
+  check(cub::DeviceScan::ExclusiveSum(tmp.get(), tmpN, alloc32.get(), L.poolIndex.get(),
+                                      int(L.nb + 1)),
         "scan");
   uint32_t totals[2] = {0, 0};
   int badIndex = 0;
-  check(cudaMemcpy(&totals[0], L.colStart.d + ncol, sizeof(uint32_t), cudaMemcpyDeviceToHost),
+  check(cudaMemcpy(&totals[0], L.colStart.get() + ncol, sizeof(uint32_t), cudaMemcpyDeviceToHost),
         "download");
-  check(cudaMemcpy(&totals[1], L.poolIndex.d + L.nb, sizeof(uint32_t), cudaMemcpyDeviceToHost),
+  check(cudaMemcpy(&totals[1], L.poolIndex.get() + L.nb, sizeof(uint32_t), cudaMemcpyDeviceToHost),
         "download");
-  check(cudaMemcpy(&badIndex, bad.d, sizeof(int), cudaMemcpyDeviceToHost), "download");
+  check(cudaMemcpy(&badIndex, bad.get(), sizeof(int), cudaMemcpyDeviceToHost), "download");
   if (badIndex)
     throw InputError("a triangle refers to a vertex the mesh does not have", "voxelize");
   timer.mark("setup kernels");
@@ -676,15 +645,16 @@ void deviceMesh(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& o
   L.colTris = Buf<uint32_t>(totals[0]);
   L.bricks = Buf<uint32_t>(L.allocated);
   // count is done with: it becomes the fill cursor, starting at each column's offset.
-  check(cudaMemcpy(count.d, L.colStart.d, (ncol + 1) * sizeof(uint32_t), cudaMemcpyDeviceToDevice),
+  check(cudaMemcpy(count.get(), L.colStart.get(), (ncol + 1) * sizeof(uint32_t),
+                   cudaMemcpyDeviceToDevice),
         "copy");
   if (nt)
-    binFillKernel<<<unsigned((nt + 255) / 256), 256>>>(p, L.tris.d, (long long)nt, count.d,
-                                                       L.colTris.d);
+    binFillKernel<<<unsigned((nt + 255) / 256), 256>>>(p, L.tris.get(), (long long)nt, count.get(),
+                                                       L.colTris.get());
   check(cudaGetLastError(), "voxelize bins");
   if (L.nb)
-    brickListKernel<<<unsigned((L.nb + 255) / 256), 256>>>((long long)L.nb, L.alloc.d,
-                                                           L.poolIndex.d, L.bricks.d);
+    brickListKernel<<<unsigned((L.nb + 255) / 256), 256>>>((long long)L.nb, L.alloc.get(),
+                                                           L.poolIndex.get(), L.bricks.get());
   check(cudaGetLastError(), "voxelize brick list");
   timer.mark("bins kernels");
   Buf<uint32_t> dTable;
@@ -696,8 +666,8 @@ void deviceMesh(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& o
     auto own = std::make_shared<OwnedDeviceCopy>();
     own->tableBuf = std::move(dTable);
     own->poolBuf = std::move(dPool);
-    own->table = own->tableBuf.d, own->tableEntries = own->tableBuf.n;
-    own->pool = own->poolBuf.d, own->poolBytes = own->poolBuf.n;
+    own->table = own->tableBuf.get(), own->tableEntries = own->tableBuf.size();
+    own->pool = own->poolBuf.get(), own->poolBytes = own->poolBuf.size();
     *device = std::move(own);
   }
   timer.finish();

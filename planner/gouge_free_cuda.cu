@@ -9,8 +9,8 @@
 #include <cmath>
 #include <mutex>
 
+#include "core/cuda_buffer.cuh"
 #include "core/cuda_steps.h"
-#include "planner/cuda_buffer.cuh"
 #include "planner/gouge_free.h"
 #include "planner/gouge_free_cuda_host.h"
 

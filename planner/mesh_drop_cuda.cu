@@ -6,48 +6,22 @@
 // across calls (liftOnMesh's rounds).
 #include <cuda_runtime.h>
 
-#include <stdexcept>
 #include <string>
 
+#include "core/cuda_buffer.cuh"
 #include "planner/mesh_drop_device.h"
 
 namespace voxcam::planner::detail {
 
 namespace {
 
-// std::runtime_error, not a voxcam error: MeshDrop reports it as a ResourceError with its context.
+// The failing step named for MeshDrop's error (a voxcam error, rethrown as it is).
 void check(cudaError_t e, const char* what) {
-  if (e == cudaSuccess) return;
-  throw std::runtime_error(std::string("exact mesh drop on CUDA: ") + what + ": " +
-                           cudaGetErrorString(e));
+  cuda::check(e, (std::string("exact mesh drop on CUDA: ") + what).c_str());
 }
 
 template <typename T>
-struct Buffer {
-  T* d_ = nullptr;
-  size_t cap_ = 0;
-  Buffer() = default;
-  Buffer(const Buffer&) = delete;
-  Buffer& operator=(const Buffer&) = delete;
-  ~Buffer() {
-    if (d_) cudaFree(d_);
-  }
-  T* reserve(size_t n) {
-    if (n <= cap_) return d_;
-    if (d_) cudaFree(d_);
-    d_ = nullptr;
-    cap_ = 0;
-    const size_t want = n + n / 4;
-    check(cudaMalloc(&d_, want * sizeof(T)), "cudaMalloc");
-    cap_ = want;
-    return d_;
-  }
-  T* upload(const T* host, size_t n) {
-    T* d = reserve(n > 0 ? n : 1);
-    if (n) check(cudaMemcpy(d, host, n * sizeof(T), cudaMemcpyHostToDevice), "upload");
-    return d;
-  }
-};
+using Buffer = cuda::GrowBuffer<T>;
 
 __global__ void dropKernel(MeshDropView v, const double2* __restrict__ xy,
                            const double* __restrict__ atLeast, long long n,

@@ -7,8 +7,8 @@
 // warm.
 #include <mutex>
 
+#include "core/cuda_buffer.cuh"
 #include "core/cuda_steps.h"
-#include "planner/cuda_buffer.cuh"
 #include "planner/machining_plane.h"
 #include "planner/raycast_device.h"
 #include "planner/raycast_impl.h"

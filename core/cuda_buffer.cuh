@@ -1,15 +1,18 @@
 #pragma once
-// Minimal owning device buffers and error check for the planner's kernels (CUDA sources only):
-// DeviceBuffer (fixed size), GrowBuffer (device, grow-only: reused across calls so repeated casts
-// and updates allocate nothing), PinnedBuffer (page-locked host staging for async copies).
+// Minimal owning device buffers and the error check shared by the CUDA sources (.cu only):
+// DeviceBuffer (fixed size, movable), GrowBuffer (device, grow-only: reused across calls so
+// repeated casts, drops and updates allocate nothing), PinnedBuffer (page-locked host staging for
+// async copies, grow-only), Stream. check() throws ResourceError when the device is out of
+// memory and InternalError otherwise, both std::runtime_errors.
 #include <cuda_runtime.h>
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/errors.h"
 
-namespace voxcam::planner::cuda {
+namespace voxcam::cuda {
 
 inline void check(cudaError_t e, const char* what) {
   if (e == cudaSuccess) return;
@@ -32,6 +35,12 @@ struct DeviceBuffer {
   explicit DeviceBuffer(const std::vector<T>& v) : DeviceBuffer(v.data(), v.size()) {}
   DeviceBuffer(const DeviceBuffer&) = delete;
   DeviceBuffer& operator=(const DeviceBuffer&) = delete;
+  DeviceBuffer(DeviceBuffer&& o) noexcept : d_(o.d_), n_(o.n_) { o.d_ = nullptr, o.n_ = 0; }
+  DeviceBuffer& operator=(DeviceBuffer&& o) noexcept {
+    std::swap(d_, o.d_);
+    std::swap(n_, o.n_);
+    return *this;
+  }
   ~DeviceBuffer() {
     if (d_) cudaFree(d_);
   }
@@ -39,6 +48,7 @@ struct DeviceBuffer {
     if (n_) check(cudaMemcpy(host, d_, n_ * sizeof(T), cudaMemcpyDeviceToHost), "download");
   }
   T* get() const { return d_; }
+  size_t size() const { return n_; }
 };
 
 // Device memory that only grows: reserve(n) keeps the old block when it is large enough (its
@@ -62,6 +72,12 @@ struct GrowBuffer {
     check(cudaMalloc(&d_, want * sizeof(T)), "cudaMalloc");
     cap_ = want;
     return d_;
+  }
+  // reserve(n) (at least one element, so the pointer is never null) and copy n from the host.
+  T* upload(const T* host, size_t n) {
+    T* d = reserve(n > 0 ? n : 1);
+    if (n) check(cudaMemcpy(d, host, n * sizeof(T), cudaMemcpyHostToDevice), "upload");
+    return d;
   }
   T* get() const { return d_; }
 };
@@ -102,4 +118,4 @@ struct Stream {
   cudaStream_t get() const { return s_; }
 };
 
-}  // namespace voxcam::planner::cuda
+}  // namespace voxcam::cuda
