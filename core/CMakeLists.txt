@@ -19,6 +19,11 @@ voxcam_library(core
     marching_cubes.cpp
   PUBLIC_DEPS Eigen3::Eigen voxcam_openmp voxcam_cuda_flags
   PRIVATE_DEPS assimp::assimp CGAL::CGAL nlohmann_json::nlohmann_json)
+# voxelize.cpp's lane helpers pass GCC vector-extension values (32 bytes) by value; GCC and clang warn that
+# the ABI of such calls differs without AVX. They are internal and inlined: no ABI is crossed.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(voxelize.cpp PROPERTIES COMPILE_OPTIONS -Wno-psabi)
+endif()
 if(VOXCAM_HAVE_CUDA)
   target_sources(voxcam_core PRIVATE parallel_cuda.cu sdf_sample_cuda.cu)
   target_sources(voxcam_core PRIVATE voxelize_cuda.cu)

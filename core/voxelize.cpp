@@ -8,12 +8,6 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
-#if defined(__x86_64__) && defined(__GNUC__)
-#include <immintrin.h>
-#endif
 
 #include "core/errors.h"
 #include "core/memory.h"
@@ -267,9 +261,17 @@ void prepareColumnTris(const vox::Setup& s, int cbx, int cby, std::vector<ColTri
   for (const auto& o : order) out.push_back(tmp[o.second]);
 }
 
-#if defined(__x86_64__) && defined(__GNUC__)
-// The planar-triangle column loop of narrowBrick four lanes at a time, for CPUs with AVX (chosen
-// at run time). AVX alone, not FMA: the same IEEE operations as the SSE2 loop, the same values.
+// The planar-triangle loop of narrowBrick over the voxel columns its box covers in one brick:
+// each column's layer lanes tested four at a time, branch-free, into a bit mask. GCC's vector
+// extension, so one source serves every CPU: an AVX clone where the CPU has AVX (chosen at load
+// time), otherwise two SSE2 halves (x86-64's baseline) or scalars. AVX alone, not FMA: the same
+// IEEE operations in every clone, the same values. GCC only for the clones: clang (the fuzz build)
+// gets the default one.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define VOXCAM_AVX_CLONES __attribute__((target_clones("avx", "default")))
+#else
+#define VOXCAM_AVX_CLONES
+#endif
 struct PlanarTriBrick {
   int i0, i1, j0, j1, bi, bj, ka, kb;
   double ox, oy, voxel, n0, n1, n2, a0, a1, band2;
@@ -282,37 +284,47 @@ struct PlanarTriBrick {
   double* d2;
 };
 
-__attribute__((target("avx"))) void planarTriBrickAvx(const PlanarTriBrick& a) {
-  const __m256d vn2 = _mm256_set1_pd(a.n2), vband2 = _mm256_set1_pd(a.band2),
-                vrel = _mm256_set1_pd(1 + 1e-9), vabs = _mm256_set1_pd(1e-12);
-  const __m256d vm0 = _mm256_set1_pd(a.m[0][2]), vm1 = _mm256_set1_pd(a.m[1][2]),
-                vm2 = _mm256_set1_pd(a.m[2][2]);
+typedef double Lanes __attribute__((vector_size(32)));
+typedef long long LaneMask __attribute__((vector_size(32)));
+constexpr int kLanes = 4;
+
+inline Lanes splat(double x) { return Lanes{x, x, x, x}; }
+inline Lanes loadLanes(const double* p) {
+  Lanes r;
+  __builtin_memcpy(&r, p, sizeof r);  // unaligned: a column's lanes are 16-byte aligned only
+  return r;
+}
+// max(a, b) as maxpd: b unless a > b (so b where either is NaN).
+inline Lanes maxLanes(Lanes a, Lanes b) { return a > b ? a : b; }
+
+VOXCAM_AVX_CLONES void planarTriBrick(const PlanarTriBrick& a) {
+  const Lanes vn2 = splat(a.n2), vband2 = splat(a.band2), vrel = splat(1 + 1e-9),
+              vabs = splat(1e-12);
+  const Lanes vm0 = splat(a.m[0][2]), vm1 = splat(a.m[1][2]), vm2 = splat(a.m[2][2]);
   const uint32_t range = (2u << a.kb) - (1u << a.ka);
   for (int j = a.j0; j <= a.j1; ++j) {
     const double y = a.oy + a.voxel * j;
     for (int i = a.i0; i <= a.i1; ++i) {
       const double x = a.ox + a.voxel * i;
       double* cd2 = a.d2 + kB * ((i - a.bi) + kB * (j - a.bj));
-      const double pxy = a.n0 * (x - a.a0) + a.n1 * (y - a.a1);
-      const __m256d vpxy = _mm256_set1_pd(pxy);
-      const __m256d vs0 = _mm256_set1_pd(a.m[0][0] * (x - a.v[0][0]) + a.m[0][1] * (y - a.v[0][1]));
-      const __m256d vs1 = _mm256_set1_pd(a.m[1][0] * (x - a.v[1][0]) + a.m[1][1] * (y - a.v[1][1]));
-      const __m256d vs2 = _mm256_set1_pd(a.m[2][0] * (x - a.v[2][0]) + a.m[2][1] * (y - a.v[2][1]));
+      const Lanes vpxy = splat(a.n0 * (x - a.a0) + a.n1 * (y - a.a1));
+      const Lanes vs0 = splat(a.m[0][0] * (x - a.v[0][0]) + a.m[0][1] * (y - a.v[0][1]));
+      const Lanes vs1 = splat(a.m[1][0] * (x - a.v[1][0]) + a.m[1][1] * (y - a.v[1][1]));
+      const Lanes vs2 = splat(a.m[2][0] * (x - a.v[2][0]) + a.m[2][1] * (y - a.v[2][1]));
       uint32_t mask = 0;
-      for (int lk = a.ka & ~3; lk <= a.kb; lk += 4) {
-        const __m256d pd = _mm256_add_pd(vpxy, _mm256_mul_pd(vn2, _mm256_load_pd(a.dza + lk)));
-        const __m256d pd2 = _mm256_mul_pd(pd, pd);
-        __m256d o = _mm256_setzero_pd();
-        o = _mm256_max_pd(o, _mm256_add_pd(vs0, _mm256_mul_pd(vm0, _mm256_load_pd(a.dze[0] + lk))));
-        o = _mm256_max_pd(o, _mm256_add_pd(vs1, _mm256_mul_pd(vm1, _mm256_load_pd(a.dze[1] + lk))));
-        o = _mm256_max_pd(o, _mm256_add_pd(vs2, _mm256_mul_pd(vm2, _mm256_load_pd(a.dze[2] + lk))));
-        const __m256d best = _mm256_loadu_pd(cd2 + lk);
-        const __m256d thr = _mm256_add_pd(_mm256_mul_pd(best, vrel), vabs);
-        const __m256d lb = _mm256_add_pd(pd2, _mm256_mul_pd(o, o));
-        const __m256d rej = _mm256_or_pd(_mm256_or_pd(_mm256_cmp_pd(pd2, vband2, _CMP_GT_OQ),
-                                                      _mm256_cmp_pd(pd2, best, _CMP_GE_OQ)),
-                                         _mm256_cmp_pd(lb, thr, _CMP_GT_OQ));
-        mask |= uint32_t(~_mm256_movemask_pd(rej) & 15) << lk;
+      for (int lk = a.ka & ~(kLanes - 1); lk <= a.kb; lk += kLanes) {
+        const Lanes pd = vpxy + vn2 * loadLanes(a.dza + lk);
+        const Lanes pd2 = pd * pd;
+        Lanes o = splat(0);
+        o = maxLanes(o, vs0 + vm0 * loadLanes(a.dze[0] + lk));
+        o = maxLanes(o, vs1 + vm1 * loadLanes(a.dze[1] + lk));
+        o = maxLanes(o, vs2 + vm2 * loadLanes(a.dze[2] + lk));
+        const Lanes best = loadLanes(cd2 + lk);
+        const Lanes thr = best * vrel + vabs;
+        const Lanes lb = pd2 + o * o;
+        const LaneMask rej = (pd2 > vband2) | (pd2 >= best) | (lb > thr);
+        const LaneMask bits = ~rej & LaneMask{1, 2, 4, 8};
+        mask |= uint32_t(bits[0] | bits[1] | bits[2] | bits[3]) << lk;
       }
       mask &= range;
       while (mask) {
@@ -325,12 +337,6 @@ __attribute__((target("avx"))) void planarTriBrickAvx(const PlanarTriBrick& a) {
     }
   }
 }
-
-bool cpuHasAvx() {
-  static const bool has = __builtin_cpu_supports("avx");
-  return has;
-}
-#endif
 
 // d2 of one brick, z fastest (d2[lk + 8·(li + 8·lj)]): the least squared exact point-triangle
 // distance (vox::pointTriangleDist2) over the column's triangles whose band reaches the voxel.
@@ -350,9 +356,9 @@ bool cpuHasAvx() {
 // d2; the byte changes only if that ulp crosses a rounding tie of encodeByte.
 //
 // The tests of one column's voxels are independent (each writes only its own voxel), so they are
-// evaluated branch-free into a bit mask, two or four lanes at a time, and only the survivors
-// branch: the plane test alone rejected ~60 % of the pairs in no predictable pattern, and its
-// mispredictions were most of the loop's time. Scene constants are copied to locals: the stores
+// evaluated branch-free into a bit mask, four lanes at a time (planarTriBrick), and only the
+// survivors branch: the plane test alone rejected ~60 % of the pairs in no predictable pattern, and
+// its mispredictions were most of the loop's time. Scene constants are copied to locals: the stores
 // to d2 could alias them.
 void narrowBrick(const vox::Setup& s, const std::vector<ColTri>& ct, const ColumnCrossings& cc,
                  int cbx, int cby, int cbz, double* d2) {
@@ -416,14 +422,13 @@ void narrowBrick(const vox::Setup& s, const std::vector<ColTri>& ct, const Colum
     // of them, but computing that per column (a floor and a ceil) cost more than the few extra
     // lanes the vector tests below reject.
     const int ka = k0 - bk, kb = k1 - bk;
-#if defined(__x86_64__) && defined(__GNUC__)
-    if (c.planar && cpuHasAvx()) {
+    if (c.planar) {
       const PlanarTriBrick a{i0, i1, j0, j1, bi,    bj, ka, kb,  ox,  oy, voxel, n0,
                              n1, n2, a0, a1, band2, m,  v,  dza, dze, zk, &t,    d2};
-      planarTriBrickAvx(a);
+      planarTriBrick(a);
       continue;
     }
-#endif
+    // A degenerate triangle: the bounding-sphere bound alone.
     for (int j = j0; j <= j1; ++j) {
       const double y = oy + voxel * j;
       for (int i = i0; i <= i1; ++i) {
@@ -432,52 +437,9 @@ void narrowBrick(const vox::Setup& s, const std::vector<ColTri>& ct, const Colum
         const int l0 = kB * ((i - bi) + kB * (j - bj));
         double* cd2 = d2 + l0;
         uint32_t mask = 0;
-        if (c.planar) {
-          const double pxy = n0 * (x - a0) + n1 * (y - a1);
-          double sxy[3];
-          for (int e = 0; e < 3; ++e) sxy[e] = m[e][0] * (x - v[e][0]) + m[e][1] * (y - v[e][1]);
-#if defined(__SSE2__)
-          // Two lanes at a time (SSE2 is x86-64's baseline; IEEE operations, so the same
-          // values as the scalar loop). Lanes outside [ka, kb] are masked off after.
-          const __m128d vpxy = _mm_set1_pd(pxy), vn2 = _mm_set1_pd(n2), vband2 = _mm_set1_pd(band2),
-                        vrel = _mm_set1_pd(1 + 1e-9), vabs = _mm_set1_pd(1e-12);
-          const __m128d vs0 = _mm_set1_pd(sxy[0]), vs1 = _mm_set1_pd(sxy[1]),
-                        vs2 = _mm_set1_pd(sxy[2]);
-          const __m128d vm0 = _mm_set1_pd(m[0][2]), vm1 = _mm_set1_pd(m[1][2]),
-                        vm2 = _mm_set1_pd(m[2][2]);
-          for (int lk = ka & ~1; lk <= kb; lk += 2) {
-            const __m128d pd = _mm_add_pd(vpxy, _mm_mul_pd(vn2, _mm_load_pd(dza + lk)));
-            const __m128d pd2 = _mm_mul_pd(pd, pd);
-            __m128d o = _mm_setzero_pd();
-            o = _mm_max_pd(o, _mm_add_pd(vs0, _mm_mul_pd(vm0, _mm_load_pd(dze[0] + lk))));
-            o = _mm_max_pd(o, _mm_add_pd(vs1, _mm_mul_pd(vm1, _mm_load_pd(dze[1] + lk))));
-            o = _mm_max_pd(o, _mm_add_pd(vs2, _mm_mul_pd(vm2, _mm_load_pd(dze[2] + lk))));
-            const __m128d best = _mm_load_pd(cd2 + lk);
-            const __m128d thr = _mm_add_pd(_mm_mul_pd(best, vrel), vabs);
-            const __m128d lb = _mm_add_pd(pd2, _mm_mul_pd(o, o));
-            const __m128d rej =
-                _mm_or_pd(_mm_or_pd(_mm_cmpgt_pd(pd2, vband2), _mm_cmpge_pd(pd2, best)),
-                          _mm_cmpgt_pd(lb, thr));
-            mask |= uint32_t(~_mm_movemask_pd(rej) & 3) << lk;
-          }
-          mask &= (2u << kb) - (1u << ka);
-#else
-          for (int lk = ka; lk <= kb; ++lk) {
-            const double pd = pxy + n2 * dza[lk];
-            const double pd2 = pd * pd;
-            double o = 0;
-            for (int e = 0; e < 3; ++e) o = std::max(o, sxy[e] + m[e][2] * dze[e][lk]);
-            const bool pass =
-                !(pd2 > band2) & !(pd2 >= cd2[lk]) & !(pd2 + o * o > cd2[lk] * (1 + 1e-9) + 1e-12);
-            mask |= uint32_t(pass) << lk;
-          }
-#endif
-        } else {
-          // A degenerate triangle: the bounding-sphere bound alone.
-          for (int lk = ka; lk <= kb; ++lk) {
-            const double rc = r + std::sqrt(cd2[lk]);
-            mask |= uint32_t(!(e2xy + ez2[lk] > rc * rc * (1 + 1e-9))) << lk;
-          }
+        for (int lk = ka; lk <= kb; ++lk) {
+          const double rc = r + std::sqrt(cd2[lk]);
+          mask |= uint32_t(!(e2xy + ez2[lk] > rc * rc * (1 + 1e-9))) << lk;
         }
         while (mask) {
           const int lk = __builtin_ctz(mask);
@@ -497,7 +459,7 @@ void brickColumn(const vox::Setup& s, int cbx, int cby, std::vector<uint32_t>& t
   columnCrossings(s, cbx, cby, cc);
   const int S = s.sub, side = kB * S;
   const size_t col = size_t(cbx) + size_t(s.bx) * cby;
-  std::vector<double> d2(kBV);  // 16-byte aligned (malloc): narrowBrick's SSE2 loads
+  std::vector<double> d2(kBV);
   std::vector<ColTri> ct;
   bool prepped = false;
   for (int cbz = 0; cbz < s.bz; ++cbz) {
