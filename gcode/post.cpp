@@ -351,10 +351,30 @@ class Builder {
       for (int i = 0; i < 4 && !any; ++i) any = !sameAxisText(i, t[i], prev[i]);
       emit[k] = any;
     }, 8192);
-    std::vector<size_t> idx;
-    idx.reserve(n);
-    for (size_t k = 0; k < n; ++k)
-      if (emit[k]) idx.push_back(k);
+    // The emitted points' indices, in order: counted per block, then written at each block's
+    // offset (both on all threads).
+    constexpr size_t kBlock = 8192;
+    const size_t nBlocks = (n + kBlock - 1) / kBlock;
+    std::vector<size_t> at(nBlocks + 1, 0);
+    parallelFor(
+        int64_t(nBlocks),
+        [&](int64_t b) {
+          size_t c = 0;
+          for (size_t k = size_t(b) * kBlock, k1 = std::min(n, k + kBlock); k < k1; ++k)
+            c += emit[k];
+          at[size_t(b) + 1] = c;
+        },
+        2);
+    for (size_t b = 0; b < nBlocks; ++b) at[b + 1] += at[b];
+    std::vector<size_t> idx(at[nBlocks]);
+    parallelFor(
+        int64_t(nBlocks),
+        [&](int64_t b) {
+          size_t w = at[size_t(b)];
+          for (size_t k = size_t(b) * kBlock, k1 = std::min(n, k + kBlock); k < k1; ++k)
+            if (emit[k]) idx[w++] = k;
+        },
+        2);
     if (idx.empty()) return;
     const size_t base = items_.size();
     items_.resize(base + idx.size());  // unconstructed (NoInitAllocator): each written below

@@ -121,11 +121,18 @@ DropMap::DropMap(const HeightMap& map, const DropKernel& kernel) : kernel_(&kern
   pad_ = 2 * kernel.reach + 2;  // see DropView::margin
   pitch_ = map.nx + 2 * pad_;
   data_.assign(size_t(pitch_) * size_t(map.ny + 2 * pad_), kNoMaterial);
-  for (int j = 0; j < map.ny; ++j)
-    for (int i = 0; i < map.nx; ++i) {
-      const float v = map.at(i, j);
-      data_[size_t(i + pad_) + size_t(pitch_) * (j + pad_)] = std::isnan(v) ? kNoMaterial : v;
-    }
+  // Row by row on all threads: two maps of ~1M cells are made in every plan.
+  parallelFor(
+      map.ny,
+      [&](int64_t jj) {
+        const int j = int(jj);
+        float* row = data_.data() + size_t(pad_) + size_t(pitch_) * size_t(j + pad_);
+        for (int i = 0; i < map.nx; ++i) {
+          const float v = map.at(i, j);
+          row[i] = std::isnan(v) ? kNoMaterial : v;
+        }
+      },
+      16);
 }
 
 detail::DropView DropMap::view() const {

@@ -1,6 +1,7 @@
 #include "planner/mesh_drop.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -461,8 +462,14 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
     xy[2 * q] = pass[k].x(), xy[2 * q + 1] = pass[k].y();
     lo[q] = pass[k].z();
   });
-  drop.dropMany(xy.data(), lo.data(), nCheck, z.data(), backend);
   MeshLiftStats st;
+  const auto timedDrop = [&](size_t n) {
+    const auto t0 = std::chrono::steady_clock::now();
+    drop.dropMany(xy.data(), lo.data(), n, z.data(), backend);
+    st.dropS += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ++st.dropCalls;
+  };
+  timedDrop(nCheck);
   st.checked = nCheck;
   for (size_t q = 0; q < nCheck; ++q) {
     if (z[q] > lo[q] + 1e-6) ++st.lifted;
@@ -530,7 +537,7 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
           lo[size_t(q)] = m.z() + chordTol;
         },
         4096);
-    drop.dropMany(xy.data(), lo.data(), n, z.data(), backend);
+    timedDrop(n);
     for (size_t q = 0; q < n; ++q) {
       Chord& c = chords[begin + q];
       if (z[q] <= c.mid.z() + chordTol) continue;

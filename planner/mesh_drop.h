@@ -97,6 +97,8 @@ struct MeshLiftStats {
   size_t lifted = 0;    // of those, raised by more than 1e-6 mm
   size_t inserted = 0;  // points added where a chord cut the mesh
   double maxLift = 0;   // mm
+  int dropCalls = 0;    // batches handed to MeshDrop::dropMany (the re-drop, then one per depth)
+  double dropS = 0;     // wall time inside those calls (the rest is the host's own work)
 };
 
 // Raises each point whose cutter footprint (radius + one cell) covers a cell of `sharp` (a mask

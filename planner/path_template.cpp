@@ -61,19 +61,41 @@ Region silhouetteRegion(const HeightMap& part, double grow) {
   };
   const int g = int(std::floor(grow / part.spacing));
   const double g2 = (grow / part.spacing) * (grow / part.spacing);
-  // Grow from the silhouette's boundary cells only: interior cells are covered already.
-  for (int j = 0; j < ny; ++j)
-    for (int i = 0; i < nx; ++i) {
-      if (!has(i, j)) continue;
-      r.inside[size_t(i) + size_t(nx) * j] = 1;
-      if (has(i - 1, j) && has(i + 1, j) && has(i, j - 1) && has(i, j + 1)) continue;
-      for (int dj = -g; dj <= g; ++dj)
-        for (int di = -g; di <= g; ++di) {
-          if (double(di) * di + double(dj) * dj > g2) continue;
-          const int ii = i + di, jj = j + dj;
-          if (ii >= 0 && jj >= 0 && ii < nx && jj < ny) r.inside[size_t(ii) + size_t(nx) * jj] = 1;
+  // The disc of cells (di, dj) with di² + dj² ≤ g2 as one span per row: half[g + dj] the largest
+  // such |di| (the set is symmetric and contiguous in di), −1 for an empty row.
+  std::vector<int> half(size_t(std::max(0, 2 * g + 1)), -1);
+  for (int dj = -g; dj <= g; ++dj)
+    for (int di = 0; di <= g; ++di)
+      if (!(double(di) * di + double(dj) * dj > g2)) half[size_t(g + dj)] = di;
+  // Grow from the silhouette's boundary cells only (interior cells are covered already): first
+  // each row's boundary cells, then each output row on its own thread, marking its part cells and
+  // the spans the discs of the boundary cells within g rows put on it.
+  std::vector<std::vector<int>> boundary(static_cast<size_t>(ny));
+  parallelFor(
+      ny,
+      [&](int64_t jj) {
+        const int j = int(jj);
+        for (int i = 0; i < nx; ++i)
+          if (has(i, j) && !(has(i - 1, j) && has(i + 1, j) && has(i, j - 1) && has(i, j + 1)))
+            boundary[size_t(j)].push_back(i);
+      },
+      16);
+  parallelFor(
+      ny,
+      [&](int64_t jj) {
+        const int j = int(jj);
+        uint8_t* row = r.inside.data() + size_t(nx) * size_t(j);
+        for (int i = 0; i < nx; ++i) row[i] = has(i, j);
+        for (int dj = -g; dj <= g; ++dj) {
+          const int src = j - dj, w = half[size_t(g + dj)];
+          if (src < 0 || src >= ny || w < 0) continue;
+          for (const int i : boundary[size_t(src)]) {
+            const int lo = std::max(0, i - w), hi = std::min(nx - 1, i + w);
+            if (lo <= hi) std::fill(row + lo, row + hi + 1, uint8_t(1));
+          }
         }
-    }
+      },
+      16);
   return r;
 }
 

@@ -284,6 +284,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
       st.meshLifted = ls.lifted;
       st.meshInserted = ls.inserted;
       st.meshMaxLift = ls.maxLift;
+      st.meshInDropS = ls.dropS;
     }
     st.meshDropS = seconds(tm);
   }

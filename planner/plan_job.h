@@ -59,6 +59,7 @@ struct PlanOptions {
 struct PlanStats {
   double voxelizeS = 0, raycastS = 0, roughS = 0, finishS = 0, linkS = 0, postS = 0, totalS = 0;
   double meshDropS = 0;          // part of finishS: sharp cells + exact drops on the mesh
+  double meshInDropS = 0;        // part of meshDropS: inside MeshDrop::dropMany (CPU or device)
   size_t triangles = 0, roughPoints = 0, finishPoints = 0;
   size_t meshChecked = 0, meshLifted = 0;  // finishing CL points re-dropped / raised on the mesh
   size_t meshInserted = 0;       // points added where a chord sagged into the mesh

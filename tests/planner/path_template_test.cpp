@@ -70,6 +70,40 @@ TEST(PathTemplate, SilhouetteGrowsByRadius) {
   EXPECT_NEAR(double(r.count()), kPi * 100, 40);
 }
 
+// The region is the part's cells and every cell within `grow` of one (the disc test di² + dj² ≤
+// (grow/spacing)², cell by cell), on a part with holes, islands, a notch at the map's edge and a
+// radius that is not a whole number of cells: the span fill must match the definition exactly.
+TEST(PathTemplate, SilhouetteEqualsTheCellByCellDisc) {
+  const int nx = 97, ny = 83;
+  HeightMap m(Vec2d(0, 0), 0.1, nx, ny);
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const bool blob = (i - 40) * (i - 40) + (j - 30) * (j - 30) < 400;
+      const bool hole = (i - 42) * (i - 42) + (j - 28) * (j - 28) < 25;
+      const bool island = (i * 7 + j * 13) % 31 == 0 && i > 60;
+      const bool edge = i < 3 && j > 50;
+      if ((blob && !hole) || island || edge) m.at(i, j) = 1.0f;
+    }
+  for (const double grow : {0.0, 0.05, 0.37, 1.0, 2.55}) {
+    const Region r = silhouetteRegion(m, grow);
+    const double g = grow / m.spacing;
+    const int gi = int(std::floor(g));
+    size_t wrong = 0;
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        bool want = false;
+        for (int dj = -gi; dj <= gi && !want; ++dj)
+          for (int di = -gi; di <= gi && !want; ++di) {
+            const int a = i + di, b = j + dj;
+            want = a >= 0 && b >= 0 && a < nx && b < ny && !std::isnan(m.at(a, b)) &&
+                   !(double(di) * di + double(dj) * dj > g * g);
+          }
+        wrong += (r.inside[size_t(i) + size_t(nx) * j] != 0) != want;
+      }
+    EXPECT_EQ(wrong, 0u) << "grow " << grow;
+  }
+}
+
 TEST(MachiningPlane, ProjectsBoxAndBounds) {
   const Aabb box{Vec3d(1, 2, 3), Vec3d(5, 4, 6)};
   const MachiningPlane p = MachiningPlane::above(box, 2.0, 0.5);

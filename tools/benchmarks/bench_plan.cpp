@@ -261,8 +261,8 @@ bench::BenchResult wholeCase(Backend b) {
         const auto tp = std::chrono::steady_clock::now();
         std::ostringstream out;
         gcode::writeProgram(res.toolpath, gcode::PostOptions{}, out);
-        bytes = out.str().size();
-        program = out.str();
+        program = std::move(out).str();  // C++20: the buffer moved out, not copied
+        bytes = program.size();
         postS = std::chrono::duration<double>(std::chrono::steady_clock::now() - tp).count();
       },
       1);
@@ -272,6 +272,7 @@ bench::BenchResult wholeCase(Backend b) {
                {"raycast s", s.raycastS},
                {"finish s", s.finishS},
                {"mesh drop s", s.meshDropS},
+               {"in mesh drop calls s", s.meshInDropS},
                {"mesh checked", double(s.meshChecked)},
                {"link s", s.linkS},
                {"G-code text s", postS},
@@ -331,10 +332,14 @@ VOXCAM_BENCH("plan/mesh buckets") {
 // liftOnMesh alone (ball 6, the whole plan's sharpTol 0.005 and chordTol 0.001) on the raster of
 // gouge-free cpu dropped by rows: MeshDrop, the sharp cells and the passes built once untimed, the
 // lift timed on a fresh copy of the passes (median of 3). About the points the whole plan checks.
-VOXCAM_BENCH("plan/mesh drop cpu") {
+// On CUDA the tables' upload (prepareDevice) is untimed too; the hashes of the two cases agree
+// when the backends give the same bits.
+bench::BenchResult meshDropCase(Backend b) {
+  if (b == Backend::Cuda && !cudaAvailable()) return skipNoDevice();
   Ctx& c = ctx();
   const Cutter ball = Cutter::ball(6);
-  const MeshDrop drop(c.mesh, ball);
+  MeshDrop drop(c.mesh, ball);
+  if (b == Backend::Cuda) drop.prepareDevice();
   const std::vector<uint8_t> sharp = sharpCells(c.top, 0.005, ball.radius());
   DropRequest req;
   req.part = c.map.get();
@@ -351,8 +356,8 @@ VOXCAM_BENCH("plan/mesh drop cpu") {
   std::vector<std::vector<Vec3d>> passes;
   for (int rep = 0; rep < 3; ++rep) {
     passes = rows;
-    t.push_back(bench::timeMedian(
-        [&] { st = liftOnMesh(drop, c.top, sharp, passes, 0.001, Backend::Cpu); }, 1));
+    t.push_back(
+        bench::timeMedian([&] { st = liftOnMesh(drop, c.top, sharp, passes, 0.001, b); }, 1));
   }
   std::sort(t.begin(), t.end());
   // The lifted passes' bits, hashed into the note: a change in any point shows.
@@ -361,12 +366,13 @@ VOXCAM_BENCH("plan/mesh drop cpu") {
     for (const Vec3d& q : p) bits.insert(bits.end(), {q.x(), q.y(), q.z()});
   bench::BenchResult r;
   r.seconds = t[1];
-  r.metrics = {{"mesh checked", double(st.checked)},
-               {"lifted", double(st.lifted)},
-               {"inserted", double(st.inserted)},
-               {"max lift mm", st.maxLift}};
-  r.note = card(Backend::Cpu) + ", passes hash " + fnv1a(bits.data(), bits.size() * sizeof(double));
+  r.metrics = {{"mesh checked", double(st.checked)}, {"lifted", double(st.lifted)},
+               {"inserted", double(st.inserted)},    {"max lift mm", st.maxLift},
+               {"drop calls", double(st.dropCalls)}, {"in drop calls s", st.dropS}};
+  r.note = card(b) + ", passes hash " + fnv1a(bits.data(), bits.size() * sizeof(double));
   return r;
 }
+VOXCAM_BENCH("plan/mesh drop cpu") { return meshDropCase(Backend::Cpu); }
+VOXCAM_BENCH("plan/mesh drop cuda") { return meshDropCase(Backend::Cuda); }
 VOXCAM_BENCH("plan/whole cpu") { return wholeCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/whole cuda") { return wholeCase(Backend::Cuda); }
