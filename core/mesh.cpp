@@ -18,23 +18,53 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "core/parallel.h"
 
 namespace voxcam {
 
 namespace fs = std::filesystem;
 
+namespace {
+// Per fixed block of kBlock items on all threads, then the blocks in order: the same value for
+// any thread count. Every plan and voxelization asks a million-triangle part for both.
+constexpr size_t kBlock = 16384;
+template <typename T, typename Block, typename Join>
+T blockReduce(size_t n, T init, Block&& block, Join&& join) {
+  const size_t nBlocks = (n + kBlock - 1) / kBlock;
+  std::vector<T> part(nBlocks, init);
+  parallelFor(int64_t(nBlocks), [&](int64_t b) {
+    part[size_t(b)] = block(size_t(b) * kBlock, std::min(n, size_t(b + 1) * kBlock));
+  }, 2);
+  T r = init;
+  for (const T& p : part) r = join(r, p);
+  return r;
+}
+}  // namespace
+
 Aabb Mesh::bounds() const {
-  Aabb b;
-  for (const auto& v : vertices) b.extend(v);
-  return b;
+  return blockReduce(
+      vertices.size(), Aabb{},
+      [&](size_t v0, size_t v1) {
+        Aabb b;
+        for (size_t v = v0; v < v1; ++v) b.extend(vertices[v]);
+        return b;
+      },
+      [](Aabb a, const Aabb& b) {
+        a.extend(b);
+        return a;
+      });
 }
 
 double Mesh::area() const {
-  double a = 0;
-  for (size_t t = 0; t < triangles.size(); ++t) {
-    a += 0.5 * (corner(t, 1) - corner(t, 0)).cross(corner(t, 2) - corner(t, 0)).norm();
-  }
-  return a;
+  return blockReduce(
+      triangles.size(), 0.0,
+      [&](size_t t0, size_t t1) {
+        double a = 0;
+        for (size_t t = t0; t < t1; ++t)
+          a += 0.5 * (corner(t, 1) - corner(t, 0)).cross(corner(t, 2) - corner(t, 0)).norm();
+        return a;
+      },
+      [](double a, double b) { return a + b; });
 }
 
 double Mesh::volume() const {
