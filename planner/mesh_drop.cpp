@@ -1,6 +1,7 @@
 #include "planner/mesh_drop.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -246,11 +247,22 @@ void MeshDrop::dropMany(const double* xy, const double* atLeast, size_t n, doubl
                         Backend backend) const {
   if (n == 0) return;
   if (!xy || !z) throw InputError("exact mesh drop: no point or result array", "planner");
-  for (size_t k = 0; k < n; ++k)
-    if (!std::isfinite(xy[2 * k]) || !std::isfinite(xy[2 * k + 1]) ||
-        (atLeast && std::isnan(atLeast[k])))
-      throw InputError("exact mesh drop at a non-finite point (point " + std::to_string(k) + ")",
-                       "planner");
+  // The first bad point (by index, on all threads: a batch is most of a plan's CL points).
+  std::atomic<size_t> bad{n};
+  parallelFor(int64_t((n + 4095) / 4096), [&](int64_t b) {
+    for (size_t k = size_t(b) * 4096, k1 = std::min(n, k + 4096); k < k1; ++k)
+      if (!std::isfinite(xy[2 * k]) || !std::isfinite(xy[2 * k + 1]) ||
+          (atLeast && std::isnan(atLeast[k]))) {
+        size_t cur = bad.load();
+        while (k < cur && !bad.compare_exchange_weak(cur, k)) {
+        }
+        return;
+      }
+  }, 4);
+  if (bad.load() < n)
+    throw InputError("exact mesh drop at a non-finite point (point " + std::to_string(bad.load()) +
+                         ")",
+                     "planner");
   bool cuda = false;
   if (backend == Backend::Cuda) {
     cuda = resolveBackend(Backend::Cuda) == Backend::Cuda;  // UsageError without a device
@@ -471,9 +483,20 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
   };
   timedDrop(nCheck);
   st.checked = nCheck;
-  for (size_t q = 0; q < nCheck; ++q) {
-    if (z[q] > lo[q] + 1e-6) ++st.lifted;
-    st.maxLift = std::max(st.maxLift, z[q] - lo[q]);
+  {
+    const size_t nb = (nCheck + 4095) / 4096;
+    std::vector<size_t> lifted(nb, 0);
+    std::vector<double> maxLift(nb, 0.0);
+    parallelFor(int64_t(nb), [&](int64_t b) {
+      for (size_t q = size_t(b) * 4096, q1 = std::min(nCheck, q + 4096); q < q1; ++q) {
+        lifted[size_t(b)] += z[q] > lo[q] + 1e-6;
+        maxLift[size_t(b)] = std::max(maxLift[size_t(b)], z[q] - lo[q]);
+      }
+    }, 4);
+    for (size_t b = 0; b < nb; ++b) {
+      st.lifted += lifted[b];
+      st.maxLift = std::max(st.maxLift, maxLift[b]);
+    }
   }
   forPoints([&](std::vector<Vec3d>& pass, size_t k, size_t q) { pass[k].z() = z[q]; });
 
