@@ -389,6 +389,14 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
     throw InputError("liftOnMesh: the sharp-cell mask has " + std::to_string(sharp.size()) +
                          " cells, the layout " + std::to_string(size_t(layout.nx) * layout.ny),
                      "planner");
+  MeshLiftStats st;
+  // st.steps: each lap records the wall time since the previous one.
+  auto lapStart = std::chrono::steady_clock::now();
+  const auto lap = [&](const char* name) {
+    const auto now = std::chrono::steady_clock::now();
+    st.steps.emplace_back(name, std::chrono::duration<double>(now - lapStart).count());
+    lapStart = now;
+  };
   // Which CL cells see a sharp cell under their cutter. A flagged feature lies within half a
   // spacing of a sharp cell's ray along the test's direction (s/√2 on a diagonal), the contact
   // within R of the CL point in plan, and a CL point within s/√2 of its cell's ray: a cell is near
@@ -399,7 +407,7 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
   const int reach = int(std::ceil(rc));
   constexpr int kFar = 1 << 29;
   // Per row, the distance in cells to the nearest sharp cell of that row (kFar when none).
-  std::vector<int> rowDist(sharp.size(), kFar);
+  std::vector<int, NoInitAllocator<int>> rowDist(sharp.size());  // every entry written below
   parallelFor(
       ny,
       [&](int64_t j) {
@@ -417,7 +425,7 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
         }
       },
       16);
-  std::vector<uint8_t> near(sharp.size(), 0);
+  std::vector<uint8_t, NoInitAllocator<uint8_t>> near(sharp.size());  // every entry written below
   const double rc2 = rc * rc;
   parallelFor(
       ny,
@@ -433,6 +441,7 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
         }
       },
       8);
+  lap("near cells");
   auto isNear = [&](const Vec3d& q) {
     const int i = int(std::lround((q.x() - layout.origin.x()) / layout.spacing));
     const int j = int(std::lround((q.y() - layout.origin.y()) / layout.spacing));
@@ -458,7 +467,9 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
       16);
   for (size_t p = 0; p < np; ++p) first[p + 1] += first[p];
   const size_t nCheck = first[np];
-  std::vector<double> xy(2 * nCheck), lo(nCheck), z(nCheck);
+  // Unconstructed (NoInitAllocator): every entry is written before it is read, and a serial
+  // zero fill of ~18 MB cost more than the device's drops.
+  std::vector<double, NoInitAllocator<double>> xy(2 * nCheck), lo(nCheck), z(nCheck);
   auto forPoints = [&](auto&& f) {  // f(pass, k, batch index) over the checked points
     parallelFor(
         int64_t(np),
@@ -474,7 +485,7 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
     xy[2 * q] = pass[k].x(), xy[2 * q + 1] = pass[k].y();
     lo[q] = pass[k].z();
   });
-  MeshLiftStats st;
+  lap("flags and batch");
   const auto timedDrop = [&](size_t n) {
     const auto t0 = std::chrono::steady_clock::now();
     drop.dropMany(xy.data(), lo.data(), n, z.data(), backend);
@@ -482,6 +493,7 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
     ++st.dropCalls;
   };
   timedDrop(nCheck);
+  lap("drop checked points");
   st.checked = nCheck;
   {
     const size_t nb = (nCheck + 4095) / 4096;
@@ -499,6 +511,7 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
     }
   }
   forPoints([&](std::vector<Vec3d>& pass, size_t k, size_t q) { pass[k].z() = z[q]; });
+  lap("lift statistics and write-back");
 
   // Chords to halve: one node per tried midpoint, the roots per pass in order of their chord.
   struct Chord {
@@ -545,6 +558,7 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
         }
       },
       16);
+  lap("chord roots");
   // Round by round: the midpoints of this depth's chords in one batch; a sagging one is kept and,
   // above depth 1, its two halves are the next round's chords.
   for (size_t begin = 0, end = chords.size(); begin < end; begin = end, end = chords.size()) {
@@ -577,6 +591,7 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
       }
     }
   }
+  lap("chord rounds");
   // The passes with the kept midpoints in order (each chord: its left half, its midpoint, its
   // right half).
   parallelFor(
@@ -602,6 +617,7 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
         pass.swap(out);
       },
       4);
+  lap("insert midpoints");
   return st;
 }
 

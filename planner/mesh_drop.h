@@ -17,6 +17,8 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "core/cutter.h"
@@ -99,6 +101,7 @@ struct MeshLiftStats {
   double maxLift = 0;   // mm
   int dropCalls = 0;    // batches handed to MeshDrop::dropMany (the re-drop, then one per depth)
   double dropS = 0;     // wall time inside those calls (the rest is the host's own work)
+  std::vector<std::pair<std::string, double>> steps;  // wall time of each step, in order
 };
 
 // Raises each point whose cutter footprint (radius + one cell) covers a cell of `sharp` (a mask

@@ -95,24 +95,37 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
 
   // On CUDA the host mostly waits while the device voxelizes and casts: the mesh structures the
   // finishing needs (the plan-view buckets of the mesh re-cast and of the exact drop) are built
-  // meanwhile on other threads. On the CPU they would only compete for the same cores, so there
+  // meanwhile on another thread. On the CPU they would only compete for the same cores, so there
   // they are built where they are needed. The futures are declared after `finish` and `part`'s
-  // uses, so they are joined (their destructors wait) before anything they read goes away.
+  // uses, so they are joined (dropAhead's destructor waits) before anything they read goes away.
+  // One thread builds both, the re-cast's buckets first (needed right after the part's cast),
+  // then the exact drop's (needed only after the finishing raster): two threads, each with its
+  // own OpenMP team, oversubscribed the cores the voxelizer's host side needs, and the re-cast
+  // waited for its buckets.
   const bool overlap = st.backend == Backend::Cuda;
   const bool wantMeshDrop = o.meshDrop && MeshDrop::supports(finish);
+  std::promise<std::unique_ptr<MeshHeights>> heightsReady;
   std::future<std::unique_ptr<MeshHeights>> heightsAhead;
   std::future<std::unique_ptr<MeshDrop>> dropAhead;
-  if (overlap && o.meshHeights)
-    heightsAhead = std::async(std::launch::async, [&] { return std::make_unique<MeshHeights>(part); });
-  if (overlap && wantMeshDrop)
-    dropAhead = std::async(std::launch::async, [&] {
+  if (overlap && o.meshHeights) heightsAhead = heightsReady.get_future();
+  if (overlap && (o.meshHeights || wantMeshDrop))
+    dropAhead = std::async(std::launch::async, [&, heights = o.meshHeights, drop = wantMeshDrop] {
+      if (heights) {
+        try {
+          heightsReady.set_value(std::make_unique<MeshHeights>(part));
+        } catch (...) {
+          heightsReady.set_exception(std::current_exception());
+        }
+      }
+      if (!drop) return std::unique_ptr<MeshDrop>();
       auto d = std::make_unique<MeshDrop>(part, finish);
       d->prepareDevice();  // the tables' upload overlaps the voxelizer too
       return d;
     });
   // The MeshDrop for the exact drop: the one built ahead where there is one, else built now.
   const auto takeMeshDrop = [&] {
-    return dropAhead.valid() ? dropAhead.get() : std::make_unique<MeshDrop>(part, finish);
+    std::unique_ptr<MeshDrop> d = dropAhead.valid() ? dropAhead.get() : nullptr;
+    return d ? std::move(d) : std::make_unique<MeshDrop>(part, finish);
   };
 
   // 1. The stock's extent: the blank's box or mesh; default the part's box, 1 mm above its top.

@@ -369,6 +369,7 @@ bench::BenchResult meshDropCase(Backend b) {
   r.metrics = {{"mesh checked", double(st.checked)}, {"lifted", double(st.lifted)},
                {"inserted", double(st.inserted)},    {"max lift mm", st.maxLift},
                {"drop calls", double(st.dropCalls)}, {"in drop calls s", st.dropS}};
+  for (const auto& [name, sec] : st.steps) r.metrics.push_back({"step " + name + " s", sec});
   r.note = card(b) + ", passes hash " + fnv1a(bits.data(), bits.size() * sizeof(double));
   return r;
 }
