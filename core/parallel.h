@@ -1,6 +1,7 @@
 #pragma once
 // Execution backend selection. Small work stays sequential (manifold's policy by size); large
 // work runs on OpenMP threads or, where built and present, on the GPU.
+#include <algorithm>
 #include <cstdint>
 #include <string>
 
@@ -18,14 +19,18 @@ std::string cudaDeviceName();
 Backend resolveBackend(Backend requested);
 int cpuThreads();
 
-// parallelFor(n, f): f(i) for i in [0, n), on OpenMP threads when n ≥ grain.
+// parallelFor(n, f): f(i) for i in [0, n), on OpenMP threads when n ≥ grain. Scheduled in
+// chunks of up to 64 indices, fewer where n is small for the thread count (at least ~8 chunks a
+// thread): a loop over the ~1000 rows of a height map made 17 chunks of 64 for 16 threads, so
+// one thread ran two and the loop took twice its share.
 template <typename F>
 void parallelFor(int64_t n, F&& f, int64_t grain = 1024) {
   if (n < grain) {
     for (int64_t i = 0; i < n; ++i) f(i);
     return;
   }
-#pragma omp parallel for schedule(dynamic, 64)
+  const int64_t chunk = std::clamp<int64_t>(n / (8 * int64_t(cpuThreads())), 1, 64);
+#pragma omp parallel for schedule(dynamic, chunk)
   for (int64_t i = 0; i < n; ++i) f(i);
 }
 

@@ -11,6 +11,7 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <cstring>
 #include <map>
 #include <mutex>
 #include <ostream>
@@ -440,13 +441,32 @@ class Writer {
     return v > 0 ? size_t(v) : size_t(16384);
   }
 
-  Writer(const Toolpath& tp, const PostOptions& o, std::ostream& out) : tp_(tp), o_(o), out_(out) {}
+  Writer(const Toolpath& tp, const PostOptions& o) : tp_(tp), o_(o) {}
 
-  void write(const ItemList& items) {
-    header();
+  // The program's text in order: head, the chunks' texts, tail.
+  struct Text {
+    std::string head, tail;
+    std::vector<std::string> body;
+  };
+
+  void write(const ItemList& items, std::ostream& out) {
+    const Text t = text(items);
+    out.write(t.head.data(), std::streamsize(t.head.size()));
+    for (const std::string& b : t.body) out.write(b.data(), std::streamsize(b.size()));
+    out.write(t.tail.data(), std::streamsize(t.tail.size()));
+  }
+
+  Text text(const ItemList& items) const {
+    Text result;
+    {
+      std::ostringstream h;
+      header(h);
+      result.head = std::move(h).str();
+    }
+    std::vector<std::string>& text = result.body;
     const size_t kChunk = chunkItems();
     const size_t n = items.size(), nChunks = (n + kChunk - 1) / kChunk;
-    std::vector<std::string> text(nChunks);
+    text.resize(nChunks);
     std::vector<State> endState(nChunks);
     // Tool changes before each chunk (grbl's pause before every change but the first).
     std::vector<int> changesBefore(nChunks + 1, 0);
@@ -474,8 +494,10 @@ class Writer {
       }
     }
     if (err) std::rethrow_exception(err);
-    for (const std::string& t : text) out_.write(t.data(), std::streamsize(t.size()));
-    footer(nChunks ? endState.back().g93 : false);
+    std::ostringstream f;
+    footer(f, nChunks ? endState.back().g93 : false);
+    result.tail = std::move(f).str();
+    return result;
   }
 
  private:
@@ -559,7 +581,7 @@ class Writer {
     }
   }
 
-  void header() {
+  void header(std::ostream& out_) const {
     if (fanuc()) {
       out_ << "%\n";
       const std::string& n = o_.programName;
@@ -584,7 +606,7 @@ class Writer {
     out_ << "G90 G94 G17 G40 G49 G80\n";
   }
 
-  void footer(bool g93) {
+  void footer(std::ostream& out_, bool g93) const {
     if (g93) out_ << "G94\n";  // leave the control in its power-on feed mode
     out_ << "M5\nM9\n";
     out_ << (fanuc() ? "M30\n%\n" : "M30\n");
@@ -689,7 +711,6 @@ class Writer {
 
   const Toolpath& tp_;
   const PostOptions& o_;
-  std::ostream& out_;
 };
 
 }  // namespace
@@ -750,7 +771,24 @@ MoveList postedMoves(const Toolpath& tp, const PostOptions& opts) {
 void writeProgram(const Toolpath& tp, const PostOptions& opts, std::ostream& out) {
   validate(tp, opts);
   const ItemList items = Builder(tp, opts).build();
-  Writer(tp, opts, out).write(items);
+  Writer(tp, opts).write(items, out);
+}
+
+std::string programText(const Toolpath& tp, const PostOptions& opts) {
+  validate(tp, opts);
+  const ItemList items = Builder(tp, opts).build();
+  const Writer::Text t = Writer(tp, opts).text(items);
+  // One string of the exact size, the pieces copied in at their offsets on all threads (a
+  // stream into memory grew by doubling, copying the text again each time, on one thread).
+  std::vector<size_t> at(t.body.size() + 1, t.head.size());
+  for (size_t c = 0; c < t.body.size(); ++c) at[c + 1] = at[c] + t.body[c].size();
+  std::string out(at.back() + t.tail.size(), '\0');
+  std::memcpy(out.data(), t.head.data(), t.head.size());
+  parallelFor(int64_t(t.body.size()), [&](int64_t c) {
+    std::memcpy(out.data() + at[size_t(c)], t.body[size_t(c)].data(), t.body[size_t(c)].size());
+  }, 2);
+  std::memcpy(out.data() + at.back(), t.tail.data(), t.tail.size());
+  return out;
 }
 
 void writeProgramFile(const Toolpath& tp, const PostOptions& opts, const std::string& path) {

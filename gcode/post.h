@@ -27,6 +27,8 @@ struct PostOptions {
 // tests: the output is the same for every N). Throws UsageError for bad options (decimals outside 0..9, tolerance <= 0),
 // InputError for a Toolpath with non-finite coordinates or feeds <= 0.
 void writeProgram(const Toolpath& tp, const PostOptions& opts, std::ostream& out);
+// The same text as one string (the chunks joined on all threads): writeProgram into memory.
+std::string programText(const Toolpath& tp, const PostOptions& opts);
 // The same into a file, written under a temporary name and renamed, so a failure leaves no
 // partial file. Throws ResourceError when the file cannot be written.
 void writeProgramFile(const Toolpath& tp, const PostOptions& opts, const std::string& path);

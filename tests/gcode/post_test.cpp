@@ -442,6 +442,25 @@ TEST(Post, ChunkedWritingEqualsOnePass) {
   EXPECT_EQ(withChunk(big, PostOptions{}, "333"), one);
 }
 
+// programText is writeProgram into one string: the same bytes, whatever the chunking (header,
+// every chunk and the footer in place), on every dialect.
+TEST(Post, ProgramTextEqualsWriteProgram) {
+  Toolpath tp = goldenPath();
+  tp.operations.push_back(simplePath().operations[0]);
+  for (PostDialect d : {PostDialect::LinuxCNC, PostDialect::Grbl, PostDialect::Fanuc})
+    for (const char* chunk : {"1", "3", "1000000000"}) {
+      PostOptions o;
+      o.dialect = d;
+      o.arcFitting = d != PostDialect::Grbl;
+      o.programName = "1234";
+      const std::string text =
+          withEnv("VOXCAM_POST_CHUNK_ITEMS", chunk, [&] { return programText(tp, o); });
+      const std::string streamed = withEnv("VOXCAM_POST_CHUNK_ITEMS", chunk, [&] { return post(tp, o); });
+      EXPECT_GT(lines(text).size(), 20u);
+      EXPECT_TRUE(text == streamed) << "chunk " << chunk << " dialect " << int(d);
+    }
+}
+
 // The post's parallel point loop (no arc fitting: the points written are those whose text
 // differs from the point before) gives the serial loop's program: rasters with plunges, rapids,
 // values that round together at 4 decimals (below and across the point's last digit), A turns

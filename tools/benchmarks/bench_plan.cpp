@@ -259,9 +259,7 @@ bench::BenchResult wholeCase(Backend b) {
       [&] {
         res = planMesh(c.mesh, o);
         const auto tp = std::chrono::steady_clock::now();
-        std::ostringstream out;
-        gcode::writeProgram(res.toolpath, gcode::PostOptions{}, out);
-        program = std::move(out).str();  // C++20: the buffer moved out, not copied
+        program = gcode::programText(res.toolpath, gcode::PostOptions{});
         bytes = program.size();
         postS = std::chrono::duration<double>(std::chrono::steady_clock::now() - tp).count();
       },
