@@ -99,7 +99,12 @@ void precheckPly(const std::string& path, const SourceLocation& where) {
   std::string head(64 * 1024, '\0');
   in.read(head.data(), static_cast<std::streamsize>(head.size()));
   head.resize(static_cast<size_t>(in.gcount()));
-  if (head.rfind("ply", 0) != 0) return;  // not PLY content: assimp reports the bad magic
+  // PLY content by its magic in any case ("Ply" too: assimp's reader took it and then looped for
+  // ever on a garbled header, a fuzz finding), whatever the file's extension (assimp picks a
+  // reader by content when the extension's declines). Line 1 must then be exactly "ply".
+  const auto lower = [](char c) { return char(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c); };
+  if (head.size() < 3 || lower(head[0]) != 'p' || lower(head[1]) != 'l' || lower(head[2]) != 'y')
+    return;  // not PLY content: assimp reports the bad magic
   if (head.find("\nend_header") == std::string::npos)
     throw InputError("PLY header has no end_header line (within its first 64 KiB)", where);
   static const char* kTypes[] = {"char",  "uchar",  "short",   "ushort", "int",   "uint",
@@ -289,7 +294,9 @@ Mesh loadMesh(const std::string& path, const MeshLoadOptions& opts) {
 
   const std::string ext = lowerExtension(path);
   const uintmax_t stlBytes = ext == ".stl" ? precheckStl(path, size) : 0;
-  if (ext == ".ply") precheckPly(path, where);
+  // By content (it returns at once on anything but a PLY magic), except for STL: a binary STL's
+  // free 80-byte header may start with anything, and STL goes to assimp's STL reader.
+  if (ext != ".stl") precheckPly(path, where);
 
   Assimp::Importer importer;
   // Only positions matter: skip normals, colours, UVs so that JoinIdenticalVertices joins by

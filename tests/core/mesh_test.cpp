@@ -264,12 +264,14 @@ TEST(Mesh, PlyHeaderGrammar) {
       {"format ascii 1.0", "format text 1.0"},                 // line 2
       {"end_header", "end_header*0 0 0"},                      // line 9: text after it
       {"element vertex 8", "vertex 8"},                        // line 3: unknown keyword
+      {"ply\n", "Ply\n"},                                     // line 1: the magic in another case
   };
-  const int lineOf[] = {6, 8, 7, 2, 9, 3};
+  const int lineOf[] = {6, 8, 7, 2, 9, 3, 1};
   for (size_t k = 0; k < std::size(broken); ++k) {
     std::string h = base;
     h.replace(h.find(broken[k].first), broken[k].first.size(), broken[k].second);
-    const std::string path = write("bad" + std::to_string(k) + ".ply", h, "\n");
+    // PLY content is checked whatever its extension (assimp picks a reader by content too).
+    const std::string path = write("bad" + std::to_string(k) + (k % 2 ? ".ply" : ".off"), h, "\n");
     try {
       (void)loadMesh(path);
       ADD_FAILURE() << "loaded: " << broken[k].second;
