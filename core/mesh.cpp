@@ -178,6 +178,49 @@ uint32_t readLe32(const unsigned char* p) {
 // assimp decides binary vs ASCII STL by the exact size "84 + 50 n". Check the declared triangle
 // count here so a truncated binary file is refused with a clear message; returns the byte count
 // to hand to assimp when a binary file carries trailing bytes (0: the whole file).
+// OFF content (a first token such as OFF, COFF, NOFF, STOFF in any case) whose header declares
+// more vertices or faces than a file of its size can hold: assimp allocates for the declared
+// counts first (a fuzz finding asked for 5.7 GB from a 192-byte file). A vertex takes at least
+// 6 bytes ("0 0 0\n", 24 in binary OFF) and a face at least 8 ("3 0 1 2\n"), so larger counts
+// are refused before assimp sees them.
+void precheckOff(const std::string& path, uintmax_t size, const SourceLocation& where) {
+  std::ifstream in(path, std::ios::binary);
+  std::string head(4096, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<size_t>(in.gcount()));
+  std::vector<std::string> tok;  // the header's first tokens, comments skipped
+  for (size_t i = 0; i < head.size() && tok.size() < 3;) {
+    const char c = head[i];
+    if (c == '#') {
+      while (i < head.size() && head[i] != '\n') ++i;
+    } else if (c == ' ' || c == '\t' || c == '\r' || c == '\n') {
+      ++i;
+    } else {
+      size_t j = i;
+      while (j < head.size() && !std::isspace(static_cast<unsigned char>(head[j]))) ++j;
+      tok.push_back(head.substr(i, j - i));
+      i = j;
+    }
+  }
+  if (tok.size() < 3) return;
+  std::string magic = tok[0];
+  for (char& c : magic) c = char(std::tolower(static_cast<unsigned char>(c)));
+  if (magic.size() < 3 || magic.size() > 8 || magic.compare(magic.size() - 3, 3, "off") != 0)
+    return;  // not OFF content
+  const auto count = [](const std::string& t, unsigned long long& v) {
+    if (t.empty() || t.find_first_not_of("0123456789") != std::string::npos) return false;
+    v = t.size() > 19 ? ~0ull : std::stoull(t);  // beyond 64 bits: as large as it gets
+    return true;
+  };
+  unsigned long long nv = 0, nf = 0;
+  if (!count(tok[1], nv) || !count(tok[2], nf)) return;  // binary OFF or a malformed header
+  if (nv > size / 6 || nf > size / 8)
+    throw InputError("OFF header declares " + tok[1].substr(0, 24) + " vertices and " +
+                         tok[2].substr(0, 24) + " faces, more than a file of " +
+                         std::to_string(size) + " bytes holds",
+                     where);
+}
+
 uintmax_t precheckStl(const std::string& path, uintmax_t size) {
   std::ifstream in(path, std::ios::binary);
   unsigned char head[84] = {};
@@ -296,7 +339,10 @@ Mesh loadMesh(const std::string& path, const MeshLoadOptions& opts) {
   const uintmax_t stlBytes = ext == ".stl" ? precheckStl(path, size) : 0;
   // By content (it returns at once on anything but a PLY magic), except for STL: a binary STL's
   // free 80-byte header may start with anything, and STL goes to assimp's STL reader.
-  if (ext != ".stl") precheckPly(path, where);
+  if (ext != ".stl") {
+    precheckPly(path, where);
+    precheckOff(path, size, where);
+  }
 
   Assimp::Importer importer;
   // Only positions matter: skip normals, colours, UVs so that JoinIdenticalVertices joins by

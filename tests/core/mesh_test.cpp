@@ -283,6 +283,35 @@ TEST(Mesh, PlyHeaderGrammar) {
   }
 }
 
+// An OFF header's counts are checked against the file's size before assimp allocates for them:
+// a cube loads (comments and a COFF magic too), counts a file of its size cannot hold are refused
+// by name, whatever the extension, and a count beyond 64 bits as well.
+TEST(Mesh, OffCountsMustFitTheFile) {
+  TempDir dir("mesh_off_counts");
+  const Mesh cube = unitCube();
+  const auto write = [&](const std::string& name, const std::string& header) {
+    std::ofstream off(dir.file(name), std::ios::binary);
+    off << header;
+    for (const auto& v : cube.vertices) off << v.x() << " " << v.y() << " " << v.z() << "\n";
+    for (const auto& t : cube.triangles) off << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+    return dir.file(name);
+  };
+  EXPECT_EQ(loadMesh(write("cube.off", "OFF\n# a comment\n8 12 0\n")).size(), 12u);
+  for (const auto& [name, header] : std::vector<std::pair<std::string, std::string>>{
+           {"many_vertices.off", "OFF\n8000 12 0\n"},
+           {"many_faces.off", "COFF\n8 1200 0\n"},
+           {"huge.off", "OFF\n88888888888888888888888888 12 0\n"},
+           {"named_obj.obj", "off 8 99999 0\n"}}) {
+    try {
+      (void)loadMesh(write(name, header));
+      ADD_FAILURE() << "loaded " << name;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("OFF header declares"), std::string::npos)
+          << name << ": " << e.what();
+    }
+  }
+}
+
 // A 3MF package is a zip; this writes one with stored (uncompressed) entries.
 void writeStoredZip(const std::string& path,
                     const std::vector<std::pair<std::string, std::string>>& files) {
