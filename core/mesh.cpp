@@ -94,15 +94,20 @@ std::string lowerExtension(const std::string& path) {
 // obj_info, end_header; the C type names and their sized aliases). assimp 5.2 loops for ever on
 // some malformed headers (no end_header; a property type it does not know, found by tools/fuzz),
 // so a header that is not well formed is refused here, naming its line.
-void precheckPly(const std::string& path, const SourceLocation& where) {
+// The file's first 64 KiB, where the PLY and OFF prechecks look for their headers.
+std::string fileHead(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::string head(64 * 1024, '\0');
   in.read(head.data(), static_cast<std::streamsize>(head.size()));
   head.resize(static_cast<size_t>(in.gcount()));
+  return head;
+}
+
+void precheckPly(const std::string& head, const SourceLocation& where) {
   // PLY content by its magic in any case ("Ply" too: assimp's reader took it and then looped for
   // ever on a garbled header, a fuzz finding), whatever the file's extension (assimp picks a
   // reader by content when the extension's declines). Line 1 must then be exactly "ply".
-  const auto lower = [](char c) { return char(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c); };
+  const auto lower = [](char c) { return char(std::tolower(static_cast<unsigned char>(c))); };
   if (head.size() < 3 || lower(head[0]) != 'p' || lower(head[1]) != 'l' || lower(head[2]) != 'y')
     return;  // not PLY content: assimp reports the bad magic
   if (head.find("\nend_header") == std::string::npos)
@@ -175,19 +180,12 @@ uint32_t readLe32(const unsigned char* p) {
   return uint32_t(p[0]) | (uint32_t(p[1]) << 8) | (uint32_t(p[2]) << 16) | (uint32_t(p[3]) << 24);
 }
 
-// assimp decides binary vs ASCII STL by the exact size "84 + 50 n". Check the declared triangle
-// count here so a truncated binary file is refused with a clear message; returns the byte count
-// to hand to assimp when a binary file carries trailing bytes (0: the whole file).
 // OFF content (a first token such as OFF, COFF, NOFF, STOFF in any case) whose header declares
 // more vertices or faces than a file of its size can hold: assimp allocates for the declared
 // counts first (a fuzz finding asked for 5.7 GB from a 192-byte file). A vertex takes at least
 // 6 bytes ("0 0 0\n", 24 in binary OFF) and a face at least 8 ("3 0 1 2\n"), so larger counts
 // are refused before assimp sees them.
-void precheckOff(const std::string& path, uintmax_t size, const SourceLocation& where) {
-  std::ifstream in(path, std::ios::binary);
-  std::string head(4096, '\0');
-  in.read(head.data(), static_cast<std::streamsize>(head.size()));
-  head.resize(static_cast<size_t>(in.gcount()));
+void precheckOff(const std::string& head, uintmax_t size, const SourceLocation& where) {
   std::vector<std::string> tok;  // the header's first tokens, comments skipped
   for (size_t i = 0; i < head.size() && tok.size() < 3;) {
     const char c = head[i];
@@ -221,6 +219,9 @@ void precheckOff(const std::string& path, uintmax_t size, const SourceLocation& 
                      where);
 }
 
+// assimp decides binary vs ASCII STL by the exact size "84 + 50 n". Check the declared triangle
+// count here so a truncated binary file is refused with a clear message; returns the byte count
+// to hand to assimp when a binary file carries trailing bytes (0: the whole file).
 uintmax_t precheckStl(const std::string& path, uintmax_t size) {
   std::ifstream in(path, std::ios::binary);
   unsigned char head[84] = {};
@@ -340,8 +341,9 @@ Mesh loadMesh(const std::string& path, const MeshLoadOptions& opts) {
   // By content (it returns at once on anything but a PLY magic), except for STL: a binary STL's
   // free 80-byte header may start with anything, and STL goes to assimp's STL reader.
   if (ext != ".stl") {
-    precheckPly(path, where);
-    precheckOff(path, size, where);
+    const std::string head = fileHead(path);
+    precheckPly(head, where);
+    precheckOff(head, size, where);
   }
 
   Assimp::Importer importer;
