@@ -9,6 +9,7 @@
 #include <string>
 
 #include "core/errors.h"
+#include "core/step_laps.h"
 #include "planner/mesh_drop_device.h"
 #include "planner/plan_buckets.h"
 
@@ -390,13 +391,7 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
                          " cells, the layout " + std::to_string(size_t(layout.nx) * layout.ny),
                      "planner");
   MeshLiftStats st;
-  // st.steps: each lap records the wall time since the previous one.
-  auto lapStart = std::chrono::steady_clock::now();
-  const auto lap = [&](const char* name) {
-    const auto now = std::chrono::steady_clock::now();
-    st.steps.emplace_back(name, std::chrono::duration<double>(now - lapStart).count());
-    lapStart = now;
-  };
+  StepLaps lap(st.steps);
   // Which CL cells see a sharp cell under their cutter. A flagged feature lies within half a
   // spacing of a sharp cell's ray along the test's direction (s/√2 on a diagonal), the contact
   // within R of the CL point in plan, and a CL point within s/√2 of its cell's ray: a cell is near

@@ -26,6 +26,7 @@
 #include "core/memory.h"
 #include "core/mesh.h"
 #include "core/parallel.h"
+#include "core/step_laps.h"
 #include "planner/mesh_drop_math.h"
 
 namespace voxcam::planner {
@@ -101,7 +102,7 @@ struct MeshLiftStats {
   double maxLift = 0;   // mm
   int dropCalls = 0;    // batches handed to MeshDrop::dropMany (the re-drop, then one per depth)
   double dropS = 0;     // wall time inside those calls (the rest is the host's own work)
-  std::vector<std::pair<std::string, double>> steps;  // wall time of each step, in order
+  StepTimes steps;      // wall time of each step, in order (StepLaps)
 };
 
 // Raises each point whose cutter footprint (radius + one cell) covers a cell of `sharp` (a mask

@@ -84,13 +84,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   if (!(o.feed > 0) || !(o.plungeFeed > 0) || !(o.spindle > 0))
     throw UsageError("feeds and spindle speed must be positive", "--feed");
 
-  // stats.steps: each lap records the wall time since the previous one.
-  auto lapStart = std::chrono::steady_clock::now();
-  const auto lap = [&](const char* name) {
-    const auto now = std::chrono::steady_clock::now();
-    st.steps.emplace_back(name, std::chrono::duration<double>(now - lapStart).count());
-    lapStart = now;
-  };
+  StepLaps lap(st.steps);  // stats.steps: the wall time of each step below
   lap("setup");
 
   // On CUDA the host mostly waits while the device voxelizes and casts: the mesh structures the

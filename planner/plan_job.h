@@ -8,6 +8,7 @@
 
 #include "core/mesh.h"
 #include "core/parallel.h"
+#include "core/step_laps.h"
 #include "core/voxelize.h"
 #include "gcode/post.h"
 #include "gcode/toolpath.h"
@@ -68,7 +69,7 @@ struct PlanStats {
   size_t steepCells = 0, contourPasses = 0, contourPoints = 0;  // steep_and_shallow
   Backend backend = Backend::Cpu;
   // Every step's wall seconds in the order run (benchmarks): the totals above, finer.
-  std::vector<std::pair<std::string, double>> steps;
+  StepTimes steps;
 };
 
 struct PlanResult {
