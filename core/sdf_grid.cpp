@@ -260,6 +260,34 @@ SdfGrid SdfGrid::fromLayout(const GridSpec& spec, std::vector<uint32_t> table, B
   return g;
 }
 
+SdfGrid SdfGrid::onDeviceOnly(const GridSpec& spec, std::shared_ptr<const SdfGridDeviceCopy> copy) {
+  SdfGrid g;
+  g.spec_ = spec;
+  g.brickDims_ = validatedBrickDims(spec);
+  if (!copy || copy->tableEntries * sizeof(uint32_t) != tableBytes(g.brickDims_) ||
+      copy->poolBytes % size_t(kBV) != 0)
+    throw InternalError("device copy of a voxel grid does not match a " + dimsText(spec.dims) +
+                        " voxel grid");
+  g.device_ = std::move(copy);
+  g.deviceOnly_ = true;
+  return g;
+}
+
+void SdfGrid::throwDeviceOnly() {
+  throw InternalError(
+      "this voxel grid's bytes are in GPU memory only (voxelized with hostCopy = false); the "
+      "host cannot read them");
+}
+
+SdfGridView SdfGrid::deviceView() const {
+  if (!device_) throw InternalError("voxel grid has no device copy");
+  return makeView(spec_, brickDims_, device_->table, device_->pool);
+}
+
+size_t SdfGrid::allocatedBricks() const {
+  return (deviceOnly_ ? device_->poolBytes : pool_.size()) / kBrickVoxels;
+}
+
 uint8_t SdfGrid::get(int i, int j, int k) const { return view().get(i, j, k); }
 
 void SdfGrid::attachDeviceCopy(std::shared_ptr<const SdfGridDeviceCopy> copy) {
@@ -269,6 +297,7 @@ void SdfGrid::attachDeviceCopy(std::shared_ptr<const SdfGridDeviceCopy> copy) {
 }
 
 void SdfGrid::set(int i, int j, int k, uint8_t v) {
+  requireHostBytes();
   device_.reset();  // the bytes may change
   const Vec3i& n = spec_.dims;
   if (i < 0 || j < 0 || k < 0 || i >= n.x() || j >= n.y() || k >= n.z()) return;
@@ -311,6 +340,7 @@ Vec3d SdfGrid::gradient(const Vec3d& p) const {
 
 std::optional<double> SdfGrid::raycast(const Vec3d& o, const Vec3d& dir, double tMax,
                                        double tol) const {
+  requireHostBytes();
   if (table_.empty() || !(tMax >= 0) || !o.allFinite() || !dir.allFinite()) return std::nullopt;
   const double len = dir.norm();
   if (!(len > 0)) return std::nullopt;
@@ -395,6 +425,7 @@ std::optional<double> SdfGrid::raycast(const Vec3d& o, const Vec3d& dir, double 
 }
 
 size_t SdfGrid::compact() {
+  requireHostBytes();
   device_.reset();
   const size_t nAlloc = pool_.size() / kBV;
   if (nAlloc == 0) return 0;
@@ -453,6 +484,7 @@ size_t SdfGrid::estimateBytes(const GridSpec& spec, double surfaceAreaMm2) {
 }
 
 SdfGridView SdfGrid::view() const {
+  requireHostBytes();
   return makeView(spec_, brickDims_, table_.data(), pool_.data());
 }
 

@@ -72,6 +72,16 @@ class SdfGrid {
   // mismatch, ResourceError over the budget.
   static SdfGrid fromLayout(const GridSpec& spec, std::vector<uint32_t> table, BrickPool pool);
 
+  // A grid whose bytes are in GPU memory only: the CUDA voxelizer's result when its caller asked
+  // for no host copy (VoxelizeOptions::hostCopy), which a ray cast on the device reads where it
+  // is, so the host never pays the download (a fresh pinned staging buffer cost 26 ms of the
+  // whole plan). Reading its bytes on the host (view(), get(), sample(), distance(), gradient(),
+  // raycast(), table(), pool()) or editing them (set(), compact()) throws InternalError. Throws
+  // InternalError when `copy` is null or does not match the spec's layout.
+  static SdfGrid onDeviceOnly(const GridSpec& spec, std::shared_ptr<const SdfGridDeviceCopy> copy);
+  // False for a grid made by onDeviceOnly (and its copies).
+  bool hasHostBytes() const { return !deviceOnly_; }
+
   const GridSpec& spec() const { return spec_; }
   Vec3i brickDims() const { return brickDims_; }
 
@@ -94,8 +104,8 @@ class SdfGrid {
   // Replaces allocated bricks that became uniform by their tag (after material removal).
   size_t compact();
 
-  size_t allocatedBricks() const { return pool_.size() / kBrickVoxels; }
-  size_t memoryBytes() const;  // table + pool
+  size_t allocatedBricks() const;
+  size_t memoryBytes() const;  // host bytes: table + pool (0 for a device-only grid)
   // Bytes a grid of `spec` needs for a surface of `surfaceAreaMm2` (bricks the surface crosses).
   static size_t estimateBytes(const GridSpec& spec, double surfaceAreaMm2);
 
@@ -105,8 +115,14 @@ class SdfGrid {
                               const uint8_t* pool);
 
   // Raw layout, for serialisation and device upload.
-  const std::vector<uint32_t>& table() const { return table_; }
-  const BrickPool& pool() const { return pool_; }
+  const std::vector<uint32_t>& table() const {
+    requireHostBytes();
+    return table_;
+  }
+  const BrickPool& pool() const {
+    requireHostBytes();
+    return pool_;
+  }
 
   // The same bytes in GPU memory where whoever built the grid left them there (the CUDA
   // voxelizer), so a ray cast on the device uploads nothing; null otherwise. Copies of the grid
@@ -114,6 +130,9 @@ class SdfGrid {
   const std::shared_ptr<const SdfGridDeviceCopy>& deviceCopy() const { return device_; }
   // Attaches a device copy; throws InternalError when its sizes do not match the host layout.
   void attachDeviceCopy(std::shared_ptr<const SdfGridDeviceCopy> copy);
+  // The layout's view on the device copy's bytes (for device code only); throws InternalError
+  // when the grid has no device copy.
+  SdfGridView deviceView() const;
 
  private:
   static constexpr int kBrickVoxels = kBrick * kBrick * kBrick;
@@ -122,6 +141,12 @@ class SdfGrid {
   std::vector<uint32_t> table_;  // kOutside | kInside | pool index + 2
   BrickPool pool_;               // allocated bricks, kBrickVoxels each, x fastest
   std::shared_ptr<const SdfGridDeviceCopy> device_;  // see deviceCopy()
+  bool deviceOnly_ = false;                          // see onDeviceOnly()
+
+  void requireHostBytes() const {
+    if (deviceOnly_) throwDeviceOnly();
+  }
+  [[noreturn]] static void throwDeviceOnly();
 };
 
 }  // namespace voxcam

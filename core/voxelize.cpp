@@ -758,6 +758,7 @@ SdfGrid voxelize(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& 
     vox::voxelizeGridDevice(mesh, spec, opts, bricks.table, bricks.pool,
                             opts.checkClosed ? &e : nullptr, &device);
     throwIfOpen(e);
+    if (!opts.hostCopy) return SdfGrid::onDeviceOnly(spec, std::move(device));
     SdfGrid g = SdfGrid::fromLayout(spec, std::move(bricks.table), std::move(bricks.pool));
     // The bytes stay on the device too: a ray cast of this grid on CUDA uploads nothing.
     g.attachDeviceCopy(std::move(device));

@@ -29,6 +29,10 @@ struct VoxelizeOptions {
   int supersample = 8;             // sub-samples per axis for Supersample
   Backend backend = Backend::Cpu;  // Auto resolves through resolveBackend
   bool checkClosed = true;         // refuse meshes with boundary or non-manifold edges
+  // CUDA only (ignored on the CPU): false leaves the grid's bytes in GPU memory and returns
+  // SdfGrid::onDeviceOnly, for a caller that only casts it there (the planner); the download
+  // and its pinned staging are skipped.
+  bool hostCopy = true;
 };
 
 // Voxelizes a closed mesh on the grid covering its box (+margin). Throws InputError when the mesh

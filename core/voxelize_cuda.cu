@@ -661,7 +661,7 @@ void deviceMesh(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& o
   Buf<uint8_t> dPool;
   computeBricks(L, timer, dTable, dPool);
   if (compact) compactOnDevice(L, timer, dTable, dPool);
-  download(dTable, dPool, timer, table, pool);
+  if (opts.hostCopy || !device) download(dTable, dPool, timer, table, pool);
   if (device) {
     auto own = std::make_shared<OwnedDeviceCopy>();
     own->tableBuf = std::move(dTable);

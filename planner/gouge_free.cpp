@@ -236,8 +236,8 @@ std::vector<long long> latticeIndices(const DropMap& m, const std::vector<Vec3d>
   return ab;
 }
 
-void finishDrops(const DropRequest& req, const std::vector<long long>& ab, const float* zp,
-                 const float* zb, std::vector<Vec3d>& pts) {
+void finishDrops(const DropRequest& req, const long long* ab, const float* zp, const float* zb,
+                 std::vector<Vec3d>& pts) {
   const bool limit = zb && req.blank && std::isfinite(req.depthOfCut);
   parallelFor(
       int64_t(pts.size()),

@@ -112,8 +112,9 @@ namespace detail {
 // lattice indices (a, b) per point, and the final z = max(part drop, blank drop − depth of cut,
 // floor) with the snapped xy, exactly as dropPoints computes them. zb may be null (no blank).
 std::vector<long long> latticeIndices(const DropMap& m, const std::vector<Vec3d>& pts);
-void finishDrops(const DropRequest& req, const std::vector<long long>& ab, const float* zp,
-                 const float* zb, std::vector<Vec3d>& pts);
+// ab: 2 per point, as latticeIndices gives them.
+void finishDrops(const DropRequest& req, const long long* ab, const float* zp, const float* zb,
+                 std::vector<Vec3d>& pts);
 }  // namespace detail
 
 }  // namespace voxcam::planner

@@ -129,7 +129,7 @@ void dropPointsCuda(const DropRequest& req, std::vector<Vec3d>& pts) {
   uploadMap(w.part, *req.part, st);
   if (limit) uploadMap(w.blank, *req.blank, st);
   timer.mark("upload maps");
-  std::vector<long long> ab;
+  detail::LatticeBuffer ab;
   int32_t* hab = w.hab.reserve(2 * n);
   detail::latticeIndicesPacked(*req.part, pts, ab, hab);
   timer.mark("host lattice");
@@ -147,7 +147,7 @@ void dropPointsCuda(const DropRequest& req, std::vector<Vec3d>& pts) {
   cuda::check(cudaMemcpyAsync(hz, dz, nz * sizeof(float), cudaMemcpyDeviceToHost, st), "download");
   cuda::check(cudaStreamSynchronize(st), "gouge-free kernel");
   timer.mark("download");
-  detail::finishDrops(req, ab, hz, limit ? hz + n : nullptr, pts);
+  detail::finishDrops(req, ab.data(), hz, limit ? hz + n : nullptr, pts);
   timer.mark("host finish");
   timer.finish();
 }

@@ -7,8 +7,8 @@
 
 namespace voxcam::planner::detail {
 
-void latticeIndicesPacked(const DropMap& m, const std::vector<Vec3d>& pts,
-                          std::vector<long long>& ab, int32_t* ab32) {
+void latticeIndicesPacked(const DropMap& m, const std::vector<Vec3d>& pts, LatticeBuffer& ab,
+                          int32_t* ab32) {
   ab.resize(2 * pts.size());
   parallelFor(
       int64_t(pts.size()),

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/memory.h"
 #include "planner/gouge_free.h"
 
 namespace voxcam::planner::detail {
@@ -13,8 +14,11 @@ namespace voxcam::planner::detail {
 // reads no material exactly as the unclamped one does.
 constexpr long long kLatticeClamp = 1LL << 30;
 
-// ab as latticeIndices (2 per point) and ab32, the same clamped, in one parallel pass.
-void latticeIndicesPacked(const DropMap& m, const std::vector<Vec3d>& pts,
-                          std::vector<long long>& ab, int32_t* ab32);
+// ab as latticeIndices (2 per point) and ab32, the same clamped, in one parallel pass. ab is
+// unconstructed storage (NoInitAllocator) written here: a vector's serial zero fill of 16 MB for
+// a million points cost more than the device's drops.
+using LatticeBuffer = std::vector<long long, NoInitAllocator<long long>>;
+void latticeIndicesPacked(const DropMap& m, const std::vector<Vec3d>& pts, LatticeBuffer& ab,
+                          int32_t* ab32);
 
 }  // namespace voxcam::planner::detail

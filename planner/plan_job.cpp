@@ -157,6 +157,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   vo.voxel = o.voxel;
   vo.method = o.voxelizeMethod;
   vo.backend = st.backend;
+  vo.hostCopy = false;  // on CUDA the grids are only cast, on the device where they are made
   auto t = std::chrono::steady_clock::now();
   const SdfGrid partGrid = voxelize(part, vo);
   st.voxelizeS = seconds(t);

@@ -59,9 +59,9 @@ struct DeviceSdfGrid::Impl {
         top(size_t(g.brickDims().x()) * size_t(g.brickDims().y())),
         spec(g.spec()) {
     timer.mark(resident ? "grid resident" : "upload grid");
-    view = g.view();
-    view.table = resident ? resident->table : table.get();
-    view.pool = resident ? resident->pool : pool.get();
+    // A device-only grid (SdfGrid::onDeviceOnly) has no host bytes: only its device view.
+    view = resident ? g.deviceView()
+                    : SdfGrid::makeView(g.spec(), g.brickDims(), table.get(), pool.get());
     const Vec3i bd = g.brickDims();
     const long long nc = (long long)bd.x() * bd.y();
     if (nc > 0) {

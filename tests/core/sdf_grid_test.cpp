@@ -395,6 +395,48 @@ TEST(SdfGrid, DeviceCopyFollowsTheHostBytes) {
   EXPECT_EQ(copy.use_count(), 1);  // nobody else holds the bytes
 }
 
+// A device-only grid (the CUDA voxelizer's with hostCopy = false; here a stand-in whose device
+// pointers are never read) keeps the layout and the device view, and refuses every host read or
+// edit instead of reading bytes it does not have.
+TEST(SdfGrid, DeviceOnlyGridRefusesHostReads) {
+  const SdfGrid ref = sphereGrid(kSphere, kV);
+  auto copy = std::make_shared<SdfGridDeviceCopy>();
+  copy->tableEntries = ref.table().size() + 1;
+  copy->poolBytes = ref.pool().size();
+  EXPECT_THROW(SdfGrid::onDeviceOnly(ref.spec(), copy), InternalError);
+  EXPECT_THROW(SdfGrid::onDeviceOnly(ref.spec(), nullptr), InternalError);
+  copy->tableEntries = ref.table().size();
+  static const uint32_t kTable = 0;
+  static const uint8_t kPool = 0;
+  copy->table = &kTable;
+  copy->pool = &kPool;
+  SdfGrid g = SdfGrid::onDeviceOnly(ref.spec(), copy);
+  EXPECT_FALSE(g.hasHostBytes());
+  EXPECT_TRUE(ref.hasHostBytes());
+  EXPECT_EQ(g.allocatedBricks(), ref.allocatedBricks());
+  EXPECT_GT(g.allocatedBricks(), 0u);
+  EXPECT_EQ(g.memoryBytes(), 0u);
+  EXPECT_EQ(g.brickDims(), ref.brickDims());
+  const SdfGridView d = g.deviceView();
+  EXPECT_EQ(d.table, &kTable);
+  EXPECT_EQ(d.pool, &kPool);
+  EXPECT_EQ(d.nx, ref.view().nx);
+  EXPECT_THROW(ref.deviceView(), InternalError);  // no device copy
+  const SdfGrid h = g;  // copies are device-only too
+  EXPECT_FALSE(h.hasHostBytes());
+  EXPECT_THROW(h.view(), InternalError);
+  EXPECT_THROW(g.get(1, 1, 1), InternalError);
+  EXPECT_THROW(g.sample(Vec3d::Zero()), InternalError);
+  EXPECT_THROW(g.distance(Vec3d::Zero()), InternalError);
+  EXPECT_THROW(g.gradient(Vec3d::Zero()), InternalError);
+  EXPECT_THROW(g.raycast(Vec3d(0, 0, 10), Vec3d(0, 0, -1), 20), InternalError);
+  EXPECT_THROW(g.table(), InternalError);
+  EXPECT_THROW(g.pool(), InternalError);
+  EXPECT_THROW(g.set(1, 1, 1, 255), InternalError);
+  EXPECT_THROW(g.compact(), InternalError);
+  EXPECT_EQ(g.deviceCopy().get(), copy.get());  // the refused edits dropped nothing
+}
+
 TEST(SdfGrid, InvalidSpecsAreInputErrors) {
   GridSpec s;
   s.dims = Vec3i(10, 10, 10);

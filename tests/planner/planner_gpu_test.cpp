@@ -150,6 +150,40 @@ TEST(PlannerGpu, VoxelizedGridCastsFromItsDeviceCopy) {
   EXPECT_TRUE(g.deviceCopy());
 }
 
+// hostCopy = false (the planner's): the same device bytes, nothing on the host, and a cast of it
+// gives the heights of the grid with its host copy bit for bit.
+TEST(PlannerGpu, DeviceOnlyVoxelizationCastsTheSameHeights) {
+  REQUIRE_DEVICE();
+  const Mesh m = randomPart(12);
+  VoxelizeOptions o;
+  o.voxel = 0.15;
+  o.backend = Backend::Cuda;
+  const SdfGrid g = voxelize(m, o);
+  o.hostCopy = false;
+  const SdfGrid d = voxelize(m, o);
+  ASSERT_FALSE(d.hasHostBytes());
+  ASSERT_TRUE(d.deviceCopy());
+  EXPECT_EQ(d.deviceCopy()->tableEntries, g.table().size());
+  EXPECT_EQ(d.deviceCopy()->poolBytes, g.pool().size());
+  EXPECT_EQ(d.allocatedBricks(), g.allocatedBricks());
+  EXPECT_THROW(d.view(), InternalError);
+  const MachiningPlane plane = MachiningPlane::above(m.bounds(), 1.0, 2.0);
+  const HeightMap layout = rayGrid(plane, 0.07);
+  RaycastOptions ro;
+  ro.backend = Backend::Cuda;
+  const HeightMap a = castHeightMapCuda(g, plane, layout), b = castHeightMap(d, plane, layout, ro);
+  ASSERT_EQ(a.z.size(), b.z.size());
+  size_t hits = 0;
+  for (size_t k = 0; k < a.z.size(); ++k) {
+    ASSERT_EQ(std::memcmp(&a.z[k], &b.z[k], sizeof(float)), 0) << k;
+    hits += !std::isnan(a.z[k]);
+  }
+  EXPECT_GT(hits, a.z.size() / 2);
+  // On the CPU the option is ignored: the grid has its bytes.
+  o.backend = Backend::Cpu;
+  EXPECT_TRUE(voxelize(m, o).hasHostBytes());
+}
+
 // The voxelizer on both backends into whole SdfGrids (uniform bricks folded into tags).
 TEST(PlannerGpu, VoxelizeGridsMatchCpu) {
   REQUIRE_DEVICE();

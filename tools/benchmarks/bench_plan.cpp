@@ -242,7 +242,10 @@ bench::BenchResult gougeCase(Backend b) {
   return r;
 }
 
-bench::BenchResult wholeCase(Backend b) {
+// deviceSteps: the CUDA calls' own steps inside the plan as well (cudasteps, each "cuda … ms",
+// summed over calls of the same name); their events perturb the timing a little, so the
+// headline case runs without them.
+bench::BenchResult wholeCase(Backend b, bool deviceSteps = false) {
   if (b == Backend::Cuda && !cudaAvailable()) return skipNoDevice();
   Ctx& c = ctx();
   PlanOptions o;
@@ -255,6 +258,8 @@ bench::BenchResult wholeCase(Backend b) {
   std::string program;
   bench::BenchResult r;
   double postS = 0;
+  cudasteps::enabled() = deviceSteps;
+  cudasteps::last().clear();
   r.seconds = bench::timeMedian(
       [&] {
         res = planMesh(c.mesh, o);
@@ -278,6 +283,16 @@ bench::BenchResult wholeCase(Backend b) {
                {"G-code bytes", double(bytes)}};
   // Every step of the plan (PlanStats::steps), for the breakdown.
   for (const auto& [name, sec] : s.steps) r.metrics.push_back({"step " + name + " s", sec});
+  if (deviceSteps) {
+    cudasteps::enabled() = false;
+    std::vector<std::string> order;
+    std::map<std::string, double> sum;
+    for (const auto& st : cudasteps::last()) {
+      if (!sum.count(st.name)) order.push_back(st.name);
+      sum[st.name] += st.ms;
+    }
+    for (const auto& name : order) r.metrics.push_back({"cuda " + name + " ms", sum[name]});
+  }
   r.note = card(b) + ", G-code hash " + fnv1a(program.data(), program.size());
   return r;
 }
@@ -375,3 +390,4 @@ VOXCAM_BENCH("plan/mesh drop cpu") { return meshDropCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/mesh drop cuda") { return meshDropCase(Backend::Cuda); }
 VOXCAM_BENCH("plan/whole cpu") { return wholeCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/whole cuda") { return wholeCase(Backend::Cuda); }
+VOXCAM_BENCH("plan/whole cuda steps") { return wholeCase(Backend::Cuda, true); }
