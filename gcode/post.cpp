@@ -90,23 +90,46 @@ void validate(const Toolpath& tp, const PostOptions& o) {
   }
 }
 
-// One step of the posted program: a motion or a machine-state change.
+// One step of the posted program: a motion or a machine-state change. One per point of a
+// million-point finish, so it holds only what the text needs (80 B, where a whole Move per item
+// made 200 B: 120 MB for 600k points, whose first-touch page faults were half the post's time).
+// A motion's start is the previous motion's end (the Builder's position; the origin before the
+// first), its tool and spindle those of the last ToolChange and Spindle items before it
+// (postedMoves rebuilds the Moves from that).
 struct Item {
-  enum Type { OpComment, ToolChange, Spindle, Coolant, Motion } type = Motion;
-  const Operation* op = nullptr;
-  Move move;
-  std::array<bool, 4> axes{true, true, true, true};  // axes the block may name
-  double inverseF = 0;                               // G93 F word (1/min) when move.inverseTime
-  bool rotaryOnly = false;                           // turns only A: F is deg/min, not a length
-  double spindle = 0;
-  bool coolant = false;
-  int tool = 0;
+  enum Type : uint8_t { OpComment, ToolChange, Spindle, Coolant, Motion } type = Motion;
+  MoveKind kind = MoveKind::Feed;  // Motion
+  uint8_t axes = 0xF;              // Motion: bit i set = the block may name axis i (X, Y, Z, A)
+  bool inverseTime = false;        // Motion: G93 (Move::inverseTime)
+  bool rotaryOnly = false;         // Motion: turns only A, F is deg/min, not a length
+  bool cw = false;                 // Arc: G2
+  bool coolant = false;            // Coolant
+  int32_t tool = 0;                // ToolChange
+  int32_t arc = -1;                // Arc: index into ItemList::arcs
+  Vec4d to = Vec4d::Zero();        // Motion: end (Move::to)
+  double feed = 0;                 // Motion: Move::feed
+  double value = 0;                // Motion: the G93 F word (1/min); Spindle: rpm, signed
+  const Operation* op = nullptr;   // OpComment
+
+  bool names(int axis) const { return (axes >> axis) & 1; }
 };
 
-struct Item;
-// ~200 B an item, one per point: a 600k-point finish is 120 MB, so in NoInitAllocator's large
-// blocks (huge pages, reused) — its page faults were half the post's time.
-using ItemList = std::vector<Item, NoInitAllocator<Item>>;
+static_assert(sizeof(Item) <= 80, "an Item per point: keep it small");
+
+// What an arc item needs beyond an Item (arcs are few: only arc fitting makes them).
+struct ArcData {
+  Vec4d from = Vec4d::Zero();
+  Vec3d center = Vec3d::Zero();  // XY plane; z is the start's
+};
+
+// The items in NoInitAllocator's large blocks (huge pages, reused between posts).
+struct ItemList {
+  std::vector<Item, NoInitAllocator<Item>> items;
+  std::vector<ArcData> arcs;
+};
+
+constexpr uint8_t kAllAxes = 0xF;
+constexpr uint8_t axisBit(int axis) { return uint8_t(1u << axis); }
 
 class Builder {
  public:
@@ -121,47 +144,45 @@ class Builder {
       emitOp(op);
     }
     retract();
-    return std::move(items_);
+    ItemList out;
+    out.items = std::move(items_);
+    out.arcs = std::move(arcs_);
+    return out;
   }
 
  private:
   bool sameAxisText(int axis, double a, double b) const { return gcode::sameAxisText(o_, axis, a, b); }
 
   // Whether the block to `t` (restricted to `axes`) would name any word.
-  bool changes(const Vec4d& t, const std::array<bool, 4>& axes) const {
+  bool changes(const Vec4d& t, uint8_t axes) const {
     for (int i = 0; i < 4; ++i) {
-      if (!axes[i]) continue;
+      if (!(axes & axisBit(i))) continue;
       if (!known_[i] || !sameAxisText(i, t[i], pos_[i])) return true;
     }
     return false;
   }
 
-  Item& addMotion(MoveKind kind, Vec4d t, double feed,
-                  std::array<bool, 4> axes = {true, true, true, true}) {
+  // Appends a motion from the current position; returns its index (items_ may grow again).
+  size_t addMotion(MoveKind kind, Vec4d t, double feed, uint8_t axes = kAllAxes) {
     for (int i = 0; i < 4; ++i) {
-      if (!axes[i]) t[i] = pos_[i];
+      if (!(axes & axisBit(i))) t[i] = pos_[i];
     }
     for (int i = 0; i < 4; ++i) {
       // A word named once is known to the control; unnamed unknown axes stay unknown.
-      if (axes[i]) known_[i] = true;
+      if (axes & axisBit(i)) known_[i] = true;
     }
-    items_.push_back(motionItem(kind, pos_, t, feed, axes));
+    items_.push_back(motionItem(kind, t, feed, axes));
     pos_ = t;
-    return items_.back();
+    return items_.size() - 1;
   }
 
-  // A motion item from `from` to `t` with the current tool and spindle.
-  Item motionItem(MoveKind kind, const Vec4d& from, const Vec4d& t, double feed,
-                  const std::array<bool, 4>& axes) const {
+  // A motion item to `t` (its start is the position before it).
+  static Item motionItem(MoveKind kind, const Vec4d& t, double feed, uint8_t axes) {
     Item it;
     it.type = Item::Motion;
-    Move& m = it.move;
-    m.kind = kind;
-    m.from = from;
-    m.to = t;
-    m.feed = kind == MoveKind::Rapid ? 0 : feed;
-    m.tool = tool_;
-    m.spindle = spindle_;
+    it.kind = kind;
+    it.to = t;
+    it.feed = kind == MoveKind::Rapid ? 0 : feed;
     it.axes = axes;
     return it;
   }
@@ -169,40 +190,41 @@ class Builder {
   void retract() {
     Vec4d t = pos_;
     t[2] = tp_.safeZ;
-    if (changes(t, {false, false, true, false}))
-      addMotion(MoveKind::Rapid, t, 0, {false, false, true, false});
+    if (changes(t, axisBit(2))) addMotion(MoveKind::Rapid, t, 0, axisBit(2));
   }
 
   void feedTo(const Vec4d& t, double feed) {
-    if (!changes(t, {true, true, true, true})) return;
-    Item& it = addMotion(MoveKind::Feed, t, feed);
-    feedDetails(it, feed);
+    if (!changes(t, kAllAxes)) return;
+    const Vec4d from = pos_;
+    const size_t k = addMotion(MoveKind::Feed, t, feed);
+    feedDetails(items_[k], from, feed);
   }
 
-  // What a feed move adds to its item beyond addMotion's words: G93's F, or a rotary-only rate.
-  void feedDetails(Item& it, double feed) const {
-    Move& m = it.move;
-    const double dA = m.to[3] - m.from[3];
-    if (o_.inverseTimeRotary && !sameAxisText(3, m.to[3], m.from[3])) {
+  // What a feed move from `from` adds to its item beyond addMotion's words: G93's F, or a
+  // rotary-only rate.
+  void feedDetails(Item& it, const Vec4d& from, double feed) const {
+    const Vec4d& to = it.to;
+    const double dA = to[3] - from[3];
+    if (o_.inverseTimeRotary && !sameAxisText(3, to[3], from[3])) {
       // G93: F = 1/T, T = L/feed minutes, L = √(Δx²+Δy²+Δz² + (ΔA_rad·R̄)²) with R̄ the mean
       // distance of the tip from the A axis (the X axis) at start and end; a pure rotation with
       // the tip on the axis uses |ΔA| in degrees (feed read as deg/min, as LinuxCNC does).
-      const double dxyz = (m.to.head<3>() - m.from.head<3>()).norm();
-      const double rbar = 0.5 * (std::hypot(m.from[1], m.from[2]) + std::hypot(m.to[1], m.to[2]));
+      const double dxyz = (to.head<3>() - from.head<3>()).norm();
+      const double rbar = 0.5 * (std::hypot(from[1], from[2]) + std::hypot(to[1], to[2]));
       double len = std::hypot(dxyz, degToRad(dA) * rbar);
       if (len < 1e-12) len = std::abs(dA);
       const double minutes = len / feed;
-      it.inverseF = 1.0 / minutes;
-      m.inverseTime = true;
+      it.value = 1.0 / minutes;
+      it.inverseTime = true;
       // What LinuxCNC turns G93 into: the XYZ length (or |ΔA|) over T.
-      m.feed = (dxyz > 1e-12 ? dxyz : std::abs(dA)) / minutes;
-    } else if (dA != 0 && (m.to.head<3>() - m.from.head<3>()).norm() <= 1e-12) {
+      it.feed = (dxyz > 1e-12 ? dxyz : std::abs(dA)) / minutes;
+    } else if (dA != 0 && (to.head<3>() - from.head<3>()).norm() <= 1e-12) {
       // G94 and only A turns: controllers read F as deg/min whatever G20/G21 say. Keep the
       // surface speed at the tip's distance R from the A axis: deg/min = feed / (R·π/180);
       // with the tip on the axis the feed number is taken as deg/min.
-      const double r = std::hypot(m.from[1], m.from[2]);
+      const double r = std::hypot(from[1], from[2]);
       it.rotaryOnly = true;
-      m.feed = r > 1e-9 ? feed / (degToRad(1.0) * r) : feed;
+      it.feed = r > 1e-9 ? feed / (degToRad(1.0) * r) : feed;
     }
   }
 
@@ -293,7 +315,7 @@ class Builder {
 
     const ToolpathPoint& first = op.points.front();
     // Enter at the safe height: XY (and A) first, then down.
-    addMotionIf(MoveKind::Rapid, first.p, 0, {true, true, false, true});
+    addMotionIf(MoveKind::Rapid, first.p, 0, kAllAxes & ~axisBit(2));
     if (!o_.arcFitting && known_[0] && known_[1] && known_[2] && known_[3] && !serialBuild()) {
       emitPointsInParallel(op);
       retract();
@@ -303,7 +325,7 @@ class Builder {
       const ToolpathPoint& pt = op.points[i];
       switch (pt.kind) {
         case PointKind::Rapid:
-          addMotionIf(MoveKind::Rapid, pt.p, 0, {true, true, true, true});
+          addMotionIf(MoveKind::Rapid, pt.p, 0, kAllAxes);
           break;
         case PointKind::Plunge:
           feedTo(pt.p, op.plungeFeed);
@@ -314,10 +336,13 @@ class Builder {
           const int run = o_.arcFitting ? fitArc(op, i, ctr, cw) : 0;
           if (run >= 3) {
             const Vec4d end = op.points[i + run - 1].p;
-            Item& it = addMotion(MoveKind::Arc, end, op.feed);
-            it.move.center = Vec3d(ctr.x(), ctr.y(), it.move.from[2]);
-            it.move.plane = Plane::XY;
-            it.move.cw = cw;
+            ArcData a;
+            a.from = pos_;
+            a.center = Vec3d(ctr.x(), ctr.y(), pos_[2]);
+            Item& it = items_[addMotion(MoveKind::Arc, end, op.feed)];
+            it.cw = cw;
+            it.arc = int32_t(arcs_.size());
+            arcs_.push_back(a);
             i += run - 1;
           } else {
             feedTo(pt.p, op.feed);
@@ -385,14 +410,13 @@ class Builder {
       const bool rapid = pt.kind == PointKind::Rapid;
       const double feed = pt.kind == PointKind::Plunge ? op.plungeFeed : op.feed;
       Item& it = *::new (static_cast<void*>(&items_[base + j]))
-          Item(motionItem(rapid ? MoveKind::Rapid : MoveKind::Feed,
-                          j ? op.points[idx[j - 1]].p : start, pt.p, feed, {true, true, true, true}));
-      if (!rapid) feedDetails(it, feed);
+          Item(motionItem(rapid ? MoveKind::Rapid : MoveKind::Feed, pt.p, feed, kAllAxes));
+      if (!rapid) feedDetails(it, j ? op.points[idx[j - 1]].p : start, feed);
     }, 8192);
     pos_ = op.points[idx.back()].p;
   }
 
-  void addMotionIf(MoveKind k, const Vec4d& t, double feed, std::array<bool, 4> axes) {
+  void addMotionIf(MoveKind k, const Vec4d& t, double feed, uint8_t axes) {
     if (changes(t, axes)) addMotion(k, t, feed, axes);
   }
 
@@ -400,7 +424,7 @@ class Builder {
     Item it;
     it.type = Item::Spindle;
     it.op = &op;
-    it.spindle = s;
+    it.value = s;
     items_.push_back(it);
     spindle_ = s;
   }
@@ -415,7 +439,8 @@ class Builder {
 
   const Toolpath& tp_;
   const PostOptions& o_;
-  ItemList items_;
+  std::vector<Item, NoInitAllocator<Item>> items_;
+  std::vector<ArcData> arcs_;
   Vec4d pos_ = Vec4d::Zero();
   // X, Y, Z unknown at start (a real machine is wherever it is); A assumed at 0.
   std::array<bool, 4> known_{false, false, false, true};
@@ -449,14 +474,15 @@ class Writer {
     std::vector<std::string> body;
   };
 
-  void write(const ItemList& items, std::ostream& out) {
+  void write(const ItemList& items, std::ostream& out) const {
     const Text t = text(items);
     out.write(t.head.data(), std::streamsize(t.head.size()));
     for (const std::string& b : t.body) out.write(b.data(), std::streamsize(b.size()));
     out.write(t.tail.data(), std::streamsize(t.tail.size()));
   }
 
-  Text text(const ItemList& items) const {
+  Text text(const ItemList& list) const {
+    const auto& items = list.items;
     Text result;
     {
       std::ostringstream h;
@@ -470,23 +496,24 @@ class Writer {
     std::vector<State> endState(nChunks);
     // Tool changes before each chunk (grbl's pause before every change but the first).
     std::vector<int> changesBefore(nChunks + 1, 0);
-    for (size_t c = 0; c < nChunks; ++c) {
+    parallelFor(int64_t(nChunks), [&](int64_t c) {
       int k = 0;
-      for (size_t i = c * kChunk; i < std::min(n, (c + 1) * kChunk); ++i)
+      for (size_t i = size_t(c) * kChunk; i < std::min(n, size_t(c + 1) * kChunk); ++i)
         k += items[i].type == Item::ToolChange;
-      changesBefore[c + 1] = changesBefore[c] + k;
-    }
+      changesBefore[size_t(c) + 1] = k;
+    }, 1);
+    for (size_t c = 0; c < nChunks; ++c) changesBefore[c + 1] += changesBefore[c];
     std::exception_ptr err;
     std::mutex errMu;
 #pragma omp parallel for schedule(dynamic, 1) if (nChunks > 1)
     for (int64_t c = 0; c < int64_t(nChunks); ++c) {
       try {
         const size_t c0 = size_t(c) * kChunk, c1 = std::min(n, c0 + kChunk);
-        State st = before(items, c0);
+        State st = before(list, c0);
         st.toolChanges = changesBefore[size_t(c)];
         std::string& out = text[size_t(c)];
         out.reserve((c1 - c0) * 24);
-        for (size_t i = c0; i < c1; ++i) item(items[i], st, out);
+        for (size_t i = c0; i < c1; ++i) item(list, i, st, out);
         endState[size_t(c)] = std::move(st);
       } catch (...) {
         std::lock_guard<std::mutex> lock(errMu);
@@ -507,6 +534,10 @@ class Writer {
     std::array<double, 4> lastV{};    // the value last[i] was formatted from
     std::array<bool, 4> lastSet{false, false, false, false};
     std::string lastF;
+    // The (rotaryOnly, feed) that lastF was formatted from, for a G94 feed: the next block with
+    // the same inputs has the same F text, so it need not be formatted to find that out.
+    bool lastFCached = false, lastFRotary = false;
+    double lastFFeed = 0;
     int motion = -1;
     bool g93 = false;
     int toolChanges = 0;
@@ -517,14 +548,27 @@ class Writer {
   std::string fmtAxis(int axis, double v) const {
     return fmtNum(axis == 3 ? v : toUnits(v), o_.decimals, fanuc());
   }
-  static int modeOf(const Move& m) {
+  static int modeOf(const Item& m) {
     return m.kind == MoveKind::Rapid ? 0 : m.kind == MoveKind::Feed ? 1 : (m.cw ? 2 : 3);
+  }
+
+  // Sets st.lastF to `f`, the F word of `it`.
+  static void setLastF(State& st, const Item& it, std::string f) {
+    st.lastF = std::move(f);
+    st.lastFCached = !it.inverseTime;
+    st.lastFRotary = it.rotaryOnly;
+    st.lastFFeed = it.feed;
+  }
+  static void clearLastF(State& st) {
+    st.lastF.clear();
+    st.lastFCached = false;
   }
 
   // The state before item c0: each axis's text from the last motion before it that may name the
   // axis (motion() formats every such value and keeps it, whether or not the word is written),
   // the motion mode of the last motion, G93 and the F word of the last feed motion.
-  State before(const ItemList& items, size_t c0) const {
+  State before(const ItemList& list, size_t c0) const {
+    const auto& items = list.items;
     State st;
     st.last[3] = fmtAxis(3, 0.0);  // A is 0 until named: a first A 0 is not written
     std::array<bool, 4> found{false, false, false, false};
@@ -532,21 +576,20 @@ class Writer {
     for (size_t j = c0; j-- > 0;) {
       const Item& it = items[j];
       if (it.type != Item::Motion) continue;
-      const Move& m = it.move;
       if (!foundMotion) {
-        st.motion = modeOf(m);
+        st.motion = modeOf(it);
         foundMotion = true;
       }
-      if (!foundFeed && m.kind != MoveKind::Rapid) {
-        st.g93 = m.inverseTime;
-        st.lastF = feedWord(it);
+      if (!foundFeed && it.kind != MoveKind::Rapid) {
+        st.g93 = it.inverseTime;
+        setLastF(st, it, feedWord(it));
         foundFeed = true;
       }
       bool all = foundMotion && foundFeed;
       for (int i = 0; i < 4; ++i) {
-        if (!found[size_t(i)] && it.axes[size_t(i)]) {
-          st.last[size_t(i)] = fmtAxis(i, m.to[i]);
-          st.lastV[size_t(i)] = m.to[i];
+        if (!found[size_t(i)] && it.names(i)) {
+          st.last[size_t(i)] = fmtAxis(i, it.to[i]);
+          st.lastV[size_t(i)] = it.to[i];
           st.lastSet[size_t(i)] = true;
           found[size_t(i)] = true;
         }
@@ -557,7 +600,8 @@ class Writer {
     return st;
   }
 
-  void item(const Item& it, State& st, std::string& out) const {
+  void item(const ItemList& list, size_t i, State& st, std::string& out) const {
+    const Item& it = list.items[i];
     switch (it.type) {
       case Item::OpComment:
         out += "(" + sanitizeComment(it.op->name.empty() ? "operation" : it.op->name) + ")\n";
@@ -566,17 +610,17 @@ class Writer {
         toolChange(it, st, out);
         break;
       case Item::Spindle:
-        if (it.spindle == 0) {
+        if (it.value == 0) {
           out += "M5\n";
         } else {
-          out += "S" + fmtNum(std::abs(it.spindle), 0, false) + (it.spindle > 0 ? " M3\n" : " M4\n");
+          out += "S" + fmtNum(std::abs(it.value), 0, false) + (it.value > 0 ? " M3\n" : " M4\n");
         }
         break;
       case Item::Coolant:
         out += it.coolant ? "M8\n" : "M9\n";
         break;
       case Item::Motion:
-        motion(it, st, out);
+        motion(list, it, st, out);
         break;
     }
   }
@@ -632,80 +676,89 @@ class Writer {
   }
 
   std::string feedWord(const Item& it) const {
-    if (it.move.inverseTime) {
+    if (it.inverseTime) {
       // Enough significant digits that the time survives rounding.
-      const double f = it.inverseF;
+      const double f = it.value;
       int dec = std::max(o_.decimals, 6 - static_cast<int>(std::floor(std::log10(f))));
       dec = std::clamp(dec, 0, 9);
       return word('F', fmtNum(f, dec, fanuc()));
     }
-    return word('F', fmtNum(it.rotaryOnly ? it.move.feed : toUnits(it.move.feed), o_.decimals,
-                            fanuc()));
+    return word('F', fmtNum(it.rotaryOnly ? it.feed : toUnits(it.feed), o_.decimals, fanuc()));
   }
 
-  void motion(const Item& it, State& st, std::string& out) const {
-    const Move& m = it.move;
-    std::string line;
-    if (m.kind != MoveKind::Rapid) {
-      if (m.inverseTime && !st.g93) {
-        line += "G93 ";
+  // Appends the block of a motion item, words straight into `out` (a line string and a string
+  // per word cost more than their formatting on a million-point finish).
+  void motion(const ItemList& list, const Item& it, State& st, std::string& out) const {
+    const size_t at = out.size();
+    if (it.kind != MoveKind::Rapid) {
+      if (it.inverseTime && !st.g93) {
+        out += "G93 ";
         st.g93 = true;
-        st.lastF.clear();
-      } else if (!m.inverseTime && st.g93) {
-        line += "G94 ";
+        clearLastF(st);
+      } else if (!it.inverseTime && st.g93) {
+        out += "G94 ";
         st.g93 = false;
-        st.lastF.clear();  // the G93 number is not a rate: state F again
+        clearLastF(st);  // the G93 number is not a rate: state F again
       }
     }
-    const int mode = modeOf(m);
+    const int mode = modeOf(it);
     if (mode != st.motion) {
-      line += word('G', std::to_string(mode));
-      line += ' ';
+      out += 'G';
+      out += char('0' + mode);
+      out += ' ';
       st.motion = mode;
     }
     static const char kAxis[4] = {'X', 'Y', 'Z', 'A'};
     for (int i = 0; i < 4; ++i) {
-      if (!it.axes[size_t(i)]) continue;
-      if (st.lastSet[size_t(i)] && gcode::sameAxisText(o_, i, m.to[i], st.lastV[size_t(i)])) {
-        st.lastV[size_t(i)] = m.to[i];  // last[i] is its text too
+      if (!it.names(i)) continue;
+      if (st.lastSet[size_t(i)] && gcode::sameAxisText(o_, i, it.to[i], st.lastV[size_t(i)])) {
+        st.lastV[size_t(i)] = it.to[i];  // last[i] is its text too
         continue;
       }
-      const std::string w = fmtAxis(i, m.to[i]);
-      st.lastV[size_t(i)] = m.to[i];
+      std::string w = fmtAxis(i, it.to[i]);
+      st.lastV[size_t(i)] = it.to[i];
       st.lastSet[size_t(i)] = true;
       if (w != st.last[size_t(i)]) {
-        line += word(kAxis[i], w);
-        line += ' ';
-        st.last[size_t(i)] = w;
+        out += kAxis[i];
+        out += w;
+        out += ' ';
+        st.last[size_t(i)] = std::move(w);
       }
     }
-    if (m.kind == MoveKind::Arc) {
+    if (it.kind == MoveKind::Arc) {
+      const ArcData& arc = list.arcs[size_t(it.arc)];
       // The control sees the rounded start and end: move the centre onto their perpendicular
       // bisector so both radii agree up to the rounding of I and J (controls reject arcs whose
       // start and end radii differ by more than ~0.002 mm).
       const double q = std::pow(10.0, o_.decimals);
       auto rnd = [&](double mm) { return std::round(toUnits(mm) * q) / q; };
-      const Vec2d s(rnd(m.from.x()), rnd(m.from.y())), e(rnd(m.to.x()), rnd(m.to.y()));
-      Vec2d c(toUnits(m.center.x()), toUnits(m.center.y()));
+      const Vec2d s(rnd(arc.from.x()), rnd(arc.from.y())), e(rnd(it.to.x()), rnd(it.to.y()));
+      Vec2d c(toUnits(arc.center.x()), toUnits(arc.center.y()));
       const Vec2d d = e - s;
       if (d.norm() > 0) {
         const Vec2d mid = 0.5 * (s + e), n = Vec2d(-d.y(), d.x()) / d.norm();
         c = mid + n * (c - mid).dot(n);
       }
-      line += word('I', fmtNum(c.x() - s.x(), o_.decimals, fanuc()));
-      line += ' ';
-      line += word('J', fmtNum(c.y() - s.y(), o_.decimals, fanuc()));
-      line += ' ';
+      out += 'I';
+      out += fmtNum(c.x() - s.x(), o_.decimals, fanuc());
+      out += " J";
+      out += fmtNum(c.y() - s.y(), o_.decimals, fanuc());
+      out += ' ';
     }
-    if (m.kind != MoveKind::Rapid) {
-      const std::string f = feedWord(it);
-      if (f != st.lastF || m.inverseTime) {
-        line += f + " ";
-        st.lastF = f;
+    if (it.kind != MoveKind::Rapid) {
+      // A G94 block with the inputs of the last F word has its text; G93 states F every block.
+      const bool same = !it.inverseTime && st.lastFCached && st.lastFRotary == it.rotaryOnly &&
+                        st.lastFFeed == it.feed;
+      if (!same) {
+        std::string f = feedWord(it);
+        if (f != st.lastF || it.inverseTime) {
+          out += f;
+          out += ' ';
+        }
+        setLastF(st, it, std::move(f));
       }
     }
-    if (!line.empty() && line.back() == ' ') line.pop_back();
-    out += line;
+    if (out.size() > at && out.back() == ' ') out.pop_back();
     out += '\n';
   }
 
@@ -760,10 +813,42 @@ std::string toolHeaderComment(int tool, const std::string& toolSpec) {
 MoveList postedMoves(const Toolpath& tp, const PostOptions& opts) {
   validate(tp, opts);
   MoveList out;
-  const ItemList items = Builder(tp, opts).build();
-  out.reserve(items.size());
-  for (const Item& it : items) {
-    if (it.type == Item::Motion) out.push_back(it.move);
+  const ItemList list = Builder(tp, opts).build();
+  out.reserve(list.items.size());
+  // Each motion starts where the one before ended (the origin first) with the tool and spindle
+  // the items before it set (Item).
+  Vec4d pos = Vec4d::Zero();
+  int tool = 0;
+  double spindle = 0;
+  for (const Item& it : list.items) {
+    switch (it.type) {
+      case Item::ToolChange:
+        tool = it.tool;
+        break;
+      case Item::Spindle:
+        spindle = it.value;
+        break;
+      case Item::Motion: {
+        Move m;
+        m.kind = it.kind;
+        m.from = pos;
+        m.to = it.to;
+        m.feed = it.feed;
+        m.inverseTime = it.inverseTime;
+        m.tool = tool;
+        m.spindle = spindle;
+        if (it.kind == MoveKind::Arc) {
+          m.center = list.arcs[size_t(it.arc)].center;
+          m.plane = Plane::XY;
+          m.cw = it.cw;
+        }
+        out.push_back(m);
+        pos = it.to;
+        break;
+      }
+      default:
+        break;
+    }
   }
   return out;
 }
