@@ -1,6 +1,7 @@
 #include "planner/path_template.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "core/errors.h"
@@ -111,16 +112,25 @@ std::vector<TemplatePass> rasterTemplate(const Region& region, const RasterOptio
   if (!(step > 0)) throw InputError("point step must be positive", "planner");
   const double a = degToRad(opts.angleDeg);
   const Vec2d d(std::cos(a), std::sin(a)), nrm(-std::sin(a), std::cos(a));
-  // Extent of the region's cells along d and nrm.
-  double tmin = kInf, tmax = -kInf, omin = kInf, omax = -kInf;
+  // Extent of the region's cells along d and nrm: per row on all threads (a million cells took
+  // milliseconds on one), then over the rows (min and max are exact: any order gives the same).
   const HeightMap& L = region.layout;
-  for (int j = 0; j < L.ny; ++j)
+  std::vector<std::array<double, 4>> rowExt(size_t(std::max(L.ny, 0)), {kInf, -kInf, kInf, -kInf});
+  parallelFor(L.ny, [&](int64_t jj) {
+    const int j = int(jj);
+    std::array<double, 4>& e = rowExt[size_t(j)];
     for (int i = 0; i < L.nx; ++i) {
       if (!region.inside[size_t(i) + size_t(L.nx) * j]) continue;
       const Vec2d p = L.position(i, j);
-      tmin = std::min(tmin, p.dot(d)), tmax = std::max(tmax, p.dot(d));
-      omin = std::min(omin, p.dot(nrm)), omax = std::max(omax, p.dot(nrm));
+      e[0] = std::min(e[0], p.dot(d)), e[1] = std::max(e[1], p.dot(d));
+      e[2] = std::min(e[2], p.dot(nrm)), e[3] = std::max(e[3], p.dot(nrm));
     }
+  }, 16);
+  double tmin = kInf, tmax = -kInf, omin = kInf, omax = -kInf;
+  for (const auto& e : rowExt) {
+    tmin = std::min(tmin, e[0]), tmax = std::max(tmax, e[1]);
+    omin = std::min(omin, e[2]), omax = std::max(omax, e[3]);
+  }
   std::vector<TemplatePass> out;
   if (!(tmax >= tmin)) return out;
   const double rowsEst = (omax - omin) / opts.interval + 2, ptsEst = (tmax - tmin) / step + 2;

@@ -198,8 +198,10 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   lo.chordTol = o.chordTol;
 
   const DropKernel finishKernel = makeDropKernel(finish, spacing, o.sub);
+  lap("finish drop kernel");
   // Drops see walls guarded (gouge_free.h, guarantee (3)): steeper than atan(2) ≈ 63°.
   const HeightMap partSafe = guardSteepJumps(partTop, 2 * spacing);
+  lap("wall guard");
   const DropMap finishPart(partSafe, finishKernel);
   lap("finish drop map");
   // The stock as the finishing tool sees it (lowered by roughing below).
@@ -248,8 +250,9 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   t = std::chrono::steady_clock::now();
   const HeightMap stockNow = roughStock ? roughStock->heightMap() : stockTop;
   const DropMap finishStock(stockNow, finishKernel);
+  lap("finish stock map");
   const Region region = silhouetteRegion(partTop, finish.radius());
-  lap("finish stock map, region");
+  lap("region");
   FinishingOptions fo;
   fo.interval = interval;
   fo.angleDeg = o.angleDeg;
