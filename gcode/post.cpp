@@ -82,11 +82,20 @@ void validate(const Toolpath& tp, const PostOptions& o) {
       throw InputError("plunge feed must be > 0", key + ".plungeFeed");
     }
     if (op.tool < 0) throw InputError("tool number must be >= 0", key + ".tool");
-    for (size_t k = 0; k < op.points.size(); ++k) {
-      if (!op.points[k].p.allFinite()) {
-        throw InputError("point is not finite", key + ".points[" + std::to_string(k) + "]");
-      }
-    }
+    // The first non-finite point, on all threads (a million points): each block's first, then
+    // the first block's.
+    constexpr size_t kBlock = 16384;
+    const size_t np = op.points.size(), nb = (np + kBlock - 1) / kBlock;
+    std::vector<size_t> bad(nb, np);
+    parallelFor(int64_t(nb), [&](int64_t b) {
+      for (size_t k = size_t(b) * kBlock, k1 = std::min(np, k + kBlock); k < k1; ++k)
+        if (!op.points[k].p.allFinite()) {
+          bad[size_t(b)] = k;
+          break;
+        }
+    }, 2);
+    for (size_t k : bad)
+      if (k < np) throw InputError("point is not finite", key + ".points[" + std::to_string(k) + "]");
   }
 }
 
@@ -392,7 +401,7 @@ class Builder {
         },
         2);
     for (size_t b = 0; b < nBlocks; ++b) at[b + 1] += at[b];
-    std::vector<size_t> idx(at[nBlocks]);
+    std::vector<size_t, NoInitAllocator<size_t>> idx(at[nBlocks]);  // every entry written below
     parallelFor(
         int64_t(nBlocks),
         [&](int64_t b) {
@@ -458,12 +467,15 @@ class Builder {
 // joined in order, byte-identical to writing them in one pass.
 class Writer {
  public:
-  // Items per parallel chunk (the last may be shorter); VOXCAM_POST_CHUNK_ITEMS overrides it, so
-  // the tests can cut small programs into many chunks.
-  static size_t chunkItems() {
+  // Items per parallel chunk of n items (the last may be shorter): 16384, fewer (down to 2048) so
+  // that each thread gets at least 4 (600k items made 37 chunks for 16 threads: 3 rounds where
+  // 2.3 were the share); VOXCAM_POST_CHUNK_ITEMS overrides it, so the tests can cut small
+  // programs into many chunks.
+  static size_t chunkItems(size_t n) {
     const char* e = std::getenv("VOXCAM_POST_CHUNK_ITEMS");
     const long long v = e ? std::atoll(e) : 0;
-    return v > 0 ? size_t(v) : size_t(16384);
+    if (v > 0) return size_t(v);
+    return std::clamp<size_t>(n / (4 * size_t(cpuThreads())), 2048, 16384);
   }
 
   Writer(const Toolpath& tp, const PostOptions& o) : tp_(tp), o_(o) {}
@@ -490,7 +502,7 @@ class Writer {
       result.head = std::move(h).str();
     }
     std::vector<std::string>& text = result.body;
-    const size_t kChunk = chunkItems();
+    const size_t kChunk = chunkItems(items.size());
     const size_t n = items.size(), nChunks = (n + kChunk - 1) / kChunk;
     text.resize(nChunks);
     std::vector<State> endState(nChunks);
