@@ -13,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <string_view>
 #include <system_error>
 #include <unordered_map>
 #include <vector>
@@ -103,7 +104,99 @@ std::string fileHead(const std::string& path) {
   return head;
 }
 
-void precheckPly(const std::string& head, const SourceLocation& where) {
+// A PLY header's elements, as precheckPly reads them.
+struct PlyProperty {
+  bool list = false;
+  int countBytes = 0, itemBytes = 0;  // binary sizes (a scalar: itemBytes)
+};
+struct PlyElement {
+  std::string name;
+  unsigned long long count = 0;
+  std::vector<PlyProperty> properties;
+};
+
+int plyTypeBytes(const std::string& t) {
+  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+  if (t == "double" || t == "float64") return 8;
+  return 4;  // int, uint, float and their sized names
+}
+
+// The body against the header, before assimp allocates for what the header and the list counts
+// declare (fuzz_mesh: a garbled face list asked for 9.8 GB from a 1 KB file): a binary body must
+// hold the elements' smallest records; an ASCII body's tokens must be numbers, every list count
+// must be a whole number within the tokens left, and every element's values must be there.
+void checkPlyBody(const std::string& path, uintmax_t size, size_t bodyAt, bool ascii,
+                  const std::vector<PlyElement>& elements, const SourceLocation& where) {
+  const uintmax_t body = size > bodyAt ? size - bodyAt : 0;
+  if (!ascii) {
+    long double need = 0;
+    for (const PlyElement& e : elements) {
+      long double rec = 0;
+      for (const PlyProperty& p : e.properties) rec += p.list ? p.countBytes : p.itemBytes;
+      need += rec * (long double)e.count;
+    }
+    if (need > (long double)body)
+      throw InputError("PLY header declares elements of at least " +
+                           std::to_string((unsigned long long)std::min(need, 1e19L)) +
+                           " bytes, more than the file's " + std::to_string(body) +
+                           " body bytes hold",
+                       where);
+    return;
+  }
+  std::ifstream in(path, std::ios::binary);
+  std::string text(static_cast<size_t>(body), '\0');
+  in.seekg(std::streamoff(bodyAt));
+  in.read(text.data(), std::streamsize(text.size()));
+  text.resize(static_cast<size_t>(in.gcount()));
+  const auto space = [](char c) {
+    return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\f' || c == '\v';
+  };
+  size_t i = 0;
+  // The next token, or false at the end of the body.
+  const auto next = [&](std::string_view& t) {
+    while (i < text.size() && space(text[i])) ++i;
+    if (i >= text.size()) return false;
+    const size_t j0 = i;
+    while (i < text.size() && !space(text[i])) ++i;
+    t = std::string_view(text).substr(j0, i - j0);
+    return true;
+  };
+  const auto number = [](std::string_view t) {
+    return !t.empty() && t.find_first_not_of("0123456789+-.eE") == std::string_view::npos &&
+           t.find_first_of("0123456789") != std::string_view::npos;
+  };
+  const auto fail = [&](const PlyElement& e, unsigned long long k, const std::string& why) {
+    throw InputError("PLY body, element '" + e.name.substr(0, 40) + "' number " +
+                         std::to_string(k) + ": " + why,
+                     where);
+  };
+  // Every value takes at least two bytes (a digit and a separator): a count beyond that is
+  // refused before the walk.
+  for (const PlyElement& e : elements)
+    if (!e.properties.empty() && e.count > body / 2 + 1)
+      fail(e, 0, "the header declares " + std::to_string(e.count) +
+                     " of them, more than the body's " + std::to_string(body) + " bytes hold");
+  for (const PlyElement& e : elements)
+    for (unsigned long long k = 0; k < e.count; ++k)
+      for (const PlyProperty& p : e.properties) {
+        std::string_view t;
+        if (!next(t)) fail(e, k, "the body ends before its values");
+        if (!number(t)) fail(e, k, "a value is not a number");
+        if (!p.list) continue;
+        if (t.find_first_not_of("0123456789") != std::string_view::npos || t.size() > 9)
+          fail(e, k, "a list count is not a whole number below 10^9");
+        const unsigned long n = std::stoul(std::string(t));
+        if (n > (text.size() - i) / 2 + 1) fail(e, k, "a list count beyond the body's end");
+        for (unsigned long m = 0; m < n; ++m) {
+          if (!next(t)) fail(e, k, "the body ends inside a list");
+          if (!number(t)) fail(e, k, "a list value is not a number");
+        }
+      }
+}
+
+void precheckPly(const std::string& path, const std::string& head, uintmax_t size,
+                 const SourceLocation& where) {
   // PLY content by its magic in any case ("Ply" too: assimp's reader took it and then looped for
   // ever on a garbled header, a fuzz finding), whatever the file's extension (assimp picks a
   // reader by content when the extension's declines). Line 1 must then be exactly "ply".
@@ -124,7 +217,8 @@ void precheckPly(const std::string& head, const SourceLocation& where) {
     throw InputError("PLY header line " + std::to_string(line) + ": " + why, where);
   };
   size_t at = 0;
-  bool inElement = false;
+  bool inElement = false, ascii = false;
+  std::vector<PlyElement> elements;
   for (int line = 1; at < head.size(); ++line) {
     const size_t end = std::min(head.find('\n', at), head.size());
     std::string text = head.substr(at, end - at);
@@ -148,17 +242,20 @@ void precheckPly(const std::string& head, const SourceLocation& where) {
     if (k == "comment" || k == "obj_info") continue;
     if (k == "end_header") {
       if (tok.size() != 1) bad(line, "text after end_header");
+      checkPlyBody(path, size, at, ascii, elements, where);
       return;
     }
     if (k == "format") {
       if (tok.size() != 3 ||
           (tok[1] != "ascii" && tok[1] != "binary_little_endian" && tok[1] != "binary_big_endian"))
         bad(line, "expected 'format ascii|binary_little_endian|binary_big_endian VERSION'");
+      ascii = tok[1] == "ascii";
     } else if (k == "element") {
       if (tok.size() != 3 || tok[2].empty() || tok[2].size() > 12 ||
           tok[2].find_first_not_of("0123456789") != std::string::npos)
         bad(line, "expected 'element NAME COUNT'");
       inElement = true;
+      elements.push_back({tok[1], std::stoull(tok[2]), {}});
     } else if (k == "property") {
       if (!inElement) bad(line, "property before any element");
       const bool list = tok.size() >= 2 && tok[1] == "list";
@@ -167,6 +264,11 @@ void precheckPly(const std::string& head, const SourceLocation& where) {
         bad(line,
             "expected 'property TYPE NAME' or 'property list COUNT_TYPE TYPE NAME' with a "
             "PLY type (char, uchar, short, ushort, int, uint, float, double or a sized name)");
+      PlyProperty prop;
+      prop.list = list;
+      prop.countBytes = list ? plyTypeBytes(tok[2]) : 0;
+      prop.itemBytes = plyTypeBytes(list ? tok[3] : tok[1]);
+      elements.back().properties.push_back(prop);
     } else {
       std::string shown = k.substr(0, 40);  // printable, one line
       for (char& c : shown)
@@ -185,36 +287,60 @@ uint32_t readLe32(const unsigned char* p) {
 // counts first (a fuzz finding asked for 5.7 GB from a 192-byte file). A vertex takes at least
 // 6 bytes ("0 0 0\n", 24 in binary OFF) and a face at least 8 ("3 0 1 2\n"), so larger counts
 // are refused before assimp sees them.
-void precheckOff(const std::string& head, uintmax_t size, const SourceLocation& where) {
-  std::vector<std::string> tok;  // the header's first tokens, comments skipped
+// offExtension: the file is named .off, so assimp reads it as OFF even without the magic (the
+// format allows the counts first; a fuzz finding asked for 24.7 GB that way).
+void precheckOff(const std::string& head, uintmax_t size, bool offExtension,
+                 const SourceLocation& where) {
+  // Tokens split at spaces and at control bytes too, a '#' anywhere starting a comment (erring
+  // towards checking).
+  const auto sep = [](char c) { return static_cast<unsigned char>(c) <= 0x20 || c == '#'; };
+  std::vector<std::string> tok;
   for (size_t i = 0; i < head.size() && tok.size() < 3;) {
     const char c = head[i];
     if (c == '#') {
       while (i < head.size() && head[i] != '\n') ++i;
-    } else if (c == ' ' || c == '\t' || c == '\r' || c == '\n') {
+    } else if (sep(c)) {
       ++i;
     } else {
       size_t j = i;
-      while (j < head.size() && !std::isspace(static_cast<unsigned char>(head[j]))) ++j;
+      while (j < head.size() && !sep(head[j])) ++j;
       tok.push_back(head.substr(i, j - i));
       i = j;
     }
   }
-  if (tok.size() < 3) return;
+  if (tok.empty()) return;
   std::string magic = tok[0];
   for (char& c : magic) c = char(std::tolower(static_cast<unsigned char>(c)));
-  if (magic.size() < 3 || magic.size() > 8 || magic.compare(magic.size() - 3, 3, "off") != 0)
+  // The magic: "off" after at most a few letters of ST, C, N, 4, n; the first count may follow
+  // it without a space ("OFF8 12 0"), as assimp reads the counts straight after the magic.
+  const size_t at = magic.find("off");
+  std::vector<std::string> counts;
+  if (at != std::string::npos && at <= 6) {
+    if (magic.size() > at + 3) counts.push_back(tok[0].substr(at + 3));
+    for (size_t k = 1; k < tok.size() && counts.size() < 2; ++k) counts.push_back(tok[k]);
+  } else if (offExtension) {
+    for (size_t k = 0; k < tok.size() && counts.size() < 2; ++k) counts.push_back(tok[k]);
+  } else {
     return;  // not OFF content
+  }
+  if (counts.size() < 2) return;
+  // A count is the token's leading digits, as assimp's strtoul10 reads it ("3+3" is 3).
   const auto count = [](const std::string& t, unsigned long long& v) {
-    if (t.empty() || t.find_first_not_of("0123456789") != std::string::npos) return false;
-    v = t.size() > 19 ? ~0ull : std::stoull(t);  // beyond 64 bits: as large as it gets
+    const size_t n = std::min(t.find_first_not_of("0123456789"), t.size());
+    if (n == 0) return false;
+    v = n > 19 ? ~0ull : std::stoull(t.substr(0, n));  // beyond 64 bits: as large as it gets
     return true;
   };
+  // A count as the message shows it: its digits (at most 24), or "?" where none.
+  const auto shown = [](const std::string& t, bool ok) {
+    return ok ? t.substr(0, std::min<size_t>(24, t.find_first_not_of("0123456789"))) : "?";
+  };
+  // Each count that reads as one is checked (assimp reads on past a malformed second one).
   unsigned long long nv = 0, nf = 0;
-  if (!count(tok[1], nv) || !count(tok[2], nf)) return;  // binary OFF or a malformed header
-  if (nv > size / 6 || nf > size / 8)
-    throw InputError("OFF header declares " + tok[1].substr(0, 24) + " vertices and " +
-                         tok[2].substr(0, 24) + " faces, more than a file of " +
+  const bool hasV = count(counts[0], nv), hasF = count(counts[1], nf);
+  if ((hasV && nv > size / 6) || (hasF && nf > size / 8))
+    throw InputError("OFF header declares " + shown(counts[0], hasV) + " vertices and " +
+                         shown(counts[1], hasF) + " faces, more than a file of " +
                          std::to_string(size) + " bytes holds",
                      where);
 }
@@ -342,8 +468,8 @@ Mesh loadMesh(const std::string& path, const MeshLoadOptions& opts) {
   // free 80-byte header may start with anything, and STL goes to assimp's STL reader.
   if (ext != ".stl") {
     const std::string head = fileHead(path);
-    precheckPly(head, where);
-    precheckOff(head, size, where);
+    precheckPly(path, head, size, where);
+    precheckOff(head, size, ext == ".off", where);
   }
 
   Assimp::Importer importer;

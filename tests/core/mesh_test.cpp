@@ -283,9 +283,63 @@ TEST(Mesh, PlyHeaderGrammar) {
   }
 }
 
+// precheckPly's body check: an ASCII body must carry every value the header declares, as numbers,
+// with list counts within the body; a binary body must hold the declared elements' smallest
+// records. Refused as InputErrors naming the element (assimp 5.2 asked for 9.8 GB on a garbled
+// face list, found by tools/fuzz); the well-formed cube still loads.
+TEST(Mesh, PlyBodyMustMatchItsHeader) {
+  TempDir dir("mesh_ply_body");
+  const Mesh cube = unitCube();
+  const std::string header =
+      "ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 12\nproperty list uchar int vertex_indices\nend_header\n";
+  std::string body;
+  for (const auto& v : cube.vertices)
+    body += std::to_string(v.x()) + " " + std::to_string(v.y()) + " " + std::to_string(v.z()) + "\n";
+  for (const auto& t : cube.triangles)
+    body += "3 " + std::to_string(t[0]) + " " + std::to_string(t[1]) + " " + std::to_string(t[2]) + "\n";
+  const auto write = [&](const std::string& name, const std::string& text) {
+    std::ofstream ply(dir.file(name), std::ios::binary);
+    ply << text;
+    return dir.file(name);
+  };
+  EXPECT_EQ(loadMesh(write("good.ply", header + body)).size(), 12u);
+  const size_t lastFace = body.rfind("3 ");
+  const std::pair<std::string, std::string> broken[] = {
+      {"long_list.ply", header + body.substr(0, lastFace) + "2111111106 0 1 2\n"},
+      {"garbage.ply", header + body.substr(0, lastFace) + "3 0 \x01\x02 2\n"},
+      {"truncated.ply", header + body.substr(0, lastFace)},
+      {"many.ply", std::string(header).replace(header.find("face 12"), 7, "face 99999999") + body},
+  };
+  for (const auto& [name, text] : broken) {
+    try {
+      (void)loadMesh(write(name, text));
+      ADD_FAILURE() << "loaded " << name;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("PLY body, element 'face'"), std::string::npos)
+          << name << ": " << e.what();
+    }
+  }
+  // Binary: 12 faces of at least one byte each do not fit in 10 body bytes.
+  const std::string bin =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 8\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 12\n"
+      "property list uchar int vertex_indices\nend_header\n";
+  try {
+    (void)loadMesh(write("short.ply", bin + std::string(10, '\0')));
+    ADD_FAILURE() << "loaded short.ply";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("PLY header declares elements of at least 108 bytes"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 // An OFF header's counts are checked against the file's size before assimp allocates for them:
-// a cube loads (comments and a COFF magic too), counts a file of its size cannot hold are refused
-// by name, whatever the extension, and a count beyond 64 bits as well.
+// a cube loads (comments, a first count glued to the magic, no magic in a .off file), counts a
+// file of its size cannot hold are refused by name, whatever the extension, magic prefix (COFF,
+// NOFF, none in a .off file), control bytes or gluing (assimp reads "OFF8000" as 8000 vertices),
+// and a count beyond 64 bits as well.
 TEST(Mesh, OffCountsMustFitTheFile) {
   TempDir dir("mesh_off_counts");
   const Mesh cube = unitCube();
@@ -297,11 +351,17 @@ TEST(Mesh, OffCountsMustFitTheFile) {
     return dir.file(name);
   };
   EXPECT_EQ(loadMesh(write("cube.off", "OFF\n# a comment\n8 12 0\n")).size(), 12u);
+  EXPECT_EQ(loadMesh(write("cube_glued.off", "OFF8 12 0\n")).size(), 12u);
+  EXPECT_EQ(loadMesh(write("cube_no_magic.off", "8 12 0\n")).size(), 12u);
   for (const auto& [name, header] : std::vector<std::pair<std::string, std::string>>{
            {"many_vertices.off", "OFF\n8000 12 0\n"},
            {"many_faces.off", "COFF\n8 1200 0\n"},
            {"huge.off", "OFF\n88888888888888888888888888 12 0\n"},
-           {"named_obj.obj", "off 8 99999 0\n"}}) {
+           {"named_obj.obj", "off 8 99999 0\n"},
+           {"glued.off", std::string("\x03OFF8000 12 0\n")},
+           {"glued_faces.off", "NOFF 8 1200+3 0\n"},
+           {"no_magic.off", "8000 12 0\n"},
+           {"comment_glued.off", "OFF8000# a comment\nx 12 0\n"}}) {
     try {
       (void)loadMesh(write(name, header));
       ADD_FAILURE() << "loaded " << name;
