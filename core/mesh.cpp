@@ -115,11 +115,22 @@ struct PlyElement {
   std::vector<PlyProperty> properties;
 };
 
-int plyTypeBytes(const std::string& t) {
-  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
-  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-  if (t == "double" || t == "float64") return 8;
-  return 4;  // int, uint, float and their sized names
+// The PLY types: name, bytes in a binary body, whether it is an integer (a list count must be).
+struct PlyType {
+  const char* name;
+  int bytes;
+  bool integer;
+};
+constexpr PlyType kPlyTypes[] = {
+    {"char", 1, true},  {"uchar", 1, true},  {"short", 2, true},    {"ushort", 2, true},
+    {"int", 4, true},   {"uint", 4, true},   {"float", 4, false},   {"double", 8, false},
+    {"int8", 1, true},  {"uint8", 1, true},  {"int16", 2, true},    {"uint16", 2, true},
+    {"int32", 4, true}, {"uint32", 4, true}, {"float32", 4, false}, {"float64", 8, false}};
+
+const PlyType* plyType(const std::string& t) {
+  for (const PlyType& k : kPlyTypes)
+    if (t == k.name) return &k;
+  return nullptr;
 }
 
 // The body against the header, before assimp allocates for what the header and the list counts
@@ -205,13 +216,9 @@ void precheckPly(const std::string& path, const std::string& head, uintmax_t siz
     return;  // not PLY content: assimp reports the bad magic
   if (head.find("\nend_header") == std::string::npos)
     throw InputError("PLY header has no end_header line (within its first 64 KiB)", where);
-  static const char* kTypes[] = {"char",  "uchar",  "short",   "ushort", "int",   "uint",
-                                 "float", "double", "int8",    "uint8",  "int16", "uint16",
-                                 "int32", "uint32", "float32", "float64"};
   const auto isType = [](const std::string& t, bool integer) {
-    for (const char* k : kTypes)
-      if (t == k) return !integer || (t.find("float") == std::string::npos && t != "double");
-    return false;
+    const PlyType* k = plyType(t);
+    return k && (!integer || k->integer);
   };
   const auto bad = [&](int line, const std::string& why) {
     throw InputError("PLY header line " + std::to_string(line) + ": " + why, where);
@@ -266,8 +273,8 @@ void precheckPly(const std::string& path, const std::string& head, uintmax_t siz
             "PLY type (char, uchar, short, ushort, int, uint, float, double or a sized name)");
       PlyProperty prop;
       prop.list = list;
-      prop.countBytes = list ? plyTypeBytes(tok[2]) : 0;
-      prop.itemBytes = plyTypeBytes(list ? tok[3] : tok[1]);
+      prop.countBytes = list ? plyType(tok[2])->bytes : 0;
+      prop.itemBytes = plyType(list ? tok[3] : tok[1])->bytes;
       elements.back().properties.push_back(prop);
     } else {
       std::string shown = k.substr(0, 40);  // printable, one line
@@ -324,24 +331,23 @@ void precheckOff(const std::string& head, uintmax_t size, bool offExtension,
     return;  // not OFF content
   }
   if (counts.size() < 2) return;
-  // A count is the token's leading digits, as assimp's strtoul10 reads it ("3+3" is 3).
-  const auto count = [](const std::string& t, unsigned long long& v) {
-    const size_t n = std::min(t.find_first_not_of("0123456789"), t.size());
-    if (n == 0) return false;
-    v = n > 19 ? ~0ull : std::stoull(t.substr(0, n));  // beyond 64 bits: as large as it gets
-    return true;
+  // A count is the token's leading digits, as assimp's strtoul10 reads it ("3+3" is 3); none:
+  // not a count.
+  const auto digits = [](const std::string& t) {
+    return t.substr(0, t.find_first_not_of("0123456789"));
   };
-  // A count as the message shows it: its digits (at most 24), or "?" where none.
-  const auto shown = [](const std::string& t, bool ok) {
-    return ok ? t.substr(0, std::min<size_t>(24, t.find_first_not_of("0123456789"))) : "?";
+  const std::string dv = digits(counts[0]), df = digits(counts[1]);
+  const auto value = [](const std::string& d) {  // beyond 64 bits: as large as it gets
+    return d.size() > 19 ? ~0ull : std::stoull(d);
   };
-  // Each count that reads as one is checked (assimp reads on past a malformed second one).
-  unsigned long long nv = 0, nf = 0;
-  const bool hasV = count(counts[0], nv), hasF = count(counts[1], nf);
-  if ((hasV && nv > size / 6) || (hasF && nf > size / 8))
-    throw InputError("OFF header declares " + shown(counts[0], hasV) + " vertices and " +
-                         shown(counts[1], hasF) + " faces, more than a file of " +
-                         std::to_string(size) + " bytes holds",
+  // Each count that reads as one is checked (assimp reads on past a malformed second one); the
+  // message shows at most 24 digits, "?" for a token that is no count.
+  const auto shown = [](const std::string& d) {
+    return d.empty() ? std::string("?") : d.substr(0, 24);
+  };
+  if ((!dv.empty() && value(dv) > size / 6) || (!df.empty() && value(df) > size / 8))
+    throw InputError("OFF header declares " + shown(dv) + " vertices and " + shown(df) +
+                         " faces, more than a file of " + std::to_string(size) + " bytes holds",
                      where);
 }
 

@@ -93,6 +93,19 @@ bench::BenchResult skipNoDevice() {
   return r;
 }
 
+// The steps of the instrumented CUDA calls since cudasteps::last() was cleared, summed by name (a
+// step seen twice, two casts, adds up), in the order first seen.
+std::vector<std::pair<std::string, double>> summedSteps() {
+  std::vector<std::pair<std::string, double>> out;
+  for (const auto& st : cudasteps::last()) {
+    auto it =
+        std::find_if(out.begin(), out.end(), [&](const auto& e) { return e.first == st.name; });
+    if (it == out.end()) it = out.insert(out.end(), {st.name, 0.0});
+    it->second += st.ms;
+  }
+  return out;
+}
+
 // A CUDA case: one warm-up call, then `runs` calls with the step timers on (CUDA events, see
 // core/cuda_steps.h). seconds = median wall time; metrics = each step's median in ms ("upload",
 // "kernel", "download", host steps), plus "host other ms": the median of the wall time no step
@@ -109,15 +122,12 @@ bench::BenchResult steppedCuda(const std::function<void()>& f, int runs) {
     f();
     const double w = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     wall.push_back(w);
-    std::map<std::string, double> sum;  // a step seen twice in one call (two casts) adds up
     double covered = 0;
-    for (const auto& st : cudasteps::last()) {
-      if (!sum.count(st.name) && std::find(order.begin(), order.end(), st.name) == order.end())
-        order.push_back(st.name);
-      sum[st.name] += st.ms;
-      covered += st.ms;
+    for (const auto& [name, ms] : summedSteps()) {
+      if (std::find(order.begin(), order.end(), name) == order.end()) order.push_back(name);
+      steps[name].push_back(ms);
+      covered += ms;
     }
-    for (const auto& [name, ms] : sum) steps[name].push_back(ms);
     other.push_back(w * 1e3 - covered);
   }
   cudasteps::enabled() = false;
@@ -285,13 +295,7 @@ bench::BenchResult wholeCase(Backend b, bool deviceSteps = false) {
   for (const auto& [name, sec] : s.steps) r.metrics.push_back({"step " + name + " s", sec});
   if (deviceSteps) {
     cudasteps::enabled() = false;
-    std::vector<std::string> order;
-    std::map<std::string, double> sum;
-    for (const auto& st : cudasteps::last()) {
-      if (!sum.count(st.name)) order.push_back(st.name);
-      sum[st.name] += st.ms;
-    }
-    for (const auto& name : order) r.metrics.push_back({"cuda " + name + " ms", sum[name]});
+    for (const auto& [name, ms] : summedSteps()) r.metrics.push_back({"cuda " + name + " ms", ms});
   }
   r.note = card(b) + ", G-code hash " + fnv1a(program.data(), program.size());
   return r;
