@@ -178,16 +178,17 @@ void checkPlyBody(const std::string& path, uintmax_t size, size_t bodyAt, bool a
            t.find_first_of("0123456789") != std::string_view::npos;
   };
   const auto fail = [&](const PlyElement& e, unsigned long long k, const std::string& why) {
-    throw InputError("PLY body, element '" + e.name.substr(0, 40) + "' number " +
-                         std::to_string(k) + ": " + why,
-                     where);
+    throw InputError(
+        "PLY body, element '" + e.name.substr(0, 40) + "' number " + std::to_string(k) + ": " + why,
+        where);
   };
   // Every value takes at least two bytes (a digit and a separator): a count beyond that is
   // refused before the walk.
   for (const PlyElement& e : elements)
     if (!e.properties.empty() && e.count > body / 2 + 1)
-      fail(e, 0, "the header declares " + std::to_string(e.count) +
-                     " of them, more than the body's " + std::to_string(body) + " bytes hold");
+      fail(e, 0,
+           "the header declares " + std::to_string(e.count) + " of them, more than the body's " +
+               std::to_string(body) + " bytes hold");
   for (const PlyElement& e : elements)
     for (unsigned long long k = 0; k < e.count; ++k)
       for (const PlyProperty& p : e.properties) {

@@ -87,15 +87,19 @@ void validate(const Toolpath& tp, const PostOptions& o) {
     constexpr size_t kBlock = 16384;
     const size_t np = op.points.size(), nb = (np + kBlock - 1) / kBlock;
     std::vector<size_t> bad(nb, np);
-    parallelFor(int64_t(nb), [&](int64_t b) {
-      for (size_t k = size_t(b) * kBlock, k1 = std::min(np, k + kBlock); k < k1; ++k)
-        if (!op.points[k].p.allFinite()) {
-          bad[size_t(b)] = k;
-          break;
-        }
-    }, 2);
+    parallelFor(
+        int64_t(nb),
+        [&](int64_t b) {
+          for (size_t k = size_t(b) * kBlock, k1 = std::min(np, k + kBlock); k < k1; ++k)
+            if (!op.points[k].p.allFinite()) {
+              bad[size_t(b)] = k;
+              break;
+            }
+        },
+        2);
     for (size_t k : bad)
-      if (k < np) throw InputError("point is not finite", key + ".points[" + std::to_string(k) + "]");
+      if (k < np)
+        throw InputError("point is not finite", key + ".points[" + std::to_string(k) + "]");
   }
 }
 
@@ -418,8 +422,8 @@ class Builder {
       const ToolpathPoint& pt = op.points[idx[j]];
       const bool rapid = pt.kind == PointKind::Rapid;
       const double feed = pt.kind == PointKind::Plunge ? op.plungeFeed : op.feed;
-      Item& it = *::new (static_cast<void*>(&items_[base + j]))
-          Item(motionItem(rapid ? MoveKind::Rapid : MoveKind::Feed, pt.p, feed, kAllAxes));
+      Item& it = *::new (static_cast<void*>(&items_[base + j])) Item(
+          motionItem(rapid ? MoveKind::Rapid : MoveKind::Feed, pt.p, feed, kAllAxes));
       if (!rapid) feedDetails(it, j ? op.points[idx[j - 1]].p : start, feed);
     }, 8192);
     pos_ = op.points[idx.back()].p;
@@ -508,12 +512,15 @@ class Writer {
     std::vector<State> endState(nChunks);
     // Tool changes before each chunk (grbl's pause before every change but the first).
     std::vector<int> changesBefore(nChunks + 1, 0);
-    parallelFor(int64_t(nChunks), [&](int64_t c) {
-      int k = 0;
-      for (size_t i = size_t(c) * kChunk; i < std::min(n, size_t(c + 1) * kChunk); ++i)
-        k += items[i].type == Item::ToolChange;
-      changesBefore[size_t(c) + 1] = k;
-    }, 1);
+    parallelFor(
+        int64_t(nChunks),
+        [&](int64_t c) {
+          int k = 0;
+          for (size_t i = size_t(c) * kChunk; i < std::min(n, size_t(c + 1) * kChunk); ++i)
+            k += items[i].type == Item::ToolChange;
+          changesBefore[size_t(c) + 1] = k;
+        },
+        1);
     for (size_t c = 0; c < nChunks; ++c) changesBefore[c + 1] += changesBefore[c];
     std::exception_ptr err;
     std::mutex errMu;

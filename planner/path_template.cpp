@@ -116,16 +116,19 @@ std::vector<TemplatePass> rasterTemplate(const Region& region, const RasterOptio
   // milliseconds on one), then over the rows (min and max are exact: any order gives the same).
   const HeightMap& L = region.layout;
   std::vector<std::array<double, 4>> rowExt(size_t(std::max(L.ny, 0)), {kInf, -kInf, kInf, -kInf});
-  parallelFor(L.ny, [&](int64_t jj) {
-    const int j = int(jj);
-    std::array<double, 4>& e = rowExt[size_t(j)];
-    for (int i = 0; i < L.nx; ++i) {
-      if (!region.inside[size_t(i) + size_t(L.nx) * j]) continue;
-      const Vec2d p = L.position(i, j);
-      e[0] = std::min(e[0], p.dot(d)), e[1] = std::max(e[1], p.dot(d));
-      e[2] = std::min(e[2], p.dot(nrm)), e[3] = std::max(e[3], p.dot(nrm));
-    }
-  }, 16);
+  parallelFor(
+      L.ny,
+      [&](int64_t jj) {
+        const int j = int(jj);
+        std::array<double, 4>& e = rowExt[size_t(j)];
+        for (int i = 0; i < L.nx; ++i) {
+          if (!region.inside[size_t(i) + size_t(L.nx) * j]) continue;
+          const Vec2d p = L.position(i, j);
+          e[0] = std::min(e[0], p.dot(d)), e[1] = std::max(e[1], p.dot(d));
+          e[2] = std::min(e[2], p.dot(nrm)), e[3] = std::max(e[3], p.dot(nrm));
+        }
+      },
+      16);
   double tmin = kInf, tmax = -kInf, omin = kInf, omax = -kInf;
   for (const auto& e : rowExt) {
     tmin = std::min(tmin, e[0]), tmax = std::max(tmax, e[1]);

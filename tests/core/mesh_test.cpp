@@ -295,9 +295,11 @@ TEST(Mesh, PlyBodyMustMatchItsHeader) {
       "property float z\nelement face 12\nproperty list uchar int vertex_indices\nend_header\n";
   std::string body;
   for (const auto& v : cube.vertices)
-    body += std::to_string(v.x()) + " " + std::to_string(v.y()) + " " + std::to_string(v.z()) + "\n";
+    body +=
+        std::to_string(v.x()) + " " + std::to_string(v.y()) + " " + std::to_string(v.z()) + "\n";
   for (const auto& t : cube.triangles)
-    body += "3 " + std::to_string(t[0]) + " " + std::to_string(t[1]) + " " + std::to_string(t[2]) + "\n";
+    body += "3 " + std::to_string(t[0]) + " " + std::to_string(t[1]) + " " + std::to_string(t[2]) +
+            "\n";
   const auto write = [&](const std::string& name, const std::string& text) {
     std::ofstream ply(dir.file(name), std::ios::binary);
     ply << text;

@@ -422,7 +422,7 @@ TEST(SdfGrid, DeviceOnlyGridRefusesHostReads) {
   EXPECT_EQ(d.pool, &kPool);
   EXPECT_EQ(d.nx, ref.view().nx);
   EXPECT_THROW(ref.deviceView(), InternalError);  // no device copy
-  const SdfGrid h = g;  // copies are device-only too
+  const SdfGrid h = g;                            // copies are device-only too
   EXPECT_FALSE(h.hasHostBytes());
   EXPECT_THROW(h.view(), InternalError);
   EXPECT_THROW(g.get(1, 1, 1), InternalError);
