@@ -400,39 +400,55 @@ MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
   const int nx = layout.nx, ny = layout.ny;
   const double rc = drop.radius() / layout.spacing + 1.0 + std::sqrt(0.5) + 1e-9;
   const int reach = int(std::ceil(rc));
-  constexpr int kFar = 1 << 29;
-  // Per row, the distance in cells to the nearest sharp cell of that row (kFar when none).
-  std::vector<int, NoInitAllocator<int>> rowDist(sharp.size());  // every entry written below
+  // Per row, the distance in cells to the nearest sharp cell of that row, clamped to 65535
+  // (beyond any reach: the test below compares it with at most rc).
+  std::vector<uint16_t, NoInitAllocator<uint16_t>> rowDist(sharp.size());  // all written below
   parallelFor(
       ny,
       [&](int64_t j) {
-        int* d = rowDist.data() + size_t(nx) * size_t(j);
+        uint16_t* d = rowDist.data() + size_t(nx) * size_t(j);
         const uint8_t* m = sharp.data() + size_t(nx) * size_t(j);
+        constexpr int kFar = 1 << 20;
         int last = -kFar;
         for (int i = 0; i < nx; ++i) {
           if (m[i]) last = i;
-          d[i] = i - last;
+          d[i] = uint16_t(std::min(i - last, 65535));
         }
         last = 2 * kFar;
         for (int i = nx - 1; i >= 0; --i) {
           if (m[i]) last = i;
-          d[i] = std::min(d[i], last - i);
+          d[i] = uint16_t(std::min<int>(d[i], std::min(last - i, 65535)));
         }
       },
       16);
-  std::vector<uint8_t, NoInitAllocator<uint8_t>> near(sharp.size());  // every entry written below
+  // Cell (i, j) is near when some row b within reach has h = rowDist(i, b) with
+  // h² + (b − j)² ≤ rc², i.e. h ≤ lim[|b − j|], the largest such integer (−1: none). Row by row
+  // against each row in reach, so the inner loop is a contiguous compare the compiler vectorizes
+  // (a per-cell scan down the column was 30 ms of a 2-core plan).
   const double rc2 = rc * rc;
+  std::vector<int> lim(size_t(reach) + 1);
+  for (int d = 0; d <= reach; ++d) {
+    const double r2 = rc2 - double(d) * d;
+    int h = r2 < 0 ? -1 : int(std::floor(std::sqrt(r2)));
+    while (double(h + 1) * (h + 1) + double(d) * d <= rc2) ++h;
+    while (h >= 0 && double(h) * h + double(d) * d > rc2) --h;
+    lim[size_t(d)] = h;
+  }
+  std::vector<uint8_t, NoInitAllocator<uint8_t>> near(sharp.size());  // every entry written below
   parallelFor(
       ny,
       [&](int64_t jj) {
-        const int j = int(jj);
-        for (int i = 0; i < nx; ++i) {
-          bool hit = false;
-          for (int b = std::max(0, j - reach); b <= std::min(ny - 1, j + reach) && !hit; ++b) {
-            const double h = rowDist[size_t(i) + size_t(nx) * size_t(b)];
-            hit = h * h + double(b - j) * (b - j) <= rc2;
-          }
-          near[size_t(i) + size_t(nx) * size_t(j)] = hit;
+        // Locals, not the captured references: a byte store may alias them, and a bound
+        // reloaded on every iteration keeps the compiler from vectorizing.
+        const int j = int(jj), n = nx;
+        uint8_t* __restrict out = near.data() + size_t(n) * size_t(j);
+        std::fill(out, out + n, uint8_t(0));
+        for (int b = std::max(0, j - reach); b <= std::min(ny - 1, j + reach); ++b) {
+          const int L = lim[size_t(std::abs(b - j))];
+          if (L < 0) continue;
+          const uint16_t Lu = uint16_t(L);
+          const uint16_t* __restrict h = rowDist.data() + size_t(n) * size_t(b);
+          for (int i = 0; i < n; ++i) out[i] |= uint8_t(h[i] <= Lu);
         }
       },
       8);
