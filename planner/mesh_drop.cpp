@@ -297,91 +297,171 @@ void MeshDrop::dropMany(const double* xy, const double* atLeast, size_t n, doubl
   }
 }
 
-std::vector<uint8_t> sharpCells(const HeightMap& top, double tol, double ballRadius) {
-  std::vector<uint8_t> out(size_t(top.nx) * top.ny, 0);
+namespace {
+
+// One cell of sharpCells, every sample bounds-checked: the reference, and the border cells.
+bool sharpCellGeneral(const HeightMap& top, int i, int j, double tol, double ballRadius) {
   const double s = top.spacing;
+  const float z = top.at(i, j);
+  bool sharp = false, steep = false;
+  for (int dj = -1; dj <= 1 && !sharp; ++dj)
+    for (int di = -1; di <= 1 && !sharp; ++di) {
+      const int a = i + di, b = j + dj;
+      if (a < 0 || b < 0 || a >= top.nx || b >= top.ny) continue;
+      const float n = top.at(a, b);
+      if (std::isnan(n) != std::isnan(z))
+        sharp = true;  // silhouette
+      else if (!std::isnan(n) && std::abs(n - z) > s * std::max(std::abs(di), std::abs(dj)))
+        steep = true;  // steeper than 45° (35° on a diagonal)
+    }
+  // Second differences along the four directions (NaN where a sample is missing) and the
+  // most convex bend per unit length² among them.
+  double minCurv = 0;  // ≤ 0: most negative z'' (convex) seen at this cell
+  if (!sharp && !std::isnan(z))
+    for (const auto& dir : {std::pair{1, 0}, std::pair{0, 1}, std::pair{1, 1}, std::pair{1, -1}}) {
+      // Plain ints, not a structured binding: clang 14 (the fuzz build) cannot capture
+      // structured bindings in the lambda below.
+      const int di = dir.first, dj = dir.second;
+      // Second difference at i + k·d; NaN where a sample is missing.
+      auto d2 = [&](int k) -> double {
+        const int a0 = i + (k - 1) * di, b0 = j + (k - 1) * dj, a1 = i + (k + 1) * di,
+                  b1 = j + (k + 1) * dj;
+        if (std::min(a0, a1) < 0 || std::max(a0, a1) >= top.nx || std::min(b0, b1) < 0 ||
+            std::max(b0, b1) >= top.ny)
+          return std::numeric_limits<double>::quiet_NaN();
+        return double(top.at(a0, b0)) + top.at(a1, b1) - 2.0 * top.at(i + k * di, j + k * dj);
+      };
+      const double here = d2(0);
+      if (std::isnan(here)) continue;
+      minCurv = std::min(minCurv, here / (s * s * (di * di + dj * dj)));
+      // A convex kink between rays k and k + 1 shows at both as a second difference of at
+      // least the height it rises above them, on top of the smooth curvature that rays two
+      // away carry too (the smaller of the two: the other may see a second kink). Smooth
+      // bending alone (∝ s²) and concave creases (the cutter rests beside them) are left to
+      // the height map.
+      const double l = d2(-2), r = d2(2);
+      double bg = 0;
+      if (!std::isnan(l) && !std::isnan(r))
+        bg = std::abs(l) < std::abs(r) ? l : r;
+      else if (!std::isnan(l) || !std::isnan(r))
+        bg = std::isnan(l) ? r : l;
+      if (here - std::min(bg, 0.0) < -tol) sharp = true;
+    }
+  if (!sharp && steep && !std::isnan(z) && ballRadius > 0) {
+    // A steep but smooth stretch under a ball: the map drop misses the contact by the gap
+    // between ball and surface at the nearest ray, ≤ (s²/4)·(gap's largest second
+    // derivative) for a contact at most s/√2 from a ray: the ball's lower surface bends
+    // by (1 + m²)^{3/2}/R along the slope m, a convex surface adds its own bend. Where that
+    // stays within tol the map's own bound holds and the cell is not sharp.
+    auto at = [&](int a, int b) {
+      a = std::clamp(a, 0, top.nx - 1), b = std::clamp(b, 0, top.ny - 1);
+      const float v = top.at(a, b);
+      return std::isnan(v) ? double(z) : double(v);
+    };
+    double m2 = 0;  // slope², the largest of the central gradient and every secant
+    const double gx = (at(i + 1, j) - at(i - 1, j)) / (2 * s);
+    const double gy = (at(i, j + 1) - at(i, j - 1)) / (2 * s);
+    m2 = gx * gx + gy * gy;
+    for (int dj = -1; dj <= 1; ++dj)
+      for (int di = -1; di <= 1; ++di) {
+        if (di == 0 && dj == 0) continue;
+        const double dz = at(i + di, j + dj) - z;
+        m2 = std::max(m2, dz * dz / (s * s * (di * di + dj * dj)));
+      }
+    const double bend = std::pow(1 + m2, 1.5) / ballRadius - minCurv;
+    steep = 0.25 * s * s * bend > tol;
+  }
+  return sharp || steep;
+}
+
+// The same cell where every sample it reads lies on the map (3 cells from each edge), with
+// the same arithmetic in the same order (bit-identical, SharpCells.InteriorMatchesReference):
+// pointer offsets instead of bounds-checked reads, an early out once the cell is sharp, and
+// the curvature divisions only where the steep test needs them. 66 → 20 ms on 2 cores.
+bool sharpCellInterior(const float* p, ptrdiff_t row, double s, double tol, double ballRadius) {
+  const float z = p[0];
+  if (std::isnan(z)) {  // air: sharp when next to material (the silhouette)
+    for (int dj = -1; dj <= 1; ++dj)
+      for (int di = -1; di <= 1; ++di)
+        if (!std::isnan(p[di + dj * row])) return true;
+    return false;
+  }
+  bool steep = false;
+  for (int dj = -1; dj <= 1; ++dj)
+    for (int di = -1; di <= 1; ++di) {
+      if (di == 0 && dj == 0) continue;
+      const float n = p[di + dj * row];
+      if (std::isnan(n)) return true;  // silhouette
+      // s · max(|di|, |dj|) = s for every neighbour.
+      if (std::abs(n - z) > s) steep = true;
+    }
+  constexpr int kDirs[4][2] = {{1, 0}, {0, 1}, {1, 1}, {1, -1}};
+  double here[4];
+  for (int d = 0; d < 4; ++d) {
+    const ptrdiff_t off = kDirs[d][0] + kDirs[d][1] * row;
+    auto d2 = [&](int k) -> double {
+      return double(p[(k - 1) * off]) + p[(k + 1) * off] - 2.0 * p[k * off];
+    };
+    here[d] = d2(0);  // finite: the cell and its neighbours are
+    const double l = d2(-2), r = d2(2);
+    double bg = 0;
+    if (!std::isnan(l) && !std::isnan(r))
+      bg = std::abs(l) < std::abs(r) ? l : r;
+    else if (!std::isnan(l) || !std::isnan(r))
+      bg = std::isnan(l) ? r : l;
+    if (here[d] - std::min(bg, 0.0) < -tol) return true;
+  }
+  if (!steep || ballRadius <= 0) return steep;
+  double minCurv = 0;
+  for (int d = 0; d < 4; ++d) {
+    const int di = kDirs[d][0], dj = kDirs[d][1];
+    minCurv = std::min(minCurv, here[d] / (s * s * (di * di + dj * dj)));
+  }
+  const double gx = (double(p[1]) - double(p[-1])) / (2 * s);
+  const double gy = (double(p[row]) - double(p[-row])) / (2 * s);
+  double m2 = gx * gx + gy * gy;
+  for (int dj = -1; dj <= 1; ++dj)
+    for (int di = -1; di <= 1; ++di) {
+      if (di == 0 && dj == 0) continue;
+      const double dz = double(p[di + dj * row]) - z;
+      m2 = std::max(m2, dz * dz / (s * s * (di * di + dj * dj)));
+    }
+  const double bend = std::pow(1 + m2, 1.5) / ballRadius - minCurv;
+  return 0.25 * s * s * bend > tol;
+}
+
+std::vector<uint8_t> sharpCellsImpl(const HeightMap& top, double tol, double ballRadius,
+                                    bool interiorPath) {
+  const int nx = top.nx, ny = top.ny;
+  std::vector<uint8_t> out(size_t(nx) * size_t(ny), 0);
+  constexpr int kM = 3;  // the farthest sample a cell reads, in cells along an axis
   parallelFor(
-      top.ny,
+      ny,
       [&](int64_t jj) {
         const int j = int(jj);
-        for (int i = 0; i < top.nx; ++i) {
-          const float z = top.at(i, j);
-          bool sharp = false, steep = false;
-          for (int dj = -1; dj <= 1 && !sharp; ++dj)
-            for (int di = -1; di <= 1 && !sharp; ++di) {
-              const int a = i + di, b = j + dj;
-              if (a < 0 || b < 0 || a >= top.nx || b >= top.ny) continue;
-              const float n = top.at(a, b);
-              if (std::isnan(n) != std::isnan(z))
-                sharp = true;  // silhouette
-              else if (!std::isnan(n) && std::abs(n - z) > s * std::max(std::abs(di), std::abs(dj)))
-                steep = true;  // steeper than 45° (35° on a diagonal)
-            }
-          // Second differences along the four directions (NaN where a sample is missing) and the
-          // most convex bend per unit length² among them.
-          double minCurv = 0;  // ≤ 0: most negative z'' (convex) seen at this cell
-          if (!sharp && !std::isnan(z))
-            for (const auto& dir :
-                 {std::pair{1, 0}, std::pair{0, 1}, std::pair{1, 1}, std::pair{1, -1}}) {
-              // Plain ints, not a structured binding: clang 14 (the fuzz build) cannot capture
-              // structured bindings in the lambda below.
-              const int di = dir.first, dj = dir.second;
-              // Second difference at i + k·d; NaN where a sample is missing.
-              auto d2 = [&](int k) -> double {
-                const int a0 = i + (k - 1) * di, b0 = j + (k - 1) * dj, a1 = i + (k + 1) * di,
-                          b1 = j + (k + 1) * dj;
-                if (std::min(a0, a1) < 0 || std::max(a0, a1) >= top.nx || std::min(b0, b1) < 0 ||
-                    std::max(b0, b1) >= top.ny)
-                  return std::numeric_limits<double>::quiet_NaN();
-                return double(top.at(a0, b0)) + top.at(a1, b1) -
-                       2.0 * top.at(i + k * di, j + k * dj);
-              };
-              const double here = d2(0);
-              if (std::isnan(here)) continue;
-              minCurv = std::min(minCurv, here / (s * s * (di * di + dj * dj)));
-              // A convex kink between rays k and k + 1 shows at both as a second difference of at
-              // least the height it rises above them, on top of the smooth curvature that rays two
-              // away carry too (the smaller of the two: the other may see a second kink). Smooth
-              // bending alone (∝ s²) and concave creases (the cutter rests beside them) are left to
-              // the height map.
-              const double l = d2(-2), r = d2(2);
-              double bg = 0;
-              if (!std::isnan(l) && !std::isnan(r))
-                bg = std::abs(l) < std::abs(r) ? l : r;
-              else if (!std::isnan(l) || !std::isnan(r))
-                bg = std::isnan(l) ? r : l;
-              if (here - std::min(bg, 0.0) < -tol) sharp = true;
-            }
-          if (!sharp && steep && !std::isnan(z) && ballRadius > 0) {
-            // A steep but smooth stretch under a ball: the map drop misses the contact by the gap
-            // between ball and surface at the nearest ray, ≤ (s²/4)·(gap's largest second
-            // derivative) for a contact at most s/√2 from a ray: the ball's lower surface bends
-            // by (1 + m²)^{3/2}/R along the slope m, a convex surface adds its own bend. Where that
-            // stays within tol the map's own bound holds and the cell is not sharp.
-            auto at = [&](int a, int b) {
-              a = std::clamp(a, 0, top.nx - 1), b = std::clamp(b, 0, top.ny - 1);
-              const float v = top.at(a, b);
-              return std::isnan(v) ? double(z) : double(v);
-            };
-            double m2 = 0;  // slope², the largest of the central gradient and every secant
-            const double gx = (at(i + 1, j) - at(i - 1, j)) / (2 * s);
-            const double gy = (at(i, j + 1) - at(i, j - 1)) / (2 * s);
-            m2 = gx * gx + gy * gy;
-            for (int dj = -1; dj <= 1; ++dj)
-              for (int di = -1; di <= 1; ++di) {
-                if (di == 0 && dj == 0) continue;
-                const double dz = at(i + di, j + dj) - z;
-                m2 = std::max(m2, dz * dz / (s * s * (di * di + dj * dj)));
-              }
-            const double bend = std::pow(1 + m2, 1.5) / ballRadius - minCurv;
-            steep = 0.25 * s * s * bend > tol;
-          }
-          out[size_t(i) + size_t(top.nx) * j] = sharp || steep;
-        }
+        uint8_t* o = out.data() + size_t(nx) * size_t(j);
+        const bool rowInside = interiorPath && j >= kM && j < ny - kM;
+        const float* zr = top.z.data() + size_t(nx) * size_t(j);
+        for (int i = 0; i < nx; ++i)
+          o[i] = rowInside && i >= kM && i < nx - kM
+                     ? sharpCellInterior(zr + i, nx, top.spacing, tol, ballRadius)
+                     : sharpCellGeneral(top, i, j, tol, ballRadius);
       },
       8);
   return out;
 }
+
+}  // namespace
+
+std::vector<uint8_t> sharpCells(const HeightMap& top, double tol, double ballRadius) {
+  return sharpCellsImpl(top, tol, ballRadius, true);
+}
+
+namespace detail {
+std::vector<uint8_t> sharpCellsReference(const HeightMap& top, double tol, double ballRadius) {
+  return sharpCellsImpl(top, tol, ballRadius, false);
+}
+}  // namespace detail
 
 MeshLiftStats liftOnMesh(const MeshDrop& drop, const HeightMap& layout,
                          const std::vector<uint8_t>& sharp, std::vector<std::vector<Vec3d>>& passes,

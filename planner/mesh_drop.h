@@ -94,6 +94,11 @@ class MeshDrop {
 // m²)^{3/2}/R + the surface's convex bend), can exceed `tol`: on a fine map a smooth slope
 // steeper than 45° needs no exact drop (at 0.1 mm spacing, R = 3 mm, tol = 5 µm: below ≈ 56°).
 std::vector<uint8_t> sharpCells(const HeightMap& top, double tol, double ballRadius = 0);
+namespace detail {
+// sharpCells with every cell on the bounds-checked path: the reference its interior fast path
+// is tested against.
+std::vector<uint8_t> sharpCellsReference(const HeightMap& top, double tol, double ballRadius = 0);
+}  // namespace detail
 
 struct MeshLiftStats {
   size_t checked = 0;   // CL points re-dropped on the mesh

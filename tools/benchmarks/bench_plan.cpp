@@ -21,6 +21,7 @@
 #include "planner/gouge_free.h"
 #include "planner/machining_plane.h"
 #include "planner/mesh_drop.h"
+#include "planner/path_template.h"
 #include "planner/plan_job.h"
 #include "planner/raycast_device.h"
 #include "planner/roughing.h"
@@ -390,6 +391,36 @@ bench::BenchResult meshDropCase(Backend b) {
   r.note = card(b) + ", passes hash " + fnv1a(bits.data(), bits.size() * sizeof(double));
   return r;
 }
+// The plan's host stencils over the part's top map (1M cells), each timed alone (median of 5):
+// the sharp cells of the exact mesh drop, the wall guard, a drop map and the grown silhouette.
+// Their outputs' bits are hashed into the note, so a faster stencil shows any change it makes.
+VOXCAM_BENCH("plan/host stencils") {
+  Ctx& c = ctx();
+  const Cutter ball = Cutter::ball(6);
+  std::vector<uint8_t> sharp;
+  HeightMap safe;
+  std::unique_ptr<DropMap> dm;
+  Region region;
+  bench::BenchResult r;
+  const double tSharp = bench::timeMedian([&] { sharp = sharpCells(c.top, 0.005, ball.radius()); });
+  const double tGuard = bench::timeMedian([&] { safe = guardSteepJumps(c.top, 2 * c.voxel); });
+  const double tMap = bench::timeMedian([&] { dm = std::make_unique<DropMap>(safe, *c.kernel); });
+  const double tRegion =
+      bench::timeMedian([&] { region = silhouetteRegion(c.top, ball.radius()); });
+  r.seconds = tSharp + tGuard + tMap + tRegion;
+  r.metrics = {{"sharp cells ms", tSharp * 1e3},
+               {"wall guard ms", tGuard * 1e3},
+               {"drop map ms", tMap * 1e3},
+               {"region ms", tRegion * 1e3},
+               {"sharp", double(std::count(sharp.begin(), sharp.end(), uint8_t(1)))}};
+  r.note = "CPU " + std::to_string(cpuThreads()) + " threads, hashes: sharp " +
+           fnv1a(sharp.data(), sharp.size()) + ", guard " +
+           fnv1a(safe.z.data(), safe.z.size() * sizeof(float)) + ", map " +
+           fnv1a(dm->padded().data(), dm->padded().size() * sizeof(float)) + ", region " +
+           fnv1a(region.inside.data(), region.inside.size());
+  return r;
+}
+
 VOXCAM_BENCH("plan/mesh drop cpu") { return meshDropCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/mesh drop cuda") { return meshDropCase(Backend::Cuda); }
 VOXCAM_BENCH("plan/whole cpu") { return wholeCase(Backend::Cpu); }
