@@ -43,7 +43,9 @@ TEST(PathTemplate, RasterCoversRegionAtAngle) {
     // Points of a pass lie on one row line: constant offset along the normal.
     for (const auto& q : p.pts) EXPECT_NEAR(q.dot(nrm), p.pts.front().dot(nrm), 1e-9);
     // Zigzag: odd rows run against d.
-    if (p.pts.size() > 1) EXPECT_EQ((p.pts[1] - p.pts[0]).dot(d) > 0, p.row % 2 == 0);
+    if (p.pts.size() > 1) {
+      EXPECT_EQ((p.pts[1] - p.pts[0]).dot(d) > 0, p.row % 2 == 0);
+    }
   }
   // Offsets across the rectangle's projection on the normal, 0.5 apart.
   const double span = 10 * std::abs(nrm.x()) + 5 * std::abs(nrm.y());

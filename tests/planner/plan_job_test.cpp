@@ -81,7 +81,7 @@ TEST(PlanJob, RoughAndFinishAreGougeFreeOnTheMesh) {
   double worst = kInf, worstInner = kInf, air = 0;
   int inner = 0;
   for (const Vec3d& p : clPoints(fin)) {
-    const double d = q.signedDistance(p + Vec3d(0, 0, 2)) - 2;
+    const double d = q.signedDistance(p + Vec3d(0, 0, ball.radius())) - ball.radius();
     worst = std::min(worst, d);
     if (p.x() > 2.5 && p.x() < 17.5 && p.y() > 2.5 && p.y() < 13.5) {
       ++inner;

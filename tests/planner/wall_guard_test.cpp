@@ -50,8 +50,8 @@ TEST(WallGuard, CutterNeverEntersAWallBetweenRays) {
           // depth below the top).
           auto entry = [&](double z) {
             double worst = 0;
-            for (int k = 0; k <= 400; ++k) {
-              const double t = (5 - z) * k / 400.0;
+            for (int q = 0; q <= 400; ++q) {
+              const double t = (5 - z) * q / 400.0;
               const double px = p.x() + std::min(R, c.widthAt(t));
               worst = std::max(worst, std::min(px - xw, 5 - (z + t)));
             }
@@ -62,7 +62,9 @@ TEST(WallGuard, CutterNeverEntersAWallBetweenRays) {
         }
       EXPECT_LE(worstGuarded, sagitta + 1e-6) << tool << " frac " << frac;
       // Without the guard the same cutter does enter the wall (the test can fail).
-      if (frac > 0.3 && frac < 0.9) EXPECT_GT(worstPlain, 0.1 * s) << tool << " frac " << frac;
+      if (frac > 0.3 && frac < 0.9) {
+        EXPECT_GT(worstPlain, 0.1 * s) << tool << " frac " << frac;
+      }
     }
   }
 }
