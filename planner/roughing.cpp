@@ -22,14 +22,15 @@ std::vector<Vec3d> flatten(const std::vector<TemplatePass>& t, std::vector<size_
   return pts;
 }
 
-// Drops consecutive duplicates that snapping to the lattice can create.
-void dedupe(std::vector<Vec3d>& pass) {
+// [first, last) without the consecutive duplicates that snapping to the lattice can create.
+std::vector<Vec3d> deduped(const Vec3d* first, const Vec3d* last) {
   std::vector<Vec3d> out;
-  out.reserve(pass.size());
-  for (const Vec3d& p : pass)
-    if (out.empty() || (p - out.back()).squaredNorm() > 1e-18) out.push_back(p);
-  pass.swap(out);
+  out.reserve(size_t(last - first));
+  for (const Vec3d* p = first; p != last; ++p)
+    if (out.empty() || (*p - out.back()).squaredNorm() > 1e-18) out.push_back(*p);
+  return out;
 }
+void dedupe(std::vector<Vec3d>& pass) { pass = deduped(pass.data(), pass.data() + pass.size()); }
 
 }  // namespace
 
@@ -125,9 +126,7 @@ std::vector<std::vector<Vec3d>> finishingPasses(const DropMap& part, const DropM
   std::vector<std::vector<Vec3d>> out(tmpl.size());
   parallelFor(int64_t(tmpl.size()), [&](int64_t tt) {
     const size_t t = size_t(tt);
-    std::vector<Vec3d> p(pts.begin() + long(starts[t]), pts.begin() + long(starts[t + 1]));
-    dedupe(p);
-    out[t] = std::move(p);
+    out[t] = deduped(pts.data() + starts[t], pts.data() + starts[t + 1]);
   }, 16);
   out.erase(std::remove_if(out.begin(), out.end(), [](const auto& p) { return p.empty(); }),
             out.end());
