@@ -57,33 +57,49 @@ DropKernel makeDropKernel(const Cutter& cutter, double spacing, int sub, double 
   k.spacing = spacing;
   k.radius = cutter.radius() + allowance;
   k.reach = int(std::ceil(k.radius / spacing)) + 1;
-  k.setStart.push_back(0);
-  for (int fy = 0; fy < sub; ++fy)
-    for (int fx = 0; fx < sub; ++fx) {
-      const double ox = double(fx) / sub, oy = double(fy) / sub;  // CL offset inside its cell
-      for (int dj = -k.reach; dj <= k.reach; ++dj) {
-        const double dy = (dj - oy) * spacing;
-        int first = 0, count = 0;
-        std::vector<float> hs;
-        for (int di = -k.reach; di <= k.reach; ++di) {
-          const double dx = (di - ox) * spacing;
-          const double r = std::sqrt(dx * dx + dy * dy);
-          if (r > k.radius) {
-            if (count) break;  // a disc: one contiguous run per row
-            continue;
+  // The sub² offset sets are independent: built on all threads (a ball's 16 sets of ~4000
+  // cells took 6 ms on one), then joined in set order, as the serial loop made them.
+  struct Set {
+    std::vector<detail::KernelRow> rows;  // off: into this set's hs until joined
+    std::vector<float> hs;
+  };
+  std::vector<Set> sets(size_t(sub) * size_t(sub));
+  parallelFor(
+      int64_t(sets.size()),
+      [&](int64_t q) {
+        const int fx = int(q % sub), fy = int(q / sub);
+        Set& set = sets[size_t(q)];
+        const double ox = double(fx) / sub, oy = double(fy) / sub;  // CL offset inside its cell
+        for (int dj = -k.reach; dj <= k.reach; ++dj) {
+          const double dy = (dj - oy) * spacing;
+          int first = 0, count = 0;
+          const size_t start = set.hs.size();
+          for (int di = -k.reach; di <= k.reach; ++di) {
+            const double dx = (di - ox) * spacing;
+            const double r = std::sqrt(dx * dx + dy * dy);
+            if (r > k.radius) {
+              if (count) break;  // a disc: one contiguous run per row
+              continue;
+            }
+            const double h = grownHeight(cutter, r, allowance);
+            if (!std::isfinite(h)) continue;
+            if (!count) first = di;
+            ++count;
+            set.hs.push_back(floatDown(h));
           }
-          const double h = grownHeight(cutter, r, allowance);
-          if (!std::isfinite(h)) continue;
-          if (!count) first = di;
-          ++count;
-          hs.push_back(floatDown(h));
+          if (count) set.rows.push_back({dj, first, count, int(start)});
         }
-        if (!count) continue;
-        k.rows.push_back({dj, first, count, int(k.h.size())});
-        k.h.insert(k.h.end(), hs.begin(), hs.end());
-      }
-      k.setStart.push_back(int(k.rows.size()));
+      },
+      1);
+  k.setStart.push_back(0);
+  for (Set& set : sets) {
+    for (detail::KernelRow r : set.rows) {
+      r.off += int(k.h.size());
+      k.rows.push_back(r);
     }
+    k.h.insert(k.h.end(), set.hs.begin(), set.hs.end());
+    k.setStart.push_back(int(k.rows.size()));
+  }
   return k;
 }
 

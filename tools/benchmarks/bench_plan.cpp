@@ -402,18 +402,26 @@ VOXCAM_BENCH("plan/host stencils") {
   std::unique_ptr<DropMap> dm;
   Region region;
   bench::BenchResult r;
+  DropKernel kernel;
+  const double tKernel = bench::timeMedian([&] { kernel = makeDropKernel(ball, c.voxel, 4); });
   const double tSharp = bench::timeMedian([&] { sharp = sharpCells(c.top, 0.005, ball.radius()); });
   const double tGuard = bench::timeMedian([&] { safe = guardSteepJumps(c.top, 2 * c.voxel); });
   const double tMap = bench::timeMedian([&] { dm = std::make_unique<DropMap>(safe, *c.kernel); });
   const double tRegion =
       bench::timeMedian([&] { region = silhouetteRegion(c.top, ball.radius()); });
-  r.seconds = tSharp + tGuard + tMap + tRegion;
-  r.metrics = {{"sharp cells ms", tSharp * 1e3},
+  r.seconds = tKernel + tSharp + tGuard + tMap + tRegion;
+  r.metrics = {{"drop kernel ms", tKernel * 1e3},
+               {"sharp cells ms", tSharp * 1e3},
                {"wall guard ms", tGuard * 1e3},
                {"drop map ms", tMap * 1e3},
                {"region ms", tRegion * 1e3},
                {"sharp", double(std::count(sharp.begin(), sharp.end(), uint8_t(1)))}};
-  r.note = "CPU " + std::to_string(cpuThreads()) + " threads, hashes: sharp " +
+  std::vector<int> rows;
+  for (const auto& q : kernel.rows) rows.insert(rows.end(), {q.dj, q.i0, q.n, q.off});
+  rows.insert(rows.end(), kernel.setStart.begin(), kernel.setStart.end());
+  r.note = "CPU " + std::to_string(cpuThreads()) + " threads, hashes: kernel " +
+           fnv1a(kernel.h.data(), kernel.h.size() * sizeof(float)) + "/" +
+           fnv1a(rows.data(), rows.size() * sizeof(int)) + ", sharp " +
            fnv1a(sharp.data(), sharp.size()) + ", guard " +
            fnv1a(safe.z.data(), safe.z.size() * sizeof(float)) + ", map " +
            fnv1a(dm->padded().data(), dm->padded().size() * sizeof(float)) + ", region " +
