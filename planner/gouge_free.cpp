@@ -103,29 +103,77 @@ DropKernel makeDropKernel(const Cutter& cutter, double spacing, int sub, double 
   return k;
 }
 
-HeightMap guardSteepJumps(const HeightMap& map, double minJump) {
-  HeightMap out = map;
-  parallelFor(map.ny, [&](int64_t jj) {
-    const int j = int(jj);
-    for (int i = 0; i < map.nx; ++i) {
-      const float z = map.at(i, j);
-      float up = z;
-      for (int dj = -1; dj <= 1; ++dj)
-        for (int di = -1; di <= 1; ++di) {
-          const int a = i + di, b = j + dj;
-          if ((di == 0 && dj == 0) || a < 0 || b < 0 || a >= map.nx || b >= map.ny) continue;
-          const float n = map.at(a, b);
-          if (std::isnan(n)) continue;
-          if (std::isnan(z))
-            up = std::isnan(up) ? n : std::max(up, n);  // air next to material: its wall
-          else if (n - z > minJump && n > up)
-            up = n;
-        }
-      out.at(i, j) = up;
+namespace {
+
+// One cell of guardSteepJumps, every neighbour bounds-checked (the border cells, and the
+// reference of WallGuard.InteriorPathMatchesTheReference).
+float guardedCell(const HeightMap& map, int i, int j, double minJump) {
+  const float z = map.at(i, j);
+  float up = z;
+  for (int dj = -1; dj <= 1; ++dj)
+    for (int di = -1; di <= 1; ++di) {
+      const int a = i + di, b = j + dj;
+      if ((di == 0 && dj == 0) || a < 0 || b < 0 || a >= map.nx || b >= map.ny) continue;
+      const float n = map.at(a, b);
+      if (std::isnan(n)) continue;
+      if (std::isnan(z))
+        up = std::isnan(up) ? n : std::max(up, n);  // air next to material: its wall
+      else if (n - z > minJump && n > up)
+        up = n;
     }
-  }, 8);
+  return up;
+}
+
+HeightMap guardSteepJumpsImpl(const HeightMap& map, double minJump, bool interiorPath) {
+  HeightMap out = map;
+  const int nx = map.nx, ny = map.ny;
+  parallelFor(
+      ny,
+      [&](int64_t jj) {
+        const int j = int(jj);
+        float* o = out.z.data() + size_t(nx) * size_t(j);
+        if (!interiorPath || j == 0 || j == ny - 1 || nx < 3) {
+          for (int i = 0; i < nx; ++i) o[i] = guardedCell(map, i, j, minJump);
+          return;
+        }
+        o[0] = guardedCell(map, 0, j, minJump);
+        o[nx - 1] = guardedCell(map, nx - 1, j, minJump);
+        // Inside: the same outcome without bounds checks or branches, so the loop vectorizes.
+        // Both paths take a neighbour only when it is strictly larger, in the same neighbour
+        // order, so ties (±0) resolve alike: air takes its highest material neighbour (none:
+        // stays NaN), material the highest neighbour more than minJump above it, or itself.
+        const float* p = map.z.data() + size_t(nx) * size_t(j);
+        const ptrdiff_t r = nx;
+        const ptrdiff_t offs[8] = {-r - 1, -r, -r + 1, -1, 1, r - 1, r, r + 1};
+        for (int i = 1; i < nx - 1; ++i) {
+          const float z = p[i];
+          float air = -std::numeric_limits<float>::infinity(), wall = z;
+          bool any = false;
+          for (int k = 0; k < 8; ++k) {
+            const float n = p[i + offs[k]];
+            const bool real = !std::isnan(n);  // NaN compares false below as well
+            any = any || real;
+            air = real && n > air ? n : air;
+            wall = real && n - z > minJump && n > wall ? n : wall;
+          }
+          o[i] = std::isnan(z) ? (any ? air : z) : wall;
+        }
+      },
+      8);
   return out;
 }
+
+}  // namespace
+
+HeightMap guardSteepJumps(const HeightMap& map, double minJump) {
+  return guardSteepJumpsImpl(map, minJump, true);
+}
+
+namespace detail {
+HeightMap guardSteepJumpsReference(const HeightMap& map, double minJump) {
+  return guardSteepJumpsImpl(map, minJump, false);
+}
+}  // namespace detail
 
 DropMap::DropMap(const HeightMap& map, const DropKernel& kernel) : kernel_(&kernel) {
   if (std::abs(map.spacing - kernel.spacing) > 1e-12 * map.spacing)

@@ -60,6 +60,10 @@ struct DropKernel {
 // leaves at most one spacing of stock beside it instead). Slopes below the threshold are left to
 // guarantee (2).
 HeightMap guardSteepJumps(const HeightMap& map, double minJump);
+namespace detail {
+// guardSteepJumps with every cell bounds-checked: the reference of its interior path.
+HeightMap guardSteepJumpsReference(const HeightMap& map, double minJump);
+}  // namespace detail
 
 // Builds the stencil of `cutter` grown by `allowance` (the Minkowski sum with a ball: h_A(r) =
 // min over the profile of h(ρ) − √(A² − (r − ρ)²), so h_A(0) = −A). Throws InputError for sub < 1.

@@ -81,7 +81,7 @@ std::vector<Part> parts() {
 // A surface sample away from walls and edges (no jump of the top within 0.3 mm).
 bool smoothAt(const Part& part, double x, double y) {
   const double z = part.top(x, y);
-  for (const Vec2d d : {Vec2d(0.3, 0), Vec2d(-0.3, 0), Vec2d(0, 0.3), Vec2d(0, -0.3)}) {
+  for (const Vec2d& d : {Vec2d(0.3, 0), Vec2d(-0.3, 0), Vec2d(0, 0.3), Vec2d(0, -0.3)}) {
     const double zn = part.top(x + d.x(), y + d.y());
     if (!std::isfinite(zn) || std::abs(zn - z) > 0.5) return false;
   }
@@ -139,7 +139,9 @@ Result run(const Part& part, const std::string& tool, double voxel, int stride) 
   fo.interval = 1.3;
   fo.angleDeg = 17;
   const auto passes = finishingPasses(dm, nullptr, region, 0.0, fo);
-  if (std::string(part.name) == "pocket") EXPECT_NEAR(top.sample(10, 10), 2.0, 0.01);
+  if (std::string(part.name) == "pocket") {
+    EXPECT_NEAR(top.sample(10, 10), 2.0, 0.01);
+  }
   Result r;
   int n = 0;
   for (const auto& p : passes)

@@ -13,6 +13,7 @@
 #include "core/errors.h"
 #include "core/mesh_query.h"
 #include "planner/plan_job.h"
+#include "planner/stencil_maps.h"
 #include "planner/test_parts.h"
 
 using namespace voxcam;
@@ -201,26 +202,7 @@ TEST(MeshDrop, FlatEndOverARidgeIsGougeFreeAndTouches) {
 // reference's mask bit for bit: on a map with smooth bends, steep walls, convex and concave
 // kinks, and holes of air, for a ball (the steep-cell bend test) and without one.
 TEST(SharpCells, InteriorPathMatchesTheReference) {
-  const int nx = 157, ny = 131;
-  const double s = 0.1;
-  HeightMap top(Vec2d(0, 0), s, nx, ny);
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<double> u(0, 1);
-  for (int j = 0; j < ny; ++j)
-    for (int i = 0; i < nx; ++i) {
-      const double x = i * s, y = j * s;
-      double z = 5 + 1.2 * std::sin(x / 1.3) * std::cos(y / 0.9) + 0.002 * u(rng);
-      if (x > 8) z += 3;                         // a vertical wall
-      z -= 0.4 * std::abs(y - 0.37 * x - 4.05);  // a convex ridge along a slanted line
-      if (std::hypot(x - 11, y - 8) < 1.5) z += 4 * (1.5 - std::hypot(x - 11, y - 8));  // a cone
-      top.at(i, j) = float(z);
-    }
-  for (int k = 0; k < 40; ++k) {  // holes of air, some at the edges
-    const int ci = int(u(rng) * nx), cj = int(u(rng) * ny), r = 1 + int(u(rng) * 4);
-    for (int j = std::max(0, cj - r); j <= std::min(ny - 1, cj + r); ++j)
-      for (int i = std::max(0, ci - r); i <= std::min(nx - 1, ci + r); ++i)
-        top.at(i, j) = std::numeric_limits<float>::quiet_NaN();
-  }
+  const HeightMap top = testcases::mixedTopMap();
   for (const double ballR : {3.0, 0.0})
     for (const double tol : {0.005, 0.0005}) {
       const std::vector<uint8_t> fast = sharpCells(top, tol, ballR);

@@ -4,10 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 
 #include "core/cutter.h"
 #include "planner/gouge_free.h"
 #include "planner/linking.h"
+#include "planner/stencil_maps.h"
 
 using namespace voxcam;
 using namespace voxcam::planner;
@@ -96,4 +98,22 @@ TEST(SteepSteps, ChordsOverADropOffBecomeStairs) {
   std::vector<Vec3d> gentle = {{0, 0, 0}, {0.1, 0, 0.15}, {0.2, 0, 0.1}};
   EXPECT_EQ(staircaseSteepSteps(gentle, 2.0), 0u);
   EXPECT_EQ(gentle.size(), 3u);
+}
+
+// guardSteepJumps' branch-free interior path gives the bounds-checked reference's map bit for
+// bit (walls, air beside material, ±0 ties), at two thresholds.
+TEST(WallGuard, InteriorPathMatchesTheReference) {
+  const HeightMap top = testcases::mixedTopMap();
+  for (const double jump : {0.2, 0.02}) {
+    const HeightMap fast = guardSteepJumps(top, jump);
+    const HeightMap ref = detail::guardSteepJumpsReference(top, jump);
+    ASSERT_EQ(fast.z.size(), ref.z.size());
+    size_t differ = 0, raised = 0;
+    for (size_t c = 0; c < ref.z.size(); ++c) {
+      differ += std::memcmp(&fast.z[c], &ref.z[c], sizeof(float)) != 0;
+      raised += !(std::memcmp(&ref.z[c], &top.z[c], sizeof(float)) == 0);
+    }
+    EXPECT_EQ(differ, 0u) << "jump " << jump;
+    EXPECT_GT(raised, ref.z.size() / 50) << "jump " << jump;  // the guard did change cells
+  }
 }
