@@ -299,6 +299,18 @@ void MeshDrop::dropMany(const double* xy, const double* atLeast, size_t n, doubl
 
 namespace {
 
+// Whether the second difference `here` at a cell is a convex kink: below the smooth background
+// (the smaller in size of the second differences l and r two rays away, either NaN where a
+// sample is missing) by more than tol.
+bool convexKink(double here, double l, double r, double tol) {
+  double bg = 0;
+  if (!std::isnan(l) && !std::isnan(r))
+    bg = std::abs(l) < std::abs(r) ? l : r;
+  else if (!std::isnan(l) || !std::isnan(r))
+    bg = std::isnan(l) ? r : l;
+  return here - std::min(bg, 0.0) < -tol;
+}
+
 // One cell of sharpCells, every sample bounds-checked: the reference, and the border cells.
 bool sharpCellGeneral(const HeightMap& top, int i, int j, double tol, double ballRadius) {
   const double s = top.spacing;
@@ -339,13 +351,7 @@ bool sharpCellGeneral(const HeightMap& top, int i, int j, double tol, double bal
       // away carry too (the smaller of the two: the other may see a second kink). Smooth
       // bending alone (∝ s²) and concave creases (the cutter rests beside them) are left to
       // the height map.
-      const double l = d2(-2), r = d2(2);
-      double bg = 0;
-      if (!std::isnan(l) && !std::isnan(r))
-        bg = std::abs(l) < std::abs(r) ? l : r;
-      else if (!std::isnan(l) || !std::isnan(r))
-        bg = std::isnan(l) ? r : l;
-      if (here - std::min(bg, 0.0) < -tol) sharp = true;
+      if (convexKink(here, d2(-2), d2(2), tol)) sharp = true;
     }
   if (!sharp && steep && !std::isnan(z) && ballRadius > 0) {
     // A steep but smooth stretch under a ball: the map drop misses the contact by the gap
@@ -403,13 +409,7 @@ bool sharpCellInterior(const float* p, ptrdiff_t row, double s, double tol, doub
       return double(p[(k - 1) * off]) + p[(k + 1) * off] - 2.0 * p[k * off];
     };
     here[d] = d2(0);  // finite: the cell and its neighbours are
-    const double l = d2(-2), r = d2(2);
-    double bg = 0;
-    if (!std::isnan(l) && !std::isnan(r))
-      bg = std::abs(l) < std::abs(r) ? l : r;
-    else if (!std::isnan(l) || !std::isnan(r))
-      bg = std::isnan(l) ? r : l;
-    if (here[d] - std::min(bg, 0.0) < -tol) return true;
+    if (convexKink(here[d], d2(-2), d2(2), tol)) return true;
   }
   if (!steep || ballRadius <= 0) return steep;
   double minCurv = 0;
