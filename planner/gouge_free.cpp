@@ -127,6 +127,10 @@ float guardedCell(const HeightMap& map, int i, int j, double minJump) {
 HeightMap guardSteepJumpsImpl(const HeightMap& map, double minJump, bool interiorPath) {
   HeightMap out = map;
   const int nx = map.nx, ny = map.ny;
+  // The smallest float above minJump: for a float d, d > minJump (as a double) ⇔ d ≥ jumpF.
+  float jumpF = float(minJump);
+  if (double(jumpF) <= minJump)
+    jumpF = std::nextafter(jumpF, std::numeric_limits<float>::infinity());
   parallelFor(
       ny,
       [&](int64_t jj) {
@@ -138,24 +142,25 @@ HeightMap guardSteepJumpsImpl(const HeightMap& map, double minJump, bool interio
         }
         o[0] = guardedCell(map, 0, j, minJump);
         o[nx - 1] = guardedCell(map, nx - 1, j, minJump);
-        // Inside: the same outcome without bounds checks or branches, so the loop vectorizes.
-        // Both paths take a neighbour only when it is strictly larger, in the same neighbour
-        // order, so ties (±0) resolve alike: air takes its highest material neighbour (none:
-        // stays NaN), material the highest neighbour more than minJump above it, or itself.
+        // Inside: the same outcome without bounds checks or branches, all in float, so the
+        // loop vectorizes. Both paths take a neighbour only when it is strictly larger, in the
+        // same neighbour order, so ties (±0) resolve alike: air takes its highest material
+        // neighbour (none: stays NaN), material the highest neighbour more than minJump above
+        // it, or itself. NaN neighbours fail every comparison.
         const float* p = map.z.data() + size_t(nx) * size_t(j);
         const ptrdiff_t r = nx;
-        const ptrdiff_t offs[8] = {-r - 1, -r, -r + 1, -1, 1, r - 1, r, r + 1};
-        for (int i = 1; i < nx - 1; ++i) {
+        const int n1 = nx - 1;
+        for (int i = 1; i < n1; ++i) {
           const float z = p[i];
           float air = -std::numeric_limits<float>::infinity(), wall = z;
           bool any = false;
-          for (int k = 0; k < 8; ++k) {
-            const float n = p[i + offs[k]];
-            const bool real = !std::isnan(n);  // NaN compares false below as well
-            any = any || real;
-            air = real && n > air ? n : air;
-            wall = real && n - z > minJump && n > wall ? n : wall;
-          }
+          const auto see = [&](float n) {
+            any |= !std::isnan(n);
+            air = n > air ? n : air;
+            wall = (n - z >= jumpF) & (n > wall) ? n : wall;
+          };
+          see(p[i - r - 1]), see(p[i - r]), see(p[i - r + 1]), see(p[i - 1]);
+          see(p[i + 1]), see(p[i + r - 1]), see(p[i + r]), see(p[i + r + 1]);
           o[i] = std::isnan(z) ? (any ? air : z) : wall;
         }
       },
