@@ -86,16 +86,34 @@ namespace {
 // top of the column's highest brick that is not outside (topBricks), so it reads a few voxels per
 // column; a ray then starts its march just above the highest of its four columns instead of at the
 // top of their highest brick (most of the layers castDown would read are zero).
+// Brick by brick down the column: a uniform brick is settled by its tag, an allocated one by its
+// column of bytes (one table read a brick instead of one a voxel: SdfGridView::get per voxel was
+// a quarter of the CPU cast).
 std::vector<int> topLayers(const SdfGridView& g, const std::vector<int>& top) {
+  constexpr int B = kSdfBrick;
   std::vector<int> out(size_t(g.nx) * size_t(g.ny));
   parallelFor(
       g.ny,
       [&](int64_t jj) {
-        const int j = int(jj);
+        const int j = int(jj), bj = j / B, lj = j % B;
         for (int i = 0; i < g.nx; ++i) {
-          int k = (top[size_t(i / kSdfBrick) + size_t(g.bx) * size_t(j / kSdfBrick)] + 1) * kSdfBrick - 1;
-          k = std::min(k, g.nz - 1);
-          while (k >= 0 && g.get(i, j, k) == 0) --k;
+          const int bi = i / B;
+          int k = -1;
+          for (int b = top[size_t(bi) + size_t(g.bx) * size_t(bj)]; b >= 0 && k < 0; --b) {
+            const uint32_t t = g.table[bi + g.bx * (bj + g.by * b)];
+            if (t == kSdfBrickOutside) continue;
+            const int kTop = std::min(b * B + B - 1, g.nz - 1);
+            if (t == kSdfBrickInside) {
+              k = kTop;
+              break;
+            }
+            const uint8_t* col = g.pool + size_t(t - 2) * (B * B * B) + (i % B) + B * lj;
+            for (int lk = kTop - b * B; lk >= 0; --lk)
+              if (col[B * B * lk] != 0) {
+                k = b * B + lk;
+                break;
+              }
+          }
           out[size_t(i) + size_t(g.nx) * size_t(j)] = k;
         }
       },

@@ -77,7 +77,9 @@ TEST(MeasureImpl, BoundedListsGiveTheCpuReadings) {
                 (S.size() + stride - 1) / stride, over1, over2);
     EXPECT_EQ(diff, 0u);
     EXPECT_EQ(over2, 0u);
-    if (which < 2) EXPECT_EQ(over1, 0u);  // tier 1 holds these 3-axis programs
+    if (which < 2) {
+      EXPECT_EQ(over1, 0u);  // tier 1 holds these 3-axis programs
+    }
   }
 }
 
