@@ -85,10 +85,9 @@ namespace {
 // Per voxel column (i + nx·j): the highest layer holding a non-zero byte, or -1. Found from the
 // top of the column's highest brick that is not outside (topBricks), so it reads a few voxels per
 // column; a ray then starts its march just above the highest of its four columns instead of at the
-// top of their highest brick (most of the layers castDown would read are zero).
-// Brick by brick down the column: a uniform brick is settled by its tag, an allocated one by its
-// column of bytes (one table read a brick instead of one a voxel: SdfGridView::get per voxel was
-// a quarter of the CPU cast).
+// top of their highest brick (most of the layers castDown would read are zero). The column is
+// walked brick by brick: a uniform brick is settled by its tag, an allocated one by its column of
+// bytes (SdfGridView::get per voxel, a table read each, was a quarter of the CPU cast).
 std::vector<int> topLayers(const SdfGridView& g, const std::vector<int>& top) {
   constexpr int B = kSdfBrick;
   std::vector<int> out(size_t(g.nx) * size_t(g.ny));
