@@ -32,6 +32,17 @@ double coneVolume(const Mesh& m) {
   return v;
 }
 
+// loadMesh(path) throws an InputError that names the file and whose message holds `needle`.
+void expectInputError(const std::string& path, const std::string& needle) {
+  try {
+    loadMesh(path);
+    ADD_FAILURE() << "no error for " << path;
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.line()).find(path), std::string::npos) << e.line();
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+  }
+}
+
 TEST(Mesh, CubeMeasuresExactly) {
   const Mesh cube = unitCube(Vec3d(3, -2, 5));
   EXPECT_NEAR(cube.volume(), 1.0, 1e-12);
@@ -272,14 +283,7 @@ TEST(Mesh, PlyHeaderGrammar) {
     h.replace(h.find(broken[k].first), broken[k].first.size(), broken[k].second);
     // PLY content is checked whatever its extension (assimp picks a reader by content too).
     const std::string path = write("bad" + std::to_string(k) + (k % 2 ? ".ply" : ".off"), h, "\n");
-    try {
-      (void)loadMesh(path);
-      ADD_FAILURE() << "loaded: " << broken[k].second;
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("PLY header line " + std::to_string(lineOf[k])),
-                std::string::npos)
-          << e.what();
-    }
+    expectInputError(path, "PLY header line " + std::to_string(lineOf[k]));
   }
 }
 
@@ -313,28 +317,15 @@ TEST(Mesh, PlyBodyMustMatchItsHeader) {
       {"truncated.ply", header + body.substr(0, lastFace)},
       {"many.ply", std::string(header).replace(header.find("face 12"), 7, "face 99999999") + body},
   };
-  for (const auto& [name, text] : broken) {
-    try {
-      (void)loadMesh(write(name, text));
-      ADD_FAILURE() << "loaded " << name;
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("PLY body, element 'face'"), std::string::npos)
-          << name << ": " << e.what();
-    }
-  }
+  for (const auto& [name, text] : broken)
+    expectInputError(write(name, text), "PLY body, element 'face'");
   // Binary: 12 faces of at least one byte each do not fit in 10 body bytes.
   const std::string bin =
       "ply\nformat binary_little_endian 1.0\nelement vertex 8\nproperty float x\n"
       "property float y\nproperty float z\nelement face 12\n"
       "property list uchar int vertex_indices\nend_header\n";
-  try {
-    (void)loadMesh(write("short.ply", bin + std::string(10, '\0')));
-    ADD_FAILURE() << "loaded short.ply";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("PLY header declares elements of at least 108 bytes"),
-              std::string::npos)
-        << e.what();
-  }
+  expectInputError(write("short.ply", bin + std::string(10, '\0')),
+                   "PLY header declares elements of at least 108 bytes");
 }
 
 // An OFF header's counts are checked against the file's size before assimp allocates for them:
@@ -363,15 +354,8 @@ TEST(Mesh, OffCountsMustFitTheFile) {
            {"glued.off", std::string("\x03OFF8000 12 0\n")},
            {"glued_faces.off", "NOFF 8 1200+3 0\n"},
            {"no_magic.off", "8000 12 0\n"},
-           {"comment_glued.off", "OFF8000# a comment\nx 12 0\n"}}) {
-    try {
-      (void)loadMesh(write(name, header));
-      ADD_FAILURE() << "loaded " << name;
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("OFF header declares"), std::string::npos)
-          << name << ": " << e.what();
-    }
-  }
+           {"comment_glued.off", "OFF8000# a comment\nx 12 0\n"}})
+    expectInputError(write(name, header), "OFF header declares");
 }
 
 // A 3MF package is a zip; this writes one with stored (uncompressed) entries.
@@ -479,16 +463,6 @@ TEST(Mesh, MergeVerticesWeldsWithinTolerance) {
   Mesh apart = soupOf(1e-3);
   mergeVertices(apart, 1e-6);  // jitter above tolerance: copies stay apart
   EXPECT_GT(apart.vertices.size(), 8u);
-}
-
-void expectInputError(const std::string& path, const std::string& needle) {
-  try {
-    loadMesh(path);
-    ADD_FAILURE() << "no error for " << path;
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.line()).find(path), std::string::npos) << e.line();
-    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
-  }
 }
 
 TEST(Mesh, BadInputIsAnInputError) {
