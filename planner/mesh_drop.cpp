@@ -311,6 +311,14 @@ bool convexKink(double here, double l, double r, double tol) {
   return here - std::min(bg, 0.0) < -tol;
 }
 
+// Whether a ball of radius R misses the contact on a steep cell by more than tol: the gap's
+// bend, (1 + m²)^{3/2}/R along the slope m plus the surface's convex bend −minCurv, over a
+// quarter spacing squared (see sharpCellGeneral).
+bool ballMissesTol(double m2, double minCurv, double s, double R, double tol) {
+  const double bend = std::pow(1 + m2, 1.5) / R - minCurv;
+  return 0.25 * s * s * bend > tol;
+}
+
 // One cell of sharpCells, every sample bounds-checked: the reference, and the border cells.
 bool sharpCellGeneral(const HeightMap& top, int i, int j, double tol, double ballRadius) {
   const double s = top.spacing;
@@ -374,8 +382,7 @@ bool sharpCellGeneral(const HeightMap& top, int i, int j, double tol, double bal
         const double dz = at(i + di, j + dj) - z;
         m2 = std::max(m2, dz * dz / (s * s * (di * di + dj * dj)));
       }
-    const double bend = std::pow(1 + m2, 1.5) / ballRadius - minCurv;
-    steep = 0.25 * s * s * bend > tol;
+    steep = ballMissesTol(m2, minCurv, s, ballRadius, tol);
   }
   return sharp || steep;
 }
@@ -426,8 +433,7 @@ bool sharpCellInterior(const float* p, ptrdiff_t row, double s, double tol, doub
       const double dz = double(p[di + dj * row]) - z;
       m2 = std::max(m2, dz * dz / (s * s * (di * di + dj * dj)));
     }
-  const double bend = std::pow(1 + m2, 1.5) / ballRadius - minCurv;
-  return 0.25 * s * s * bend > tol;
+  return ballMissesTol(m2, minCurv, s, ballRadius, tol);
 }
 
 std::vector<uint8_t> sharpCellsImpl(const HeightMap& top, double tol, double ballRadius,
