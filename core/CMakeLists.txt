@@ -3,6 +3,8 @@
 voxcam_library(core
   SOURCES
     errors.cpp
+    file_io.cpp
+    surface_solid.cpp
     memory.cpp
     progress.cpp
     parallel.cpp

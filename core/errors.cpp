@@ -1,6 +1,9 @@
 #include "core/errors.h"
 
+#include <csignal>
 #include <cstdio>
+
+#include "core/progress.h"
 
 namespace voxcam {
 
@@ -28,6 +31,26 @@ std::string Error::line() const {
     if (c == '\n' || c == '\r') c = ' ';
   return s;
 }
+
+namespace {
+
+std::string cancelMessage(int signal) {
+  switch (signal) {
+    case SIGTERM:
+      return "interrupted (SIGTERM)";
+    case SIGHUP:
+      return "interrupted (SIGHUP)";
+    default:
+      return "interrupted";
+  }
+}
+
+}  // namespace
+
+CancelledError::CancelledError() : CancelledError(cancelSignal()) {}
+
+CancelledError::CancelledError(int signal)
+    : Error(cancelMessage(signal > 0 ? signal : SIGINT)), signal_(signal > 0 ? signal : SIGINT) {}
 
 std::string formatBytes(double bytes) {
   const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB", "PiB"};

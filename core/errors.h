@@ -62,11 +62,19 @@ class NotImplementedError : public Error {
   int exitCode() const override { return 2; }
 };
 
-// Long work stopped by the user (Ctrl-C) through the progress interrupter.
+// Long work stopped through the progress interrupter: by the user (Ctrl-C, SIGINT) or by a job
+// runner (SIGTERM from `timeout`, CI runners and Slurm's scancel; SIGHUP). The exit code is the
+// shell's 128 + signal (130 for Ctrl-C, 143 for SIGTERM), so a runner still sees which signal
+// stopped the command, but only after the command removed its unfinished outputs.
 class CancelledError : public Error {
  public:
-  CancelledError() : Error("interrupted") {}
-  int exitCode() const override { return 130; }
+  CancelledError();  // the signal that requested cancellation (progress.h), SIGINT when none
+  explicit CancelledError(int signal);
+  int signal() const { return signal_; }
+  int exitCode() const override { return 128 + signal_; }
+
+ private:
+  int signal_;
 };
 
 // Broken invariant: a bug in voxcam, exit code 3.

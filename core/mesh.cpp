@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "core/file_io.h"
 #include "core/parallel.h"
 
 namespace voxcam {
@@ -549,51 +550,37 @@ Mesh loadMesh(const std::string& path, const MeshLoadOptions& opts) {
 }
 
 void saveStl(const Mesh& mesh, const std::string& path) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError("cannot write mesh file", SourceLocation{path});
-    char header[80] = {};
-    std::snprintf(header, sizeof header, "binary STL written by voxcam");
-    out.write(header, 80);
-    const uint32_t n = static_cast<uint32_t>(mesh.triangles.size());
-    const unsigned char nb[4] = {static_cast<unsigned char>(n), static_cast<unsigned char>(n >> 8),
-                                 static_cast<unsigned char>(n >> 16),
-                                 static_cast<unsigned char>(n >> 24)};
-    out.write(reinterpret_cast<const char*>(nb), 4);
-    std::vector<char> rec(50);
-    auto put = [&](size_t& at, float f) {
-      std::memcpy(rec.data() + at, &f, 4);  // STL is little-endian, as is every target we build
-      at += 4;
-    };
-    for (size_t t = 0; t < mesh.triangles.size(); ++t) {
-      const Vec3d a = mesh.corner(t, 0), b = mesh.corner(t, 1), c = mesh.corner(t, 2);
-      Vec3d nrm = (b - a).cross(c - a);
-      const double len = nrm.norm();
-      nrm = len > 0 ? Vec3d(nrm / len) : Vec3d::Zero();
-      size_t at = 0;
-      for (int k = 0; k < 3; ++k) put(at, static_cast<float>(nrm[k]));
-      for (const Vec3d* p : {&a, &b, &c}) {
-        for (int k = 0; k < 3; ++k) put(at, static_cast<float>((*p)[k]));
-      }
-      rec[48] = rec[49] = 0;
-      out.write(rec.data(), 50);
-    }
-    out.flush();
-    if (!out) {
-      out.close();
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw InputError("failed writing mesh file", SourceLocation{path});
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    std::error_code ec2;
-    fs::remove(tmp, ec2);
-    throw InputError("cannot move mesh file into place: " + ec.message(), SourceLocation{path});
-  }
+  writeFileAtomic(
+      path,
+      [&](std::ostream& out) {
+        char header[80] = {};
+        std::snprintf(header, sizeof header, "binary STL written by voxcam");
+        out.write(header, 80);
+        const uint32_t n = static_cast<uint32_t>(mesh.triangles.size());
+        const unsigned char nb[4] = {
+            static_cast<unsigned char>(n), static_cast<unsigned char>(n >> 8),
+            static_cast<unsigned char>(n >> 16), static_cast<unsigned char>(n >> 24)};
+        out.write(reinterpret_cast<const char*>(nb), 4);
+        std::vector<char> rec(50);
+        auto put = [&](size_t& at, float f) {
+          std::memcpy(rec.data() + at, &f, 4);  // STL is little-endian, as is every target we build
+          at += 4;
+        };
+        for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+          const Vec3d a = mesh.corner(t, 0), b = mesh.corner(t, 1), c = mesh.corner(t, 2);
+          Vec3d nrm = (b - a).cross(c - a);
+          const double len = nrm.norm();
+          nrm = len > 0 ? Vec3d(nrm / len) : Vec3d::Zero();
+          size_t at = 0;
+          for (int k = 0; k < 3; ++k) put(at, static_cast<float>(nrm[k]));
+          for (const Vec3d* p : {&a, &b, &c}) {
+            for (int k = 0; k < 3; ++k) put(at, static_cast<float>((*p)[k]));
+          }
+          rec[48] = rec[49] = 0;
+          out.write(rec.data(), 50);
+        }
+      },
+      "mesh file");
 }
 
 size_t mergeVertices(Mesh& mesh, double tol) {

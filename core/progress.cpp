@@ -13,9 +13,11 @@ namespace voxcam {
 namespace {
 
 std::atomic<int> gMode{int(ProgressMode::Auto)};
-// A lock-free atomic flag is async-signal-safe to store from the SIGINT handler.
+// Lock-free atomics are async-signal-safe to store from the signal handler.
 std::atomic<bool> gCancel{false};
+std::atomic<int> gCancelSignal{0};  // the signal that set gCancel; 0: requestCancel() or none
 static_assert(std::atomic<bool>::is_always_lock_free);
+static_assert(std::atomic<int>::is_always_lock_free);
 // One printer at a time across every Progress: stderr is shared, and a bar interleaved with
 // another thread's line is unreadable. Workers only try_lock it, so they never wait on printing.
 std::mutex gPrintMutex;
@@ -24,10 +26,15 @@ constexpr int64_t kBarIntervalNs = 100'000'000;      // 100 ms
 constexpr int64_t kLinesIntervalNs = 5'000'000'000;  // 5 s
 constexpr int kBarWidth = 30;
 
-extern "C" void onSigint(int) {
+// SIGTERM (timeout, CI runners, Slurm's scancel) and SIGHUP (a closed terminal) stop a command
+// as Ctrl-C does: cancel, clean up the unfinished outputs, exit 128 + signal.
+constexpr int kCancelSignals[] = {SIGINT, SIGTERM, SIGHUP};
+
+extern "C" void onCancelSignal(int sig) {
+  gCancelSignal.store(sig);
   gCancel.store(true);
-  // A second Ctrl-C kills at once, for a loop that never ticks.
-  std::signal(SIGINT, SIG_DFL);
+  // A second signal of the same kind kills at once, for a loop that never ticks.
+  std::signal(sig, SIG_DFL);
 }
 
 ProgressMode effectiveMode() {
@@ -41,10 +48,16 @@ ProgressMode effectiveMode() {
 void setProgressMode(ProgressMode m) { gMode.store(int(m)); }
 ProgressMode progressMode() { return ProgressMode(gMode.load()); }
 
-void installInterruptHandler() { std::signal(SIGINT, onSigint); }
+void installInterruptHandler() {
+  for (const int sig : kCancelSignals) std::signal(sig, onCancelSignal);
+}
 bool cancelRequested() { return gCancel.load(std::memory_order_relaxed); }
+int cancelSignal() { return gCancelSignal.load(); }
 void requestCancel() { gCancel.store(true); }
-void resetCancel() { gCancel.store(false); }
+void resetCancel() {
+  gCancel.store(false);
+  gCancelSignal.store(0);
+}
 
 Progress::Progress(std::string label, uint64_t total)
     : label_(std::move(label)), total_(total), start_(std::chrono::steady_clock::now()) {

@@ -1,7 +1,8 @@
 #pragma once
 // Progress reporting for long operations: a bar on a terminal, periodic lines in logs, silence
 // with --quiet. Also the interrupter: long loops call tick(), which throws CancelledError once
-// Ctrl-C was pressed (installInterruptHandler), so outputs are never left half-written.
+// Ctrl-C was pressed or SIGTERM/SIGHUP arrived (installInterruptHandler), so outputs are never left
+// half-written.
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -13,8 +14,9 @@ enum class ProgressMode { Auto, Bar, Lines, Quiet };
 
 void setProgressMode(ProgressMode m);   // Auto: Bar when stderr is a terminal, else Lines
 ProgressMode progressMode();
-void installInterruptHandler();         // SIGINT sets the cancel flag
+void installInterruptHandler();  // SIGINT, SIGTERM and SIGHUP set the cancel flag
 bool cancelRequested();
+int cancelSignal();  // the signal that set it (0: requestCancel or none)
 void requestCancel();
 void resetCancel();                     // clears the flag (tests; a new job in one process)
 

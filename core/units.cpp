@@ -10,7 +10,10 @@
 namespace voxcam {
 
 double parseNumber(std::string_view text, const std::string& what) {
-  const std::string quoted = "'" + std::string(text) + "'";
+  // Appended piecewise: GCC 12 misfires -Wrestrict on `"'" + std::string&&` (PR 105329).
+  std::string quoted = "'";
+  quoted += text;
+  quoted += '\'';
   if (text.empty()) throw InputError(what + " is empty");
   std::string_view body = text;
   // from_chars refuses a leading '+', which people do write ("+4"); "+-4" or "++4" stays an error.

@@ -7,6 +7,7 @@ voxcam_library(gcode
     parser.cpp
     interpreter.cpp
     tool_header.cpp
+    stock_header.cpp
     moves_jsonl.cpp
     arc.cpp
     number_format.cpp

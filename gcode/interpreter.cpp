@@ -18,6 +18,7 @@
 #include "gcode/expression.h"
 #include "gcode/lexer.h"
 #include "gcode/parser.h"
+#include "gcode/stock_header.h"
 #include "gcode/tool_header.h"
 
 namespace voxcam::gcode {
@@ -165,6 +166,7 @@ struct Interpreter::Impl : ParameterSource {
   MoveSink* sink = nullptr;
   Lexer lexer;
   LexedLine lexed;
+  StockComment stockComment;  // stock described by header comments (stock_header.h)
   Parser parser;
   Block block;
 
@@ -317,6 +319,11 @@ struct Interpreter::Impl : ParameterSource {
   }
   void readComments(const LexedLine& l) {
     for (std::string_view c : l.comments) {
+      try {
+        parseStockComment(c, stockComment);
+      } catch (const InputError&) {
+        // "(stock box:…)" with bad numbers: not a stock description; a comment never stops a run.
+      }
       size_t i = 0;
       while (i < c.size() && c[i] == ' ') ++i;
       if (i >= c.size() || (c[i] != 'T' && c[i] != 't')) continue;
@@ -1238,6 +1245,9 @@ void Interpreter::runFile(const std::string& path, MoveSink& sink) {
 }
 
 const std::map<int, ToolDef>& Interpreter::headerTools() const { return impl_->headerTools; }
+std::optional<Aabb> Interpreter::headerStock() const {
+  return stockBox(impl_->stockComment, impl_->inch ? kMmPerInch : 1.0);
+}
 const std::vector<Diagnostic>& Interpreter::warnings() const { return impl_->warnings; }
 size_t Interpreter::linesRead() const { return impl_->linesRead; }
 

@@ -6,9 +6,11 @@
 #include <functional>
 #include <istream>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "core/math.h"
 #include "gcode/move.h"
 
 namespace voxcam::gcode {
@@ -74,6 +76,8 @@ class Interpreter {
   void runFile(const std::string& path, MoveSink& sink);
   // Tools found in header comments (Fusion "(T1 D=6 CR=3 …)", FreeCAD, CAMotics) so far.
   const std::map<int, ToolDef>& headerTools() const;
+  // The stock box (mm) that the program's comments describe (gcode/stock_header.h), if any.
+  std::optional<Aabb> headerStock() const;
   const std::vector<Diagnostic>& warnings() const;
   size_t linesRead() const;
 

@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "core/errors.h"
+#include "core/file_io.h"
 
 namespace voxcam::gcode {
 namespace {
@@ -64,33 +65,16 @@ void writeMoveJsonl(std::ostream& out, const Move& m) {
 
 size_t writeMovesJsonlFile(const std::string& gcodePath, const std::string& jsonlPath,
                            const InterpreterOptions& opts) {
-  namespace fs = std::filesystem;
-  const std::string tmp = jsonlPath + ".tmp";
   size_t count = 0;
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError("cannot write moves file", SourceLocation{jsonlPath, 0, 0});
-    try {
-      Interpreter interp(opts);
-      JsonlMoveSink sink(out);
-      interp.runFile(gcodePath, sink);
-      count = sink.count();
-      out.flush();
-      if (!out) throw InputError("error writing moves file", SourceLocation{jsonlPath, 0, 0});
-    } catch (...) {
-      out.close();
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw;
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, jsonlPath, ec);
-  if (ec) {
-    std::error_code ec2;
-    fs::remove(tmp, ec2);
-    throw InputError("cannot rename moves file: " + ec.message(), SourceLocation{jsonlPath, 0, 0});
-  }
+  writeFileAtomic(
+      jsonlPath,
+      [&](std::ostream& out) {
+        Interpreter interp(opts);
+        JsonlMoveSink sink(out);
+        interp.runFile(gcodePath, sink);
+        count = sink.count();
+      },
+      "moves file");
   return count;
 }
 

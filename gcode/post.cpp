@@ -8,10 +8,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <fstream>
-#include <cstring>
 #include <map>
 #include <mutex>
 #include <ostream>
@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "core/file_io.h"
 #include "core/memory.h"
 #include "core/parallel.h"
 #include "gcode/number_format.h"
@@ -623,7 +624,11 @@ class Writer {
     const Item& it = list.items[i];
     switch (it.type) {
       case Item::OpComment:
-        out += "(" + sanitizeComment(it.op->name.empty() ? "operation" : it.op->name) + ")\n";
+        // Appended piecewise here and below: GCC 12 misfires -Wrestrict on `"(" + std::string&&`
+        // (PR 105329); appending also builds no temporaries.
+        out += '(';
+        out += sanitizeComment(it.op->name.empty() ? "operation" : it.op->name);
+        out += ")\n";
         break;
       case Item::ToolChange:
         toolChange(it, st, out);
@@ -632,7 +637,9 @@ class Writer {
         if (it.value == 0) {
           out += "M5\n";
         } else {
-          out += "S" + fmtNum(std::abs(it.value), 0, false) + (it.value > 0 ? " M3\n" : " M4\n");
+          out += 'S';
+          out += fmtNum(std::abs(it.value), 0, false);
+          out += it.value > 0 ? " M3\n" : " M4\n";
         }
         break;
       case Item::Coolant:
@@ -679,7 +686,8 @@ class Writer {
     char buf[64];
     switch (o_.dialect) {
       case PostDialect::LinuxCNC:
-        out += "T" + std::to_string(it.tool) + " M6\nG43 H" + std::to_string(it.tool) + "\n";
+        std::snprintf(buf, sizeof buf, "T%d M6\nG43 H%d\n", it.tool, it.tool);
+        out += buf;
         break;
       case PostDialect::Fanuc:
         std::snprintf(buf, sizeof buf, "T%02d M06\nG43 H%02d\n", it.tool, it.tool);
@@ -687,8 +695,12 @@ class Writer {
         break;
       case PostDialect::Grbl:
         // grbl 1.1 rejects M6 and has no tool table: pause for a manual change after the first.
-        if (st.toolChanges > 0) out += "M0 (change to T" + std::to_string(it.tool) + ")\n";
-        out += "T" + std::to_string(it.tool) + "\n";
+        if (st.toolChanges > 0) {
+          std::snprintf(buf, sizeof buf, "M0 (change to T%d)\n", it.tool);
+          out += buf;
+        }
+        std::snprintf(buf, sizeof buf, "T%d\n", it.tool);
+        out += buf;
         break;
     }
     ++st.toolChanges;
@@ -896,35 +908,8 @@ std::string programText(const Toolpath& tp, const PostOptions& opts) {
 }
 
 void writeProgramFile(const Toolpath& tp, const PostOptions& opts, const std::string& path) {
-  namespace fs = std::filesystem;
-  const fs::path target(path);
-  const fs::path tmp = target.string() + ".tmp" + std::to_string(::getpid());
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw ResourceError("cannot write " + tmp.string());
-    try {
-      writeProgram(tp, opts, f);
-    } catch (...) {
-      f.close();
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw;
-    }
-    f.flush();
-    if (!f) {
-      f.close();
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw ResourceError("cannot write " + tmp.string() + " (disk full?)");
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    std::error_code ec2;  // keep ec: its message is the one to report
-    fs::remove(tmp, ec2);
-    throw ResourceError("cannot rename " + tmp.string() + " to " + path + ": " + ec.message());
-  }
+  writeFileAtomic(
+      path, [&](std::ostream& f) { writeProgram(tp, opts, f); }, "program");
 }
 
 }  // namespace voxcam::gcode

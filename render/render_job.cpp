@@ -4,6 +4,7 @@
 
 #include "core/blank_spec.h"
 #include "core/errors.h"
+#include "core/file_io.h"
 #include "core/mesh.h"
 #include "core/progress.h"
 #include "render/job_common.h"
@@ -99,7 +100,7 @@ std::vector<std::string> runRenderJob(const RenderJobOptions& o) {
     outDir = o.output.empty() ? dir : fs::path(o.output);
     if (outDir.empty())
       throw UsageError("several views need -o FOLDER or a result directory", "-o");
-    fs::create_directories(outDir);
+    ensureOutputDir(outDir.string(), "-o folder");
   } else if (o.output.empty() && o.dir.empty()) {
     throw UsageError("no output: give -o OUT.png", "-o");
   }

@@ -516,29 +516,9 @@ std::vector<uint8_t> encodePng(const cv::Mat& image) {
   return bytes;
 }
 
-void writeFileAtomic(const std::string& path, const void* data, size_t size) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw ResourceError("cannot write file", path);
-    f.write(static_cast<const char*>(data), std::streamsize(size));
-    if (!f) {
-      f.close();
-      std::filesystem::remove(tmp);
-      throw ResourceError("cannot write file", path);
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp);
-    throw ResourceError("cannot rename file into place: " + ec.message(), path);
-  }
-}
-
 void writePng(const cv::Mat& image, const std::string& path) {
   const std::vector<uint8_t> bytes = encodePng(image);
-  writeFileAtomic(path, bytes.data(), bytes.size());
+  writeFileAtomic(path, bytes.data(), bytes.size(), "PNG image");
 }
 
 }  // namespace voxcam::render

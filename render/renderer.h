@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "core/file_io.h"
 #include "core/math.h"
 
 namespace voxcam::render {
@@ -124,11 +125,9 @@ class Renderer {
 // Parses "WxH" (e.g. "1280x960"); throws UsageError.
 std::pair<int, int> parseSize(const std::string& s);
 
-// PNG bytes (OpenCV, fixed compression settings) and a file written under a temporary name and
-// renamed on success; throws ResourceError when it cannot be written.
+// PNG bytes (OpenCV, fixed compression settings) and a file written with core's writeFileAtomic
+// (core/file_io.h); throws ResourceError when it cannot be written.
 std::vector<uint8_t> encodePng(const cv::Mat& image);
 void writePng(const cv::Mat& image, const std::string& path);
-// Any bytes to `path` through a temporary name; throws ResourceError.
-void writeFileAtomic(const std::string& path, const void* data, size_t size);
 
 }  // namespace voxcam::render

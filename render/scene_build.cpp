@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/errors.h"
+#include "core/file_io.h"
 #include "core/marching_cubes.h"
 #include "core/mesh_query.h"
 #include "core/parallel.h"
@@ -211,17 +212,15 @@ std::vector<DeviationSample> readDeviationFile(const std::string& path) {
 }
 
 void writeDeviationFile(const std::string& path, const std::vector<DeviationSample>& s) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw ResourceError("cannot write deviation samples", path);
-    const uint64_t n = s.size();
-    f.write(kDevMagic, 8);
-    f.write(reinterpret_cast<const char*>(&n), 8);
-    if (n) f.write(reinterpret_cast<const char*>(s.data()), std::streamsize(n * 32));
-    if (!f) throw ResourceError("cannot write deviation samples", path);
-  }
-  std::filesystem::rename(tmp, path);
+  writeFileAtomic(
+      path,
+      [&](std::ostream& f) {
+        const uint64_t n = s.size();
+        f.write(kDevMagic, 8);
+        f.write(reinterpret_cast<const char*>(&n), 8);
+        if (n) f.write(reinterpret_cast<const char*>(s.data()), std::streamsize(n * 32));
+      },
+      "deviation samples");
 }
 
 cv::Mat developedMap(const std::vector<DeviationSample>& samples, double x0, double x1,

@@ -9,6 +9,7 @@ voxcam_library(simulator
     stock_io.cpp
     simulate_job.cpp
     job_common.cpp
+    auto_blank.cpp
     measure.cpp
     acceptance.cpp
     verify_job.cpp

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "core/errors.h"
+#include "core/file_io.h"
 
 namespace voxcam::simulator {
 
@@ -148,14 +149,8 @@ std::string junitXml(const std::vector<Check>& checks, double seconds, const std
 }
 
 void writeJunit(const std::string& path, const std::vector<Check>& checks, double seconds) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::trunc);
-    if (!f) throw InputError("cannot write", path);
-    f << junitXml(checks, seconds);
-    if (!f) throw ResourceError("cannot write " + path);
-  }
-  std::filesystem::rename(tmp, path);
+  const std::string xml = junitXml(checks, seconds);
+  writeFileAtomic(path, xml.data(), xml.size(), "JUnit file");
 }
 
 std::string xmlEscape(const std::string& s) {

@@ -1,10 +1,13 @@
 #include "simulator/job_common.h"
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
 #include "core/errors.h"
+#include "core/file_io.h"
+#include "core/units.h"
 #include "gcode/cycle_time.h"
 
 namespace voxcam::simulator {
@@ -15,6 +18,14 @@ using Clock = std::chrono::steady_clock;
 
 double since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// "T3". Appended piecewise: GCC 12 misfires -Wrestrict / -Wstringop-overflow on
+// `"T" + std::to_string(n)` (PR 105329).
+std::string toolKey(int n) {
+  std::string s = "T";
+  s += std::to_string(n);
+  return s;
 }
 
 // "T3=ball:6" -> (3, "ball:6"); "ball:6" -> (-1, "ball:6").
@@ -34,14 +45,8 @@ std::pair<int, std::string> splitToolArg(const std::string& arg) {
 }  // namespace
 
 void writeJsonFile(const std::string& path, const nlohmann::json& j) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::trunc);
-    if (!f) throw InputError("cannot write", path);
-    f << j.dump(2) << "\n";
-    if (!f) throw ResourceError("cannot write " + path);
-  }
-  std::filesystem::rename(tmp, path);
+  writeFileAtomic(
+      path, [&](std::ostream& f) { f << j.dump(2) << "\n"; }, "JSON file");
 }
 
 SimulationRun runSimulation(const std::string& gcodePath, const std::string& unitsIn,
@@ -86,7 +91,21 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
       throw UsageError("no --tool given and the program's header comments name no tool");
   }
 
-  r.stock = std::make_unique<Stock>(Stock::fromBlank(blank, voxel));
+  r.blank = blank;
+  if (isAutoBlank(blank)) {
+    r.autoBlank = resolveAutoBlank(blank, moves.moves, r.tools, interp.headerStock(), gcodePath);
+    r.blank = r.autoBlank->spec;
+    if (progress) {
+      std::string note = "voxcam: blank auto: " + r.blank;
+      note += r.autoBlank->source == "header"
+                  ? " (the stock in the program's header comments)"
+                  : " (cutting extents + " + formatNumber(r.autoBlank->marginMm) +
+                        " mm, top where the first cutting move, line " +
+                        std::to_string(r.autoBlank->entryLine) + ", starts)";
+      std::fprintf(stderr, "%s\n", note.c_str());
+    }
+  }
+  r.stock = std::make_unique<Stock>(Stock::fromBlank(r.blank, voxel));
   const double before = r.stock->insideVolume();
   r.tLoad = since(t0);
 
@@ -113,8 +132,7 @@ nlohmann::json simulationMetrics(const SimulationRun& r, double voxel) {
   nlohmann::json counts = nlohmann::json::object();
   for (const auto& [k, n] : r.sim->findingCounts()) counts[k] = n;
   nlohmann::json toolsJ = nlohmann::json::object();
-  for (const auto& [n, c] : r.tools)
-    toolsJ[n < 0 ? std::string("all") : "T" + std::to_string(n)] = c.describe();
+  for (const auto& [n, c] : r.tools) toolsJ[n < 0 ? std::string("all") : toolKey(n)] = c.describe();
 
   nlohmann::json m;
   m["voxel_mm"] = voxel;
@@ -123,7 +141,7 @@ nlohmann::json simulationMetrics(const SimulationRun& r, double voxel) {
   m["removed_volume_mm3"] = r.removedVolume;
   m["cycle_time_s"] = ct.total_s;
   nlohmann::json perTool = nlohmann::json::object();
-  for (const auto& [n, sec] : ct.perTool_s) perTool["T" + std::to_string(n)] = sec;
+  for (const auto& [n, sec] : ct.perTool_s) perTool[toolKey(n)] = sec;
   m["cycle_time"] = {{"total_s", ct.total_s}, {"rapid_s", ct.rapid_s},
                      {"feed_s", ct.feed_s},   {"tool_change_s", ct.toolChange_s},
                      {"dwell_s", ct.dwell_s}, {"per_tool_s", perTool}};
@@ -131,6 +149,13 @@ nlohmann::json simulationMetrics(const SimulationRun& r, double voxel) {
   m["findings"] = findings;
   m["findings_count"] = counts;
   m["tools"] = toolsJ;
+  nlohmann::json blank = {{"spec", r.blank},
+                          {"source", r.autoBlank ? r.autoBlank->source : std::string("given")}};
+  if (r.autoBlank && r.autoBlank->source == "toolpath") {
+    blank["margin_mm"] = r.autoBlank->marginMm;
+    blank["entry_line"] = r.autoBlank->entryLine;
+  }
+  m["blank"] = blank;
   return m;
 }
 

@@ -5,6 +5,7 @@
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,7 @@
 #include "core/parallel.h"
 #include "gcode/interpreter.h"
 #include "gcode/move.h"
+#include "simulator/auto_blank.h"
 #include "simulator/simulation.h"
 #include "simulator/stock.h"
 
@@ -23,10 +25,13 @@ struct SimulationRun {
   std::unique_ptr<Simulation> sim;
   double tLoad = 0, tSimulate = 0;
   double removedVolume = 0;
+  std::string blank;                   // the BLANK the stock was built from (auto resolved)
+  std::optional<AutoBlank> autoBlank;  // set for --blank auto[:MARGIN] (auto_blank.h)
 };
 
 // Interprets gcodePath (unitsIn "mm" | "inch"), resolves `toolArgs` ("ball:6" or "T1=ball:6";
-// empty: the program's header), builds the stock from `blank` at `voxel` and cuts it (finished).
+// empty: the program's header), builds the stock from `blank` at `voxel` ("auto[:MARGIN]":
+// auto_blank.h; a one-line notice says what it chose unless `progress` is off) and cuts it.
 // Throws InputError, UsageError, ResourceError.
 SimulationRun runSimulation(const std::string& gcodePath, const std::string& unitsIn,
                             const std::vector<std::string>& toolArgs, const std::string& blank,
@@ -34,7 +39,7 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
 
 // metrics.json keys of `voxcam simulate` that do not depend on written files: voxel_mm, backend,
 // moves, removed_volume_mm3, cycle_time_s, cycle_time, timing_s{load, simulate}, findings,
-// findings_count, tools.
+// findings_count, tools, blank {spec, source: given | header | toolpath, margin_mm, entry_line}.
 nlohmann::json simulationMetrics(const SimulationRun& run, double voxel);
 
 // Writes j (indented) through a temporary name renamed on success.

@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "core/errors.h"
+#include "core/file_io.h"
 #include "simulator/job_common.h"
 #include "simulator/stock_io.h"
 
@@ -12,11 +13,12 @@ namespace voxcam::simulator {
 nlohmann::json runSimulateJob(const SimulateJobOptions& o) {
   if (!(o.voxel > 0)) throw UsageError("--voxel must be > 0");
   if (o.outDir.empty()) throw UsageError("--out is required");
+  checkOutputDirPath(o.outDir, "--out");  // before the simulation, not after it
   const SimulationRun run =
       runSimulation(o.gcodePath, o.unitsIn, o.tools, o.blank, o.voxel, o.backend, o.progress);
   const Stock& stock = *run.stock;
 
-  std::filesystem::create_directories(o.outDir);
+  ensureOutputDir(o.outDir, "--out folder");
   const std::string dir = o.outDir + "/";
   saveStock(stock, dir + "stock.vxs");
   size_t triangles = 0;

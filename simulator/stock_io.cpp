@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "core/errors.h"
+#include "core/file_io.h"
 #include "core/marching_cubes.h"
 
 namespace voxcam::simulator {
@@ -73,20 +74,7 @@ class Reader {
 };
 
 void writeAtomically(const std::string& path, const std::string& bytes) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw InputError("cannot write", path);
-    f.write(bytes.data(), std::streamsize(bytes.size()));
-    if (!f) {
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      throw ResourceError("cannot write " + path + " (disk full?)");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw InputError("cannot rename to " + path + ": " + ec.message(), path);
+  writeFileAtomic(path, bytes.data(), bytes.size(), "stock file");
 }
 
 }  // namespace

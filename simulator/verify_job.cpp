@@ -1,13 +1,18 @@
 #include "simulator/verify_job.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 
 #include "core/blank_spec.h"
 #include "core/errors.h"
+#include "core/file_io.h"
 #include "core/mesh.h"
+#include "core/mesh_check.h"
+#include "core/surface_solid.h"
 #include "simulator/acceptance.h"
 #include "simulator/job_common.h"
 #include "simulator/measure.h"
@@ -34,41 +39,91 @@ nlohmann::json vec(const Vec3d& v) { return {v.x(), v.y(), v.z()}; }
 // deviation.bin (verify_job.h): "VXDEV1\0\0", u64 count, then per sample 7 × f32 + i32 line.
 void writeDeviationBin(const std::string& path, const Measurement& m,
                        const gcode::MoveList& moves) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw InputError("cannot write", path);
-    const char magic[8] = {'V', 'X', 'D', 'E', 'V', '1', 0, 0};
-    f.write(magic, 8);
-    const uint64_t n = m.samples.size();
-    f.write(reinterpret_cast<const char*>(&n), 8);  // little endian hosts only (x86-64, aarch64)
-    std::vector<char> buf;
-    buf.reserve(32 * 4096);
-    for (size_t i = 0; i < m.samples.size(); ++i) {
-      const SurfaceSample& s = m.samples[i];
-      const float v[7] = {float(s.p.x()), float(s.p.y()), float(s.p.z()),    float(s.n.x()),
-                          float(s.n.y()), float(s.n.z()), float(s.deviation)};
-      const int32_t line = s.move != kNoMove && s.move < moves.size() ? moves[s.move].line : 0;
-      const size_t at = buf.size();
-      buf.resize(at + 32);
-      std::memcpy(buf.data() + at, v, 28);
-      std::memcpy(buf.data() + at + 28, &line, 4);
-      if (buf.size() >= 32 * 4096 || i + 1 == m.samples.size()) {
-        f.write(buf.data(), std::streamsize(buf.size()));
-        buf.clear();
-      }
-    }
-    if (!f) throw ResourceError("cannot write " + path);
-  }
-  std::filesystem::rename(tmp, path);
+  writeFileAtomic(
+      path,
+      [&](std::ostream& f) {
+        const char magic[8] = {'V', 'X', 'D', 'E', 'V', '1', 0, 0};
+        f.write(magic, 8);
+        const uint64_t n = m.samples.size();
+        f.write(reinterpret_cast<const char*>(&n),
+                8);  // little endian hosts only (x86-64, aarch64)
+        std::vector<char> buf;
+        buf.reserve(32 * 4096);
+        for (size_t i = 0; i < m.samples.size(); ++i) {
+          const SurfaceSample& s = m.samples[i];
+          const float v[7] = {float(s.p.x()), float(s.p.y()), float(s.p.z()),    float(s.n.x()),
+                              float(s.n.y()), float(s.n.z()), float(s.deviation)};
+          const int32_t line = s.move != kNoMove && s.move < moves.size() ? moves[s.move].line : 0;
+          const size_t at = buf.size();
+          buf.resize(at + 32);
+          std::memcpy(buf.data() + at, v, 28);
+          std::memcpy(buf.data() + at + 28, &line, 4);
+          if (buf.size() >= 32 * 4096 || i + 1 == m.samples.size()) {
+            f.write(buf.data(), std::streamsize(buf.size()));
+            buf.clear();
+          }
+        }
+      },
+      "deviation file");
 }
 
 }  // namespace
+
+// The part as the measurement needs it: a closed outward-oriented solid. An open surface
+// single-valued in Z (--part-surface, or detected) becomes the solid below it, its bottom on the
+// blank's bottom (or 1 mm below the surface where the blank is not a box) so those faces coincide
+// with the blank and measure zero.
+struct PartLoad {
+  Mesh solid;
+  bool surface = false;
+};
+
+PartLoad loadPart(const VerifyJobOptions& o) {
+  PartLoad r;
+  Mesh m = loadMesh(o.partPath);
+  MeshCheckOptions co;
+  co.selfIntersections = false;
+  const bool closed = checkMesh(m, co).closed();
+  if (closed && !o.partSurface) {
+    if (!(m.volume() > 0))
+      throw InputError("part mesh is not a closed outward-oriented solid (volume <= 0)",
+                       o.partPath);
+    r.solid = std::move(m);
+    return r;
+  }
+  std::string why;
+  if (!isHeightFieldSurface(m, &why)) {
+    if (o.partSurface)
+      throw InputError("--part-surface: the mesh is not an open surface single-valued in Z: " + why,
+                       o.partPath);
+    throw InputError(
+        "part mesh is not a closed outward-oriented solid (it is open, and not a "
+        "surface single-valued in Z that --part-surface could take: " +
+            why + ")",
+        o.partPath);
+  }
+  // On the blank's bottom where it lies below the surface (those faces then measure zero); else
+  // 1 mm below the surface (a surface reaching below a box blank is a misfit the measure shows).
+  const double surfaceBottom = m.bounds().min.z();
+  double bottom = surfaceBottom - 1.0;
+  if (!isAutoBlank(o.blank)) {
+    const BlankSpec b = BlankSpec::parse(o.blank);
+    if (b.kind == BlankSpec::Box && b.box.min.z() < surfaceBottom) bottom = b.box.min.z();
+  }
+  if (!o.partSurface && o.progress)
+    std::fprintf(stderr,
+                 "voxcam: the part is an open surface single-valued in Z: measured as the solid "
+                 "below it (--part-surface says so)\n");
+  r.solid = solidBelowSurface(m, bottom, o.partPath);
+  r.surface = true;
+  return r;
+}
 
 VerifyResult runVerifyJob(const VerifyJobOptions& o) {
   if (!(o.voxel > 0)) throw UsageError("--voxel must be > 0");
   if (o.outDir.empty()) throw UsageError("--out is required");
   if (o.partPath.empty()) throw UsageError("--part is required");
+  checkOutputDirPath(o.outDir, "--out");  // before the simulation, not after it
   const auto t0 = Clock::now();
 
   // The spec first: a typo there should not cost a simulation.
@@ -78,10 +133,9 @@ VerifyResult runVerifyJob(const VerifyJobOptions& o) {
   } else if (!o.specPath.empty()) {
     spec = loadSpec(o.specPath);
   }
-  const BlankSpec blank = BlankSpec::parse(o.blank);
-  const Mesh part = loadMesh(o.partPath);
-  if (!(part.volume() > 0))
-    throw InputError("part mesh is not a closed outward-oriented solid (volume <= 0)", o.partPath);
+  if (!isAutoBlank(o.blank)) BlankSpec::parse(o.blank);  // a typo fails before the simulation
+  const PartLoad pl = loadPart(o);
+  const Mesh& part = pl.solid;
   const double tPart = since(t0);
 
   SimulationRun run =
@@ -93,6 +147,7 @@ VerifyResult runVerifyJob(const VerifyJobOptions& o) {
   mo.progress = o.progress;
   mo.backend = o.backend;
   std::map<int, Cutter> tools = run.tools;
+  const BlankSpec blank = BlankSpec::parse(run.blank);
   const Measurer measurer(*run.stock, run.sim->moves(), tools, blankSdf(blank), part, mo);
   const Measurement ms = measurer.run();
   const double tMeasure = since(t1);
@@ -151,7 +206,8 @@ VerifyResult runVerifyJob(const VerifyJobOptions& o) {
                   {"inexact_samples", ms.inexactSamples}};
   m["inputs"] = {{"gcode", absPath(o.gcodePath)},
                  {"part", absPath(o.partPath)},
-                 {"blank", o.blank},
+                 {"part_surface", pl.surface},
+                 {"blank", run.blank},
                  {"tools", o.tools},
                  {"units_in", o.unitsIn}};
   m["stock"] = {{"file", "stock.vxs"},
@@ -160,7 +216,7 @@ VerifyResult runVerifyJob(const VerifyJobOptions& o) {
                 {"primitives", run.sim->primitives()}};
   m["deviation_file"] = "deviation.bin";
 
-  std::filesystem::create_directories(o.outDir);
+  ensureOutputDir(o.outDir, "--out folder");
   const std::string dir = o.outDir + "/";
   saveStock(*run.stock, dir + "stock.vxs");
   writeDeviationBin(dir + "deviation.bin", ms, moves);

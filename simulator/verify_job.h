@@ -4,7 +4,8 @@
 // part (measure.h), apply the spec (acceptance.h) and write into outDir, each file under a
 // temporary name renamed on success:
 //   metrics.json  INTERFACES.md (all keys), plus
-//                 "inputs": {"gcode": abs path, "part": abs path, "blank": BLANK string,
+//                 "inputs": {"gcode": abs path, "part": abs path, "part_surface": bool,
+//                            "blank": BLANK string (auto resolved),
 //                            "tools": [TOOL strings as given], "units_in": "mm"|"inch"},
 //                 "uncertainty_mm": the measurement error bound at this voxel size,
 //                 "deviation_histogram": {"min_mm": .., "bin_mm": .., "counts": [..]},
@@ -27,6 +28,10 @@ namespace voxcam::simulator {
 struct VerifyJobOptions {
   std::string gcodePath;
   std::string partPath;            // part mesh (mm)
+  // The part is an open surface single-valued in Z (--part-surface): measured as the solid below
+  // it (core/surface_solid.h). Without it, an open part that is such a surface is taken the same
+  // way with a one-line notice; any other open part is an error.
+  bool partSurface = false;
   std::string blank;               // BLANK string
   std::string outDir;
   std::vector<std::string> tools;  // as SimulateJobOptions::tools

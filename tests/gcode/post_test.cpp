@@ -208,8 +208,9 @@ TEST(Post, WriteFileAtomically) {
   ss << f.rdbuf();
   EXPECT_EQ(ss.str(), post(simplePath(), PostOptions{}));
   for (const auto& e : fs::directory_iterator(dir)) EXPECT_EQ(e.path().filename(), "out.ngc");
+  // A missing folder is bad input (exit 2, core/file_io.h), named in the message.
   EXPECT_THROW(writeProgramFile(simplePath(), PostOptions{}, (dir / "missing" / "x.ngc").string()),
-               ResourceError);
+               InputError);
   fs::remove_all(dir);
 }
 

@@ -254,9 +254,9 @@ struct Result {
 };
 
 // Runs argv (no shell) in `cwd`; stdout/stderr to files; SIGKILL after timeoutS. `interruptAfterMs`
-// > 0 sends SIGINT that long after the start (the Ctrl-C tests).
+// > 0 sends `signal` (SIGINT: Ctrl-C; SIGTERM, SIGHUP) that long after the start.
 Result runArgv(const std::vector<std::string>& argv, const fs::path& cwd, const fs::path& logBase,
-               int timeoutS, int interruptAfterMs = 0) {
+               int timeoutS, int interruptAfterMs = 0, int signal = SIGINT) {
   const std::string outPath = logBase.string() + ".out", errPath = logBase.string() + ".err";
   const pid_t pid = fork();
   if (pid == 0) {
@@ -280,7 +280,7 @@ Result runArgv(const std::vector<std::string>& argv, const fs::path& cwd, const 
         std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0)
             .count();
     if (interruptAfterMs > 0 && !interrupted && ms >= interruptAfterMs) {
-      kill(pid, SIGINT);
+      kill(pid, signal);
       interrupted = true;
     }
     if (ms > timeoutS * 1000) {
@@ -387,15 +387,19 @@ TEST(BadInputSuite, HasAtLeastFortyUniqueCases) {
 
 // ---- Ctrl-C: SIGINT during long work exits 130 with one error line and leaves no output ----
 
+// SIGTERM (timeout, CI runners, Slurm's scancel) and SIGHUP stop a command as Ctrl-C does
+// (issue 23 item 8): exit 128 + signal, "interrupted (SIGTERM)", no output left.
 void expectInterruptedCleanly(const std::vector<std::string>& argv, const fs::path& dir,
-                              const std::vector<std::string>& inputs, int afterMs) {
-  const Result r = runArgv(argv, dir, dir.string() + "_log", 120, afterMs);
+                              const std::vector<std::string>& inputs, int afterMs,
+                              int signal = SIGINT) {
+  const Result r = runArgv(argv, dir, dir.string() + "_log", 120, afterMs, signal);
   ASSERT_FALSE(r.timedOut) << r.err;
-  // SIGINT before main installed its handler (a slow start on a loaded machine) kills the
+  // A signal before main installed its handler (a slow start on a loaded machine) kills the
   // process by the default action: nothing was written yet, but the handler was not exercised.
-  if (r.signaled && r.signal == SIGINT) {
+  if (r.signaled && r.signal == signal) {
     EXPECT_EQ(filesUnder(dir), inputs);
-    GTEST_SKIP() << "SIGINT arrived before the handler was installed (" << afterMs << " ms)";
+    GTEST_SKIP() << "signal " << signal << " arrived before the handler was installed (" << afterMs
+                 << " ms)";
   }
   ASSERT_FALSE(r.signaled) << "died of signal " << r.signal << "\n" << r.err;
   // Exit 0 after a SIGINT: the command ran to completion without checking for cancellation.
@@ -404,10 +408,16 @@ void expectInterruptedCleanly(const std::vector<std::string>& argv, const fs::pa
   if (r.code == 0)
     GTEST_SKIP() << "pending: exit 0 although SIGINT was sent after " << afterMs
                  << " ms: the command does not check for cancellation there yet";
-  EXPECT_EQ(r.code, 130) << r.err;
+  EXPECT_EQ(r.code, 128 + signal) << r.err;
   const auto lines = errorLines(r.err);
   ASSERT_EQ(lines.size(), 1u) << r.err;
   EXPECT_NE(lines[0].find("interrupted"), std::string::npos) << lines[0];
+  if (signal == SIGTERM) {
+    EXPECT_NE(lines[0].find("(SIGTERM)"), std::string::npos) << lines[0];
+  }
+  if (signal == SIGHUP) {
+    EXPECT_NE(lines[0].find("(SIGHUP)"), std::string::npos) << lines[0];
+  }
   EXPECT_EQ(filesUnder(dir), inputs) << "outputs left behind after SIGINT";
 }
 
@@ -527,6 +537,43 @@ TEST(CtrlC, RenderLeavesNoOutputs) {
       {VOXCAM_EXE, "render", "--gcode", "long.ngc", "--toolpath-only", "--size", "4000x4000",
        "--view", "iso", "--view", "top", "--view", "front", "-o", "views", "--progress", "none"},
       dir, namesOf(in), 1500);
+  fs::remove_all(dir);
+}
+
+// ---- SIGTERM and SIGHUP: the same clean-up as Ctrl-C ----
+
+const std::string kRunScene =
+    R"({"part": {"generate": "pocket"}, "blank": "box:0,0,0,50,40,21", )"
+    R"("tools": {"T1": "flat:6:@25"}, "operations": [{"type": "finish", "tool": "T1", )"
+    R"("stepover": 0.2}], "simulation": {"voxel": 0.1}})";
+
+TEST(SigTerm, RunLeavesNoOutputs) {
+  // Was: exit 143 by the default action, the program and part.stl of the unfinished run left.
+  const std::map<std::string, std::string> in = {{"scene.json", kRunScene}};
+  const fs::path dir = ctrlcDir("sigterm_run", in);
+  expectInterruptedCleanly({VOXCAM_EXE, "run", "scene.json", "--out", "out", "--progress", "none"},
+                           dir, namesOf(in), 3000, SIGTERM);
+  fs::remove_all(dir);
+}
+
+TEST(SigTerm, ReliefLeavesNoOutputs) {
+  const std::map<std::string, std::string> in = {{"img.bmp", bmp(1500, 1500)}};
+  const fs::path dir = ctrlcDir("sigterm_relief", in);
+  expectInterruptedCleanly({VOXCAM_EXE, "relief", "--image", "img.bmp", "--width", "200", "--depth",
+                            "2", "--tool", "ball:1", "--stepover", "0.05", "--part-out", "part.stl",
+                            "-o", "out.ngc", "--progress", "none"},
+                           dir, namesOf(in), 2000, SIGTERM);
+  fs::remove_all(dir);
+}
+
+TEST(SigHup, VerifyLeavesNoOutputs) {
+  const std::map<std::string, std::string> in = {{"long.ngc", zigzag(4000)},
+                                                 {"part.stl", slurp(kCube10)}};
+  const fs::path dir = ctrlcDir("sighup_verify", in);
+  expectInterruptedCleanly({VOXCAM_EXE, "verify", "--gcode", "long.ngc", "--part", "part.stl",
+                            "--blank", "box:0,0,-5,100,100,0", "--tool", "flat:3", "--voxel", "0.2",
+                            "--out", "out", "--progress", "none"},
+                           dir, namesOf(in), 3000, SIGHUP);
   fs::remove_all(dir);
 }
 

@@ -97,4 +97,91 @@ TEST(VerifyCli, PassGougeAndBadSpec) {
   EXPECT_FALSE(fs::exists(typo + "/metrics.json"));
 }
 
+// Issue 23 item 3: a part exported as an open surface (the plate's top alone, z = 0 over 4 × 4)
+// is the solid below it, measured as the closed plate is: the same verdict and deviations within
+// the measurement's uncertainty, and the planted 25 µm plunge found at its line.
+TEST(VerifyCli, OpenSurfacePartIsTheSolidBelowIt) {
+  Case c;
+  voxcam::Mesh top;
+  top.vertices = {{0, 0, 0}, {4, 0, 0}, {4, 4, 0}, {0, 4, 0}};
+  top.triangles = {{0, 1, 2}, {0, 2, 3}};
+  const std::string surf = (c.dir / "top.stl").string();
+  voxcam::saveStl(top, surf);
+  std::string err;
+  const std::string solid = (c.dir / "solid").string(), asSurface = (c.dir / "surf").string();
+  ASSERT_EQ(run(c.args(c.program(false), c.spec, solid), &err), 0) << err;
+  std::string a = c.args(c.program(false), c.spec, asSurface);
+  a.replace(a.find("--part "), 7, "--part-surface ");
+  a.replace(a.find(c.part), c.part.size(), surf);
+  ASSERT_EQ(run(a, &err), 0) << err;
+  const nlohmann::json ms = nlohmann::json::parse(slurp(solid + "/metrics.json"));
+  const nlohmann::json mf = nlohmann::json::parse(slurp(asSurface + "/metrics.json"));
+  EXPECT_TRUE(mf["inputs"]["part_surface"].get<bool>());
+  EXPECT_FALSE(ms["inputs"]["part_surface"].get<bool>());
+  const double u = mf["uncertainty_mm"].get<double>();
+  EXPECT_NEAR(mf["residual"]["max_mm"].get<double>(), ms["residual"]["max_mm"].get<double>(),
+              2 * u);
+  EXPECT_NEAR(mf["scallop"]["max_mm"].get<double>(), ms["scallop"]["max_mm"].get<double>(), 2 * u);
+  EXPECT_LE(mf["gouge"]["max_depth_mm"].get<double>(), u);
+
+  // Detected without the flag (a notice unless --quiet), and the plunge fails it at its line.
+  const std::string bad = (c.dir / "bad").string();
+  std::string b = c.args(c.program(true), c.spec, bad);
+  b.replace(b.find(c.part), c.part.size(), surf);
+  EXPECT_EQ(run(b, &err), 1) << err;
+  const nlohmann::json g = nlohmann::json::parse(slurp(bad + "/metrics.json"));
+  EXPECT_TRUE(g["inputs"]["part_surface"].get<bool>());
+  ASSERT_GE(g["gouge"]["worst"].size(), 1u);
+  EXPECT_EQ(g["gouge"]["worst"][0]["lines"][0].get<int>(), 2 + 4 * 20 + 2);
+  EXPECT_NEAR(g["gouge"]["max_depth_mm"].get<double>(), 0.025, 0.002);
+
+  // An open mesh that is no height field (the plate's top plus one side wall) is refused.
+  voxcam::Mesh wall = top;
+  wall.vertices.push_back({0, 0, -1});
+  wall.vertices.push_back({4, 0, -1});
+  wall.triangles.push_back({0, 4, 1});
+  wall.triangles.push_back({1, 4, 5});
+  const std::string wallPath = (c.dir / "wall.stl").string();
+  voxcam::saveStl(wall, wallPath);
+  std::string w = c.args(c.program(false), c.spec, (c.dir / "wall").string());
+  w.replace(w.find(c.part), c.part.size(), wallPath);
+  EXPECT_EQ(run(w, &err), 2);
+  EXPECT_NE(err.find("not a closed outward-oriented solid"), std::string::npos) << err;
+  EXPECT_NE(err.find("vertical"), std::string::npos) << err;
+}
+
+// Issue 23 item 5: `simulate --blank auto` builds the stock from the cutting extents (reported in
+// metrics.json), or from the stock a post wrote in the header.
+TEST(SimulateCli, BlankAutoFromTheToolpathOrTheHeader) {
+  Case c;
+  const std::string prog = (c.dir / "slot.ngc").string();
+  std::ofstream(prog) << "G21 G90\nG0 Z5\nG0 X5 Y10\nG0 Z0\nG1 Z-2 F200\nG1 X40\nG0 Z5\nM2\n";
+  std::string err;
+  const std::string out = (c.dir / "auto").string();
+  ASSERT_EQ(
+      run("simulate --gcode " + prog + " --blank auto --tool flat:6 --voxel 0.25 --out " + out,
+          &err),
+      0)
+      << err;
+  const nlohmann::json m = nlohmann::json::parse(slurp(out + "/metrics.json"));
+  EXPECT_EQ(m["blank"]["source"], "toolpath");
+  EXPECT_EQ(m["blank"]["spec"], "box:1,6,-3,44,14,0");
+  EXPECT_EQ(m["blank"]["entry_line"].get<int>(), 5);
+  // The slot 35 × 6 × 2 plus the tool's half disc at each end: 420 + π·9·2 mm³ (voxel error).
+  EXPECT_NEAR(m["removed_volume_mm3"].get<double>(), 35 * 6 * 2 + 3.14159265 * 9 * 2, 8.0);
+
+  const std::string hdr = (c.dir / "hdr.ngc").string();
+  std::ofstream(hdr) << "(Material Thickness: 10mm)\n(Material length: 50mm X width: 20mm)\n"
+                        "G21 G90\nG0 Z5\nG0 X5 Y10\nG0 Z0\nG1 Z-2 F200\nG1 X40\nG0 Z5\nM2\n";
+  const std::string out2 = (c.dir / "hdr").string();
+  ASSERT_EQ(
+      run("simulate --gcode " + hdr + " --blank auto --tool flat:6 --voxel 0.25 --out " + out2,
+          &err),
+      0)
+      << err;
+  const nlohmann::json h = nlohmann::json::parse(slurp(out2 + "/metrics.json"));
+  EXPECT_EQ(h["blank"]["source"], "header");
+  EXPECT_EQ(h["blank"]["spec"], "box:0,0,-10,50,20,0");
+}
+
 }  // namespace

@@ -4,7 +4,6 @@
 // the global options, then runs the action of the subcommand that was chosen. Actions return the
 // exit code (0 ok/pass, 1 verdict fail) and throw core/errors.h types for everything else.
 #include <CLI/CLI.hpp>
-
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -14,6 +13,7 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "core/file_io.h"
 #include "core/parallel.h"
 
 namespace voxcam::cli {
@@ -55,6 +55,30 @@ inline int removingOutputsOnCancel(const std::vector<std::string>& outputs,
     }
     throw;
   }
+}
+
+// One output argument of a command: the path, whether it names a folder (else a file), and the
+// option that names it in messages ("--out").
+struct OutputArg {
+  std::string path;
+  bool folder = false;
+  std::string option;
+};
+
+// Checks every output before any work is done (core/file_io.h: a folder where a file goes, a
+// file where a folder goes, a missing folder: InputError, exit 2), then runs `action` under
+// removingOutputsOnCancel. Empty paths (optional outputs not given) are skipped.
+inline int withOutputs(const std::vector<OutputArg>& outs, const std::function<int()>& action) {
+  std::vector<std::string> paths;
+  for (const OutputArg& o : outs) {
+    if (o.path.empty()) continue;
+    if (o.folder)
+      checkOutputDirPath(o.path, o.option);
+    else
+      checkOutputFilePath(o.path, o.option);
+    paths.push_back(o.path);
+  }
+  return removingOutputsOnCancel(paths, action);
 }
 
 // Throws NotImplementedError "'<name>' is not implemented yet (issue N)".

@@ -29,7 +29,7 @@ int runGcodeMoves(const GcodeMovesOptions& opts, Context& ctx) {
     gcode::Interpreter interp(io);
     gcode::JsonlMoveSink sink(std::cout);
     interp.runFile(opts.file, sink);
-    std::cout.flush();
+    flushStdout();
   } else {
     gcode::writeMovesJsonlFile(opts.file, opts.jsonl, io);
   }
@@ -54,7 +54,10 @@ void registerGcode(CLI::App& app, Context& ctx) {
       ->check(CLI::IsMember({"linuxcnc", "fanuc", "grbl"}));
   moves->add_option("--jsonl", opts->jsonl, "Output: one JSON object per move ('-' for stdout)")
       ->required();
-  ctx.on(moves, [opts, &ctx] { return runGcodeMoves(*opts, ctx); });
+  ctx.on(moves, [opts, &ctx] {
+    return withOutputs({{opts->jsonl, false, "--jsonl"}},
+                       [&] { return runGcodeMoves(*opts, ctx); });
+  });
 }
 
 }  // namespace voxcam::cli

@@ -61,7 +61,9 @@ void registerMesh(CLI::App& app, Context& ctx) {
       ->needs(out);
   check->add_flag("--no-self-intersections", o->noSelfIntersections,
                   "Skip the self-intersection test (faster on large meshes)");
-  ctx.on(check, [o] { return runMeshCheck(*o); });
+  ctx.on(check, [o] {
+    return withOutputs({{o->out, false, "-o"}}, [&] { return runMeshCheck(*o); });
+  });
 }
 
 }  // namespace voxcam::cli

@@ -136,7 +136,7 @@ void registerPlan(CLI::App& app, Context& ctx) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("-o,--output", o->out, "Output G-code file")->required();
   ctx.on(cmd, [o, &ctx] {
-    return removingOutputsOnCancel({o->out}, [&] { return runPlan(*o, ctx); });
+    return withOutputs({{o->out, false, "-o"}}, [&] { return runPlan(*o, ctx); });
   });
 }
 

@@ -141,8 +141,8 @@ void registerRelief(CLI::App& app, Context& ctx) {
                 "Print a JSON summary (sizes, points, timings) on stdout");
   cmd->add_option("-o,--output", j.outPath, "Output G-code file")->required();
   ctx.on(cmd, [o, &ctx] {
-    return removingOutputsOnCancel({o->job.outPath, o->job.partOut},
-                                   [&] { return runRelief(*o, ctx); });
+    return withOutputs({{o->job.outPath, false, "-o"}, {o->job.partOut, false, "--part-out"}},
+                       [&] { return runRelief(*o, ctx); });
   });
 }
 

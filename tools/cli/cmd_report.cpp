@@ -54,7 +54,9 @@ void registerReport(CLI::App& app, Context& ctx) {
   cmd->add_option("--closeups", o->closeups, "Close-ups of the worst gouges (default 3)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("-o,--output", o->out, "Output HTML file (default DIR/report.html)");
-  ctx.on(cmd, [o, &ctx] { return runReport(*o, ctx); });
+  ctx.on(cmd, [o, &ctx] {
+    return withOutputs({{o->out, false, "-o"}}, [&] { return runReport(*o, ctx); });
+  });
 }
 
 }  // namespace voxcam::cli

@@ -73,8 +73,8 @@ void registerRun(CLI::App& app, Context& ctx) {
   cmd->add_flag("--no-render", o->noRender, "Skip images and report.html");
   ctx.on(cmd, [o, &ctx] {
     // Without --out the results go to out/<scene name>: guard out/ (removed only if created now).
-    return removingOutputsOnCancel({o->out.empty() ? std::string("out") : o->out},
-                                   [&] { return runCmd(*o, ctx); });
+    return withOutputs({{o->out.empty() ? std::string("out") : o->out, true, "--out"}},
+                       [&] { return runCmd(*o, ctx); });
   });
 }
 

@@ -32,7 +32,9 @@ void registerSimulate(CLI::App& app, Context& ctx) {
   auto o = std::make_shared<SimulateOptions>();
   auto* cmd = app.add_subcommand("simulate", "Replay a G-code program on a voxel blank");
   cmd->add_option("--gcode", o->gcode, "G-code program")->required();
-  cmd->add_option("--blank", o->blank, "BLANK: box:x0,y0,z0,x1,y1,z1 | cyl:x0,x1,radius | mesh path")
+  cmd->add_option("--blank", o->blank,
+                  "BLANK: box:x0,y0,z0,x1,y1,z1 | cyl:x0,x1,radius | mesh path | auto[:MARGIN] "
+                  "(the program's header stock, else its cutting extents + MARGIN mm, default 1)")
       ->required();
   cmd->add_option("--tool", o->tools,
                   "TOOL (ball:6, flat:10, bull:10:1, vee:6:90, taper:D:d:deg, JSON); several "
@@ -43,7 +45,9 @@ void registerSimulate(CLI::App& app, Context& ctx) {
   cmd->add_option("--units-in", o->unitsIn, "Units at program start (default mm)")
       ->check(CLI::IsMember({"mm", "inch"}));
   cmd->add_option("--out", o->out, "Output directory (metrics.json, cut stock)")->required();
-  ctx.on(cmd, [o, &ctx] { return runSimulate(*o, ctx); });
+  ctx.on(cmd, [o, &ctx] {
+    return withOutputs({{o->out, true, "--out"}}, [&] { return runSimulate(*o, ctx); });
+  });
 }
 
 }  // namespace voxcam::cli

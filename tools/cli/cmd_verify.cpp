@@ -15,16 +15,21 @@ namespace voxcam::cli {
 namespace {
 
 struct VerifyOptions {
-  std::string gcode, part, blank, spec, out, unitsIn = "mm";
+  std::string gcode, part, partSurface, blank, spec, out, unitsIn = "mm";
   std::vector<std::string> tools;
   double voxel = 0;
   bool noRender = false;
 };
 
 int runVerify(const VerifyOptions& opts, Context& ctx) {
+  if (opts.part.empty() == opts.partSurface.empty())
+    throw UsageError(opts.part.empty() ? "give the part: --part PART.stl or --part-surface SURF.stl"
+                                       : "--part and --part-surface exclude each other",
+                     "see 'voxcam verify --help'");
   simulator::VerifyJobOptions job;
   job.gcodePath = opts.gcode;
-  job.partPath = opts.part;
+  job.partPath = opts.part.empty() ? opts.partSurface : opts.part;
+  job.partSurface = !opts.partSurface.empty();
   job.blank = opts.blank;
   job.outDir = opts.out;
   job.tools = opts.tools;
@@ -67,9 +72,15 @@ void registerVerify(CLI::App& app, Context& ctx) {
   auto* cmd = app.add_subcommand(
       "verify", "Simulate G-code and measure gouge, scallop and residual against the part");
   cmd->add_option("--gcode", o->gcode, "G-code program")->required();
-  cmd->add_option("--part", o->part, "Part mesh (STL, OBJ, PLY, 3MF), mm")->required();
+  cmd->add_option("--part", o->part,
+                  "Part mesh (STL, OBJ, PLY, 3MF), mm: a closed solid, or an open surface "
+                  "single-valued in Z (taken as --part-surface, with a notice)");
+  cmd->add_option("--part-surface", o->partSurface,
+                  "The part as an open surface single-valued in Z (a height field without sides "
+                  "or bottom): measured as the solid below it");
   cmd->add_option("--blank", o->blank,
-                  "BLANK: box:x0,y0,z0,x1,y1,z1 | cyl:x0,x1,radius | mesh path")
+                  "BLANK: box:x0,y0,z0,x1,y1,z1 | cyl:x0,x1,radius | mesh path | auto[:MARGIN] "
+                  "(the program's header stock, else its cutting extents + MARGIN mm, default 1)")
       ->required();
   cmd->add_option("--tool", o->tools, "TOOL, or T1=TOOL per tool number (repeatable)")
       ->required()
@@ -86,7 +97,7 @@ void registerVerify(CLI::App& app, Context& ctx) {
                   "report.html, *.png)")
       ->required();
   ctx.on(cmd, [o, &ctx] {
-    return removingOutputsOnCancel({o->out}, [&] { return runVerify(*o, ctx); });
+    return withOutputs({{o->out, true, "--out"}}, [&] { return runVerify(*o, ctx); });
   });
 }
 

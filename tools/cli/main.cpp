@@ -1,7 +1,7 @@
 // voxcam CLI entry point: parses, applies the global options, runs the chosen subcommand, and maps
 // every error to one line on stderr and the exit codes of INTERFACES.md (caught once, here):
 //   0 ok/pass, 1 verdict fail, 2 bad input or usage (CLI11 parse errors too), 3 internal error,
-//   130 interrupted (Ctrl-C).
+//   128 + signal when interrupted (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP), outputs cleaned up.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -10,6 +10,7 @@
 #include <string>
 
 #include "core/errors.h"
+#include "core/file_io.h"
 #include "core/memory.h"
 #include "core/progress.h"
 #include "tools/cli/cli.h"
@@ -154,7 +155,11 @@ int run(int argc, char** argv) {
     if (it == ctx.actions.end())
       throw UsageError("'" + leaf->get_name() + "' needs a subcommand",
                        "see voxcam " + leaf->get_name() + " --help");
-    return it->second();
+    const int rc = it->second();
+    // Everything a command printed (moves with --jsonl -, verdict lines, summaries) reached
+    // stdout: a full disk or /dev/full is an error (exit 2), not a silent exit 0.
+    flushStdout();
+    return rc;
   } catch (const Error& e) {
     std::fprintf(stderr, "%s\n", e.line().c_str());
     return e.exitCode();

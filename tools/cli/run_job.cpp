@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "core/errors.h"
+#include "core/file_io.h"
 #include "core/mesh.h"
 #include "gcode/post.h"
 #include "planner/plan_job.h"
@@ -96,7 +97,7 @@ void planScene(const Scene& s, const std::string& partPath, Backend backend,
 RunResult runScene(const Scene& s, const RunOptions& opts) {
   RunResult res;
   res.outDir = opts.outDir.empty() ? (fs::path("out") / s.name).string() : opts.outDir;
-  fs::create_directories(res.outDir);
+  ensureOutputDir(res.outDir, "--out folder");
   const Backend backend = parseBackend(opts.backend.empty() ? s.backend : opts.backend);
   const auto t0 = Clock::now();
 

@@ -119,7 +119,9 @@ Scene parseScene(const nlohmann::json& j, const std::string& file, const std::st
       if (number < 0)
         throw InputError(path + ": tool keys are T<number> (\"T1\", \"T2\", ...)",
                          SourceLocation{file});
-      s.tools["T" + std::to_string(number)] = toolString(t.raw(key), path, file);
+      std::string name = "T";  // piecewise: GCC 12 misfires -Wrestrict on "T" + string (PR 105329)
+      name += std::to_string(number);
+      s.tools[name] = toolString(t.raw(key), path, file);
     }
     t.done();
   }
