@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <functional>
 
 #include "core/errors.h"
@@ -125,4 +126,21 @@ TEST(SurfaceSolid, RefusesVerticalFacesAndOverlapsInPlan) {
   for (const auto& t : upper.triangles) two.triangles.emplace_back(t[0] + n, t[1] + n, t[2] + n);
   EXPECT_FALSE(isHeightFieldSurface(two, &why));
   EXPECT_NE(why.find("overlapping"), std::string::npos) << why;
+}
+
+TEST(SurfaceSolid, CorpusCarpetIsAHeightField) {
+  // OpenCAMLib's carpet2.stl: an open freeform surface exported without sides (252 boundary
+  // edges, all normals up); read in place, never copied.
+  const std::string path = std::string(VOXCAM_CORPUS) + "/stl/carpet2.stl";
+  if (!std::ifstream(path)) GTEST_SKIP() << "corpus absent: " << path;
+  const Mesh s = loadMesh(path);
+  std::string why;
+  ASSERT_TRUE(isHeightFieldSurface(s, &why)) << why;
+  const Aabb b = s.bounds();
+  const Mesh solid = solidBelowSurface(s, b.min.z() - 1, path);
+  expectClosedSolid(solid);
+  // Between the footprint's area times the lowest and the highest top above the bottom.
+  const double footprint = (b.max.x() - b.min.x()) * (b.max.y() - b.min.y());
+  EXPECT_GT(solid.volume(), 0.5 * footprint * 1.0);
+  EXPECT_LT(solid.volume(), footprint * (b.max.z() - b.min.z() + 1));
 }
