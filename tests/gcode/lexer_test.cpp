@@ -34,7 +34,11 @@ std::string words(const LexedLine& l) {
       }
       case TokenKind::Operator: s += "op" + std::to_string(t.code); break;
       case TokenKind::Hash: s += '#'; break;
-      case TokenKind::Name: s += "<" + std::string(t.text) + ">"; break;
+      case TokenKind::Name:  // piecewise: GCC 12 misfires -Wrestrict on "<" + string (PR 105329)
+        s += '<';
+        s += t.text;
+        s += '>';
+        break;
       case TokenKind::LBracket: s += '['; break;
       case TokenKind::RBracket: s += ']'; break;
       case TokenKind::Equals: s += '='; break;

@@ -79,7 +79,9 @@ void compareWithExact(const std::string& tool) {
     worst = std::max(worst, std::abs(a.deviation - e.deviation));
     EXPECT_NEAR(a.deviation, e.deviation, cut.measurer->uncertainty())
         << tool << " at " << q.p.transpose();
-    if (a.deviation < -1e-4) EXPECT_EQ(a.move, e.move) << q.p.transpose();
+    if (a.deviation < -1e-4) {
+      EXPECT_EQ(a.move, e.move) << q.p.transpose();
+    }
     if (++compared == 150) break;
   }
   std::printf("%s: attributed vs exact, worst |difference| %.2e mm over %d samples\n", tool.c_str(),
@@ -139,8 +141,9 @@ TEST(Measure, UnreachedMaterialIsUncutNotScallop) {
   const double reach = 2.8 + std::sqrt(R * R - (R - 0.3) * (R - 0.3));
   EXPECT_GT(m.uncutArea, 6 * (6 - reach));
   for (const SurfaceSample& q : m.samples)
-    if (q.n.z() > 0.99 && q.p.y() > reach + 0.05)
+    if (q.n.z() > 0.99 && q.p.y() > reach + 0.05) {
       EXPECT_TRUE(q.flags & kSampleUncut) << q.p.transpose();
+    }
   EXPECT_EQ(m.gougeMax, 0.0);
   EXPECT_NEAR(m.residual.max, 0.3, 1e-6);
 }
@@ -201,7 +204,9 @@ TEST(Measure, InnerCornerTighterThanTheBallIsUncut) {
   // R(√2 − 1) along the bisector.
   EXPECT_NEAR(m.uncutMax, std::sqrt(2.0) - 1, 0.05);
   for (const SurfaceSample& q : m.samples)
-    if (q.deviation > 0.03) EXPECT_TRUE(q.flags & kSampleUncut) << q.p.transpose();
+    if (q.deviation > 0.03) {
+      EXPECT_TRUE(q.flags & kSampleUncut) << q.p.transpose();
+    }
   // Floor strip and wall strip, each 6 long and 1 − u wide where the fillet 1 − √(1 − u²) > 0.02.
   const double u = std::sqrt(1 - 0.98 * 0.98);
   EXPECT_NEAR(m.uncutArea, 2 * 6 * (1 - u), 0.15 * 2 * 6 * (1 - u));
@@ -438,7 +443,9 @@ TEST(Measure, RoughingAllowanceTheFinishingBallCannotReachIsUncut) {
       inner = std::max(inner, q.deviation);
       EXPECT_FALSE(q.flags & kSampleUncut) << q.p.transpose();
     }
-    if (q.deviation > 0.03) EXPECT_TRUE(q.flags & kSampleUncut) << q.p.transpose();
+    if (q.deviation > 0.03) {
+      EXPECT_TRUE(q.flags & kSampleUncut) << q.p.transpose();
+    }
     // Where the plateau is nearer than the ball's sweep (y > 3 + √0.69): its 0.3 exactly.
     if (q.n.z() > 0.99 && q.p.y() > 3.86 && q.p.y() < 3.98 && q.p.x() > 0.3 && q.p.x() < 5.7) {
       ++plateau;

@@ -36,7 +36,10 @@ Result voxcam(const std::vector<std::string>& args) {
   const std::string base = ::testing::TempDir() + "voxcam_cli_" + std::to_string(getpid()) + "_" +
                            std::to_string(counter++);
   std::string cmd = quote(VOXCAM_EXE);
-  for (const auto& a : args) cmd += " " + quote(a);
+  for (const auto& a : args) {  // piecewise: GCC 12 -Wrestrict on " " + string (PR 105329)
+    cmd += ' ';
+    cmd += quote(a);
+  }
   cmd += " >" + quote(base + ".out") + " 2>" + quote(base + ".err") + " </dev/null";
   const int st = std::system(cmd.c_str());
   Result r;

@@ -138,7 +138,10 @@ TEST(ReliefCli, ModulesAreLoadedOnlyWhenNeeded) {
   const fs::path alone = fs::path(tmp("alone"));
   fs::create_directories(alone);
   fs::copy_file(exe, alone / "voxcam", fs::copy_options::overwrite_existing);
-  const std::string cmd = "'" + (alone / "voxcam").string() + "' relief --image '" + bmp +
+  std::string exeQuoted = "'";  // piecewise: GCC 12 -Wrestrict on "'" + string (PR 105329)
+  exeQuoted += (alone / "voxcam").string();
+  exeQuoted += '\'';
+  const std::string cmd = exeQuoted + " relief --image '" + bmp +
                           "' --width 20 --depth 2 --tool ball:2 --stepover 0.5 -o '" +
                           tmp("mod_bmp.ngc") + "' 2>'" + tmp("mod_err.txt") + "'";
   const int st = std::system(cmd.c_str());
@@ -148,7 +151,6 @@ TEST(ReliefCli, ModulesAreLoadedOnlyWhenNeeded) {
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
   EXPECT_FALSE(fs::exists(tmp("mod_bmp.ngc")));
   // --version needs no module at all.
-  EXPECT_EQ(std::system(("'" + (alone / "voxcam").string() + "' --version >/dev/null").c_str()),
-            0);
+  EXPECT_EQ(std::system((exeQuoted + " --version >/dev/null").c_str()), 0);
   fs::remove_all(alone);
 }
