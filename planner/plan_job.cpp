@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <future>
 #include <memory>
 
@@ -10,6 +11,8 @@
 #include "core/cutter.h"
 #include "core/errors.h"
 #include "core/mesh_check.h"
+#include "core/progress.h"
+#include "core/surface_solid.h"
 #include "planner/gouge_free.h"
 #include "planner/linking.h"
 #include "planner/machining_plane.h"
@@ -331,7 +334,26 @@ PlanResult planJob(const PlanOptions& o) {
   if (o.partPath.empty()) throw UsageError("--part is required", "--part");
   const auto t0 = std::chrono::steady_clock::now();
   const Mesh part = loadMesh(o.partPath);
-  PlanResult r = planMesh(part, o);
+  PlanResult r;
+  try {
+    r = planMesh(part, o);
+  } catch (const InputError& e) {
+    // An open surface single-valued in Z (a part exported without sides or bottom) is the solid
+    // below it, as `verify` takes it (core/surface_solid.h). Tested only once the voxelizer has
+    // found the mesh open, so a closed part pays nothing for it.
+    if (std::string(e.what()).rfind("mesh is not closed", 0) != 0 || !isHeightFieldSurface(part))
+      throw;
+    double bottom = part.bounds().min.z() - 1.0;
+    if (!o.blank.empty()) {
+      const BlankSpec b = BlankSpec::parse(o.blank);
+      if (b.kind == BlankSpec::Box && b.box.min.z() < part.bounds().min.z()) bottom = b.box.min.z();
+    }
+    if (progressMode() != ProgressMode::Quiet)
+      std::fprintf(stderr,
+                   "voxcam: the part is an open surface single-valued in Z: planned as the solid "
+                   "below it\n");
+    r = planMesh(solidBelowSurface(part, bottom, o.partPath), o);
+  }
   r.toolpath.name = o.partPath;
   if (!o.outPath.empty()) {
     const auto t = std::chrono::steady_clock::now();

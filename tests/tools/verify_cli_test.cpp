@@ -135,6 +135,14 @@ TEST(VerifyCli, OpenSurfacePartIsTheSolidBelowIt) {
   EXPECT_EQ(g["gouge"]["worst"][0]["lines"][0].get<int>(), 2 + 4 * 20 + 2);
   EXPECT_NEAR(g["gouge"]["max_depth_mm"].get<double>(), 0.025, 0.002);
 
+  // `plan` takes the open surface the same way (the solid below it).
+  const std::string planned = (c.dir / "planned.ngc").string();
+  EXPECT_EQ(run("plan --part " + surf + " --voxel 0.1 --finish ball:2 --stepover 0.5 -o " + planned,
+                &err),
+            0)
+      << err;
+  EXPECT_TRUE(fs::exists(planned));
+
   // An open mesh that is no height field (the plate's top plus one side wall) is refused.
   voxcam::Mesh wall = top;
   wall.vertices.push_back({0, 0, -1});
