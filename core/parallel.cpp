@@ -58,6 +58,8 @@ bool cudaBuilt() {
 
 bool cudaAvailable() { return deviceCount() > 0; }
 
+int cudaDeviceCount() { return deviceCount(); }
+
 std::string cudaDeviceName() {
 #ifdef VOXCAM_HAVE_CUDA
   if (cudaAvailable()) return detail::cudaDeviceNameOf(0);

@@ -13,6 +13,7 @@ Backend parseBackend(const std::string& s);  // "auto" | "cpu" | "cuda"; throws 
 const char* backendName(Backend b);
 bool cudaBuilt();        // compiled with CUDA kernels
 bool cudaAvailable();    // built and a device is present (checked once)
+int cudaDeviceCount();   // devices this process sees (0 when not built or none; checked once)
 std::string cudaDeviceName();
 // Resolves Auto: Cuda when available, else Cpu (printing a one-line notice once if CUDA was
 // built but no device was found). A forced Cuda without a device throws UsageError.

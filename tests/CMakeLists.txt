@@ -32,7 +32,7 @@ endfunction()
 add_library(voxcam_test_support INTERFACE)
 target_include_directories(voxcam_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 
-foreach(folder core gcode planner simulator render scene relief)
+foreach(folder core gcode planner simulator render scene relief sweep)
   voxcam_add_tests(${folder})
 endforeach()
 add_subdirectory(tools)

@@ -1,4 +1,5 @@
 add_subdirectory(scene)
+add_subdirectory(sweep)
 
 # The voxcam CLI: links every library; each subcommand lives in its own cli/cmd_<name>.cpp.
 add_executable(voxcam
@@ -13,10 +14,11 @@ add_executable(voxcam
   cli/cmd_report.cpp
   cli/cmd_mesh.cpp
   cli/cmd_tool.cpp
+  cli/cmd_sweep.cpp
   cli/render_api.cpp
   cli/run_job.cpp)
 target_link_libraries(voxcam PRIVATE voxcam::core voxcam::gcode voxcam::planner voxcam::simulator
-  voxcam::scene voxcam_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
+  voxcam::scene voxcam::sweep voxcam_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
 # OSMesa (LLVM) and OpenCV imgcodecs (GDAL, ...) cost ~0.2 s of CPU to load: the CLI loads them
 # from two plugin modules beside it, only in the commands that need them (render/render_module.h,
 # planner/relief/image_load.h). Sanitizer builds link them in (one module, one set of globals).

@@ -21,5 +21,16 @@ foreach(src IN LISTS tests)
   if(name MATCHES "_e2e_test$")
     set(label e2e)
   endif()
-  gtest_discover_tests(${target} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60 TEST_PREFIX "tools.")
+  set(extra_properties)
+  if(name MATCHES "slurm")
+    # One Slurm test at a time on the tools/slurm-local cluster, stopped after the last one.
+    set(extra_properties FIXTURES_REQUIRED slurm_local RESOURCE_LOCK slurm_local)
+  endif()
+  gtest_discover_tests(${target} PROPERTIES LABELS ${label} ${extra_properties}
+                       DISCOVERY_TIMEOUT 60 TEST_PREFIX "tools.")
 endforeach()
+
+# The sweep tests' single-node Slurm (tools/slurm-local): each test starts it when it is not up
+# (idempotent); this stops it once they are done.
+add_test(NAME tools.slurm_local_stop COMMAND ${PROJECT_SOURCE_DIR}/tools/slurm-local stop)
+set_tests_properties(tools.slurm_local_stop PROPERTIES FIXTURES_CLEANUP slurm_local LABELS e2e)

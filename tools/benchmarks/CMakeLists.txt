@@ -10,8 +10,12 @@ add_executable(voxcam_bench
   bench_plan.cpp
   bench_relief.cpp
   bench_measure.cpp
+  bench_sweep.cpp
 )
 target_link_libraries(voxcam_bench PRIVATE voxcam::core voxcam::gcode voxcam_warnings)
 target_link_libraries(voxcam_bench PRIVATE voxcam::simulator)
 target_link_libraries(voxcam_bench PRIVATE voxcam::planner)
 target_link_libraries(voxcam_bench PRIVATE voxcam::relief_core)  # not voxcam::relief: no imgcodecs
+target_link_libraries(voxcam_bench PRIVATE voxcam::sweep)
+# The sweep overhead case runs the CLI when it is built (skipped otherwise).
+target_compile_definitions(voxcam_bench PRIVATE VOXCAM_EXE="$<TARGET_FILE:voxcam>")

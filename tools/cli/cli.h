@@ -71,5 +71,6 @@ void registerRender(CLI::App& app, Context& ctx);
 void registerReport(CLI::App& app, Context& ctx);
 void registerMesh(CLI::App& app, Context& ctx);
 void registerTool(CLI::App& app, Context& ctx);
+void registerSweep(CLI::App& app, Context& ctx);
 
 }  // namespace voxcam::cli

@@ -138,6 +138,7 @@ int run(int argc, char** argv) {
   registerReport(app, ctx);
   registerMesh(app, ctx);
   registerTool(app, ctx);
+  registerSweep(app, ctx);
 
   try {
     try {

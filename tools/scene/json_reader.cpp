@@ -1,6 +1,8 @@
 #include "tools/scene/json_reader.h"
 
 #include <cmath>
+#include <fstream>
+#include <sstream>
 
 #include "core/errors.h"
 
@@ -17,6 +19,34 @@ std::string describeJson(const nlohmann::json& v) {
 
 std::string indexPath(const std::string& path, size_t i) {
   return path + "[" + std::to_string(i) + "]";
+}
+
+nlohmann::json readJsonFile(const std::string& path, std::string* text) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw InputError("cannot read file", SourceLocation{path});
+  std::stringstream ss;
+  ss << f.rdbuf();
+  const std::string s = ss.str();
+  if (text) *text = s;
+  try {
+    return nlohmann::json::parse(s);
+  } catch (const nlohmann::json::out_of_range&) {
+    throw InputError("invalid JSON: a number out of range (beyond ±1.8e308)", SourceLocation{path});
+  } catch (const nlohmann::json::parse_error& e) {
+    int line = 1, col = 1;
+    for (size_t i = 0; i + 1 < e.byte && i < s.size(); ++i) {
+      if (s[i] == '\n') {
+        ++line;
+        col = 1;
+      } else {
+        ++col;
+      }
+    }
+    std::string what = e.what();
+    const size_t colon = what.find("syntax error");
+    throw InputError("invalid JSON: " + (colon != std::string::npos ? what.substr(colon) : what),
+                     SourceLocation{path, line, col});
+  }
 }
 
 JsonObject::JsonObject(const nlohmann::json& j, std::string path, std::string file)

@@ -51,6 +51,10 @@ class JsonObject {
   std::set<std::string> used_;  // every key asked for, present or not: the known keys
 };
 
+// Reads and parses a JSON file. Throws InputError: unreadable file, invalid JSON with line:col,
+// numbers beyond double range. `text` (optional) receives the file's contents.
+nlohmann::json readJsonFile(const std::string& path, std::string* text = nullptr);
+
 // Short rendering of a JSON value for messages ("\"abc\"", "12", "an object").
 std::string describeJson(const nlohmann::json& v);
 // Key path of element i of the array at `path`: "operations[1]".

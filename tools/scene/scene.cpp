@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
 #include "core/blank_spec.h"
 #include "core/cutter.h"
@@ -278,34 +277,9 @@ Scene parseScene(const nlohmann::json& j, const std::string& file, const std::st
 }
 
 Scene loadScene(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError("cannot read scene file", SourceLocation{path});
-  std::stringstream ss;
-  ss << f.rdbuf();
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(ss.str());
-  } catch (const nlohmann::json::out_of_range& e) {
-    // e.g. a number beyond double range (1e999)
-    (void)e;
-    throw InputError("invalid JSON: a number out of range (beyond ±1.8e308)", SourceLocation{path});
-  } catch (const nlohmann::json::parse_error& e) {
-    // Byte offset → line:col.
-    const std::string text = ss.str();
-    int line = 1, col = 1;
-    for (size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        col = 1;
-      } else {
-        ++col;
-      }
-    }
-    std::string what = e.what();
-    const size_t colon = what.find("syntax error");
-    throw InputError("invalid JSON: " + (colon != std::string::npos ? what.substr(colon) : what),
-                     SourceLocation{path, line, col});
-  }
+  std::ifstream probe(path, std::ios::binary);
+  if (!probe) throw InputError("cannot read scene file", SourceLocation{path});
+  const nlohmann::json j = readJsonFile(path);
   const fs::path abs = fs::absolute(path).lexically_normal();
   try {
     return parseScene(j, abs.string(), abs.parent_path().string());

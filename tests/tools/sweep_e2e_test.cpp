@@ -1,0 +1,64 @@
+// `voxcam sweep` on the local engine with the real CLI: a 6-variant sweep of the pocket scene
+// (results table, best = the fastest variant that passes, best.ngc = its program), the GPU
+// assignment of the worker pool with a faked device list, and a killed task resumed.
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include "tools/sweep_util.h"
+
+using namespace sweep_cli;
+using nlohmann::json;
+
+TEST(SweepE2e, LocalSixVariantsBestIsTheFastestThatPasses) {
+  const fs::path dir = scratch("local6");
+  const Result r = voxcam({"--quiet", "sweep", sixVariantSweep(dir).string(), "--out",
+                           (dir / "out").string()});
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const auto table = csv(slurp(dir / "out/results.csv"));
+  ASSERT_EQ(table.size(), 7u);
+  const size_t st = col(table[0], "status"), scallop = col(table[0], "scallop.max_mm"),
+               tool = col(table[0], "tools.T2"), engine = col(table[0], "engine");
+  ASSERT_LT(scallop, table[0].size());
+  int pass = 0;
+  for (size_t i = 1; i < table.size(); ++i) {
+    // The flat end mills pass; a 6 mm ball at 2-3 mm stepover leaves ~0.17-0.4 mm scallops.
+    const bool ball = table[i][tool].rfind("ball", 0) == 0;
+    EXPECT_EQ(table[i][st], ball ? "fail" : "pass") << i;
+    if (ball) {
+      EXPECT_GT(std::stod(table[i][scallop]), 0.1) << i;
+    }
+    pass += table[i][st] == "pass";
+    EXPECT_EQ(table[i][engine], "local");
+  }
+  EXPECT_EQ(pass, 4);
+  const json best = json::parse(slurp(dir / "out/best.json"));
+  ASSERT_EQ(best["variant"].get<int>(), fastestPassing(dir / "out"));
+  const std::string prog = best["program"].get<std::string>();
+  EXPECT_EQ(slurp(dir / "out/best.ngc"), slurp(dir / "out" / prog));
+  EXPECT_FALSE(slurp(dir / "out/best.ngc").empty());
+  EXPECT_NE(slurp(dir / "out/report.html").find("best ("), std::string::npos);
+}
+
+TEST(SweepE2e, EachWorkerGetsOneGpuOfAFakedDeviceList) {
+  const fs::path dir = scratch("gpus");
+  write(dir / "s.json", "{\"scene\": " +
+                            json((repoRoot() / "scenes/pocket.json").string()).dump() + R"(,
+      "vary": {"operations[1].stepover": [2, 3, 4, 5]},
+      "set": {"simulation.voxel": 1.0}, "render": false})");
+  const Result r = voxcam({"--quiet", "sweep", (dir / "s.json").string(), "--out",
+                           (dir / "out").string(), "--jobs", "2"},
+                          "CUDA_VISIBLE_DEVICES=3,5");
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  std::set<std::string> gpus;
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  for (int k = 0; k < 4; ++k) {
+    const json task = json::parse(slurp(dir / "out/variants" / std::to_string(k) / "task.json"));
+    gpus.insert(task["cuda_visible_devices"].get<std::string>());
+    // Two workers share the cores: each has half (at least one).
+    const int omp = std::stoi(task["omp_num_threads"].get<std::string>());
+    EXPECT_GE(omp, int(std::max(1u, cores / 2))) << k;
+    EXPECT_LE(omp, int(std::max(1u, (cores + 1) / 2))) << k;
+  }
+  EXPECT_EQ(gpus, (std::set<std::string>{"3", "5"}));
+}

@@ -1,0 +1,313 @@
+#include "tools/sweep/slurm_engine.h"
+
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <set>
+#include <thread>
+
+#include "core/errors.h"
+#include "core/progress.h"
+#include "tools/sweep/process.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace voxcam::sweep {
+
+namespace {
+
+std::string shellQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+std::string trimJobId(const std::string& out) {
+  std::string id = out.substr(0, out.find_first_of(";\n\r "));
+  return id;
+}
+
+std::string oneLine(std::string s) {
+  for (char& c : s)
+    if (c == '\n' || c == '\r') c = ' ';
+  while (!s.empty() && s.back() == ' ') s.pop_back();
+  return s;
+}
+
+void writeScript(const std::string& path, const std::string& text) {
+  writeTextAtomic(path, text);
+  chmod(path.c_str(), 0755);
+}
+
+std::string taskScript(const SweepDir& d, const SlurmSubmit& o) {
+  std::string cmd = shellQuote(o.exe) + " --quiet";
+  for (const auto& a : o.globalArgs) cmd += " " + shellQuote(a);
+  const std::string logs = shellQuote((fs::path(d.root) / "logs").string());
+  return "#!/bin/bash\n"
+         "# One variant of the sweep in " + d.root + " per array element (voxcam sweep).\n"
+         "k=$SLURM_ARRAY_TASK_ID\n"
+         "export VOXCAM_SWEEP_ENGINE=slurm\n"
+         "export OMP_NUM_THREADS=${SLURM_CPUS_PER_TASK:-1}\n"
+         "# The job's memory as voxcam's budget: work that would not fit is refused, not killed.\n"
+         "mem=()\n"
+         "if [ -n \"${SLURM_MEM_PER_NODE:-}\" ]; then\n"
+         "  mem=(--max-memory \"$((SLURM_MEM_PER_NODE * 9 / 10))M\")\n"
+         "fi\n" +
+         cmd + " \"${mem[@]}\" sweep task " + shellQuote(d.root) + " \"$k\"\n" +
+         "rc=$?\n"
+         "echo \"$rc\" >" + logs + "/\"$k\".exit.tmp && mv -f " + logs + "/\"$k\".exit.tmp " +
+         logs + "/\"$k\".exit\n"
+         "exit \"$rc\"\n";
+}
+
+std::string collectScript(const SweepDir& d, const SlurmSubmit& o) {
+  return "#!/bin/bash\n# Collects the sweep in " + d.root + " (voxcam sweep).\nexec " +
+         shellQuote(o.exe) + " sweep collect " + shellQuote(d.root) + "\n";
+}
+
+void common(std::vector<std::string>& a, const Sweep& s) {
+  if (!s.slurm.partition.empty()) a.push_back("--partition=" + s.slurm.partition);
+  if (!s.slurm.account.empty()) a.push_back("--account=" + s.slurm.account);
+}
+
+}  // namespace
+
+std::string arraySpec(const std::vector<size_t>& v, int maxParallel) {
+  std::string out;
+  for (size_t i = 0; i < v.size();) {
+    size_t j = i;
+    while (j + 1 < v.size() && v[j + 1] == v[j] + 1) ++j;
+    out += (out.empty() ? "" : ",") + std::to_string(v[i]);
+    if (j > i) out += "-" + std::to_string(v[j]);
+    i = j + 1;
+  }
+  if (maxParallel > 0) out += "%" + std::to_string(maxParallel);
+  return out;
+}
+
+std::vector<std::string> splitWords(const std::string& text) {
+  std::vector<std::string> words;
+  std::string cur;
+  bool inWord = false;
+  char quote = 0;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (quote) {
+      if (c == quote) {
+        quote = 0;
+      } else if (c == '\\' && quote == '"' && i + 1 < text.size()) {
+        cur += text[++i];
+      } else {
+        cur += c;
+      }
+    } else if (c == '\'' || c == '"') {
+      quote = c;
+      inWord = true;
+    } else if (c == '\\' && i + 1 < text.size()) {
+      cur += text[++i];
+      inWord = true;
+    } else if (c == ' ' || c == '\t' || c == '\n') {
+      if (inWord) words.push_back(cur);
+      cur.clear();
+      inWord = false;
+    } else {
+      cur += c;
+      inWord = true;
+    }
+  }
+  if (quote) throw UsageError("unclosed quote in the Slurm options", "--slurm-opt");
+  if (inWord) words.push_back(cur);
+  return words;
+}
+
+std::vector<std::string> arrayArgs(const Sweep& s, const SweepDir& d, const std::string& spec,
+                                   const std::vector<std::string>& extra) {
+  const std::string logs = (fs::path(d.root) / "logs").string();
+  std::vector<std::string> a = {"--parsable",
+                                "--job-name=voxcam-sweep-" + s.name,
+                                "--array=" + spec,
+                                "--chdir=" + d.root,
+                                "--output=" + logs + "/%a.out",
+                                "--error=" + logs + "/%a.err",
+                                "--cpus-per-task=" + std::to_string(s.slurm.cpusPerTask)};
+  common(a, s);
+  if (!s.slurm.time.empty()) a.push_back("--time=" + s.slurm.time);
+  if (!s.slurm.mem.empty()) a.push_back("--mem=" + s.slurm.mem);
+  if (!s.slurm.gres.empty()) a.push_back("--gres=" + s.slurm.gres);
+  a.insert(a.end(), extra.begin(), extra.end());
+  a.push_back((fs::path(d.root) / "slurm" / "task.sh").string());
+  return a;
+}
+
+std::vector<std::string> collectArgs(const Sweep& s, const SweepDir& d,
+                                     const std::string& arrayJob) {
+  const std::string logs = (fs::path(d.root) / "logs").string();
+  std::vector<std::string> a = {"--parsable",
+                                "--job-name=voxcam-sweep-collect-" + s.name,
+                                "--dependency=afterany:" + arrayJob,
+                                "--chdir=" + d.root,
+                                "--output=" + logs + "/collect.out",
+                                "--error=" + logs + "/collect.err",
+                                "--ntasks=1",
+                                "--cpus-per-task=1"};
+  common(a, s);
+  a.push_back((fs::path(d.root) / "slurm" / "collect.sh").string());
+  return a;
+}
+
+Submission submitSlurm(const Sweep& s, const SweepDir& d, const std::vector<size_t>& variants,
+                       const SlurmSubmit& o) {
+  if (!onPath("sbatch"))
+    throw UsageError("sbatch is not on PATH (--engine slurm needs Slurm's client tools; "
+                     "tools/slurm-local start runs a one-node cluster here)",
+                     "--engine slurm");
+  fs::create_directories(fs::path(d.root) / "slurm");
+  writeScript((fs::path(d.root) / "slurm" / "task.sh").string(), taskScript(d, o));
+  writeScript((fs::path(d.root) / "slurm" / "collect.sh").string(), collectScript(d, o));
+  Submission sub;
+  sub.variants = variants;
+  std::vector<std::string> argv = {"sbatch"};
+  const auto aa = arrayArgs(s, d, arraySpec(variants, s.slurm.maxParallel), o.extra);
+  argv.insert(argv.end(), aa.begin(), aa.end());
+  ProcessResult r = runProcess(argv);
+  sub.arrayJob = trimJobId(r.out);
+  if (r.code != 0 || sub.arrayJob.empty())
+    throw UsageError("sbatch refused the array: " + oneLine(r.err.empty() ? r.out : r.err),
+                     "--engine slurm");
+  argv = {"sbatch"};
+  const auto ca = collectArgs(s, d, sub.arrayJob);
+  argv.insert(argv.end(), ca.begin(), ca.end());
+  r = runProcess(argv);
+  sub.collectJob = trimJobId(r.out);
+  if (r.code != 0 || sub.collectJob.empty()) {
+    (void)runProcess({"scancel", sub.arrayJob});
+    throw UsageError("sbatch refused the collect job (the array was cancelled): " +
+                         oneLine(r.err.empty() ? r.out : r.err),
+                     "--engine slurm");
+  }
+  recordEngine(d, "slurm", &sub);
+  return sub;
+}
+
+std::vector<QueueEntry> parseSqueue(const std::string& out) {
+  std::vector<QueueEntry> entries;
+  size_t i = 0;
+  while (i < out.size()) {
+    size_t nl = out.find('\n', i);
+    if (nl == std::string::npos) nl = out.size();
+    const std::string line = out.substr(i, nl - i);
+    i = nl + 1;
+    std::vector<std::string> f;
+    size_t p = 0;
+    while (true) {
+      const size_t bar = line.find('|', p);
+      f.push_back(line.substr(p, bar == std::string::npos ? bar : bar - p));
+      if (bar == std::string::npos) break;
+      p = bar + 1;
+    }
+    QueueEntry e;
+    if (f.size() >= 3) {  // squeue: %F|%K|%T|%r
+      e.job = f[0];
+      if (!f[1].empty() && f[1].find_first_not_of("0123456789") == std::string::npos)
+        e.arrayTask = std::stol(f[1]);
+      e.state = f[2];
+      if (f.size() > 3) e.reason = f[3];
+    } else if (f.size() == 2) {  // sacct: JobID|State ("12_3", "CANCELLED by 0")
+      const size_t us = f[0].find('_');
+      e.job = f[0].substr(0, us);
+      if (us != std::string::npos) {
+        const std::string t = f[0].substr(us + 1);
+        if (t.empty() || t.find_first_not_of("0123456789") != std::string::npos) continue;
+        e.arrayTask = std::stol(t);
+      }
+      e.state = f[1].substr(0, f[1].find(' '));
+    } else {
+      continue;
+    }
+    if (!e.job.empty() && !e.state.empty()) entries.push_back(e);
+  }
+  return entries;
+}
+
+std::vector<QueueEntry> queryJobs(const std::vector<std::string>& jobs) {
+  std::vector<QueueEntry> all;
+  if (jobs.empty()) return all;
+  auto squeue = [](const std::string& ids) {
+    return runProcess({"squeue", "-h", "-r", "-t", "all", "-o", "%F|%K|%T|%r", "-j", ids});
+  };
+  std::string ids;
+  for (const auto& j : jobs) ids += (ids.empty() ? "" : ",") + j;
+  ProcessResult r = squeue(ids);
+  if (r.code == 0) {
+    all = parseSqueue(r.out);
+  } else {
+    // squeue refuses the whole list when one id is no longer known: ask one by one.
+    for (const auto& j : jobs) {
+      r = squeue(j);
+      if (r.code == 0) {
+        auto e = parseSqueue(r.out);
+        all.insert(all.end(), e.begin(), e.end());
+      }
+    }
+  }
+  std::set<std::string> seen;
+  for (const auto& e : all) seen.insert(e.job);
+  std::string unknown;
+  for (const auto& j : jobs)
+    if (!seen.count(j)) unknown += (unknown.empty() ? "" : ",") + j;
+  // Jobs squeue has forgotten: sacct, where the cluster keeps accounting.
+  if (!unknown.empty() && onPath("sacct")) {
+    r = runProcess({"sacct", "-n", "-P", "-X", "-o", "JobID,State", "-j", unknown});
+    if (r.code == 0) {
+      auto e = parseSqueue(r.out);
+      all.insert(all.end(), e.begin(), e.end());
+    }
+  }
+  return all;
+}
+
+bool activeState(const std::string& s) {
+  static const std::set<std::string> active = {
+      "PENDING", "RUNNING", "CONFIGURING", "COMPLETING", "REQUEUED", "RESIZING", "SUSPENDED",
+      "REQUEUE_HOLD", "REQUEUE_FED", "SIGNALING", "STAGE_OUT", "STOPPED", "RESV_DEL_HOLD"};
+  return active.count(s) > 0;
+}
+
+json readEngineFile(const SweepDir& d) {
+  const std::string text = readText(d.file("engine.json"));
+  if (text.empty()) return {{"engine", nullptr}, {"submissions", json::array()}};
+  try {
+    return json::parse(text);
+  } catch (const json::exception&) {
+    throw InputError("damaged engine.json", SourceLocation{d.file("engine.json")});
+  }
+}
+
+void recordEngine(const SweepDir& d, const std::string& engine, const Submission* sub) {
+  json j = readEngineFile(d);
+  j["engine"] = engine;
+  if (sub)
+    j["submissions"].push_back({{"array_job", sub->arrayJob},
+                                {"collect_job", sub->collectJob},
+                                {"variants", sub->variants},
+                                {"array", arraySpec(sub->variants, 0)}});
+  writeTextAtomic(d.file("engine.json"), j.dump(1) + "\n");
+}
+
+void waitForJobs(const std::vector<std::string>& jobs) {
+  while (true) {
+    const auto entries = queryJobs(jobs);
+    if (std::none_of(entries.begin(), entries.end(),
+                     [](const QueueEntry& e) { return activeState(e.state); }))
+      return;
+    for (int i = 0; i < 20; ++i) {
+      if (cancelRequested()) throw CancelledError();
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  }
+}
+
+}  // namespace voxcam::sweep
