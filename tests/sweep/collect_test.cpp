@@ -98,7 +98,7 @@ TEST(SweepCollect, BestIsTheFastestThatPassesAndNothingIsLost) {
   EXPECT_NE(r.why.find("variant 1 (operations[1].stepover=2): lowest cycle_time_s 50"),
             std::string::npos)
       << r.why;
-  EXPECT_EQ(sweep_test::readFile(fs::path(d.root) / "best.ngc"), "(stepover 2)\nM2\n");
+  EXPECT_EQ(sweep_test::readFile(fs::path(d.root) / "best.ngc"), "(stepover 2.0)\nM2\n");
   const json best = json::parse(sweep_test::readFile(fs::path(d.root) / "best.json"));
   EXPECT_EQ(best["variant"], 1);
   EXPECT_DOUBLE_EQ(best["objective"]["value"].get<double>(), 50);
@@ -147,7 +147,7 @@ TEST(SweepCollect, BestIsTheFastestThatPassesAndNothingIsLost) {
   EXPECT_TRUE(r.failed.empty());
   ASSERT_TRUE(r.best.has_value());
   EXPECT_EQ(r.rows[*r.best].variant, 2u);  // 33.3 s, passes
-  EXPECT_EQ(sweep_test::readFile(fs::path(d.root) / "best.ngc"), "(stepover 3)\nM2\n");
+  EXPECT_EQ(sweep_test::readFile(fs::path(d.root) / "best.ngc"), "(stepover 3.0)\nM2\n");
 }
 
 TEST(SweepCollect, NoBestWhenNothingPasses) {

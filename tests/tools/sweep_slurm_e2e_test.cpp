@@ -41,7 +41,7 @@ size_t jobsInQueue() {
   return size_t(std::count(r.out.begin(), r.out.end(), '\n'));
 }
 
-json status(const fs::path& dir) {
+json sweepStatusJson(const fs::path& dir) {
   const Result r = voxcam({"sweep", "status", dir.string(), "--json"});
   EXPECT_EQ(r.code, 0) << r.err;
   return r.code == 0 ? json::parse(r.out) : json();
@@ -113,11 +113,11 @@ TEST(SweepSlurm, CancelledTaskShowsAsMissingAndResumeCompletesTheTable) {
   ASSERT_TRUE(started) << "variant 1 never started";
   ASSERT_EQ(sh("scancel " + job + "_1").code, 0);
   for (int i = 0; i < 1200; ++i) {
-    const json st = status(dir / "out");
+    const json st = sweepStatusJson(dir / "out");
     if (st.is_null() || st["active_jobs"].empty()) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
-  json st = status(dir / "out");
+  json st = sweepStatusJson(dir / "out");
   ASSERT_FALSE(st.is_null());
   EXPECT_EQ(st["variants"][1]["state"], "missing") << st.dump();
   EXPECT_NE(st["variants"][1]["detail"].get<std::string>().find("cancelled"), std::string::npos)
@@ -136,7 +136,7 @@ TEST(SweepSlurm, CancelledTaskShowsAsMissingAndResumeCompletesTheTable) {
   const Result res = voxcam({"sweep", "resume", (dir / "out").string(), "--wait"});
   ASSERT_EQ(res.code, 0) << res.err << res.out;
   EXPECT_NE(res.out.find("--array=1%1"), std::string::npos) << res.out;  // only the missing one
-  st = status(dir / "out");
+  st = sweepStatusJson(dir / "out");
   for (int k = 0; k < 3; ++k) EXPECT_EQ(st["variants"][k]["state"], "pass") << k;
   const json again = json::parse(slurp(dir / "out/results.json"));
   EXPECT_EQ(again["counts"]["missing"], 0);

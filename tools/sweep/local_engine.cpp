@@ -27,7 +27,7 @@ std::vector<WorkerSlot> assignSlots(const std::vector<int>& cpus,
   const int c = std::max<int>(1, int(cpus.size()));
   int j = jobs > 0 ? jobs : (gpus.empty() ? c : int(gpus.size()));
   j = std::clamp(j, 1, c);
-  std::vector<WorkerSlot> slots(size_t(j));
+  std::vector<WorkerSlot> slots(static_cast<size_t>(j));
   size_t next = 0;
   for (int i = 0; i < j; ++i) {
     const size_t n = size_t(c / j + (i < c % j ? 1 : 0));

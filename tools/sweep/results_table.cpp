@@ -40,6 +40,16 @@ std::string paramCell(const ResultRow& row, const Sweep& s, const std::string& k
   return "";
 }
 
+// Paths inside the sweep folder as relative ones: the table must not depend on where DIR is.
+void relativize(json& j, const std::string& prefix) {
+  if (j.is_string()) {
+    const std::string& s = j.get_ref<const std::string&>();
+    if (s.rfind(prefix, 0) == 0) j = s.substr(prefix.size());
+  } else if (j.is_structured()) {
+    for (auto& v : j) relativize(v, prefix);
+  }
+}
+
 }  // namespace
 
 const std::vector<std::string>& runDependentColumns() {
@@ -72,6 +82,7 @@ Results gatherResults(const SweepDir& d, const Sweep& s) {
     if (f.state == VariantFiles::Done) {
       try {
         row.metrics = json::parse(readText((fs::path(d.variant(k)) / "metrics.json").string()));
+        relativize(row.metrics, d.root + "/");
         const std::string task = readText((fs::path(d.variant(k)) / "task.json").string());
         if (!task.empty()) row.task = json::parse(task);
         row.status = row.metrics.value("verdict", "") == "pass" ? "pass" : "fail";
