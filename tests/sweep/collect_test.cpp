@@ -1,6 +1,8 @@
 // A sweep folder filled by tasks with a fake runner (no planning): the temporary-then-rename
 // result folders, collect's table, the best = the fastest variant that passes, missing and
 // failed variants listed, and the resume list.
+#include "tools/sweep/collect.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -8,7 +10,6 @@
 
 #include "core/errors.h"
 #include "sweep/sweep_test_util.h"
-#include "tools/sweep/collect.h"
 #include "tools/sweep/sweep_status.h"
 #include "tools/sweep/task.h"
 

@@ -25,7 +25,7 @@ void expectPartition(const std::vector<WorkerSlot>& slots, const std::vector<int
     hi = std::max(hi, s.cpus.size());
   }
   EXPECT_EQ(seen, std::multiset<int>(cpus.begin(), cpus.end()));  // each core exactly once
-  EXPECT_LE(hi - lo, 1u);                                          // fair shares
+  EXPECT_LE(hi - lo, 1u);                                         // fair shares
   EXPECT_GE(lo, 1u);
 }
 

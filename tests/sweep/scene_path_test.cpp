@@ -1,10 +1,11 @@
 // Scene key paths: parsing, setting (objects created on the way, array elements required) and
 // the error that names the path.
+#include "tools/sweep/scene_path.h"
+
 #include <gtest/gtest.h>
 
 #include "core/errors.h"
 #include "sweep/sweep_test_util.h"
-#include "tools/sweep/scene_path.h"
 
 using namespace voxcam::sweep;
 using nlohmann::json;

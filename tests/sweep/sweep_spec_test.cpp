@@ -1,10 +1,11 @@
 // SWEEP.json: the grid in the order written, explicit lists, program lists, fixed overrides and
 // the objective; every bad key or value refused with its variant and path before anything runs.
+#include "tools/sweep/sweep_spec.h"
+
 #include <gtest/gtest.h>
 
 #include "core/errors.h"
 #include "sweep/sweep_test_util.h"
-#include "tools/sweep/sweep_spec.h"
 
 using namespace voxcam::sweep;
 using nlohmann::json;
@@ -85,8 +86,10 @@ TEST(SweepSpec, ProgramsAgainstOnePart) {
   // With a base scene instead: its operations give way to the programs.
   const Sweep t = loadSweep(f.sweep(R"({"scene": "base.json", "programs": ["a.ngc"]})"));
   EXPECT_TRUE(buildVariant(t, 0).operations.empty());
-  EXPECT_NE(inputErrorOf([&] { (void)loadSweep(f.sweep(R"({"scene": "base.json",
-      "programs": ["a.ngc", "nope.ngc"]})")); }).find("programs[1]: file not found"),
+  EXPECT_NE(inputErrorOf([&] {
+              (void)loadSweep(f.sweep(R"({"scene": "base.json",
+      "programs": ["a.ngc", "nope.ngc"]})"));
+            }).find("programs[1]: file not found"),
             std::string::npos);
 }
 
@@ -127,8 +130,7 @@ TEST(SweepSpec, BadKeyNamesItsVariantAndPath) {
   e = inputErrorOf([&] {
     (void)loadSweep(f.sweep(R"({"scene": "base.json", "vary": {"operations[1]..angle": [0]}})"));
   });
-  EXPECT_NE(e.find("vary.\"operations[1]..angle\": not a scene key path"), std::string::npos)
-      << e;
+  EXPECT_NE(e.find("vary.\"operations[1]..angle\": not a scene key path"), std::string::npos) << e;
 }
 
 TEST(SweepSpec, RefusesMalformedSweeps) {
@@ -146,11 +148,12 @@ TEST(SweepSpec, RefusesMalformedSweeps) {
   EXPECT_NE(err(R"({"scene": "base.json", "vary": {"tools.T2": ["flat:6"]}, "objective": "a..b"})")
                 .find("objective: expected a metrics.json path"),
             std::string::npos);
-  EXPECT_NE(err(R"({"scene": "nope.json", "vary": {"tools.T2": ["flat:6"]}})")
-                .find("cannot read file"),
-            std::string::npos);
-  EXPECT_NE(err(R"({"scene": "base.json", "vary": {"tools.T2": ["flat:6"]}, "slurm": {"max_parallel": -1}})")
-                .find("slurm.max_parallel"),
-            std::string::npos);
+  EXPECT_NE(
+      err(R"({"scene": "nope.json", "vary": {"tools.T2": ["flat:6"]}})").find("cannot read file"),
+      std::string::npos);
+  EXPECT_NE(
+      err(R"({"scene": "base.json", "vary": {"tools.T2": ["flat:6"]}, "slurm": {"max_parallel": -1}})")
+          .find("slurm.max_parallel"),
+      std::string::npos);
   EXPECT_NE(err("{\"scene\": \n\"base.json\",").find("invalid JSON"), std::string::npos);
 }

@@ -15,8 +15,8 @@ namespace sweep_test {
 namespace fs = std::filesystem;
 
 inline fs::path scratch(const std::string& name) {
-  const fs::path p = fs::path(::testing::TempDir()) /
-                     ("sweep_" + name + "_" + std::to_string(getpid()));
+  const fs::path p =
+      fs::path(::testing::TempDir()) / ("sweep_" + name + "_" + std::to_string(getpid()));
   fs::remove_all(p);
   fs::create_directories(p);
   return p;

@@ -9,9 +9,9 @@ using namespace sweep_cli;
 
 TEST(SweepCli, BadValueIsRefusedBeforeAnythingRuns) {
   const fs::path dir = scratch("badvalue");
-  write(dir / "bad.json", "{\"scene\": " +
-                              nlohmann::json((repoRoot() / "scenes/pocket.json").string()).dump() +
-                              R"(, "vary": {"operations[1].stepover": [2, 3, -1]}})");
+  write(dir / "bad.json",
+        "{\"scene\": " + nlohmann::json((repoRoot() / "scenes/pocket.json").string()).dump() +
+            R"(, "vary": {"operations[1].stepover": [2, 3, -1]}})");
   const Result r = voxcam({"sweep", (dir / "bad.json").string(), "--out", (dir / "out").string()});
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_EQ(r.err.rfind("voxcam: error: variant 2 (operations[1].stepover=-1): "
@@ -25,11 +25,11 @@ TEST(SweepCli, BadValueIsRefusedBeforeAnythingRuns) {
 
 TEST(SweepCli, UnknownKeyIsRefusedByItsName) {
   const fs::path dir = scratch("badkey");
-  write(dir / "bad.json", "{\"scene\": " +
-                              nlohmann::json((repoRoot() / "scenes/pocket.json").string()).dump() +
-                              R"(, "variants": [{"operations[1].stepover": 2}, {"operations[1].stepovr": 3}]})");
-  const Result r = voxcam({"sweep", (dir / "bad.json").string(), "--out", (dir / "out").string(),
-                           "--engine", "slurm"});
+  write(dir / "bad.json",
+        "{\"scene\": " + nlohmann::json((repoRoot() / "scenes/pocket.json").string()).dump() +
+            R"(, "variants": [{"operations[1].stepover": 2}, {"operations[1].stepovr": 3}]})");
+  const Result r = voxcam(
+      {"sweep", (dir / "bad.json").string(), "--out", (dir / "out").string(), "--engine", "slurm"});
   EXPECT_EQ(r.code, 2) << r.err;
   // With sbatch absent the engine is refused first; either way nothing is written.
   EXPECT_TRUE(r.err.find("variant 1 (operations[1].stepovr=3): operations[1].stepovr: unknown "

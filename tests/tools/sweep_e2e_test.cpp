@@ -3,6 +3,7 @@
 // assignment of the worker pool with a faked device list, and a killed task resumed.
 #include <gtest/gtest.h>
 
+#include <sstream>
 #include <thread>
 
 #include "tools/sweep_util.h"
@@ -12,8 +13,8 @@ using nlohmann::json;
 
 TEST(SweepE2e, LocalSixVariantsBestIsTheFastestThatPasses) {
   const fs::path dir = scratch("local6");
-  const Result r = voxcam({"--quiet", "sweep", sixVariantSweep(dir).string(), "--out",
-                           (dir / "out").string()});
+  const Result r =
+      voxcam({"--quiet", "sweep", sixVariantSweep(dir).string(), "--out", (dir / "out").string()});
   ASSERT_EQ(r.code, 0) << r.err << r.out;
   const auto table = csv(slurp(dir / "out/results.csv"));
   ASSERT_EQ(table.size(), 7u);
@@ -42,8 +43,8 @@ TEST(SweepE2e, LocalSixVariantsBestIsTheFastestThatPasses) {
 
 TEST(SweepE2e, EachWorkerGetsOneGpuOfAFakedDeviceList) {
   const fs::path dir = scratch("gpus");
-  write(dir / "s.json", "{\"scene\": " +
-                            json((repoRoot() / "scenes/pocket.json").string()).dump() + R"(,
+  write(dir / "s.json",
+        "{\"scene\": " + json((repoRoot() / "scenes/pocket.json").string()).dump() + R"(,
       "vary": {"operations[1].stepover": [2, 3, 4, 5]},
       "set": {"simulation.voxel": 1.0}, "render": false})");
   const Result r = voxcam({"--quiet", "sweep", (dir / "s.json").string(), "--out",
@@ -61,4 +62,38 @@ TEST(SweepE2e, EachWorkerGetsOneGpuOfAFakedDeviceList) {
     EXPECT_LE(omp, int(std::max(1u, (cores + 1) / 2))) << k;
   }
   EXPECT_EQ(gpus, (std::set<std::string>{"3", "5"}));
+}
+
+TEST(SweepE2e, ProgramsAgainstOnePartKeepsTheFastestCleanProgram) {
+  const fs::path dir = scratch("programs");
+  const std::string gouging = slurp(repoRoot() / "scenes/gouge_demo.ngc");
+  // The same facing without the plunge (line 17) and with the right tool length (line 20).
+  std::string clean;
+  std::istringstream in(gouging);
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    if (n >= 16 && n <= 18) continue;
+    clean += (n == 20 ? std::string("G1 Z10.003 F300") : line) + "\n";
+  }
+  std::string slow = clean;
+  for (size_t p; (p = slow.find("F1200")) != std::string::npos;) slow.replace(p, 5, "F600");
+  write(dir / "clean.ngc", clean);
+  write(dir / "slow.ngc", slow);
+  write(dir / "s.json",
+        "{\"scene\": " + json((repoRoot() / "scenes/gouge_demo.json").string()).dump() +
+            ", \"programs\": [" + json((repoRoot() / "scenes/gouge_demo.ngc").string()).dump() +
+            ", \"slow.ngc\", \"clean.ngc\"], \"render\": false}");
+  const Result r =
+      voxcam({"--quiet", "sweep", (dir / "s.json").string(), "--out", (dir / "out").string()});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto table = csv(slurp(dir / "out/results.csv"));
+  ASSERT_EQ(table.size(), 4u);
+  const size_t st = col(table[0], "status"), gouge = col(table[0], "gouge.max_depth_mm");
+  EXPECT_EQ(table[1][st], "fail");
+  EXPECT_NEAR(std::stod(table[1][gouge]), 0.197, 0.01);  // the short tool length: 0.2 mm - 3 µm
+  EXPECT_EQ(table[2][st], "pass");
+  EXPECT_EQ(table[3][st], "pass");
+  const json best = json::parse(slurp(dir / "out/best.json"));
+  EXPECT_EQ(best["variant"], 2);
+  EXPECT_EQ(slurp(dir / "out/best.ngc"), clean);
 }

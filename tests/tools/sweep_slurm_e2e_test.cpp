@@ -26,14 +26,14 @@ std::string startSlurm() {
   return "";
 }
 
-#define REQUIRE_SLURM()                                                            \
-  do {                                                                             \
-    const std::string why = startSlurm();                                          \
-    if (!why.empty()) {                                                            \
-      const char* req = std::getenv("VOXCAM_REQUIRE_SLURM");                       \
+#define REQUIRE_SLURM()                                                               \
+  do {                                                                                \
+    const std::string why = startSlurm();                                             \
+    if (!why.empty()) {                                                               \
+      const char* req = std::getenv("VOXCAM_REQUIRE_SLURM");                          \
       if (req && std::string(req) == "1") FAIL() << "Slurm must start here: " << why; \
-      GTEST_SKIP() << "Slurm cannot start on this machine: " << why;             \
-    }                                                                              \
+      GTEST_SKIP() << "Slurm cannot start on this machine: " << why;                  \
+    }                                                                                 \
   } while (0)
 
 size_t jobsInQueue() {
@@ -53,10 +53,11 @@ TEST(SweepSlurm, SameTableAsTheLocalEngineAndOneArraySubmission) {
   REQUIRE_SLURM();
   const fs::path dir = scratch("slurm6");
   const fs::path sweep = sixVariantSweep(dir);
-  const Result local = voxcam({"--quiet", "sweep", sweep.string(), "--out", (dir / "local").string()});
+  const Result local =
+      voxcam({"--quiet", "sweep", sweep.string(), "--out", (dir / "local").string()});
   ASSERT_EQ(local.code, 0) << local.err;
-  const Result slurm = voxcam({"sweep", sweep.string(), "--out", (dir / "slurm").string(),
-                               "--engine", "slurm", "--wait"});
+  const Result slurm = voxcam(
+      {"sweep", sweep.string(), "--out", (dir / "slurm").string(), "--engine", "slurm", "--wait"});
   ASSERT_EQ(slurm.code, 0) << slurm.err << slurm.out;
   EXPECT_NE(slurm.out.find("--array=0-5%2"), std::string::npos) << slurm.out;
   const auto a = comparableTable(dir / "local"), b = comparableTable(dir / "slurm");
@@ -77,11 +78,12 @@ TEST(SweepSlurm, SameTableAsTheLocalEngineAndOneArraySubmission) {
 TEST(SweepSlurm, BadValueIsRefusedBeforeSubmission) {
   REQUIRE_SLURM();
   const fs::path dir = scratch("slurmbad");
-  write(dir / "bad.json", "{\"scene\": " + json((repoRoot() / "scenes/pocket.json").string()).dump() +
-                              R"(, "vary": {"tools.T2": ["flat:6", "bull:4:3"]}})");
+  write(dir / "bad.json",
+        "{\"scene\": " + json((repoRoot() / "scenes/pocket.json").string()).dump() +
+            R"(, "vary": {"tools.T2": ["flat:6", "bull:4:3"]}})");
   const size_t before = jobsInQueue();
-  const Result r = voxcam({"sweep", (dir / "bad.json").string(), "--out", (dir / "out").string(),
-                           "--engine", "slurm"});
+  const Result r = voxcam(
+      {"sweep", (dir / "bad.json").string(), "--out", (dir / "out").string(), "--engine", "slurm"});
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("voxcam: error: variant 1 (tools.T2=\"bull:4:3\"): tools.T2:"),
             std::string::npos)
@@ -98,8 +100,8 @@ TEST(SweepSlurm, CancelledTaskShowsAsMissingAndResumeCompletesTheTable) {
                             R"(, "variants": [{"simulation.voxel": 0.5}, {"simulation.voxel": 0.15},
                                {"simulation.voxel": 0.6}],
       "render": false, "slurm": {"max_parallel": 1}})");
-  const Result sub = voxcam({"sweep", (dir / "s.json").string(), "--out", (dir / "out").string(),
-                             "--engine", "slurm"});
+  const Result sub = voxcam(
+      {"sweep", (dir / "s.json").string(), "--out", (dir / "out").string(), "--engine", "slurm"});
   ASSERT_EQ(sub.code, 0) << sub.err;
   const json engine = json::parse(slurp(dir / "out/engine.json"));
   const std::string job = engine["submissions"][0]["array_job"].get<std::string>();

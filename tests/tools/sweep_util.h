@@ -46,8 +46,8 @@ inline Result sh(const std::string& cmdline) {
   static int counter = 0;
   const std::string base = ::testing::TempDir() + "sweep_cli_" + std::to_string(getpid()) + "_" +
                            std::to_string(counter++);
-  const std::string cmd = cmdline + " >" + quote(base + ".out") + " 2>" + quote(base + ".err") +
-                          " </dev/null";
+  const std::string cmd =
+      cmdline + " >" + quote(base + ".out") + " 2>" + quote(base + ".err") + " </dev/null";
   const int st = std::system(cmd.c_str());
   Result r;
   r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
@@ -67,8 +67,8 @@ inline Result voxcam(const std::vector<std::string>& args, const std::string& en
 inline fs::path repoRoot() { return fs::path(VOXCAM_TEST_DATA).parent_path().parent_path(); }
 
 inline fs::path scratch(const std::string& name) {
-  const fs::path p = fs::path(::testing::TempDir()) /
-                     ("sweep_e2e_" + name + "_" + std::to_string(getpid()));
+  const fs::path p =
+      fs::path(::testing::TempDir()) / ("sweep_e2e_" + name + "_" + std::to_string(getpid()));
   fs::remove_all(p);
   fs::create_directories(p);
   return p;
@@ -77,8 +77,9 @@ inline fs::path scratch(const std::string& name) {
 // scenes/pocket.json at a coarse voxel: a finishing tool that passes (flat end mills) or leaves
 // ball scallops beyond the spec's 0.05 mm, at two stepovers: 6 variants of about a second each.
 inline fs::path sixVariantSweep(const fs::path& dir) {
-  write(dir / "six.json", "{\"scene\": " + nlohmann::json((repoRoot() / "scenes/pocket.json").string()).dump() +
-                              R"(,
+  write(dir / "six.json",
+        "{\"scene\": " + nlohmann::json((repoRoot() / "scenes/pocket.json").string()).dump() +
+            R"(,
   "vary": {"tools.T2": ["flat:6:@25", "ball:6:@25", "flat:4:@25"],
            "operations[1].stepover": [2, 3]},
   "set": {"simulation.voxel": 0.5, "render.enabled": false},
@@ -95,9 +96,12 @@ inline std::vector<std::vector<std::string>> csv(const std::string& text) {
     std::string cell;
     bool q = false;
     for (char c : line) {
-      if (c == '"') q = !q;
-      else if (c == ',' && !q) cells.push_back(cell), cell.clear();
-      else cell += c;
+      if (c == '"')
+        q = !q;
+      else if (c == ',' && !q)
+        cells.push_back(cell), cell.clear();
+      else
+        cell += c;
     }
     cells.push_back(cell);
     rows.push_back(cells);

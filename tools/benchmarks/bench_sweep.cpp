@@ -24,7 +24,8 @@ namespace voxcam::bench {
 namespace {
 
 fs::path scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("voxcam_bench_" + name + "_" + std::to_string(getpid()));
+  const fs::path p =
+      fs::temp_directory_path() / ("voxcam_bench_" + name + "_" + std::to_string(getpid()));
   fs::remove_all(p);
   fs::create_directories(p);
   return p;
@@ -44,9 +45,16 @@ json sampleMetrics(int k) {
   json worst = json::array();
   for (int i = 0; i < 10; ++i)
     worst.push_back({{"depth_mm", 0.001 * i}, {"at", {1.0 * i, 2.0, 3.0}}, {"lines", {100 + i}}});
-  return {{"voxel_mm", 0.25}, {"backend", "cpu"}, {"moves", 12000 + k},
-          {"removed_volume_mm3", 18000.5 + k}, {"cycle_time_s", 300.0 + (k * 7919 % 1000) * 0.1},
-          {"gouge", {{"max_depth_mm", 0.001 * (k % 30)}, {"volume_mm3", 0.01}, {"count", k % 5}, {"worst", worst}}},
+  return {{"voxel_mm", 0.25},
+          {"backend", "cpu"},
+          {"moves", 12000 + k},
+          {"removed_volume_mm3", 18000.5 + k},
+          {"cycle_time_s", 300.0 + (k * 7919 % 1000) * 0.1},
+          {"gouge",
+           {{"max_depth_mm", 0.001 * (k % 30)},
+            {"volume_mm3", 0.01},
+            {"count", k % 5},
+            {"worst", worst}}},
           {"residual", {{"max_mm", 0.3}, {"mean_mm", 0.05}, {"p95_mm", 0.2}, {"volume_mm3", 80.0}}},
           {"scallop", {{"max_mm", 0.001 * (k % 70)}, {"mean_mm", 0.004}, {"p95_mm", 0.01}}},
           {"uncut", {{"area_mm2", 0.0}, {"max_mm", 0.0}}},
@@ -59,12 +67,15 @@ json sampleMetrics(int k) {
 
 VOXCAM_BENCH("sweep/collect 1000 result folders") {
   const fs::path dir = scratch("collect");
-  write(dir / "s.json", "{\"scene\": " + json(pocketScene()).dump() +
-                            ", \"vary\": {\"operations[1].angle\": " + [] {
-                              json a = json::array();
-                              for (int i = 0; i < 1000; ++i) a.push_back(i * 0.09);
-                              return a.dump();
-                            }() + "}}");
+  write(
+      dir / "s.json", "{\"scene\": " + json(pocketScene()).dump() +
+                          ", \"vary\": {\"operations[1].angle\": " +
+                          [] {
+                            json a = json::array();
+                            for (int i = 0; i < 1000; ++i) a.push_back(i * 0.09);
+                            return a.dump();
+                          }() +
+                          "}}");
   const sweep::Sweep s = sweep::loadSweep((dir / "s.json").string());
   const sweep::SweepDir d = sweep::createSweepDir(s, (dir / "out").string());
   const std::string program = [] {
@@ -76,8 +87,12 @@ VOXCAM_BENCH("sweep/collect 1000 result folders") {
     const fs::path v = d.variant(size_t(k));
     fs::create_directories(v);
     write(v / "metrics.json", sampleMetrics(k).dump(1));
-    write(v / "task.json", json({{"variant", k}, {"engine", "local"}, {"host", "bench"},
-                                 {"work_s", 3.2}, {"program", "pocket.ngc"}, {"report", ""}})
+    write(v / "task.json", json({{"variant", k},
+                                 {"engine", "local"},
+                                 {"host", "bench"},
+                                 {"work_s", 3.2},
+                                 {"program", "pocket.ngc"},
+                                 {"report", ""}})
                                .dump(1));
     write(v / "pocket.ngc", program);
   }
@@ -99,9 +114,10 @@ VOXCAM_BENCH("sweep/local overhead per variant") {
   }
   const fs::path dir = scratch("overhead");
   constexpr int kVariants = 8;
-  write(dir / "s.json", "{\"scene\": " + json(pocketScene()).dump() +
-                            ", \"vary\": {\"operations[1].angle\": [0, 15, 30, 45, 60, 75, 90, 105]},"
-                            " \"set\": {\"simulation.voxel\": 1.0}, \"render\": false}");
+  write(dir / "s.json",
+        "{\"scene\": " + json(pocketScene()).dump() +
+            ", \"vary\": {\"operations[1].angle\": [0, 15, 30, 45, 60, 75, 90, 105]},"
+            " \"set\": {\"simulation.voxel\": 1.0}, \"render\": false}");
   // One worker: the variants run one after the other, so wall time = their work + the overhead.
   const std::string out = (dir / "out").string();
   const std::string cmd = std::string(VOXCAM_EXE) + " --quiet sweep " + (dir / "s.json").string() +

@@ -69,11 +69,12 @@ int execute(const sweep::SweepDir& d, const sweep::Sweep& s, const std::vector<s
     sub.extra = sweep::splitWords(o.slurmOpt);
     const sweep::Submission j = sweep::submitSlurm(s, d, todo, sub);
     if (!ctx.quiet)
-      std::printf("sweep %s: %zu variants submitted as Slurm array job %s (--array=%s), collect "
-                  "job %s after it\n  'voxcam sweep status %s' follows it\n",
-                  s.name.c_str(), todo.size(), j.arrayJob.c_str(),
-                  sweep::arraySpec(todo, s.slurm.maxParallel).c_str(), j.collectJob.c_str(),
-                  d.root.c_str());
+      std::printf(
+          "sweep %s: %zu variants submitted as Slurm array job %s (--array=%s), collect "
+          "job %s after it\n  'voxcam sweep status %s' follows it\n",
+          s.name.c_str(), todo.size(), j.arrayJob.c_str(),
+          sweep::arraySpec(todo, s.slurm.maxParallel).c_str(), j.collectJob.c_str(),
+          d.root.c_str());
     if (!o.wait) return 0;
     sweep::waitForJobs({j.arrayJob, j.collectJob});
     return summarize(sweep::collectSweep(d.root), s, d.root, ctx, " (slurm)");
@@ -100,9 +101,10 @@ int sweepCmd(const SweepCmdOptions& o, const Context& ctx) {
   if (o.out.empty()) throw UsageError("--out DIR is required", "voxcam sweep");
   const std::string engine = o.engine.empty() ? "local" : o.engine;
   if (engine == "slurm" && !sweep::onPath("sbatch"))
-    throw UsageError("sbatch is not on PATH (--engine slurm needs Slurm's client tools; "
-                     "tools/slurm-local start runs a one-node cluster here)",
-                     "--engine slurm");
+    throw UsageError(
+        "sbatch is not on PATH (--engine slurm needs Slurm's client tools; "
+        "tools/slurm-local start runs a one-node cluster here)",
+        "--engine slurm");
   (void)sweep::splitWords(o.slurmOpt);  // a bad --slurm-opt is refused before anything is written
   sweep::Sweep s = sweep::loadSweep(o.sweep);
   if (o.noRender) s.render = false;
@@ -122,13 +124,16 @@ int resumeCmd(const SweepCmdOptions& o, const Context& ctx) {
       if (st.activeJobs.empty())
         std::printf("sweep %s: nothing to resume, every variant has its result\n", s.name.c_str());
       else
-        std::printf("sweep %s: nothing to resume; the rest is still queued or running (Slurm job "
-                    "%s)\n", s.name.c_str(), st.activeJobs.front().c_str());
+        std::printf(
+            "sweep %s: nothing to resume; the rest is still queued or running (Slurm job "
+            "%s)\n",
+            s.name.c_str(), st.activeJobs.front().c_str());
     }
     return summarize(sweep::collectSweep(d.root), s, d.root, ctx, "");
   }
   for (size_t k : todo) sweep::clearVariantAttempt(d, k);
-  const std::string engine = !o.engine.empty() ? o.engine : (st.engine.empty() ? "local" : st.engine);
+  const std::string engine =
+      !o.engine.empty() ? o.engine : (st.engine.empty() ? "local" : st.engine);
   return execute(d, s, todo, o, engine, ctx);
 }
 
@@ -150,18 +155,21 @@ sweep::TaskOutput runVariant(const scene::Scene& sc, const std::string& outDir, 
 void registerSweep(CLI::App& app, Context& ctx) {
   auto o = std::make_shared<SweepCmdOptions>();
   auto* cmd = app.add_subcommand(
-      "sweep", "Plan and verify many variants of a scene (a grid, a list, or G-code programs), "
-               "keep the best; on a local pool or a Slurm cluster");
+      "sweep",
+      "Plan and verify many variants of a scene (a grid, a list, or G-code programs), "
+      "keep the best; on a local pool or a Slurm cluster");
   cmd->fallthrough();
   cmd->add_option("SWEEP", o->sweep, "Sweep file (JSON, see README 'Sweeps')");
   cmd->add_option("--out", o->out, "Output folder (results.csv, report.html, best.ngc, variants/)");
   auto engineOpt = [&](CLI::App* c) {
-    c->add_option("--engine", o->engine, "local (default: worker processes here) or slurm "
+    c->add_option("--engine", o->engine,
+                  "local (default: worker processes here) or slurm "
                   "(one sbatch array + a collect job)")
         ->check(CLI::IsMember({"local", "slurm"}));
     c->add_option("--jobs", o->jobs, "Local workers (default: one per core, or per GPU)")
         ->check(CLI::PositiveNumber);
-    c->add_option("--slurm-opt", o->slurmOpt, "More sbatch options for the array, e.g. "
+    c->add_option("--slurm-opt", o->slurmOpt,
+                  "More sbatch options for the array, e.g. "
                   "'--partition=gpu --qos=long' (after the sweep file's \"slurm\")");
     c->add_flag("--wait", o->wait, "slurm: wait for the array and the collect job, then report");
   };
@@ -169,8 +177,9 @@ void registerSweep(CLI::App& app, Context& ctx) {
   cmd->add_flag("--no-render", o->noRender, "No images or report.html per variant");
   ctx.on(cmd, [o, &ctx] { return sweepCmd(*o, ctx); });
 
-  auto* task = cmd->add_subcommand("task", "Run variant K of the sweep in DIR (what the engines "
-                                           "launch; exit 0 once its result folder is complete)");
+  auto* task = cmd->add_subcommand("task",
+                                   "Run variant K of the sweep in DIR (what the engines "
+                                   "launch; exit 0 once its result folder is complete)");
   task->add_option("DIR", o->dir, "Sweep folder")->required();
   task->add_option("K", o->variant, "Variant number (0-based)")->required();
   ctx.on(task, [o, &ctx] {

@@ -69,8 +69,8 @@ void chooseBest(Results& r, const Sweep& s) {
   if (second) {
     const double rel = *secondV != 0 ? (*secondV - *bestV) / std::abs(*secondV) * 100 : 0;
     r.why += "; runner-up variant " + std::to_string(r.rows[*second].variant) + " at " +
-             num(*secondV) + " (" + num(std::abs(rel)) + " % " +
-             (o.minimize ? "more" : "less") + ")";
+             num(*secondV) + " (" + num(std::abs(rel)) + " % " + (o.minimize ? "more" : "less") +
+             ")";
   }
   r.why += "; " + counts(r);
 }
@@ -103,7 +103,8 @@ Results collectSweep(const std::string& dir) {
             {"report", rep.empty() ? json() : json(base + rep)},
             {"metrics", b.metrics}};
     if (!prog.empty())
-      writeTextAtomic(d.file("best.ngc"), readText((fs::path(d.variant(b.variant)) / prog).string()));
+      writeTextAtomic(d.file("best.ngc"),
+                      readText((fs::path(d.variant(b.variant)) / prog).string()));
   } else {
     fs::remove(d.file("best.ngc"), ec);
   }

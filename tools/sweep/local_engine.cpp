@@ -31,8 +31,10 @@ std::vector<WorkerSlot> assignSlots(const std::vector<int>& cpus,
   size_t next = 0;
   for (int i = 0; i < j; ++i) {
     const size_t n = size_t(c / j + (i < c % j ? 1 : 0));
-    for (size_t q = 0; q < n && next < cpus.size(); ++q) slots[size_t(i)].cpus.push_back(cpus[next++]);
-    if (!gpus.empty()) slots[size_t(i)].cudaDevices = size_t(i) < gpus.size() ? gpus[size_t(i)] : "";
+    for (size_t q = 0; q < n && next < cpus.size(); ++q)
+      slots[size_t(i)].cpus.push_back(cpus[next++]);
+    if (!gpus.empty())
+      slots[size_t(i)].cudaDevices = size_t(i) < gpus.size() ? gpus[size_t(i)] : "";
   }
   return slots;
 }
@@ -84,13 +86,12 @@ Launch prepare(const SweepDir& d, size_t k, const WorkerSlot& slot, const LocalO
   Launch l;
   l.argv = {o.exe, "--quiet"};
   l.argv.insert(l.argv.end(), o.globalArgs.begin(), o.globalArgs.end());
-  l.argv.insert(l.argv.end(), {"--max-memory", std::to_string(memoryShare), "sweep", "task",
-                               d.root, std::to_string(k)});
+  l.argv.insert(l.argv.end(), {"--max-memory", std::to_string(memoryShare), "sweep", "task", d.root,
+                               std::to_string(k)});
+  // The slot's own values replace the parent's (CUDA_VISIBLE_DEVICES only where the slot sets it).
   auto overridden = [&](const std::string& e) {
-    for (const char* name : {"OMP_NUM_THREADS=", "VOXCAM_SWEEP_ENGINE=", "CUDA_VISIBLE_DEVICES="})
-      if (e.rfind(name, 0) == 0 && (slot.cudaDevices || std::string(name) != "CUDA_VISIBLE_DEVICES="))
-        return true;
-    return false;
+    return e.rfind("OMP_NUM_THREADS=", 0) == 0 || e.rfind("VOXCAM_SWEEP_ENGINE=", 0) == 0 ||
+           (slot.cudaDevices && e.rfind("CUDA_VISIBLE_DEVICES=", 0) == 0);
   };
   for (char** e = environ; *e; ++e)
     if (!overridden(*e)) l.env.emplace_back(*e);
@@ -141,14 +142,30 @@ LocalSummary runLocal(const SweepDir& d, const std::vector<size_t>& variants,
   const std::vector<int> cpus = allowedCpus();
   const std::vector<std::string> gpus = o.useGpus ? visibleGpus() : std::vector<std::string>{};
   if (o.jobs > int(cpus.size()) && !o.quiet)
-    std::fprintf(stderr, "voxcam: note: --jobs %d is more than the %zu cores: %zu workers at a "
-                 "time (no oversubscription)\n", o.jobs, cpus.size(), cpus.size());
+    std::fprintf(stderr,
+                 "voxcam: note: --jobs %d is more than the %zu cores: %zu workers at a "
+                 "time (no oversubscription)\n",
+                 o.jobs, cpus.size(), cpus.size());
   int jobs = o.jobs > 0 ? o.jobs : (gpus.empty() ? int(cpus.size()) : int(gpus.size()));
   jobs = std::min<int>(jobs, int(variants.size()));
   const std::vector<WorkerSlot> slots = assignSlots(cpus, gpus, jobs);
   sum.workers = int(slots.size());
   // Each worker's share of the memory budget: together they stay within it.
   const size_t share = std::max<size_t>(1 << 20, memoryBudget() / slots.size());
+  if (!o.quiet) {
+    size_t gpuSlots = 0;
+    for (const auto& s : slots) gpuSlots += s.cudaDevices && !s.cudaDevices->empty();
+    const size_t lo = slots.back().cpus.size(), hi = slots.front().cpus.size();
+    const std::string cores =
+        (lo == hi ? std::to_string(lo) : std::to_string(lo) + "-" + std::to_string(hi)) +
+        (hi == 1 ? " core" : " cores");
+    const std::string gpu = gpuSlots ? ", " + std::to_string(gpuSlots) + " with a GPU" : "";
+    std::fprintf(stderr,
+                 "voxcam: sweep: %zu variants on %zu workers (%s each%s, %s of memory "
+                 "each)\n",
+                 variants.size(), slots.size(), cores.c_str(), gpu.c_str(),
+                 formatBytes(double(share)).c_str());
+  }
 
   Progress progress("sweep", variants.size());
   std::map<pid_t, std::pair<size_t, size_t>> running;  // pid → (slot, variant)

@@ -1,11 +1,10 @@
-#include "tools/sweep/collect.h"
-
 #include <algorithm>
 #include <filesystem>
 #include <map>
 #include <set>
 
 #include "core/errors.h"
+#include "tools/sweep/collect.h"
 #include "tools/sweep/scene_path.h"
 
 namespace fs = std::filesystem;
@@ -53,8 +52,7 @@ void relativize(json& j, const std::string& prefix) {
 }  // namespace
 
 const std::vector<std::string>& runDependentColumns() {
-  static const std::vector<std::string> cols = {"plan_s", "simulate_s", "wall_s", "engine",
-                                                "host"};
+  static const std::vector<std::string> cols = {"plan_s", "simulate_s", "wall_s", "engine", "host"};
   return cols;
 }
 

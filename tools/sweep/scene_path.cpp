@@ -58,8 +58,7 @@ void setAtPath(nlohmann::json& doc, const std::string& path, const nlohmann::jso
       at = &(*at)[*key];
     } else {
       const size_t idx = std::get<size_t>(steps[s]);
-      if (!at->is_array())
-        throw InputError(path + ": " + walked + " is not an array in the scene");
+      if (!at->is_array()) throw InputError(path + ": " + walked + " is not an array in the scene");
       if (idx >= at->size())
         throw InputError(path + ": " + walked + " has " + std::to_string(at->size()) +
                          " entries, no [" + std::to_string(idx) + "]");

@@ -47,7 +47,9 @@ std::string taskScript(const SweepDir& d, const SlurmSubmit& o) {
   for (const auto& a : o.globalArgs) cmd += " " + shellQuote(a);
   const std::string logs = shellQuote((fs::path(d.root) / "logs").string());
   return "#!/bin/bash\n"
-         "# One variant of the sweep in " + d.root + " per array element (voxcam sweep).\n"
+         "# One variant of the sweep in " +
+         d.root +
+         " per array element (voxcam sweep).\n"
          "k=$SLURM_ARRAY_TASK_ID\n"
          "export VOXCAM_SWEEP_ENGINE=slurm\n"
          "export OMP_NUM_THREADS=${SLURM_CPUS_PER_TASK:-1}\n"
@@ -58,8 +60,9 @@ std::string taskScript(const SweepDir& d, const SlurmSubmit& o) {
          "fi\n" +
          cmd + " \"${mem[@]}\" sweep task " + shellQuote(d.root) + " \"$k\"\n" +
          "rc=$?\n"
-         "echo \"$rc\" >" + logs + "/\"$k\".exit.tmp && mv -f " + logs + "/\"$k\".exit.tmp " +
-         logs + "/\"$k\".exit\n"
+         "echo \"$rc\" >" +
+         logs + "/\"$k\".exit.tmp && mv -f " + logs + "/\"$k\".exit.tmp " + logs +
+         "/\"$k\".exit\n"
          "exit \"$rc\"\n";
 }
 
@@ -161,9 +164,10 @@ std::vector<std::string> collectArgs(const Sweep& s, const SweepDir& d,
 Submission submitSlurm(const Sweep& s, const SweepDir& d, const std::vector<size_t>& variants,
                        const SlurmSubmit& o) {
   if (!onPath("sbatch"))
-    throw UsageError("sbatch is not on PATH (--engine slurm needs Slurm's client tools; "
-                     "tools/slurm-local start runs a one-node cluster here)",
-                     "--engine slurm");
+    throw UsageError(
+        "sbatch is not on PATH (--engine slurm needs Slurm's client tools; "
+        "tools/slurm-local start runs a one-node cluster here)",
+        "--engine slurm");
   fs::create_directories(fs::path(d.root) / "slurm");
   writeScript((fs::path(d.root) / "slurm" / "task.sh").string(), taskScript(d, o));
   writeScript((fs::path(d.root) / "slurm" / "collect.sh").string(), collectScript(d, o));
@@ -271,8 +275,9 @@ std::vector<QueueEntry> queryJobs(const std::vector<std::string>& jobs) {
 
 bool activeState(const std::string& s) {
   static const std::set<std::string> active = {
-      "PENDING", "RUNNING", "CONFIGURING", "COMPLETING", "REQUEUED", "RESIZING", "SUSPENDED",
-      "REQUEUE_HOLD", "REQUEUE_FED", "SIGNALING", "STAGE_OUT", "STOPPED", "RESV_DEL_HOLD"};
+      "PENDING",   "RUNNING",   "CONFIGURING",  "COMPLETING",  "REQUEUED",
+      "RESIZING",  "SUSPENDED", "REQUEUE_HOLD", "REQUEUE_FED", "SIGNALING",
+      "STAGE_OUT", "STOPPED",   "RESV_DEL_HOLD"};
   return active.count(s) > 0;
 }
 

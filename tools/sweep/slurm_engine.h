@@ -27,7 +27,8 @@ struct SlurmSubmit {
 // sbatch's arguments for the array and for the collect job (without "sbatch").
 std::vector<std::string> arrayArgs(const Sweep& s, const SweepDir& d, const std::string& spec,
                                    const std::vector<std::string>& extra);
-std::vector<std::string> collectArgs(const Sweep& s, const SweepDir& d, const std::string& arrayJob);
+std::vector<std::string> collectArgs(const Sweep& s, const SweepDir& d,
+                                     const std::string& arrayJob);
 
 struct Submission {
   std::string arrayJob, collectJob;

@@ -94,9 +94,10 @@ SweepDir createSweepDir(const Sweep& s, const std::string& dir) {
 Sweep openSweepDir(const std::string& dir) {
   const std::string file = (fs::path(dir) / "sweep.json").string();
   if (!fs::is_regular_file(file))
-    throw InputError("not a sweep folder (no sweep.json; 'voxcam sweep SWEEP.json --out DIR' "
-                     "makes one)",
-                     SourceLocation{dir});
+    throw InputError(
+        "not a sweep folder (no sweep.json; 'voxcam sweep SWEEP.json --out DIR' "
+        "makes one)",
+        SourceLocation{dir});
   return sweepFromJson(scene::readJsonFile(file), file);
 }
 
@@ -119,8 +120,8 @@ VariantFiles scanVariant(const SweepDir& d, size_t k) {
     // Exit 0 without a result folder cannot come from a finished task: count it as failed.
     v.state = VariantFiles::Failed;
     if (v.reason.empty())
-      v.reason = status.rfind("signal ", 0) == 0 ? "killed by " + status
-                                                : "exit " + std::to_string(code);
+      v.reason =
+          status.rfind("signal ", 0) == 0 ? "killed by " + status : "exit " + std::to_string(code);
   }
   return v;
 }

@@ -17,11 +17,16 @@ namespace {
 std::string esc(const std::string& s) {
   std::string o;
   for (char c : s) {
-    if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '&') o += "&amp;";
-    else if (c == '"') o += "&quot;";
-    else o += c;
+    if (c == '<')
+      o += "&lt;";
+    else if (c == '>')
+      o += "&gt;";
+    else if (c == '&')
+      o += "&amp;";
+    else if (c == '"')
+      o += "&quot;";
+    else
+      o += c;
   }
   return o;
 }
@@ -51,7 +56,8 @@ std::string paretoSvg(const Results& r) {
   for (size_t i = 0; i < r.rows.size(); ++i) {
     const json* x = findAtPath(r.rows[i].metrics, "cycle_time_s");
     const json* y = findAtPath(r.rows[i].metrics, "scallop.max_mm");
-    if (x && y && x->is_number() && y->is_number()) pts.push_back({x->get<double>(), y->get<double>(), i});
+    if (x && y && x->is_number() && y->is_number())
+      pts.push_back({x->get<double>(), y->get<double>(), i});
   }
   if (pts.empty()) return "<p>No finished variant with cycle time and scallop to chart.</p>";
   double x0 = pts[0].x, x1 = x0, y0 = pts[0].y, y1 = y0;
@@ -124,20 +130,21 @@ rows.forEach(r=>t.tBodies[0].appendChild(r));}
 }  // namespace
 
 std::string reportHtml(const Results& r, const Sweep& s) {
-  std::string h = "<!DOCTYPE html><html><head><meta charset='utf-8'><title>sweep " +
-                  esc(s.name) + "</title><style>"
+  std::string h = "<!DOCTYPE html><html><head><meta charset='utf-8'><title>sweep " + esc(s.name) +
+                  "</title><style>"
                   "body{font-family:sans-serif;margin:1.5em}table{border-collapse:collapse;"
                   "font-size:13px}th,td{border:1px solid #ccc;padding:2px 6px;text-align:right}"
                   "th{cursor:pointer;background:#eee;position:sticky;top:0}"
                   "tr.pass td.st{color:#171}tr.fail td.st,tr.failed td.st,tr.missing td.st"
                   "{color:#b11}tr.best{background:#efe}.chart text{font-size:11px}"
-                  "</style>" + std::string(kScript) + "</head><body>";
+                  "</style>" +
+                  std::string(kScript) + "</head><body>";
   h += "<h1>Sweep " + esc(s.name) + "</h1><p>" + std::to_string(r.rows.size()) +
        " variants: " + std::to_string(r.pass) + " pass, " + std::to_string(r.fail) +
        " fail acceptance, " + std::to_string(r.failed.size()) + " failed to run, " +
-       std::to_string(r.missing.size()) + " missing. Objective: " +
-       (s.objective.minimize ? "minimise " : "maximise ") + esc(s.objective.metric) +
-       " among the passing variants.</p>";
+       std::to_string(r.missing.size()) +
+       " missing. Objective: " + (s.objective.minimize ? "minimise " : "maximise ") +
+       esc(s.objective.metric) + " among the passing variants.</p>";
   h += "<p><b>" + std::string(r.best ? "Best: " : "No best: ") + "</b>" + esc(r.why) +
        (r.best ? " (<a href='best.ngc'>best.ngc</a>, <a href='best.json'>best.json</a>)" : "") +
        "</p>";
@@ -154,7 +161,8 @@ std::string reportHtml(const Results& r, const Sweep& s) {
              cols.end());
   for (const auto& m : r.metrics)
     if (std::find(cols.begin(), cols.end(), m) == cols.end()) cols.push_back(m);
-  h += "<h2>Variants</h2><p>Click a heading to sort.</p><table><thead><tr><th onclick='sortBy(this)'>"
+  h += "<h2>Variants</h2><p>Click a heading to sort.</p><table><thead><tr><th "
+       "onclick='sortBy(this)'>"
        "variant</th><th onclick='sortBy(this)'>status</th>";
   for (const auto& k : r.keys) h += "<th onclick='sortBy(this)'>" + esc(k) + "</th>";
   for (const auto& c : cols) h += "<th onclick='sortBy(this)'>" + esc(c) + "</th>";

@@ -33,9 +33,9 @@ std::vector<std::pair<std::string, json>> pathMap(const json& j, const ordered_j
                                                   const std::string& where,
                                                   const std::string& file) {
   if (!j.is_object())
-    throw InputError(where + ": expected an object of scene key paths, got " +
-                         scene::describeJson(j),
-                     SourceLocation{file});
+    throw InputError(
+        where + ": expected an object of scene key paths, got " + scene::describeJson(j),
+        SourceLocation{file});
   std::vector<std::pair<std::string, json>> out;
   for (const auto& key : orderedKeys(order)) {
     try {
@@ -118,8 +118,7 @@ void expandList(Sweep& s, const json& list, const ordered_json& order) {
     throw InputError("variants: expected a non-empty array of {key path: value} objects",
                      SourceLocation{s.file});
   if (list.size() > kMaxVariants)
-    throw InputError("variants: more than " + std::to_string(kMaxVariants),
-                     SourceLocation{s.file});
+    throw InputError("variants: more than " + std::to_string(kMaxVariants), SourceLocation{s.file});
   for (size_t k = 0; k < list.size(); ++k) {
     Variant v;
     v.params = pathMap(list[k], order[k], scene::indexPath("variants", k), s.file);
@@ -136,9 +135,10 @@ void expandPrograms(Sweep& s, scene::JsonObject& root, const std::string& dir) {
   if (programs.empty()) root.fail("programs", "a non-empty array of G-code paths");
   if (!root.has("scene")) {
     if (!root.has("part") || !root.has("blank"))
-      throw InputError("programs: give \"scene\" (a base scene) or \"part\" and \"blank\" "
-                       "(and \"tools\", \"simulation\") for the programs to be verified against",
-                       SourceLocation{s.file});
+      throw InputError(
+          "programs: give \"scene\" (a base scene) or \"part\" and \"blank\" "
+          "(and \"tools\", \"simulation\") for the programs to be verified against",
+          SourceLocation{s.file});
     s.scene = json::object();
     s.scene["name"] = s.name;
     for (const char* k : {"part", "blank", "tools", "simulation", "acceptance", "machine",
@@ -179,8 +179,8 @@ json variantDocument(const Sweep& s, size_t k) {
 }
 
 scene::Scene buildVariant(const Sweep& s, size_t k) {
-  const std::string who = "variant " + std::to_string(k) + " (" +
-                          describeParams(s.variants.at(k)) + "): ";
+  const std::string who =
+      "variant " + std::to_string(k) + " (" + describeParams(s.variants.at(k)) + "): ";
   try {
     return scene::parseScene(variantDocument(s, k), s.sceneFile, s.sceneDir);
   } catch (const InputError& e) {
@@ -201,9 +201,10 @@ Sweep loadSweep(const std::string& path) {
   scene::JsonObject root(j, "", s.file);
   const int forms = int(root.has("vary")) + int(root.has("variants")) + int(root.has("programs"));
   if (forms != 1)
-    throw InputError("the sweep needs exactly one of \"vary\" (a grid), \"variants\" (a list) "
-                     "and \"programs\" (G-code to verify)",
-                     SourceLocation{s.file});
+    throw InputError(
+        "the sweep needs exactly one of \"vary\" (a grid), \"variants\" (a list) "
+        "and \"programs\" (G-code to verify)",
+        SourceLocation{s.file});
   if (root.has("scene")) {
     s.sceneFile = absPath(dir, root.string("scene"));
     s.scene = scene::readJsonFile(s.sceneFile);
@@ -248,9 +249,12 @@ json sweepToJson(const Sweep& s) {
   j["programs"] = s.programs;
   j["objective"] = {{"metric", s.objective.metric}, {"goal", s.objective.minimize ? "min" : "max"}};
   if (s.render) j["render"] = *s.render;
-  j["slurm"] = {{"partition", s.slurm.partition}, {"time", s.slurm.time},
-                {"mem", s.slurm.mem},             {"account", s.slurm.account},
-                {"gres", s.slurm.gres},           {"cpus_per_task", s.slurm.cpusPerTask},
+  j["slurm"] = {{"partition", s.slurm.partition},
+                {"time", s.slurm.time},
+                {"mem", s.slurm.mem},
+                {"account", s.slurm.account},
+                {"gres", s.slurm.gres},
+                {"cpus_per_task", s.slurm.cpusPerTask},
                 {"max_parallel", s.slurm.maxParallel}};
   return j;
 }

@@ -71,8 +71,8 @@ SweepStatus sweepStatus(const SweepDir& d, const Sweep& s) {
     v.variant = k;
     const VariantFiles f = scanVariant(d, k);
     if (f.state == VariantFiles::Done) {
-      const json m = json::parse(readText((fs::path(d.variant(k)) / "metrics.json").string()),
-                                 nullptr, false);
+      const json m =
+          json::parse(readText((fs::path(d.variant(k)) / "metrics.json").string()), nullptr, false);
       v.state = m.is_object() && m.value("verdict", "") == "pass" ? "pass" : "fail";
     } else {
       const auto job = jobOf.find(k);
@@ -103,8 +103,11 @@ json statusJson(const SweepStatus& st) {
   json vs = json::array();
   for (const auto& v : st.variants)
     vs.push_back({{"variant", v.variant}, {"state", v.state}, {"detail", v.detail}});
-  return {{"engine", st.engine}, {"counts", st.counts}, {"active_jobs", st.activeJobs},
-          {"jobs", st.jobs}, {"variants", vs}};
+  return {{"engine", st.engine},
+          {"counts", st.counts},
+          {"active_jobs", st.activeJobs},
+          {"jobs", st.jobs},
+          {"variants", vs}};
 }
 
 std::string statusText(const SweepStatus& st, const Sweep& s) {
@@ -113,15 +116,14 @@ std::string statusText(const SweepStatus& st, const Sweep& s) {
     return std::to_string(it == st.counts.end() ? 0 : it->second);
   };
   std::string out = "sweep " + s.name + ": " + std::to_string(st.variants.size()) +
-                    " variants: " + n("pass") + " pass, " + n("fail") + " fail, " +
-                    n("running") + " running, " + n("pending") + " pending, " + n("failed") +
-                    " failed, " + n("missing") + " missing" +
+                    " variants: " + n("pass") + " pass, " + n("fail") + " fail, " + n("running") +
+                    " running, " + n("pending") + " pending, " + n("failed") + " failed, " +
+                    n("missing") + " missing" +
                     (st.engine.empty() ? "" : " (engine " + st.engine + ")") + "\n";
   for (const auto& j : st.jobs)
     out += "  slurm array job " + j.value("array_job", "") + ", collect job " +
            j.value("collect_job", "") +
-           (j.value("collect_state", "").empty() ? "" : " " + j.value("collect_state", "")) +
-           "\n";
+           (j.value("collect_state", "").empty() ? "" : " " + j.value("collect_state", "")) + "\n";
   for (const auto& v : st.variants)
     if (v.state != "pass" && v.state != "fail")
       out += "  variant " + std::to_string(v.variant) + ": " + v.state +

@@ -22,8 +22,8 @@ struct VariantStatus {
 struct SweepStatus {
   std::string engine;  // the last engine used ("" before any run)
   std::vector<VariantStatus> variants;
-  std::map<std::string, size_t> counts;  // state → variants
-  std::vector<std::string> activeJobs;   // Slurm jobs still pending or running
+  std::map<std::string, size_t> counts;           // state → variants
+  std::vector<std::string> activeJobs;            // Slurm jobs still pending or running
   nlohmann::json jobs = nlohmann::json::array();  // per job: id, role, states
 };
 

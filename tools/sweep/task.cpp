@@ -53,10 +53,10 @@ void runTask(const std::string& dir, long long k, const VariantRunner& run) {
   const SweepDir d{fs::absolute(dir).lexically_normal().string()};
   const scene::Scene sc = buildVariant(s, size_t(k));
   const std::string host = hostName();
-  const std::string tmp = (fs::path(d.root) / "variants" /
-                           ("." + std::to_string(k) + ".tmp-" + host + "-" +
-                            std::to_string(getpid())))
-                              .string();
+  const std::string tmp =
+      (fs::path(d.root) / "variants" /
+       ("." + std::to_string(k) + ".tmp-" + host + "-" + std::to_string(getpid())))
+          .string();
   const std::string final = d.variant(size_t(k));
   std::error_code ec;
   fs::remove_all(tmp, ec);
