@@ -3,6 +3,7 @@
 // assignment of the worker pool with a faked device list, and a killed task resumed.
 #include <gtest/gtest.h>
 
+#include <csignal>
 #include <sstream>
 #include <thread>
 
@@ -96,4 +97,52 @@ TEST(SweepE2e, ProgramsAgainstOnePartKeepsTheFastestCleanProgram) {
   const json best = json::parse(slurp(dir / "out/best.json"));
   EXPECT_EQ(best["variant"], 2);
   EXPECT_EQ(slurp(dir / "out/best.ngc"), clean);
+}
+
+TEST(SweepE2e, KilledWorkerShowsAsMissingAndResumeCompletesTheTable) {
+  const fs::path dir = scratch("killed");
+  // Variant 1 at a fine voxel runs for seconds: long enough to be killed mid-run.
+  write(dir / "s.json", "{\"scene\": " + json((repoRoot() / "scenes/pocket.json").string()).dump() +
+                            R"(, "variants": [{"simulation.voxel": 0.6}, {"simulation.voxel": 0.15},
+                               {"simulation.voxel": 0.6}], "render": false})");
+  const fs::path out = dir / "out";
+  const std::string cmd = "(" + quote(VOXCAM_EXE) + " --quiet sweep " +
+                          quote((dir / "s.json").string()) + " --out " + quote(out.string()) +
+                          " --jobs 1 >/dev/null 2>&1; echo $? > " + quote((dir / "rc").string()) +
+                          ") &";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  // The worker's temporary result folder is named for its pid: kill it there.
+  pid_t worker = 0;
+  for (int i = 0; i < 1200 && !worker; ++i) {
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(out / "variants", ec)) {
+      const std::string n = e.path().filename().string();
+      if (n.rfind(".1.tmp-", 0) == 0) worker = std::stoi(n.substr(n.rfind('-') + 1));
+    }
+    if (!worker) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_GT(worker, 0) << "variant 1 never started";
+  kill(worker, SIGKILL);
+  for (int i = 0; i < 1200 && !fs::exists(dir / "rc"); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(slurp(dir / "rc"), "1\n");  // finished with a variant missing
+  const Result st = voxcam({"sweep", "status", out.string(), "--json"});
+  ASSERT_EQ(st.code, 0) << st.err;
+  const json s = json::parse(st.out);
+  EXPECT_EQ(s["variants"][1]["state"], "missing") << s.dump();
+  EXPECT_NE(s["variants"][1]["detail"].get<std::string>().find("stopped (signal 9)"),
+            std::string::npos)
+      << s.dump();
+  EXPECT_EQ(s["variants"][0]["state"], "pass");
+  EXPECT_EQ(s["variants"][2]["state"], "pass");
+  EXPECT_EQ(json::parse(slurp(out / "results.json"))["rows"][1]["status"], "missing");
+
+  const Result res = voxcam({"--quiet", "sweep", "resume", out.string()});
+  ASSERT_EQ(res.code, 0) << res.err;
+  const json again = json::parse(slurp(out / "results.json"));
+  EXPECT_EQ(again["counts"]["missing"], 0);
+  EXPECT_EQ(again["counts"]["pass"], 3);
+  for (const auto& e : fs::directory_iterator(out / "variants"))
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
 }

@@ -57,10 +57,22 @@ std::string taskScript(const SweepDir& d, const SlurmSubmit& o) {
          "mem=()\n"
          "if [ -n \"${SLURM_MEM_PER_NODE:-}\" ]; then\n"
          "  mem=(--max-memory \"$((SLURM_MEM_PER_NODE * 9 / 10))M\")\n"
-         "fi\n" +
-         cmd + " \"${mem[@]}\" sweep task " + shellQuote(d.root) + " \"$k\"\n" +
+         "fi\n"
+         "# scancel and time limits send SIGTERM: pass it on, wait for voxcam to remove its\n"
+         "# temporary folder, and record how the task ended.\n"
+         "sig=\n"
+         "trap 'sig=15; kill -TERM \"$child\" 2>/dev/null' TERM\n" +
+         cmd + " \"${mem[@]}\" sweep task " + shellQuote(d.root) + " \"$k\" &\n" +
+         "child=$!\n"
+         "wait \"$child\"\n"
          "rc=$?\n"
-         "echo \"$rc\" >" +
+         "while kill -0 \"$child\" 2>/dev/null; do\n"
+         "  wait \"$child\"\n"
+         "  rc=$?\n"
+         "done\n"
+         "status=$rc\n"
+         "if [ -n \"$sig\" ]; then status=\"signal $sig\"; fi\n"
+         "echo \"$status\" >" +
          logs + "/\"$k\".exit.tmp && mv -f " + logs + "/\"$k\".exit.tmp " + logs +
          "/\"$k\".exit\n"
          "exit \"$rc\"\n";

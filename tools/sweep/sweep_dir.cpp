@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -110,19 +111,25 @@ VariantFiles scanVariant(const SweepDir& d, size_t k) {
   }
   const std::string status = readText(d.exitFile(k));
   v.reason = lastLine(d.errLog(k));
-  if (!status.empty()) {
-    int code = 0;
-    if (status.rfind("signal ", 0) == 0)
-      code = 128 + std::atoi(status.c_str() + 7);
-    else
-      code = std::atoi(status.c_str());
-    v.exitCode = code;
-    // Exit 0 without a result folder cannot come from a finished task: count it as failed.
-    v.state = VariantFiles::Failed;
-    if (v.reason.empty())
-      v.reason =
-          status.rfind("signal ", 0) == 0 ? "killed by " + status : "exit " + std::to_string(code);
-  }
+  if (status.empty()) return v;
+  const bool signalled = status.rfind("signal ", 0) == 0;
+  const int code = signalled ? 128 + std::atoi(status.c_str() + 7) : std::atoi(status.c_str());
+  v.exitCode = code;
+  // Stopped from outside (scancel, a time limit, Ctrl-C, kill): the result is missing, not
+  // wrong. 130 is voxcam's own exit after SIGINT or SIGTERM. Anything else, a crash included,
+  // failed; so does exit 0 without a result folder, which no finished task leaves.
+  const int sig = code - 128;
+  const bool stopped = code == 130 || sig == SIGTERM || sig == SIGKILL || sig == SIGHUP;
+  v.state = stopped ? VariantFiles::Missing : VariantFiles::Failed;
+  std::string how;
+  if (code == 130)
+    how = "stopped (interrupted)";
+  else if (code > 128)
+    how = std::string(stopped ? "stopped" : "crashed") + " (signal " + std::to_string(sig) + ")";
+  if (!how.empty())
+    v.reason = how + (v.reason.empty() ? "" : ": " + v.reason);
+  else if (v.reason.empty())
+    v.reason = "exit " + std::to_string(code);
   return v;
 }
 

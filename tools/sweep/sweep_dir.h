@@ -32,8 +32,10 @@ Sweep openSweepDir(const std::string& dir);
 struct VariantFiles {
   enum State { Done, Failed, Missing };
   State state = Missing;
-  std::optional<int> exitCode;  // Failed: the task's status (128 + signal for a signal)
-  std::string reason;           // Failed/Missing: the last line of its stderr, if any
+  // The recorded status (128 + signal for a signal); a task stopped from outside (SIGTERM,
+  // SIGKILL, SIGHUP, exit 130) is Missing, any other status Failed.
+  std::optional<int> exitCode;
+  std::string reason;  // Failed/Missing: how it ended and the last line of its stderr, if any
 };
 VariantFiles scanVariant(const SweepDir& d, size_t k);
 // Forgets a failed or missing variant's exit status and temporaries before it runs again.
