@@ -157,3 +157,17 @@ TEST(SweepSpec, RefusesMalformedSweeps) {
       std::string::npos);
   EXPECT_NE(err("{\"scene\": \n\"base.json\",").find("invalid JSON"), std::string::npos);
 }
+
+TEST(SweepSpec, BundledSweepsLoad) {
+  const fs::path dir = fs::path(VOXCAM_TEST_DATA).parent_path().parent_path() / "scenes/sweeps";
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (e.path().extension() != ".json") continue;
+    EXPECT_NO_THROW({
+      const Sweep s = loadSweep(e.path().string());
+      EXPECT_GE(s.variants.size(), 2u);
+    }) << e.path();
+    ++n;
+  }
+  EXPECT_GE(n, 1);
+}

@@ -79,8 +79,10 @@ std::string taskScript(const SweepDir& d, const SlurmSubmit& o) {
 }
 
 std::string collectScript(const SweepDir& d, const SlurmSubmit& o) {
-  return "#!/bin/bash\n# Collects the sweep in " + d.root + " (voxcam sweep).\nexec " +
-         shellQuote(o.exe) + " sweep collect " + shellQuote(d.root) + "\n";
+  // Exit 1 (no best yet, or variants missing) still wrote every output: the job did its work.
+  return "#!/bin/bash\n# Collects the sweep in " + d.root + " (voxcam sweep).\n" +
+         shellQuote(o.exe) + " sweep collect " + shellQuote(d.root) + "\nrc=$?\n" +
+         "if [ \"$rc\" -eq 1 ]; then exit 0; fi\nexit \"$rc\"\n";
 }
 
 void common(std::vector<std::string>& a, const Sweep& s) {
