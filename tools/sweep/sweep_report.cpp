@@ -51,7 +51,7 @@ struct Point {
 
 // Cycle time (x) against max scallop (y) of every finished variant; the passing ones no other
 // passing one beats on both axes joined as the Pareto front.
-std::string paretoSvg(const Results& r) {
+std::string paretoSvg(const Results& r, const Sweep& s) {
   std::vector<Point> pts;
   for (size_t i = 0; i < r.rows.size(); ++i) {
     const json* x = findAtPath(r.rows[i].metrics, "cycle_time_s");
@@ -64,6 +64,11 @@ std::string paretoSvg(const Results& r) {
   for (const auto& p : pts) {
     x0 = std::min(x0, p.x), x1 = std::max(x1, p.x), y0 = std::min(y0, p.y), y1 = std::max(y1, p.y);
   }
+  // The base scene's scallop limit, drawn across: what separates green from red (unless a
+  // variant changes it).
+  const json* limit = findAtPath(s.scene, "acceptance.max_scallop_mm");
+  const bool hasLimit = limit && limit->is_number();
+  if (hasLimit) y0 = std::min(y0, limit->get<double>()), y1 = std::max(y1, limit->get<double>());
   const double padX = std::max((x1 - x0) * 0.08, 1e-9 + std::abs(x0) * 0.05);
   const double padY = std::max((y1 - y0) * 0.08, 1e-9 + std::abs(y0) * 0.05);
   x0 -= padX, x1 += padX, y0 = std::max(0.0, y0 - padY), y1 += padY;
@@ -86,6 +91,13 @@ std::string paretoSvg(const Results& r) {
          "' text-anchor='middle'>cycle time (s)</text>";
   svg += "<text transform='rotate(-90)' x='" + std::to_string(-(H - B + T) / 2) +
          "' y='16' text-anchor='middle'>max scallop (mm)</text>";
+  if (hasLimit) {
+    const std::string y = num(sy(limit->get<double>()), "%.1f");
+    svg += "<line x1='" + std::to_string(L) + "' x2='" + std::to_string(W - R) + "' y1='" + y +
+           "' y2='" + y + "' stroke='#d33' stroke-dasharray='2 4'/><text x='" +
+           std::to_string(W - R - 4) + "' y='" + y + "' dy='-4' text-anchor='end' fill='#b11'>" +
+           "scallop limit " + num(limit->get<double>()) + " mm</text>";
+  }
   std::vector<Point> front;
   for (const auto& p : pts) {
     if (r.rows[p.row].status != "pass") continue;
@@ -148,7 +160,7 @@ std::string reportHtml(const Results& r, const Sweep& s) {
   h += "<p><b>" + std::string(r.best ? "Best: " : "No best: ") + "</b>" + esc(r.why) +
        (r.best ? " (<a href='best.ngc'>best.ngc</a>, <a href='best.json'>best.json</a>)" : "") +
        "</p>";
-  h += "<h2>Cycle time against max scallop</h2>" + paretoSvg(r) +
+  h += "<h2>Cycle time against max scallop</h2>" + paretoSvg(r, s) +
        "<p>Green: passes the acceptance spec; red: fails it. The dashed line joins the passing "
        "variants that no other passing variant beats on both.</p>";
   std::vector<std::string> cols = {"cycle_time_s", "gouge.max_depth_mm", "scallop.max_mm",

@@ -1,5 +1,6 @@
 #include "tools/sweep/sweep_spec.h"
 
+#include <algorithm>
 #include <filesystem>
 
 #include "core/errors.h"
