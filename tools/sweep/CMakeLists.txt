@@ -13,5 +13,6 @@ voxcam_library(sweep
     process.cpp
     local_engine.cpp
     slurm_engine.cpp
+    slurm_queue.cpp
     sweep_status.cpp
   PUBLIC_DEPS voxcam::scene voxcam::core nlohmann_json::nlohmann_json)

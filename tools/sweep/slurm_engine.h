@@ -1,12 +1,12 @@
 #pragma once
 // The Slurm engine: one `sbatch --array` submission whose tasks run `voxcam sweep task DIR K`
 // (never one submission per variant), then one collect job that runs after it whatever its
-// tasks' fate (--dependency=afterany). Job state comes from squeue (and sacct where accounting
-// is on) together with the tasks' own files (sweep_dir.h).
+// tasks' fate (--dependency=afterany). Job state: slurm_queue.h and the tasks' own files.
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
+#include "tools/sweep/slurm_queue.h"
 #include "tools/sweep/sweep_dir.h"
 #include "tools/sweep/sweep_spec.h"
 
@@ -40,23 +40,9 @@ struct Submission {
 Submission submitSlurm(const Sweep& s, const SweepDir& d, const std::vector<size_t>& variants,
                        const SlurmSubmit& o);
 
-struct QueueEntry {
-  std::string job;      // the array's job id (or the job's own)
-  long arrayTask = -1;  // -1: not an array element
-  std::string state;    // PENDING, RUNNING, COMPLETED, CANCELLED, FAILED, TIMEOUT, ...
-  std::string reason;
-};
-// Parses `squeue -h -r -t all -o '%F|%K|%T|%r'` (also sacct-like "JobID|State" lines).
-std::vector<QueueEntry> parseSqueue(const std::string& out);
-// Queries squeue for these jobs; entries Slurm no longer remembers are simply absent.
-std::vector<QueueEntry> queryJobs(const std::vector<std::string>& jobs);
-bool activeState(const std::string& state);  // pending, running, configuring, completing, ...
-
 // engine.json: {"engine": "local" | "slurm", "submissions": [{"array_job", "collect_job",
 // "variants", "array"}]}.
 nlohmann::json readEngineFile(const SweepDir& d);
 void recordEngine(const SweepDir& d, const std::string& engine, const Submission* sub);
-// Waits until none of the jobs is pending or running (polling squeue each second).
-void waitForJobs(const std::vector<std::string>& jobs);
 
 }  // namespace voxcam::sweep
