@@ -106,7 +106,8 @@ TEST(SweepE2e, KilledWorkerShowsAsMissingAndResumeCompletesTheTable) {
                             R"(, "variants": [{"simulation.voxel": 0.6}, {"simulation.voxel": 0.15},
                                {"simulation.voxel": 0.6}], "render": false})");
   const fs::path out = dir / "out";
-  const std::string cmd = "(" + quote(VOXCAM_EXE) + " --quiet sweep " +
+  std::string cmd = "(";  // piece by piece: GCC 12 -Wrestrict on "(" + string (PR 105329)
+  cmd += quote(VOXCAM_EXE) + " --quiet sweep " +
                           quote((dir / "s.json").string()) + " --out " + quote(out.string()) +
                           " --jobs 1 >/dev/null 2>&1; echo $? > " + quote((dir / "rc").string()) +
                           ") &";

@@ -60,7 +60,10 @@ inline Result sh(const std::string& cmdline) {
 
 inline Result voxcam(const std::vector<std::string>& args, const std::string& env = "") {
   std::string cmd = env + (env.empty() ? "" : " ") + quote(VOXCAM_EXE);
-  for (const auto& a : args) cmd += " " + quote(a);
+  for (const auto& a : args) {
+    cmd += ' ';  // piece by piece: GCC 12 -Wrestrict on " " + string (PR 105329)
+    cmd += quote(a);
+  }
   return sh(cmd);
 }
 

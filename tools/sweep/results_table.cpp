@@ -120,12 +120,20 @@ std::string resultsCsv(const Results& r, const Sweep& s) {
       flattenMetrics(row.metrics, "", v);
       flat.insert(v.begin(), v.end());
     }
-    out += std::to_string(row.variant) + "," + row.status;
-    for (const auto& k : r.keys) out += "," + csvCell(paramCell(row, s, k));
-    out += "," + cellOf(row.metrics.value("verdict", json()));
+    // Piece by piece: GCC 12 misfires -Wrestrict on `"," + std::string&&` (PR 105329).
+    out += std::to_string(row.variant);
+    out += ',';
+    out += row.status;
+    for (const auto& k : r.keys) {
+      out += ',';
+      out += csvCell(paramCell(row, s, k));
+    }
+    out += ',';
+    out += cellOf(row.metrics.value("verdict", json()));
     for (const auto& m : r.metrics) {
       const auto it = flat.find(m);
-      out += "," + csvCell(it == flat.end() ? "" : cellOf(it->second));
+      out += ',';
+      out += csvCell(it == flat.end() ? "" : cellOf(it->second));
     }
     const double plan = timing(row.metrics, "plan"), sim = timing(row.metrics, "simulate");
     out += "," + (plan >= 0 ? json(plan).dump() : "");

@@ -62,7 +62,9 @@ void setAtPath(nlohmann::json& doc, const std::string& path, const nlohmann::jso
       if (idx >= at->size())
         throw InputError(path + ": " + walked + " has " + std::to_string(at->size()) +
                          " entries, no [" + std::to_string(idx) + "]");
-      walked += "[" + std::to_string(idx) + "]";
+      walked += '[';  // piece by piece: GCC 12 -Wrestrict on "[" + string (PR 105329)
+      walked += std::to_string(idx);
+      walked += ']';
       at = &(*at)[idx];
     }
     if (last) *at = value;

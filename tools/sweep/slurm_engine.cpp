@@ -39,7 +39,10 @@ void writeScript(const std::string& path, const std::string& text) {
 
 std::string taskScript(const SweepDir& d, const SlurmSubmit& o) {
   std::string cmd = shellQuote(o.exe) + " --quiet";
-  for (const auto& a : o.globalArgs) cmd += " " + shellQuote(a);
+  for (const auto& a : o.globalArgs) {
+    cmd += ' ';  // piece by piece: GCC 12 -Wrestrict on " " + string (PR 105329)
+    cmd += shellQuote(a);
+  }
   const std::string logs = shellQuote((fs::path(d.root) / "logs").string());
   return "#!/bin/bash\n"
          "# One variant of the sweep in " +
@@ -92,11 +95,19 @@ std::string arraySpec(const std::vector<size_t>& v, int maxParallel) {
   for (size_t i = 0; i < v.size();) {
     size_t j = i;
     while (j + 1 < v.size() && v[j + 1] == v[j] + 1) ++j;
-    out += (out.empty() ? "" : ",") + std::to_string(v[i]);
-    if (j > i) out += "-" + std::to_string(v[j]);
+    // Piece by piece: GCC 12 misfires -Wrestrict on `"," + std::string&&` (PR 105329).
+    if (!out.empty()) out += ',';
+    out += std::to_string(v[i]);
+    if (j > i) {
+      out += '-';
+      out += std::to_string(v[j]);
+    }
     i = j + 1;
   }
-  if (maxParallel > 0) out += "%" + std::to_string(maxParallel);
+  if (maxParallel > 0) {
+    out += '%';
+    out += std::to_string(maxParallel);
+  }
   return out;
 }
 

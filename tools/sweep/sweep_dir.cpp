@@ -136,7 +136,9 @@ VariantFiles scanVariant(const SweepDir& d, size_t k) {
 void clearVariantAttempt(const SweepDir& d, size_t k) {
   std::error_code ec;
   fs::remove(d.exitFile(k), ec);
-  const std::string prefix = "." + std::to_string(k) + ".tmp-";
+  std::string prefix = ".";  // piece by piece: GCC 12 -Wrestrict on "." + string (PR 105329)
+  prefix += std::to_string(k);
+  prefix += ".tmp-";
   for (const auto& e : fs::directory_iterator(fs::path(d.root) / "variants", ec))
     if (e.path().filename().string().rfind(prefix, 0) == 0) fs::remove_all(e.path(), ec);
 }
