@@ -12,6 +12,7 @@ voxcam_library(relief_core
     field_grid.cpp
     grid_drop.cpp
     chord_step.cpp
+    span_edge.cpp
     flat_cl.cpp
     cylinder_cl.cpp
     cylinder_mesh.cpp

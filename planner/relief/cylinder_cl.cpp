@@ -5,6 +5,7 @@
 #include <optional>
 
 #include "core/errors.h"
+#include "planner/relief/span_edge.h"
 
 namespace voxcam::relief {
 
@@ -87,6 +88,17 @@ std::vector<std::vector<Vec3d>> cylinderClPasses(const FieldGrid& f, double R, c
     across = passPositions(f.x0, f.xEnd(), o.stepover);
   }
   const int along = alongU ? f.nx : (f.periodicV ? f.nv + 1 : f.nv);
+  // The stock beyond a partial wrap's arc (span_edge.h): the floor of both edge rays at s, per
+  // pass (U) or per field row (V). A full wrap has no edge.
+  const std::optional<CylinderEdge> edge =
+      f.periodicV ? std::nullopt : std::optional<CylinderEdge>(std::in_place, cutter, R);
+  const double H = f.vEnd() - f.v0;
+  auto edgeFloor = [&](double s) {
+    return edge ? std::max(edge->floor((s - f.v0) / R), edge->floor((f.v0 + H - s) / R)) : -kInf;
+  };
+  std::vector<double> floorAt(alongU ? across.size() : size_t(along));
+  for (size_t k = 0; k < floorAt.size(); ++k)
+    floorAt[k] = edgeFloor(alongU ? across[k] : f.v(int(k)));
   std::vector<std::vector<Vec3d>> passes(across.size(), std::vector<Vec3d>(size_t(along)));
   const int64_t total = int64_t(across.size()) * along;
   parallelFor(
@@ -99,11 +111,33 @@ std::vector<std::vector<Vec3d>> cylinderClPasses(const FieldGrid& f, double R, c
         const double s = alongU ? across[p] : f.v(k);
         const double z =
             drop ? drop->tipRadius(x, s / R) : cylinderTipRadius(f, R, cutter, x, s, mode);
-        passes[p][size_t(k)] = Vec3d(x, s, z);
+        passes[p][size_t(k)] = Vec3d(x, s, std::max(z, floorAt[alongU ? p : size_t(k)]));
       },
       256);
   if (o.progress) o.progress->check();
-  if (drop) return passes;  // the moves are refined after thinning (refineCylinderPass)
+  // Moves along s between two points on the edge floor can dip under it where it bends (its corner
+  // stretch, span_edge.h): both ends go up by the dip. (Along U the floor is constant.) Chord
+  // thinning and the move refinement only raise moves above these, so the program keeps it.
+  auto liftOverEdges = [&](std::vector<Vec3d>& pass) {
+    if (!edge || alongU) return;
+    for (size_t k = 0; k + 1 < pass.size(); ++k) {
+      Vec3d& a = pass[k];
+      Vec3d& b = pass[k + 1];
+      if (std::max(floorAt[k], floorAt[k + 1]) <= std::min(a.z(), b.z())) continue;
+      const double sa = a.y() - f.v0, sb = b.y() - f.v0;
+      const double dip = std::max(edge->violation(sa / R, a.z(), sb / R, b.z()),
+                                  edge->violation((H - sa) / R, a.z(), (H - sb) / R, b.z()));
+      if (dip > 0) {
+        a.z() += dip;
+        b.z() += dip;
+      }
+    }
+  };
+  if (drop) {  // the moves are refined after thinning (refineCylinderPass)
+    parallelFor(
+        int64_t(passes.size()), [&](int64_t p) { liftOverEdges(passes[size_t(p)]); }, 4);
+    return passes;
+  }
   // Straight moves across jumps of the CL curve: raise the lower end to the bound of both ends
   // with the profile shrunk by one step (as flat_cl.cpp). In (x, s, Z) joint space the move is
   // linear, and every pose on it is within one step of both ends.
@@ -121,6 +155,7 @@ std::vector<std::vector<Vec3d>> cylinderClPasses(const FieldGrid& f, double R, c
           Vec3d& low = a.z() < b.z() ? a : b;
           if (low.z() < bound) low.z() = bound;
         }
+        liftOverEdges(pass);
       },
       4);
   return passes;

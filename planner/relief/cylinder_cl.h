@@ -9,6 +9,8 @@
 //     at (x, A), at lateral distance √((x' − x)² + (ρ sin Δφ)²) from the tool axis and at height
 //     ρ cos Δφ along it (Δφ = φ − A), so the tip radius is the largest ρ cos Δφ − heightAt(lateral)
 //     over all surface samples under the footprint: no sample lies inside the tool.
+// Both: beyond a partial wrap's arc [0, H/R] the blank's radius R stays; no CL point and no move
+// between two of them reaches into it (span_edge.h, exact in the cylinder's frame in either mode).
 #include <vector>
 
 #include "core/cutter.h"

@@ -121,6 +121,9 @@ bool segmentHitsTriangle(const Vec3d& p, const Vec3d& q, const Vec3d& a, const V
 }
 
 double segTriDist2(const Vec3d& p, const Vec3d& q, const Vec3d& a, const Vec3d& b, const Vec3d& c) {
+  if ((b - a).cross(c - a).squaredNorm() == 0) {  // a wall cell of zero height: its edges
+    return std::min({segSegDist2(p, q, a, b), segSegDist2(p, q, b, c), segSegDist2(p, q, c, a)});
+  }
   if (segmentHitsTriangle(p, q, a, b, c)) return 0;
   double d = (p - closestOnTriangle(p, a, b, c)).squaredNorm();
   d = std::min(d, (q - closestOnTriangle(q, a, b, c)).squaredNorm());
@@ -136,31 +139,42 @@ CylinderSurface cylinderSurface(const FieldGrid& f, double R, size_t maxTriangle
   if (!(R + f.minZ() > 0)) throw InputError("relief deeper than the cylinder radius", "--depth");
   const int st = strideFor(double(f.nx) * (2 * kPi * R / f.sv), maxTriangles);
   const int n = std::max(1, (f.nx - 1) / st);
-  // Angles: the image samples (every st-th), then the rest of the turn at the same step.
-  std::vector<double> s;  // arc length at R
+  // Rows: the image samples (every st-th, and its last row), then the rest of the turn at the same
+  // step. A partial wrap's edges are radial walls (pixel_footprint.h: the image spans exactly its
+  // arc): at A = 0 and A = H/R the blank's radius R and the image's edge row share the angle.
+  struct Row {
+    double s;  // arc length at R
+    bool onImage;
+  };
+  std::vector<Row> rows;
   const double ds = f.sv * st, turn = 2 * kPi * R;
-  const double imageEnd = f.periodicV ? turn : f.vEnd();
-  for (double v = 0; v < imageEnd - 1e-9 * turn; v += ds) s.push_back(v);
-  if (!f.periodicV) {
-    s.push_back(imageEnd);
-    const int rest = int(std::ceil((turn - imageEnd) / ds - 1e-9));
-    for (int k = 1; k < rest; ++k) s.push_back(imageEnd + (turn - imageEnd) * k / rest);
+  if (f.periodicV) {
+    for (int j = 0; j < f.nv; j += st) rows.push_back({f.v(j), true});
+  } else {
+    const double imageEnd = f.vEnd();
+    rows.push_back({f.v0, false});
+    for (int j = 0; j < f.nv - 1; j += st) rows.push_back({f.v(j), true});
+    rows.push_back({imageEnd, true});
+    rows.push_back({imageEnd, false});
+    const int rest = int(std::ceil((f.v0 + turn - imageEnd) / ds - 1e-9));
+    for (int k = 1; k < rest; ++k)
+      rows.push_back({imageEnd + (f.v0 + turn - imageEnd) * k / rest, false});
   }
-  const int m = int(s.size());
+  const int m = int(rows.size());
   if (m < 3) throw InputError("cylinder part needs at least 3 segments", "--part-out");
   CylinderSurface out;
   out.R = R;
   out.xs.resize(size_t(n) + 1);
   out.phi.resize(size_t(m));
   out.rho.resize(size_t(n + 1) * size_t(m));
-  for (int j = 0; j < m; ++j) out.phi[size_t(j)] = s[size_t(j)] / R;
+  for (int j = 0; j < m; ++j) out.phi[size_t(j)] = rows[size_t(j)].s / R;
   out.minRho = kInf;
   for (int i = 0; i <= n; ++i) {
-    const double x = f.x0 + (f.xEnd() - f.x0) * i / n;
+    const double x = f.x0 + (f.xEnd() - f.x0) * i / n;  // uniform (CylinderBallDrop::window)
     out.xs[size_t(i)] = x;
     for (int j = 0; j < m; ++j) {
-      const bool onImage = f.periodicV || s[size_t(j)] <= imageEnd + 1e-9;
-      const double rho = R + (onImage ? f.sample(x, s[size_t(j)]) : 0.0);
+      const Row& row = rows[size_t(j)];
+      const double rho = R + (row.onImage ? f.sample(x, row.s) : 0.0);
       out.rho[size_t(i) * size_t(m) + size_t(j)] = rho;
       out.minRho = std::min(out.minRho, rho);
     }
@@ -170,27 +184,69 @@ CylinderSurface cylinderSurface(const FieldGrid& f, double R, size_t maxTriangle
 
 Mesh cylinderSurfaceMesh(const CylinderSurface& cs) {
   const int n = cs.cols() - 1, m = cs.rows();
+  auto phi = [&](int j) { return cs.phi[size_t(((j % m) + m) % m)]; };
+  // A wall (two rows at one angle) whose two radii agree is one vertex: no zero-area wall faces.
+  // "Agree" to a millionth of R: below that the STL's float coordinates (~6e-8·R apart) could make
+  // the wall's faces collinear.
+  const double merge = 1e-6 * std::max(1.0, cs.R);
   Mesh out;
   out.vertices.reserve(size_t(n + 1) * size_t(m) + 2);
+  std::vector<int> id(size_t(n + 1) * size_t(m));
   for (int i = 0; i <= n; ++i)
     for (int j = 0; j < m; ++j) {
-      const double rho = cs.at(i, j), phi = cs.phi[size_t(j)];
-      out.vertices.emplace_back(cs.xs[size_t(i)], -rho * std::sin(phi), rho * std::cos(phi));
+      const double rho = cs.at(i, j), a = cs.phi[size_t(j)];
+      if (j > 0 && a == cs.phi[size_t(j) - 1] && std::abs(rho - cs.at(i, j - 1)) <= merge) {
+        id[size_t(i) * size_t(m) + size_t(j)] = id[size_t(i) * size_t(m) + size_t(j) - 1];
+        continue;
+      }
+      id[size_t(i) * size_t(m) + size_t(j)] = int(out.vertices.size());
+      out.vertices.emplace_back(cs.xs[size_t(i)], -rho * std::sin(a), rho * std::cos(a));
     }
-  auto v = [&](int i, int j) { return i * m + ((j % m) + m) % m; };
+  auto v = [&](int i, int j) { return id[size_t(i) * size_t(m) + size_t(((j % m) + m) % m)]; };
+  auto tri = [&](int a, int b, int c) {
+    if (a != b && b != c && a != c) out.triangles.emplace_back(a, b, c);
+  };
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < m; ++j) {
-      out.triangles.emplace_back(v(i, j), v(i, j + 1), v(i + 1, j + 1));
-      out.triangles.emplace_back(v(i, j), v(i + 1, j + 1), v(i + 1, j));
+      tri(v(i, j), v(i, j + 1), v(i + 1, j + 1));
+      tri(v(i, j), v(i + 1, j + 1), v(i + 1, j));
     }
-  const int c0 = int(out.vertices.size());
-  out.vertices.emplace_back(cs.xs.front(), 0, 0);
-  const int c1 = int(out.vertices.size());
-  out.vertices.emplace_back(cs.xs.back(), 0, 0);
-  for (int j = 0; j < m; ++j) {
-    out.triangles.emplace_back(c0, v(0, j + 1), v(0, j));
-    out.triangles.emplace_back(c1, v(n, j), v(n, j + 1));
-  }
+  // End caps fanned to the axis. A wall's two rim vertices lie on one ray from the centre, so the
+  // fan skips that rim edge and reaches the neighbouring rim edges through the wall's inner vertex:
+  // for a rim edge (a, b), with a⁻, b⁻ the inner vertices of their rays (themselves off a wall),
+  // the triangles (c, b⁻, a⁻), (a⁻, b, a) and (a⁻, b⁻, b) cover the cap between the two rays.
+  auto cap = [&](int i, bool front) {
+    const int c = int(out.vertices.size());
+    out.vertices.emplace_back(cs.xs[size_t(i)], 0, 0);
+    std::vector<int> rim;
+    std::vector<double> ang, rad;
+    for (int j = 0; j < m; ++j) {
+      if (!rim.empty() && rim.back() == v(i, j)) continue;
+      rim.push_back(v(i, j));
+      ang.push_back(phi(j));
+      rad.push_back(cs.at(i, j));
+    }
+    const int k = int(rim.size());
+    auto inner = [&](int q) {  // the rim vertex of q's ray nearer the axis
+      const int p = (q + k - 1) % k, s = (q + 1) % k;
+      if (ang[size_t(p)] == ang[size_t(q)] && rad[size_t(p)] < rad[size_t(q)])
+        return rim[size_t(p)];
+      if (ang[size_t(s)] == ang[size_t(q)] && rad[size_t(s)] < rad[size_t(q)])
+        return rim[size_t(s)];
+      return rim[size_t(q)];
+    };
+    auto face = [&](int a, int b, int d) { front ? tri(a, b, d) : tri(a, d, b); };
+    for (int q = 0; q < k; ++q) {
+      const int r = (q + 1) % k;
+      if (ang[size_t(q)] == ang[size_t(r)]) continue;  // a wall: on one ray
+      const int a = rim[size_t(q)], b = rim[size_t(r)], ai = inner(q), bi = inner(r);
+      face(c, bi, ai);
+      face(ai, b, a);
+      face(ai, bi, b);
+    }
+  };
+  cap(0, true);
+  cap(n, false);
   return out;
 }
 

@@ -4,10 +4,12 @@
 // let the flat facets between samples (and the triangle edges over steep steps) poke into the
 // ball, by up to the ball's sag over half a cell; verify compares against these facets.
 //
-// CylinderSurface: vertex (i, j) at x = xs[i], angle φ = phi[j] (rad, ascending in [0, 2π),
+// CylinderSurface: vertex (i, j) at x = xs[i], angle φ = phi[j] (rad, nondecreasing in [0, 2π),
 // cyclic) and radius rho[i·m + j]; world position (x, −ρ sin φ, ρ cos φ) (the simulator looks a
 // workpiece point up at R_x(−A)·P). Cell (i, j) spans vertices i..i+1, j..j+1 (j + 1 cyclic) and
-// is split along the diagonal (i, j)–(i+1, j+1).
+// is split along the diagonal (i, j)–(i+1, j+1). A partial wrap's edges are two rows at one angle
+// (0 and H/R): the blank's radius R and the image's edge row, a radial wall (zero height where the
+// image's edge is white) so the relief spans exactly the image's arc (pixel_footprint.h).
 //
 // CylinderBallDrop: for a ball of radius r whose axis points at the cylinder's axis, the tip's
 // distance from the axis at which the ball first touches the mesh (the highest of the vertex,
@@ -31,10 +33,12 @@ struct CylinderSurface {
   double minRho = 0;
 };
 
-// The field (radius R + z over the image, R over the rest of the turn), coarsened by a stride
-// when it would exceed maxTriangles. Throws InputError as cylinderPartMesh.
+// The field (radius R + z over the image's arc [0, H/R], R over the rest of the turn, walls at the
+// two edges), coarsened by a stride when it would exceed maxTriangles. Throws InputError as
+// cylinderPartMesh.
 CylinderSurface cylinderSurface(const FieldGrid& f, double R, size_t maxTriangles = 8'000'000);
-// Closed mesh: the surface plus end caps fanned to the axis.
+// Closed mesh: the surface plus end caps fanned to the axis; a wall of zero height is left out
+// (its two rows share the vertex), so no face has zero area.
 Mesh cylinderSurfaceMesh(const CylinderSurface& s);
 
 class CylinderBallDrop {

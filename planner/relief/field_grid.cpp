@@ -54,14 +54,13 @@ void checkSize(double nx, double nv) {
 FieldGrid flatField(const BSplineSurface& s, double spacing, double lo, double hi) {
   if (!(spacing > 0)) throw UsageError("grid spacing must be positive", "--grid");
   FieldGrid f;
-  const double cells = std::max(1.0, std::round(s.width() / spacing));
-  f.nx = int(cells) + 1;
-  f.sx = f.sv = s.width() / cells;
-  f.nv = int(std::floor(s.height() / f.sv + 1e-9)) + 1;
-  if (f.nv < 2) throw UsageError("relief height is less than one grid step", "--height");
+  const double cx = std::max(1.0, std::round(s.width() / spacing));
+  const double cv = std::max(1.0, std::round(s.height() / spacing));
+  f.nx = int(cx) + 1;
+  f.nv = int(cv) + 1;
+  f.sx = s.width() / cx;
+  f.sv = s.height() / cv;
   checkSize(f.nx, f.nv);
-  f.x0 = 0;
-  f.v0 = s.height() - (f.nv - 1) * f.sv;
   std::vector<double> xs(size_t(f.nx)), ys(size_t(f.nv));
   for (int i = 0; i < f.nx; ++i) xs[size_t(i)] = f.x(i);
   for (int j = 0; j < f.nv; ++j) ys[size_t(j)] = f.v(j);

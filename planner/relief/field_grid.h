@@ -2,6 +2,8 @@
 // The fine height grid the inverse offset runs on: the B-spline surface sampled on a regular grid
 // (section IV.A works on grid points; sampling once makes the CL search a stencil max instead of
 // surface evaluations). Axis v is Y on the flat and the arc length s = H − Y on the cylinder.
+// The first and last samples lie on the image's edges (pixel_footprint.h): [x0, xEnd()] ×
+// [v0, vEnd()] is the nominal span [0, W] × [0, H], which the CL points keep to and the part spans.
 #include <vector>
 
 #include "core/height_map.h"
@@ -27,8 +29,9 @@ struct FieldGrid {
   float maxZ() const;
 };
 
-// Flat: square spacing ≈ `spacing` with the samples spanning [0, W] exactly in x and the top
-// row at y = H; values clamped to [lo, hi] (the B-spline may overshoot the data at steps).
+// Flat: spacing ≈ `spacing` on each axis with the samples spanning [0, W] and [0, H] exactly (the
+// cells are square to the rounding of W and H to whole cells); values clamped to [lo, hi] (the
+// B-spline may overshoot the data at steps).
 FieldGrid flatField(const BSplineSurface& s, double spacing, double lo, double hi);
 // Cylinder: v = arc length s ∈ [0, H] (y = H − s); periodic: nv samples over exactly H.
 FieldGrid cylinderField(const BSplineSurface& s, double spacing, bool periodic, double lo,

@@ -5,6 +5,8 @@
 // so ball, flat, vee, bull and generalized cutters work. CL points sit on grid samples.
 // Passes run along U (x, rows of constant y) or V (y, columns of constant x), stepover apart,
 // with a CL point on every grid sample along the pass (the chord rule thins them afterwards).
+// Beyond the span [0, W] × [0, H] the top Z = 0 stays: no CL point and no move between two of
+// them reaches into it (span_edge.h; a move's ends are raised by its dip under the floor).
 #include <vector>
 
 #include "core/cutter.h"

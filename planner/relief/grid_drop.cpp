@@ -9,15 +9,16 @@
 namespace voxcam::relief {
 
 GridDrop::GridDrop(const FieldGrid& f, const Cutter& c, double shrink) : f_(f) {
-  if (std::abs(f.sx - f.sv) > 1e-9 * f.sx) throw InternalError("GridDrop needs square cells");
-  const double s = f.sx, rt = c.radius() + shrink;
-  rc_ = int(std::floor(rt / s + 1e-9));
+  if (!(f.sx > 0) || !(f.sv > 0)) throw InternalError("GridDrop needs positive cell sizes");
+  const double rt = c.radius() + shrink;
+  // One half-size for both axes (the larger count); cells beyond the radius hold +inf.
+  rc_ = int(std::floor(rt / std::min(f.sx, f.sv) + 1e-9));
   const int w = 2 * rc_ + 1;
   h_.assign(size_t(w) * size_t(w), std::numeric_limits<float>::infinity());
   halfW_.assign(size_t(w), -1);
   for (int dj = -rc_; dj <= rc_; ++dj)
     for (int di = -rc_; di <= rc_; ++di) {
-      const double r = std::hypot(di * s, dj * s);
+      const double r = std::hypot(di * f.sx, dj * f.sv);
       if (r > rt * (1 + 1e-12)) continue;
       const double hv = c.heightAt(std::clamp(r - shrink, 0.0, c.radius()));
       float hf = float(hv);

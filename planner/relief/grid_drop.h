@@ -1,5 +1,5 @@
 #pragma once
-// The inverse offset (paper eq. 4) on a square grid with exact block pruning: the tip height at a
+// The inverse offset (paper eq. 4) on a regular grid with exact block pruning: the tip height at a
 // grid sample is max over footprint cells of z(cell) − h(cell), h the cutter's height above its
 // tip at the cell's exact distance (Cutter::heightAt, rounded down to float as in the planner's
 // stencil). The grid is tiled in 8 × 8 blocks holding their highest z; a block cannot raise the
@@ -17,7 +17,8 @@ namespace voxcam::relief {
 
 class GridDrop {
  public:
-  // f must have square cells (sx == sv). Throws InternalError otherwise. shrink > 0 uses the
+  // Cells may be rectangular (sx ≠ sv: the distances are exact either way; the nearest cell of a
+  // block is still its clamped index). Throws InternalError for cells ≤ 0. shrink > 0 uses the
   // profile h(max(0, r − shrink)) out to radius + shrink: the highest tip height any position
   // within `shrink` of the sample can need (h grows with r), which bounds a straight move between
   // samples.

@@ -26,8 +26,8 @@ ReliefGrid grayToHeights(const cv::Mat& gray, const HeightOptions& o) {
   g.rows = gray.rows;
   g.width = o.width;
   g.height = o.height > 0 ? o.height : o.width * gray.rows / gray.cols;
-  g.dx = g.width / g.cols;
-  g.dy = g.height / g.rows;
+  g.dx = g.footprint().pitchX();
+  g.dy = g.footprint().pitchV();
   g.z.resize(size_t(g.cols) * size_t(g.rows));
   const bool linear = o.gamma == 1;
   parallelFor(

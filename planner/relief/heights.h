@@ -6,9 +6,12 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "planner/relief/pixel_footprint.h"
+
 namespace voxcam::relief {
 
-// Heights at pixel centres: pixel (c, r) at x = (c + ½)·dx, y = H − (r + ½)·dy; mm.
+// Heights at pixel centres (pixel_footprint.h): pixel (c, r) at x = (c + ½)·dx, y = H − (r + ½)·dy;
+// mm.
 struct ReliefGrid {
   int cols = 0, rows = 0;
   double width = 0, height = 0;  // mm
@@ -16,8 +19,12 @@ struct ReliefGrid {
   std::vector<float> z;          // cols·rows, column fastest, row 0 = image top
   float at(int c, int r) const { return z[size_t(c) + size_t(cols) * size_t(r)]; }
   float& at(int c, int r) { return z[size_t(c) + size_t(cols) * size_t(r)]; }
-  double xOf(int c) const { return (c + 0.5) * dx; }
-  double yOf(int r) const { return height - (r + 0.5) * dy; }
+  PixelFootprint footprint() const { return {cols, rows, width, height}; }
+  double xOf(int c) const { return footprint().xCentre(c); }
+  double yOf(int r) const {
+    const PixelFootprint p = footprint();
+    return p.flatY(p.vCentre(r));
+  }
   float minZ() const;
   float maxZ() const;
 };

@@ -96,4 +96,14 @@ TEST(FieldGrid, FlatAndCylinderLayouts) {
   // Clamping to the data range.
   const FieldGrid cl = flatField(s, 0.2, -0.5, 0);
   EXPECT_GE(cl.minZ(), -0.5f);
+  // A height that is no whole number of steps: the samples still span [0, W] × [0, H] exactly
+  // (pixel_footprint.h), the cells as near square as that allows.
+  const BSplineSurface s2 = BSplineSurface::fit(grid(50, 21, 10, 4.13, f));
+  const FieldGrid odd = flatField(s2, 0.2, -10, 0);
+  EXPECT_EQ(odd.x0, 0);
+  EXPECT_EQ(odd.v0, 0);
+  EXPECT_NEAR(odd.xEnd(), 10, 1e-12);
+  EXPECT_NEAR(odd.vEnd(), 4.13, 1e-12);
+  EXPECT_NEAR(odd.sv, 4.13 / 21, 1e-12);
+  EXPECT_NEAR(odd.sample(3.1, 4.13), f(3.1, 4.13), 2e-3);  // the top edge row
 }

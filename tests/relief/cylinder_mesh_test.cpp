@@ -11,10 +11,13 @@
 #include <cstdlib>
 #include <random>
 
+#include "core/cutter.h"
+#include "core/mesh_check.h"
 #include "core/mesh_query.h"
 #include "gcode/interpreter.h"
 #include "gcode/post.h"
 #include "planner/relief/relief_pipeline.h"
+#include "planner/relief/span_edge.h"
 
 using namespace voxcam;
 using namespace voxcam::relief;
@@ -145,6 +148,48 @@ TEST(CylinderBallDrop, MatchesBruteForceOnASteppedRelief) {
   }
   EXPECT_LE(worstLow, 1e-9) << "a mesh point lies inside the ball at the exact drop";
   EXPECT_LE(worstHigh, 2e-3) << "the exact drop is far above every mesh point";
+}
+
+// A partial wrap's part has radial walls at A = 0 and A = H/R (pixel_footprint.h): the relief
+// spans exactly the image's arc, the solid is valid (walls of zero height left out, end caps
+// triangulated around the walls), and the ball dropped onto the walls' top edges rests exactly as
+// the analytic floor of the stock beyond says (span_edge.h, an independent derivation).
+TEST(CylinderBallDrop, PartialWrapWallsSpanTheArcExactly) {
+  const double R = 4, H = 6, r = 0.5;
+  // Deep everywhere but for a white band through the middle of the first row: walls of both
+  // kinds (a full-height one and none) along the edge at A = 0.
+  const FieldGrid f =
+      cylField(5, H, 0.25, [](double x, double) { return x > 2 && x < 3 ? 0.0 : -1.0; });
+  const FieldGrid g = cylField(
+      5, H, 0.25, [](double x, double s) { return s < 0.1 && x > 2 && x < 3 ? 0.0 : -1.0; });
+  for (const FieldGrid* field : {&f, &g}) {
+    const CylinderSurface cs = cylinderSurface(*field, R);
+    const Mesh mesh = cylinderSurfaceMesh(cs);
+    const MeshReport rep = checkMesh(mesh);
+    EXPECT_TRUE(rep.valid()) << rep.summary();
+    double lo = kInf, hi = -kInf;
+    for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+      const Vec3d a = mesh.corner(t, 0), b = mesh.corner(t, 1), c = mesh.corner(t, 2);
+      if (a.x() == b.x() && b.x() == c.x()) continue;  // end caps
+      bool below = false;
+      for (const Vec3d& p : {a, b, c}) below |= std::hypot(p.y(), p.z()) < R - 1e-9;
+      if (!below) continue;
+      for (const Vec3d& p : {a, b, c}) {
+        lo = std::min(lo, std::atan2(-p.y(), p.z()));
+        hi = std::max(hi, std::atan2(-p.y(), p.z()));
+      }
+    }
+    EXPECT_NEAR(lo, 0, 1e-12);
+    EXPECT_NEAR(hi, H / R, 1e-12);
+  }
+  const CylinderBallDrop d(cylinderSurface(f, R), r);
+  const CylinderEdge edge(Cutter::ball(2 * r), R);
+  for (const double s : {0.0, 0.05, 0.15, 0.3, 0.45}) {
+    // Over the deep part (x = 1) the ball is held by the wall's top edge at A = 0 alone.
+    EXPECT_NEAR(d.tipRadius(1.0, s / R), edge.floor(s / R), 1e-9) << "s " << s;
+    EXPECT_NEAR(d.tipRadius(1.0, (H - s) / R), edge.floor(s / R), 1e-9) << "s " << s;
+  }
+  EXPECT_NEAR(d.tipRadius(1.0, 0.5 * H / R), R - 1, 1e-2);  // mid-arc: on the floor's polygon
 }
 
 // Failed with CL points that were only gouge-free against the grid samples: 38.6 µm at the CL

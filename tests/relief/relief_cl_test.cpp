@@ -9,6 +9,7 @@
 #include "core/cutter.h"
 #include "planner/relief/cylinder_cl.h"
 #include "planner/relief/flat_cl.h"
+#include "planner/relief/span_edge.h"
 
 using namespace voxcam;
 using namespace voxcam::relief;
@@ -244,5 +245,117 @@ TEST(ReliefCl, StraightMovesBetweenSamplesClearAStepWall) {
         }
     // Pairs with small jumps are not guarded: their error between samples is second order (< 1 µm here).
     EXPECT_LE(worst, 1e-3) << spec;
+  }
+}
+
+TEST(ReliefCl, BlockPrunedDropOnRectangularCells) {
+  // sx ≠ sv (a height that is no whole number of square cells): the same values as visiting
+  // every cell with the exact distances.
+  FieldGrid f = field(6, 4, 0.05, false, [](double x, double y) {
+    return -1.5 + 0.6 * std::sin(3.1 * x) * std::cos(2.3 * y);
+  });
+  f.sv = 0.0537;
+  for (int j = 0; j < f.nv; ++j)
+    for (int i = 0; i < f.nx; ++i)
+      f.at(i, j) = float(-1.5 + 0.6 * std::sin(3.1 * f.x(i)) * std::cos(2.3 * f.v(j)) +
+                         0.2 * std::sin(7.7 * f.x(i) + 5.3 * f.v(j)));
+  for (const char* spec : {"ball:1.5", "flat:0.8", "vee:1:60", "bull:1.5:0.3"}) {
+    const Cutter c = Cutter::parse(spec);
+    const GridDrop drop(f, c);
+    for (int j = -2; j < f.nv + 2; j += 5)
+      for (int i = -2; i < f.nx + 2; i += 7) {
+        float brute = -1e30f;
+        for (int jj = 0; jj < f.nv; ++jj)
+          for (int ii = 0; ii < f.nx; ++ii) {
+            const double r = std::hypot((ii - i) * f.sx, (jj - j) * f.sv);
+            if (r > c.radius() * (1 + 1e-12)) continue;
+            const double hv = c.heightAt(std::min(r, c.radius()));
+            float hf = float(hv);
+            if (double(hf) > hv) hf = std::nextafter(hf, -std::numeric_limits<float>::infinity());
+            brute = std::max(brute, f.at(ii, jj) - hf);
+          }
+        if (brute < -1e20f) continue;
+        EXPECT_EQ(drop.tipZ(i, j), brute) << spec << " at " << i << "," << j;
+      }
+  }
+}
+
+TEST(ReliefCl, FlatEdgesKeepTheStockBeyondTheSpan) {
+  // Black up to every edge: beyond [0, W] × [0, H] the top Z = 0 stays, so a ball whose axis is d
+  // inside an edge stops at −h(d), and every move between samples stays above that too.
+  const double W = 8, H = 5, D = 1.5;
+  const FieldGrid f = field(W, H, 0.25, false, [&](double, double) { return -D; });
+  const Cutter c = Cutter::ball(2);
+  auto h = [&](double d) { return 1 - std::sqrt(std::max(0.0, 1 - d * d)); };
+  for (const PassDir dir : {PassDir::U, PassDir::V}) {
+    PassOptions o;
+    o.stepover = 0.5;
+    o.dir = dir;
+    const auto passes = flatClPasses(f, c, o);
+    for (const auto& p : passes) {
+      for (size_t k = 0; k < p.size(); ++k) {
+        const Vec3d q = p[k];
+        const double d = std::min({q.x(), W - q.x(), q.y(), H - q.y()});
+        const double floor = d < 1 ? -h(d) : -D;
+        EXPECT_GE(q.z(), floor - 1e-9) << q.transpose();
+        if (k + 1 == p.size()) continue;
+        for (int t = 1; t < 50; ++t) {
+          const Vec3d m = q + (p[k + 1] - q) * (t / 50.0);
+          const double dm = std::min({m.x(), W - m.x(), m.y(), H - m.y()});
+          if (dm < 1) {
+            EXPECT_GE(m.z(), -h(dm) - 1e-9) << m.transpose();
+          }
+        }
+      }
+    }
+    // On an edge the tool only touches the stock's edge (lifted by the first move's dip, both
+    // its ends raised: ~s²·h″/8); a radius in, the floor.
+    const auto& mid = passes[passes.size() / 2];
+    EXPECT_GE(mid.front().z(), 0);
+    EXPECT_LE(mid.front().z(), 0.25 * 0.25 / 8 * 1.1);
+    for (const Vec3d& q : mid) {
+      const double d = dir == PassDir::U ? std::min(q.x(), W - q.x()) : std::min(q.y(), H - q.y());
+      if (d >= 1 + 1e-9) {
+        EXPECT_NEAR(q.z(), -D, 1e-5) << q.transpose();
+      }
+    }
+  }
+  // The edge passes themselves run along the stock's edge at its top.
+  PassOptions o;
+  o.stepover = 0.5;
+  const auto passes = flatClPasses(f, c, o);
+  for (const Vec3d& q : passes.front()) EXPECT_NEAR(q.z(), 0, 1e-9);
+}
+
+TEST(ReliefCl, CylinderEdgesKeepTheStockBeyondTheArc) {
+  // A partial wrap cut to R − D everywhere: at A = 0 and A = H/R the tip stays at R; in between
+  // it follows e(δ) (span_edge.h) down to the floor, for the sampled drops (paper wrap, exact
+  // wrap with a non-ball cutter) and the mesh drop alike.
+  const double R = 8, H = 10, D = 1.2;
+  const FieldGrid f = field(4, H, 0.05, false, [&](double, double) { return -D; });
+  for (const char* spec : {"ball:2", "flat:2"}) {
+    const Cutter c = Cutter::parse(spec);
+    const CylinderEdge edge(c, R);
+    for (const WrapMode mode : {WrapMode::Exact, WrapMode::Paper}) {
+      PassOptions o;
+      o.stepover = 1;
+      o.dir = PassDir::V;
+      const auto passes = cylinderClPasses(f, R, c, o, mode);
+      const auto& p = passes[2];
+      // (Lifted by the first move's dip, ~s²/8 times the floor's bend.)
+      EXPECT_GE(p.front().z(), R) << spec;
+      EXPECT_LE(p.front().z(), R + 1e-3) << spec;
+      EXPECT_GE(p.back().z(), R) << spec;
+      EXPECT_LE(p.back().z(), R + 1e-3) << spec;
+      for (size_t k = 0; k + 1 < p.size(); ++k) {
+        const double s = p[k].y();
+        EXPECT_GE(p[k].z(), std::max(edge.floor(s / R), edge.floor((H - s) / R)) - 1e-9);
+        EXPECT_LE(edge.violation(s / R, p[k].z(), p[k + 1].y() / R, p[k + 1].z()), 1e-9);
+        EXPECT_LE(edge.violation((H - s) / R, p[k].z(), (H - p[k + 1].y()) / R, p[k + 1].z()),
+                  1e-9);
+      }
+      // Mid-arc, out of the edges' reach, the floor R − D (the exact ball also rests on it).
+      EXPECT_NEAR(p[p.size() / 2].z(), R - D, 2e-3) << spec;
+    }
   }
 }

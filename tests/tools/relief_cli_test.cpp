@@ -4,9 +4,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <cmath>
 #include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -70,6 +73,25 @@ void writeBmp(const std::string& path, int w, int h) {
       .write(reinterpret_cast<const char*>(b.data()), std::streamsize(b.size()));
 }
 
+// Bounds (x0, x1, y0, y1) of a binary STL's vertices.
+std::array<double, 4> stlBoundsXY(const std::string& path) {
+  const std::string b = slurp(path);
+  std::array<double, 4> out{1e300, -1e300, 1e300, -1e300};
+  if (b.size() < 84) return out;
+  uint32_t n = 0;
+  std::memcpy(&n, b.data() + 80, 4);
+  for (size_t t = 0; t < n && 84 + 50 * (t + 1) <= b.size(); ++t)
+    for (int v = 0; v < 3; ++v) {
+      float p[3];
+      std::memcpy(p, b.data() + 84 + 50 * t + 12 + 12 * v, 12);
+      out[0] = std::min(out[0], double(p[0]));
+      out[1] = std::max(out[1], double(p[0]));
+      out[2] = std::min(out[2], double(p[1]));
+      out[3] = std::max(out[3], double(p[1]));
+    }
+  return out;
+}
+
 void expectOneErrorLine(const Result& r) {
   EXPECT_EQ(r.err.rfind("voxcam: error: ", 0), 0u) << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
@@ -87,6 +109,12 @@ TEST(ReliefCli, FlatAndCylinderPrograms) {
   EXPECT_NE(r.out.find("\"mode\": \"flat\""), std::string::npos) << r.out;
   EXPECT_NE(slurp(tmp("flat.ngc")).find("G1"), std::string::npos);
   EXPECT_GT(slurp(tmp("flat.stl")).size(), 1000u);
+  // The part spans the image's footprint exactly (pixel_footprint.h): 20 × 20·31/41 mm.
+  const std::array<double, 4> b = stlBoundsXY(tmp("flat.stl"));
+  EXPECT_NEAR(b[0], 0, 1e-3);
+  EXPECT_NEAR(b[1], 20, 1e-3);
+  EXPECT_NEAR(b[2], 0, 1e-3);
+  EXPECT_NEAR(b[3], 20.0 * 31 / 41, 1e-3);
   r = voxcam({"relief", "--image",     img,      "--width",     "20",   "--depth",
               "2",      "--tool",      "ball:2", "--scallop",   "0.01", "--cylinder-radius",
               "6",      "--wrap",      "exact",  "--direction", "v",    "--inverse-time",
