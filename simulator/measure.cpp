@@ -1098,6 +1098,7 @@ Measurement Measurer::Impl::run() const {
   if (be == Backend::Cuda) cudaLock = std::unique_lock<std::mutex>(cudaMutex);
 #endif
   auto tPhase = Clock::now();
+  double unlistedGougeMax = 0;  // the deepest region too shallow to list (it still counts)
   m.samples = sampleSurface(
       &m.spacing,
       be == Backend::Cuda ? std::function<double*(size_t)>([&](size_t n) { return stageOnDevice(n); })
@@ -1369,6 +1370,8 @@ Measurement Measurer::Impl::run() const {
     // (thousands of 0.0003 mm planner dips) cannot be told from measurement error and would flood
     // the report. gougeMax and gougeVolume still count them.
     const double listFrom = std::max(opts.gougeTolerance, m.uncertainty);
+    for (const GougeRegion& r : m.gouges)
+      if (!(r.depth > listFrom)) unlistedGougeMax = std::max(unlistedGougeMax, r.depth);
     m.gouges.erase(std::find_if(m.gouges.begin(), m.gouges.end(),
                                 [&](const GougeRegion& r) { return !(r.depth > listFrom); }),
                    m.gouges.end());
@@ -1376,6 +1379,7 @@ Measurement Measurer::Impl::run() const {
   m.phases.gouge = since(tPhase);
   tPhase = Clock::now();
   // Exact confirmation of the worst findings, voxel-free.
+  bool refuted = false;
   for (size_t r = 0; r < m.gouges.size() && int(r) < opts.confirmWorst; ++r) {
     GougeRegion& g = m.gouges[r];
     const PointDeviation e = exactDeviation(g.at, g.normal, g.depth + 4 * v);
@@ -1385,6 +1389,24 @@ Measurement Measurer::Impl::run() const {
     const double range = g.depth + 4 * v;
     g.confirmed =
         (e.exact || g.exactDepth < range - v) && std::abs(g.exactDepth - g.depth) <= m.uncertainty;
+    // Refuted: the voxel-free check finds the stock there, exactly (material at the deepest
+    // point, no cut within the uncertainty): the attribution's reading was wrong (a bracket on a
+    // blank face beside the sample), not the cut. Such a region is dropped and no longer counts
+    // in the maximum and the volume (a one-sample 5 µm "gouge" on the steps relief, exact 0).
+    if (e.exact && e.deviation >= 0 && g.depth > m.uncertainty) {
+      m.gougeVolume -= g.volume;
+      g.depth = -1;  // marked; removed below
+      refuted = true;
+      ++m.refutedGouges;
+    }
+  }
+  if (refuted) {
+    m.gouges.erase(std::remove_if(m.gouges.begin(), m.gouges.end(),
+                                  [](const GougeRegion& r) { return r.depth < 0; }),
+                   m.gouges.end());
+    m.gougeMax = unlistedGougeMax;
+    for (const GougeRegion& r : m.gouges) m.gougeMax = std::max(m.gougeMax, r.depth);
+    m.gougeVolume = std::max(0.0, m.gougeVolume);
   }
 
   m.phases.confirm = since(tPhase);

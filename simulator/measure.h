@@ -137,6 +137,9 @@ struct Measurement {
   // Worst first; only the regions deeper than max(gougeTolerance, uncertainty) (shallower ones
   // are within the measurement error; gougeMax and gougeVolume still include them).
   std::vector<GougeRegion> gouges;
+  // Regions among the confirmed worst that the voxel-free check refuted (stock found exactly at
+  // their deepest point): dropped, and not counted in gougeMax and gougeVolume.
+  size_t refutedGouges = 0;
   // Residual on the whole part; scallop on finished samples (not uncut).
   DeviationStats residual;
   double residualVolume = 0;

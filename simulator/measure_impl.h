@@ -359,15 +359,16 @@ struct MeasureEval {
     out.touched = mv != kNoMove && best <= 1e-5 + 1e-4 * g.v;
   }
 
-  // The crossing near p first: the exact stock SDF at p says material or air, then the first
-  // exit outwards / first material inwards within one voxel.
+  // The crossing near p first: the exact stock SDF at p says material or air (f0 <= 0: material),
+  // then the first exit outwards / first material inwards within one voxel.
   template <class S>
-  VOXCAM_HD bool localCrossing(const V3& p, const V3& n, S& s, MeasureResult& out) const {
+  VOXCAM_HD bool localCrossing(const V3& p, const V3& n, S& s, MeasureResult& out,
+                               double& f0) const {
     gatherMoves(p, g.rGather, s.moves);
     prune(p, s.moves, g.rPrune, s.kept, s.keptC);
     if (s.overflow) return false;
     auto f = [&](double t) { return stockSdf(along(p, t, n), s.kept, s.keptC, g.rClamp); };
-    const double f0 = f(0);
+    f0 = f(0);
     const double step = 0.25 * g.v, lim = 1.0 * g.v;  // the gathered voxels cover 1.5 v
     double t = 0, ft = f0;
     const double dir = f0 <= 0 ? 1.0 : -1.0;
@@ -389,7 +390,8 @@ struct MeasureEval {
   template <class S>
   VOXCAM_HD MeasureResult alongNormal(const V3& p, const V3& n, S& s) const {
     MeasureResult out{0, kNoMove, 0, 1};
-    if (localCrossing(p, n, s, out)) return out;
+    double f0 = 0;
+    if (localCrossing(p, n, s, out, f0)) return out;
     if (s.overflow) return out;
     double tv = voxelBracket(p, n);
     gatherMoves(p, g.rGather, s.nearP);
@@ -427,6 +429,12 @@ struct MeasureEval {
       }
     }
     out.deviation = voxelBracket(p, n);
+    // Material at p itself (the exact stock there, f0 <= 0) is stock left on the part, never a
+    // cut into it: a bracket reading a gouge started on another crossing (a blank face a few
+    // hundredths beside a wall sample, the stock beyond thicker than the window) and read a
+    // depth as deep as the part (27 µm "gouges" at the steps relief's end walls, 26 mm raw).
+    // The one voxel searched outwards from p found no exit: at least that much is left.
+    if (f0 <= 0 && out.deviation < 0) out.deviation = 1.0 * g.v;
     out.exact = 0;
     return out;
   }

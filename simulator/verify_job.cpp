@@ -178,6 +178,7 @@ VerifyResult runVerifyJob(const VerifyJobOptions& o) {
   m["gouge"] = {{"max_depth_mm", ms.gougeMax},
                 {"volume_mm3", ms.gougeVolume},
                 {"count", ms.gouges.size()},
+                {"refuted", ms.refutedGouges},
                 {"worst", worst}};
   m["residual"] = {{"max_mm", ms.residual.max},
                    {"mean_mm", ms.residual.mean},
