@@ -7,6 +7,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 #include "core/errors.h"
 #include "core/step_laps.h"
@@ -40,14 +41,55 @@ detail::MeshDropSlab slabOf(const Vec3d& n, const Vec3d& s, int count, Corner&& 
 }  // namespace
 
 bool MeshDrop::supports(const Cutter& c) {
-  return c.kind() == CutterKind::Ball || c.kind() == CutterKind::Flat;
+  if (c.kind() == CutterKind::Ball || c.kind() == CutterKind::Flat) return true;
+  // Convex unless a bottom cone meets a shallower upper cone at a kink (no torus between them:
+  // with one, Cutter requires β1 + β2 <= 90°).
+  const CutterParams& p = c.params();
+  const bool upperCone = p.L > 0 && p.beta2 > 0;
+  return p.R2 > 0 || !upperCone || p.beta1 + p.beta2 <= kPi / 2 * (1 + 1e-12);
 }
+
+namespace detail {
+
+MeshDropShape meshDropShape(const Cutter& c) {
+  if (c.kind() == CutterKind::Ball) return MeshDropShape::Ball;
+  if (c.kind() == CutterKind::Flat) return MeshDropShape::Flat;
+  return MeshDropShape::Profile;
+}
+
+MeshDropProfile meshDropProfile(const Cutter& c) {
+  // The breakpoints of eq. 4.7 as core/cutter.cpp's init() computes them.
+  const CutterParams& q = c.params();
+  const double sinB1 = std::sin(q.beta1), cosB1 = std::cos(q.beta1);
+  const double sinB2 = std::sin(q.beta2), cosB2 = std::cos(q.beta2);
+  const double z1 = q.R1 * std::tan(q.beta1);
+  MeshDropProfile p;
+  p.r1 = q.R1;
+  p.k1 = std::tan(q.beta1);
+  p.R2 = q.R2;
+  p.cr = q.R1 - q.R2 * sinB1;
+  p.cz = z1 + q.R2 * cosB1;
+  p.s1 = sinB1;
+  p.s2 = cosB2;
+  // β1 + β2 may exceed 90° by Cutter's rounding slack: the torus is then empty, not folded.
+  p.r2 = std::max(q.R1 + q.R2 * (cosB2 - sinB1), p.r1);
+  p.z2 = std::max(z1 + q.R2 * (cosB1 - sinB2), z1);
+  p.R = c.radius();
+  p.zTop = c.profileHeight();
+  // The upper cone's slope, cot β2; without one (the profile ends at r2) only a rim is beyond.
+  p.k3 = p.R > p.r2 && q.beta2 > 0 ? cosB2 / sinB2 : 1e300;
+  return p;
+}
+
+}  // namespace detail
 
 MeshDrop::MeshDrop(const Mesh& mesh, const Cutter& cutter) {
   if (!supports(cutter))
-    throw InputError("exact mesh drop needs a ball or flat end mill, not " + cutter.describe(),
+    throw InputError("exact mesh drop needs a convex cutter profile, not " + cutter.describe() +
+                         " (its upper cone is shallower than its bottom cone)",
                      "planner");
-  ball_ = cutter.kind() == CutterKind::Ball;
+  shape_ = detail::meshDropShape(cutter);
+  profile_ = detail::meshDropProfile(cutter);
   radius_ = cutter.radius();
   Aabb box = mesh.bounds();
   if (box.empty()) throw InputError("exact mesh drop on an empty mesh", "planner");
@@ -224,7 +266,8 @@ detail::MeshDropView MeshDrop::view() const {
   v.bucket = bucket_;
   v.radius = radius_;
   v.nbx = nbx_, v.nby = nby_;
-  v.ball = ball_;
+  v.shape = shape_;
+  v.profile = profile_;
   return v;
 }
 
@@ -273,17 +316,28 @@ void MeshDrop::dropMany(const double* xy, const double* atLeast, size_t n, doubl
   }
   if (!cuda) {
     // Blocks of kBlock points, scheduled 64 blocks at a time (parallelFor): a thread keeps runs
-    // of neighbouring points (a pass's) and their triangles in its cache.
+    // of neighbouring points (a pass's) and their triangles in its cache. The shape is chosen
+    // once, outside the loop.
     constexpr int64_t kBlock = 32;
     const detail::MeshDropView v = view();
-    parallelFor((int64_t(n) + kBlock - 1) / kBlock,
-                [&](int64_t blk) {
-                  const int64_t end = std::min(int64_t(n), (blk + 1) * kBlock);
-                  for (int64_t k = blk * kBlock; k < end; ++k)
-                    z[k] = detail::meshDropZ(v, xy[2 * k], xy[2 * k + 1],
-                                             atLeast ? atLeast[k] : -kInf);
-                },
-                2);
+    const auto run = [&](auto shape) {
+      constexpr detail::MeshDropShape S = decltype(shape)::value;
+      parallelFor((int64_t(n) + kBlock - 1) / kBlock,
+                  [&](int64_t blk) {
+                    const int64_t end = std::min(int64_t(n), (blk + 1) * kBlock);
+                    for (int64_t k = blk * kBlock; k < end; ++k)
+                      z[k] = detail::meshDropZFor<S>(v, xy[2 * k], xy[2 * k + 1],
+                                                     atLeast ? atLeast[k] : -kInf);
+                  },
+                  2);
+    };
+    using Shape = detail::MeshDropShape;
+    if (shape_ == Shape::Ball)
+      run(std::integral_constant<Shape, Shape::Ball>());
+    else if (shape_ == Shape::Flat)
+      run(std::integral_constant<Shape, Shape::Flat>());
+    else
+      run(std::integral_constant<Shape, Shape::Profile>());
     return;
   }
   const std::lock_guard<std::mutex> lock(deviceMu_);

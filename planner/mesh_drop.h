@@ -1,9 +1,21 @@
 #pragma once
 // Exact drop-cutter on the part's triangles (OpenCAMLib's vocabulary): the lowest tip z at which
-// a cutter moving down the tool axis (+z) at (x, y) touches the mesh, from the closed-form
-// contacts of its profile with each triangle's facet, its edges and its corners. Ball and flat end
-// mills have closed forms (sphere / disc against a plane, a line and a point); other cutters are
-// not supported here (supports() is false) and keep the height-map drop.
+// a cutter moving down the tool axis (+z) at (x, y) touches the mesh, from the contacts of its
+// profile with each triangle's facet, its edges and its corners.
+//
+// Which cutters are exact (supports() is true):
+// - ball and flat end mills: closed forms (sphere / disc against a plane, a line and a point);
+// - every cutter whose profile h(r) (core/cutter.h eq. 4.7) is convex and nondecreasing: bull
+//   nose (torus), vee, drill, taper, and the generalized cutter with a torus (R2 > 0) or with its
+//   upper cone at least as steep as its bottom cone (β1 + β2 <= 90°). The tip needed to touch a
+//   point p is p.z − h(|p.xy − c|), concave over a triangle: a corner is that formula, a facet is
+//   touched where h′ equals its slope (a torus of corner radius r at (R − r) + r·sin θ uphill of
+//   the axis, θ the facet's angle), an edge where the concave maximisation along it peaks (a
+//   cone's root in closed form, the torus' a quartic solved by bracketed Newton steps to float
+//   rounding, the kinks between pieces exactly).
+// Falls back to the height-map drop (supports() is false, the constructor throws): only the
+// generalized cutter without a torus whose upper cone is shallower than its bottom cone
+// (R2 = 0, L·tan β2 > 0, β1 + β2 > 90°), a profile with a concave kink.
 //
 // The height-map drop (gouge_free.h) is exact only at the rays: where the part has a sharp
 // feature between two rays (a convex ridge where two patches meet, a silhouette edge), the
@@ -43,6 +55,7 @@ class MeshDrop {
   ~MeshDrop();
   MeshDrop(const MeshDrop&) = delete;
   MeshDrop& operator=(const MeshDrop&) = delete;
+  // Whether the drop is exact for this cutter (see the top of this file).
   static bool supports(const Cutter& cutter);
 
   // Lowest gouge-free tip z at (x, y), or `atLeast` when that is higher (-inf when no triangle
@@ -66,7 +79,8 @@ class MeshDrop {
  private:
   detail::MeshDropView view() const;
 
-  bool ball_ = true;
+  detail::MeshDropShape shape_ = detail::MeshDropShape::Ball;
+  detail::MeshDropProfile profile_;
   double radius_ = 0;
   Vec2d origin_ = Vec2d::Zero();
   double bucket_ = 1;
@@ -95,6 +109,10 @@ class MeshDrop {
 // steeper than 45° needs no exact drop (at 0.1 mm spacing, R = 3 mm, tol = 5 µm: below ≈ 56°).
 std::vector<uint8_t> sharpCells(const HeightMap& top, double tol, double ballRadius = 0);
 namespace detail {
+// The shape meshDropZ uses for a cutter MeshDrop supports, and its profile (filled for every
+// cutter; the Profile shape reads it).
+MeshDropShape meshDropShape(const Cutter& cutter);
+MeshDropProfile meshDropProfile(const Cutter& cutter);
 // sharpCells with every cell on the bounds-checked path: the reference its interior fast path
 // is tested against.
 std::vector<uint8_t> sharpCellsReference(const HeightMap& top, double tol, double ballRadius = 0);

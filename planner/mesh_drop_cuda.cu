@@ -23,13 +23,15 @@ void check(cudaError_t e, const char* what) {
 template <typename T>
 using Buffer = cuda::GrowBuffer<T>;
 
+// One kernel per shape (meshDropZFor), so the ball's keeps its registers.
+template <MeshDropShape S>
 __global__ void dropKernel(MeshDropView v, const double2* __restrict__ xy,
                            const double* __restrict__ atLeast, long long n,
                            double* __restrict__ z) {
   const long long k = blockIdx.x * (long long)blockDim.x + threadIdx.x;
   if (k >= n) return;
   const double2 p = xy[k];
-  z[k] = meshDropZ(v, p.x, p.y, atLeast ? atLeast[k] : -dropInf());
+  z[k] = meshDropZFor<S>(v, p.x, p.y, atLeast ? atLeast[k] : -dropInf());
 }
 
 }  // namespace
@@ -76,8 +78,13 @@ void MeshDropDevice::drop(const double* xy, const double* atLeast, size_t n, dou
   }
   double* dz = m.z.reserve(n);
   constexpr int kThreads = 128;
-  dropKernel<<<unsigned((n + kThreads - 1) / kThreads), kThreads>>>(m.view, dxy, dlo, (long long)n,
-                                                                    dz);
+  const unsigned blocks = unsigned((n + kThreads - 1) / kThreads);
+  if (m.view.shape == MeshDropShape::Ball)
+    dropKernel<MeshDropShape::Ball><<<blocks, kThreads>>>(m.view, dxy, dlo, (long long)n, dz);
+  else if (m.view.shape == MeshDropShape::Flat)
+    dropKernel<MeshDropShape::Flat><<<blocks, kThreads>>>(m.view, dxy, dlo, (long long)n, dz);
+  else
+    dropKernel<MeshDropShape::Profile><<<blocks, kThreads>>>(m.view, dxy, dlo, (long long)n, dz);
   check(cudaGetLastError(), "kernel launch");
   check(cudaMemcpy(z, dz, n * sizeof(double), cudaMemcpyDeviceToHost), "kernel");
 }

@@ -15,7 +15,7 @@
 // the iso-lines of F on a finer lattice (marching squares, oriented so that climb milling keeps the
 // higher side on the right), each point dropped again (gouge_free.h): the contour only chooses
 // where the CL points go, the drop decides their heights, so the guarantee is the raster's. With
-// the part's mesh (MeshDrop: ball and flat ends) the contours follow the exact drop on the
+// the part's mesh (for a cutter MeshDrop supports) the contours follow the exact drop on the
 // triangles instead: the height map is conservative on a steep flank by up to a ray spacing times
 // the slope (a wall-guarded cell takes its higher neighbour), which left 0.1-0.25 mm of stock on a
 // 70° flank whatever the contour spacing; on the mesh the contour touches the flank.

@@ -1,5 +1,6 @@
-// MeshDrop::dropMany equals dropZ point by point (bit for bit), ball and flat, with and without
-// lower bounds, and dropZ equals the drop over every triangle without culling; the batched
+// MeshDrop::dropMany equals dropZ point by point (bit for bit), ball, flat and profile cutters
+// (bull, vee, taper, generalized), with and without lower bounds, and dropZ equals the drop over
+// every triangle without culling; the batched
 // liftOnMesh gives the passes of the serial algorithm it replaced (a copy of it is the reference
 // here); bad input is an error. CUDA twins: planner_gpu_test.cpp.
 #include <gtest/gtest.h>
@@ -19,6 +20,10 @@ using namespace voxcam::planner::testcases;
 namespace {
 
 bool sameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+// Bottom cone, torus and upper cone, all three pieces of eq. 4.7.
+constexpr const char* kGeneralized =
+    R"({"R1": 1, "R2": 1, "beta1_deg": 10, "beta2_deg": 20, "L": 3})";
 
 // liftOnMesh before batching (one pass at a time, each drop on its own), kept as the oracle.
 MeshLiftStats liftOnMeshSerial(const MeshDrop& drop, const HeightMap& layout,
@@ -103,11 +108,11 @@ MeshLiftStats liftOnMeshSerial(const MeshDrop& drop, const HeightMap& layout,
 
 }  // namespace
 
-TEST(MeshDropBatch, CpuBatchEqualsDropZBallAndFlat) {
+TEST(MeshDropBatch, CpuBatchEqualsDropZ) {
   const Mesh part = freeformPart(60);
   const DropQueries q = randomQueries(3000, 17);
   const size_t n = q.atLeast.size();
-  for (const char* tool : {"ball:3", "flat:4", "ball:1"}) {
+  for (const char* tool : {"ball:3", "flat:4", "ball:1", "bull:6:1", "vee:4:90", kGeneralized}) {
     const MeshDrop d(part, Cutter::parse(tool));
     for (bool bounded : {false, true}) {
       std::vector<double> z(n);
@@ -127,6 +132,10 @@ TEST(MeshDropBatch, CpuBatchEqualsDropZBallAndFlat) {
 // constructor makes them): the bucket, block and slab skips of dropZ must never lose a contact.
 double dropOnEveryTriangle(const Mesh& mesh, const Cutter& cutter, double x, double y,
                            double atLeast) {
+  detail::MeshDropView view;
+  view.shape = detail::meshDropShape(cutter);
+  view.profile = detail::meshDropProfile(cutter);
+  view.radius = cutter.radius();
   double best = atLeast;
   for (size_t f = 0; f < mesh.size(); ++f) {
     const Vec3d a = mesh.corner(f, 0), b = mesh.corner(f, 1), c = mesh.corner(f, 2);
@@ -139,7 +148,7 @@ double dropOnEveryTriangle(const Mesh& mesh, const Cutter& cutter, double x, dou
     detail::MeshDropTri t{};
     t.ax = a.x(), t.ay = a.y(), t.az = a.z(), t.bx = b.x(), t.by = b.y(), t.bz = b.z();
     t.cx = c.x(), t.cy = c.y(), t.cz = c.z(), t.nx = n.x(), t.ny = n.y(), t.nz = n.z();
-    best = detail::triDrop(cutter.kind() == CutterKind::Ball, cutter.radius(), t, x, y, best);
+    best = detail::triDropFor(view, t, x, y, best);
   }
   return best;
 }
@@ -147,7 +156,8 @@ double dropOnEveryTriangle(const Mesh& mesh, const Cutter& cutter, double x, dou
 TEST(MeshDropBatch, CulledDropEqualsTheDropOnEveryTriangle) {
   const Mesh part = freeformPart(24);
   const DropQueries q = randomQueries(400, 5);
-  for (const char* tool : {"ball:3", "ball:1", "flat:4"}) {
+  for (const char* tool : {"ball:3", "ball:1", "flat:4", "bull:6:1", "bull:2:0.5", "vee:4:90",
+                           "taper:4:1:20", kGeneralized}) {
     const Cutter cutter = Cutter::parse(tool);
     const MeshDrop d(part, cutter);
     for (size_t k = 0; k < q.atLeast.size(); ++k)
@@ -162,7 +172,7 @@ TEST(MeshDropBatch, CulledDropEqualsTheDropOnEveryTriangle) {
 
 TEST(MeshDropBatch, BatchedLiftGivesTheSerialPasses) {
   const Mesh part = freeformPart(50);
-  for (const char* tool : {"ball:3", "flat:2"}) {
+  for (const char* tool : {"ball:3", "flat:2", "bull:6:1"}) {
     const MeshDrop d(part, Cutter::parse(tool));
     const LiftCase c = liftCase(d, 0.1);
     std::vector<std::vector<Vec3d>> a = c.passes, b = c.passes;

@@ -62,6 +62,17 @@ struct Roof {
     if (d < R * a / k) return zr + std::sqrt(R * R - d * d) - R;  // on the ridge line
     return zr - a * d + R * k - R;                                // on the face
   }
+  // A bull nose (flat bottom to r1, corner radius rc): on the ridge line while the face's own
+  // contact, r1 + rc·sin θ uphill of the axis, would cross it; in the V the higher of the two
+  // planes' drops, each z(c) + r1·tan θ + rc/cos θ − rc.
+  double bullDrop(double x, double y, double r1, double rc) const {
+    const double d = std::abs(dist(x, y)), a = std::abs(m), k = std::sqrt(1 + m * m);
+    if (m < 0) return zr + a * d + r1 * a + rc * k - rc;
+    const double contact = r1 + rc * a / k;
+    if (d >= contact) return zr - a * d + r1 * a + rc * k - rc;
+    const double u = std::max(d - r1, 0.0);
+    return zr - (rc - std::sqrt(rc * rc - u * u));
+  }
   double flatDrop(double x, double y, double R) const {
     const double d = std::abs(dist(x, y)), a = std::abs(m);
     if (m < 0) return zr + a * (d + R);
@@ -90,12 +101,33 @@ TEST(MeshDrop, BallAndFlatMatchTheAnalyticDropOnARidgeAndAGroove) {
       ASSERT_NEAR(flat.dropZ(x, y), roof.flatDrop(x, y, 2.0), 1e-9) << m << " " << x << " " << y;
     }
   }
-  // Nothing under the cutter: −inf; a bull end mill has no closed form here.
+  // Nothing under the cutter: −inf; a profile with a concave kink has no exact drop here (bull
+  // and the other convex profiles: mesh_drop_profile_test.cpp).
   const Mesh box = boxMesh(Aabb{Vec3d(0, 0, 0), Vec3d(4, 4, 2)});
   EXPECT_EQ(MeshDrop(box, Cutter::parse("ball:2")).dropZ(10, 10), -kInf);
   EXPECT_DOUBLE_EQ(MeshDrop(box, Cutter::parse("ball:2")).dropZ(4.5, 2), 2 + std::sqrt(0.75) - 1);
-  EXPECT_FALSE(MeshDrop::supports(Cutter::parse("bull:6:1")));
-  EXPECT_THROW(MeshDrop(box, Cutter::parse("bull:6:1")), InputError);
+  const Cutter concave =
+      Cutter::parse(R"({"R1": 1, "R2": 0, "beta1_deg": 60, "beta2_deg": 45, "L": 2})");
+  EXPECT_FALSE(MeshDrop::supports(concave));
+  EXPECT_THROW(MeshDrop(box, concave), InputError);
+}
+
+TEST(MeshDrop, BullMatchesTheAnalyticDropOnARidgeAndAGroove) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> ux(3.5, 20.5), uy(3.5, 16.5);
+  for (const double m : {0.6, -0.6, 2.5}) {
+    Roof roof;
+    roof.m = m;
+    roof.zr = m > 1 ? 30 : 10;
+    const Mesh mesh = roof.mesh();
+    const MeshDrop bull(mesh, Cutter::parse("bull:6:1"));
+    const MeshDrop thin(mesh, Cutter::parse("bull:6:0.5"));
+    for (int n = 0; n < 2000; ++n) {
+      const double x = ux(rng), y = uy(rng);
+      ASSERT_NEAR(bull.dropZ(x, y), roof.bullDrop(x, y, 2, 1), 1e-9) << m << " " << x << " " << y;
+      ASSERT_NEAR(thin.dropZ(x, y), roof.bullDrop(x, y, 2.5, 0.5), 1e-9) << m << " " << x;
+    }
+  }
 }
 
 TEST(MeshDrop, BallOnASphereMatchesTheOffsetSphere) {
@@ -141,7 +173,9 @@ Check planRoof(const Roof& roof, bool meshDrop, const std::string& tool = "ball:
   for (const auto& p : r.toolpath.operations.back().points) {
     if (p.kind == gcode::PointKind::Rapid || !roof.interior(p.p.x(), p.p.y(), R + 0.5)) continue;
     const double truth = cut.kind() == CutterKind::Ball ? roof.ballDrop(p.p.x(), p.p.y(), R)
-                                                        : roof.flatDrop(p.p.x(), p.p.y(), R);
+                         : cut.kind() == CutterKind::Bull
+                             ? roof.bullDrop(p.p.x(), p.p.y(), cut.params().R1, cut.params().R2)
+                             : roof.flatDrop(p.p.x(), p.p.y(), R);
     c.gouge = std::max(c.gouge, truth - p.p.z());
     if (std::abs(roof.dist(p.p.x(), p.p.y())) < R)
       c.gougeNear = std::max(c.gougeNear, truth - p.p.z());
@@ -188,6 +222,27 @@ TEST(MeshDrop, FinishingInAVGrooveIsGougeFreeAndTouches) {
   EXPECT_LE(c.gouge, kGougeTol);
   EXPECT_LE(c.meshGouge, kGougeTol);
   EXPECT_LE(c.gap, kContactTol);
+}
+
+// The bull nose of issue 23 (bull:6:1): its flat bottom rides the ridge line, which the rays
+// miss by up to m·s/2. After liftOnMesh the points whose cutter reaches the ridge are gouge-free
+// on the mesh (the roof's analytic drop) to float rounding and touch it.
+TEST(MeshDrop, BullFinishingOverARidgeBetweenRaysIsGougeFreeAndTouches) {
+  Roof roof;
+  const Check without = planRoof(roof, false, "bull:6:1");
+  const Check with = planRoof(roof, true, "bull:6:1");
+  ASSERT_GT(with.n, 500u);
+  EXPECT_GT(without.gougeNear, 0.02);  // the test bites
+  EXPECT_LE(with.gougeNear, 1e-9);
+  EXPECT_LE(with.gouge, kGougeTol);
+  EXPECT_LE(with.gap, kContactTol);
+  EXPECT_GT(with.st.meshLifted, 100u);
+  Roof groove;
+  groove.m = -0.6;
+  const Check v = planRoof(groove, true, "bull:6:1");
+  ASSERT_GT(v.n, 50u);  // straight passes: few points after collinear removal
+  EXPECT_LE(v.gouge, kGougeTol);
+  EXPECT_LE(v.gap, kContactTol);
 }
 
 TEST(MeshDrop, FlatEndOverARidgeIsGougeFreeAndTouches) {

@@ -1,6 +1,6 @@
 // CUDA equals CPU for the planner's kernels on random parts: voxelize (both methods), the
 // height-map ray cast, the gouge-free update, blank stamping and the exact mesh drop (batched
-// drops and liftOnMesh). Skips without a device.
+// drops and liftOnMesh, ball, flat and profile cutters). Skips without a device.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -504,6 +504,45 @@ TEST(PlannerGpu, MeshDropLiftMatchesCpu) {
     const MeshLiftStats sb = liftOnMesh(d, c.layout, c.sharp, b, 0.001, Backend::Cuda);
     EXPECT_GT(sa.lifted, 10u) << tool;
     EXPECT_GT(sa.inserted, 10u) << tool;
+    EXPECT_EQ(sa.checked, sb.checked) << tool;
+    EXPECT_EQ(sa.lifted, sb.lifted) << tool;
+    EXPECT_EQ(sa.inserted, sb.inserted) << tool;
+    EXPECT_EQ(sa.maxLift, sb.maxLift) << tool;
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t p = 0; p < a.size(); ++p) {
+      ASSERT_EQ(a[p].size(), b[p].size()) << tool << " pass " << p;
+      for (size_t k = 0; k < a[p].size(); ++k) ASSERT_EQ(a[p][k], b[p][k]) << tool << " " << p;
+    }
+  }
+}
+
+// Cutters with a convex profile (mesh_drop.h): bull noses, a vee, a taper and the generalized
+// cutter with all three pieces of eq. 4.7. The kernel's drops (its Profile instance: the torus
+// edge's Newton steps, the cones' closed forms) equal the CPU's bit for bit, with and without
+// lower bounds, and liftOnMesh on the GPU gives the CPU's passes.
+TEST(PlannerGpu, MeshDropProfileCuttersMatchCpu) {
+  REQUIRE_DEVICE();
+  const Mesh part = testcases::freeformPart(200);
+  const testcases::DropQueries q = testcases::randomQueries(30000, 13);
+  const size_t n = q.atLeast.size();
+  const char* const generalized = R"({"R1": 1, "R2": 1, "beta1_deg": 10, "beta2_deg": 20, "L": 3})";
+  for (const char* tool : {"bull:6:1", "bull:2:0.5", "vee:4:90", "taper:4:1:20", generalized}) {
+    const MeshDrop d(part, Cutter::parse(tool));
+    for (bool bounded : {false, true}) {
+      const double* lo = bounded ? q.atLeast.data() : nullptr;
+      std::vector<double> a(n), b(n);
+      d.dropMany(q.xy.data(), lo, n, a.data(), Backend::Cpu);
+      d.dropMany(q.xy.data(), lo, n, b.data(), Backend::Cuda);
+      expectSameDrops(a, b, std::string(tool) + (bounded ? " bounded" : " unbounded"));
+    }
+  }
+  for (const char* tool : {"bull:6:1", generalized}) {
+    const MeshDrop d(part, Cutter::parse(tool));
+    const testcases::LiftCase c = testcases::liftCase(d, 0.1);
+    std::vector<std::vector<Vec3d>> a = c.passes, b = c.passes;
+    const MeshLiftStats sa = liftOnMesh(d, c.layout, c.sharp, a, 0.001, Backend::Cpu);
+    const MeshLiftStats sb = liftOnMesh(d, c.layout, c.sharp, b, 0.001, Backend::Cuda);
+    EXPECT_GT(sa.lifted, 10u) << tool;
     EXPECT_EQ(sa.checked, sb.checked) << tool;
     EXPECT_EQ(sa.lifted, sb.lifted) << tool;
     EXPECT_EQ(sa.inserted, sb.inserted) << tool;

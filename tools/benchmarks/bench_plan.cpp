@@ -429,6 +429,122 @@ VOXCAM_BENCH("plan/host stencils") {
   return r;
 }
 
+// The exact drop per point, ball 6 against bull 6:1 (the corner radius of issue 23), on the 1M-
+// triangle part: every 5th raster point (~200k), unbounded and bounded below by the same
+// cutter's height-map drop (what liftOnMesh passes). The MeshDrops, drop maps and bounds are
+// built untimed; each dropMany is the median of 3. The drops' bits are hashed into the note.
+bench::BenchResult meshDropPerPointCase(Backend b) {
+  if (b == Backend::Cuda && !cudaAvailable()) return skipNoDevice();
+  Ctx& c = ctx();
+  std::vector<double> xy;
+  for (size_t k = 0; k < c.pts.size(); k += 5) xy.insert(xy.end(), {c.pts[k].x(), c.pts[k].y()});
+  const size_t n = xy.size() / 2;
+  bench::BenchResult r;
+  r.metrics.push_back({"points", double(n)});
+  double us[2][2] = {};
+  std::string hashes;
+  int t = 0;
+  for (const char* tool : {"ball:6", "bull:6:1"}) {
+    const Cutter cut = Cutter::parse(tool);
+    MeshDrop drop(c.mesh, cut);
+    if (b == Backend::Cuda) drop.prepareDevice();
+    const DropKernel kernel = makeDropKernel(cut, c.voxel, 4);
+    const DropMap map(c.top, kernel);
+    DropRequest req;
+    req.part = &map;
+    req.floorZ = 0;
+    std::vector<Vec3d> pts(n);
+    for (size_t k = 0; k < n; ++k) pts[k] = Vec3d(xy[2 * k], xy[2 * k + 1], 0);
+    dropPoints(req, pts, Backend::Cpu);
+    std::vector<double> lo(n), z(n), zFree(n);
+    for (size_t k = 0; k < n; ++k) lo[k] = pts[k].z();
+    const double tFree =
+        bench::timeMedian([&] { drop.dropMany(xy.data(), nullptr, n, zFree.data(), b); }, 3);
+    const double tBound =
+        bench::timeMedian([&] { drop.dropMany(xy.data(), lo.data(), n, z.data(), b); }, 3);
+    size_t lifted = 0;
+    double maxLift = 0;
+    for (size_t k = 0; k < n; ++k) {
+      lifted += z[k] > lo[k] + 1e-6;
+      maxLift = std::max(maxLift, z[k] - lo[k]);
+    }
+    us[t][0] = tFree / double(n) * 1e6, us[t][1] = tBound / double(n) * 1e6;
+    const std::string name(tool);
+    r.metrics.push_back({name + " unbounded us/point", us[t][0]});
+    r.metrics.push_back({name + " bounded us/point", us[t][1]});
+    r.metrics.push_back({name + " lifted above the map", double(lifted)});
+    r.metrics.push_back({name + " max lift mm", maxLift});
+    hashes += " " + name + " " + fnv1a(zFree.data(), n * sizeof(double)) + "/" +
+              fnv1a(z.data(), n * sizeof(double));
+    r.seconds += tFree + tBound;
+    ++t;
+  }
+  r.metrics.push_back({"bull/ball unbounded", us[1][0] / us[0][0]});
+  r.metrics.push_back({"bull/ball bounded", us[1][1] / us[0][1]});
+  r.note = card(b) + ", drops hash" + hashes;
+  return r;
+}
+
+// Issue 23's bull plan: the whole plan with bull:6:1 at stepover 0.8 on the 1M-triangle part,
+// without and with the exact mesh drop, and the ball 6 plan with it for comparison; every
+// finishing feed point is then checked against the exact drop there (MeshDrop::dropMany,
+// unbounded): the worst gouge, and how many points are more than 1 µm into the part (points
+// not re-dropped keep the height map's bound: kinks below sharpTol, 5 µm). seconds = the bull
+// plan with the mesh drop.
+bench::BenchResult wholeBullCase(Backend b) {
+  if (b == Backend::Cuda && !cudaAvailable()) return skipNoDevice();
+  Ctx& c = ctx();
+  bench::BenchResult r;
+  for (const int variant : {0, 1, 2}) {
+    const bool mesh = variant > 0;
+    const char* tool = variant == 2 ? "ball:6" : "bull:6:1";
+    const MeshDrop exact(c.mesh, Cutter::parse(tool));
+    PlanOptions o;
+    o.voxel = c.voxel;
+    o.finishTool = tool;
+    o.stepover = 0.8;
+    o.backend = b;
+    o.meshDrop = mesh;
+    PlanResult res;
+    const double s = bench::timeMedian([&] { res = planMesh(c.mesh, o); }, 1);
+    std::vector<double> xy, zs;
+    for (const auto& p : res.toolpath.operations.back().points) {
+      if (p.kind == gcode::PointKind::Rapid) continue;
+      xy.insert(xy.end(), {p.p.x(), p.p.y()});
+      zs.push_back(p.p.z());
+    }
+    std::vector<double> z(zs.size());
+    exact.dropMany(xy.data(), nullptr, zs.size(), z.data(), b);
+    double gouge = -kInf;
+    size_t over = 0;
+    for (size_t k = 0; k < zs.size(); ++k) {
+      gouge = std::max(gouge, z[k] - zs[k]);
+      over += z[k] - zs[k] > 1e-3;
+    }
+    const std::string tag = variant == 2 ? "ball:6 with mesh drop"
+                            : mesh       ? "with mesh drop"
+                                         : "without";
+    r.metrics.push_back({tag + ": plan s", s});
+    r.metrics.push_back({tag + ": worst gouge um", gouge * 1e3});
+    r.metrics.push_back({tag + ": feed points > 1 um in", double(over)});
+    if (variant == 1) {
+      r.seconds = s;
+      r.metrics.push_back({"feed points", double(zs.size())});
+      r.metrics.push_back({"mesh checked", double(res.stats.meshChecked)});
+      r.metrics.push_back({"mesh lifted", double(res.stats.meshLifted)});
+      r.metrics.push_back({"mesh inserted", double(res.stats.meshInserted)});
+      r.metrics.push_back({"mesh drop s", res.stats.meshDropS});
+      r.metrics.push_back({"in mesh drop calls s", res.stats.meshInDropS});
+    }
+  }
+  r.note = card(b);
+  return r;
+}
+
+VOXCAM_BENCH("plan/mesh drop per point cpu") { return meshDropPerPointCase(Backend::Cpu); }
+VOXCAM_BENCH("plan/mesh drop per point cuda") { return meshDropPerPointCase(Backend::Cuda); }
+VOXCAM_BENCH("plan/whole bull cpu") { return wholeBullCase(Backend::Cpu); }
+VOXCAM_BENCH("plan/whole bull cuda") { return wholeBullCase(Backend::Cuda); }
 VOXCAM_BENCH("plan/mesh drop cpu") { return meshDropCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/mesh drop cuda") { return meshDropCase(Backend::Cuda); }
 VOXCAM_BENCH("plan/whole cpu") { return wholeCase(Backend::Cpu); }
