@@ -35,6 +35,18 @@ fs::path folderOf(const std::string& path) {
   return parent.empty() ? fs::path(".") : parent;
 }
 
+// The nearest existing ancestor of `path` when it is not a folder (a file where a folder must
+// be), else empty.
+fs::path nonFolderAncestor(const std::string& path) {
+  for (fs::path p = fs::path(path).parent_path(); !p.empty(); p = p.parent_path()) {
+    const Kind k = kindOf(p.string());
+    if (k == Kind::Folder) return {};
+    if (k != Kind::None) return p;
+    if (p == p.parent_path()) break;
+  }
+  return {};
+}
+
 void checkFileTarget(const std::string& path, const std::string& what) {
   if (path.empty()) throw InputError("empty path for the " + what);
   if (kindOf(path) == Kind::Folder) throw InputError(what + " path is a folder", path);
@@ -124,13 +136,8 @@ void ensureOutputDir(const std::string& path, const std::string& what) {
   fs::create_directories(path, ec);
   if (ec) {
     // ENOTDIR: a parent is a file; say which one rather than the library's generic message.
-    for (fs::path p = fs::path(path).parent_path(); !p.empty(); p = p.parent_path()) {
-      const Kind pk = kindOf(p.string());
-      if (pk == Kind::Folder) break;
-      if (pk != Kind::None)
-        throw InputError("cannot create " + what + ": " + p.string() + " is not a folder", path);
-      if (p == p.parent_path()) break;
-    }
+    if (const fs::path p = nonFolderAncestor(path); !p.empty())
+      throw InputError("cannot create " + what + ": " + p.string() + " is not a folder", path);
     throw InputError("cannot create " + what + ": " + ec.message(), path);
   }
 }
@@ -145,13 +152,8 @@ void checkOutputDirPath(const std::string& path, const std::string& option) {
   const Kind k = kindOf(path);
   if (k == Kind::Folder) return;
   if (k != Kind::None) throw InputError(option + " output folder exists and is not a folder", path);
-  for (fs::path p = fs::path(path).parent_path(); !p.empty(); p = p.parent_path()) {
-    const Kind pk = kindOf(p.string());
-    if (pk == Kind::Folder) return;
-    if (pk != Kind::None)
-      throw InputError(option + " output folder: " + p.string() + " is not a folder", path);
-    if (p == p.parent_path()) return;
-  }
+  if (const fs::path p = nonFolderAncestor(path); !p.empty())
+    throw InputError(option + " output folder: " + p.string() + " is not a folder", path);
 }
 
 void flushStdout() {

@@ -6,6 +6,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "core/blank_spec.h"
 #include "core/errors.h"
 
 namespace voxcam {
@@ -158,6 +159,17 @@ Mesh solidBelowSurface(const Mesh& surface, double bottomZ, const std::string& w
     m.triangles.emplace_back(b, a + n, b + n);
   }
   return m;
+}
+
+Mesh solidBelowSurfaceOnBlank(const Mesh& surface, const std::string& blank,
+                              const std::string& where) {
+  const double surfaceBottom = surface.bounds().min.z();
+  double bottom = surfaceBottom - 1.0;
+  if (blank.rfind("box:", 0) == 0) {
+    const BlankSpec b = BlankSpec::parse(blank);
+    if (b.box.min.z() < surfaceBottom) bottom = b.box.min.z();
+  }
+  return solidBelowSurface(surface, bottom, where);
 }
 
 }  // namespace voxcam

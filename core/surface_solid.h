@@ -22,4 +22,11 @@ bool isHeightFieldSurface(const Mesh& surface, std::string* why = nullptr);
 // below it.
 Mesh solidBelowSurface(const Mesh& surface, double bottomZ, const std::string& where);
 
+// The solid below `surface` for a job on `blank` (a BLANK string; empty, "auto" or a non-box
+// blank: none known): its bottom on the box blank's bottom where that lies below the surface, so
+// those faces coincide with the blank, else 1 mm below the surface (a surface reaching below the
+// blank is a misfit the measurement shows). Throws InputError as solidBelowSurface.
+Mesh solidBelowSurfaceOnBlank(const Mesh& surface, const std::string& blank,
+                              const std::string& where);
+
 }  // namespace voxcam

@@ -343,16 +343,11 @@ PlanResult planJob(const PlanOptions& o) {
     // found the mesh open, so a closed part pays nothing for it.
     if (std::string(e.what()).rfind("mesh is not closed", 0) != 0 || !isHeightFieldSurface(part))
       throw;
-    double bottom = part.bounds().min.z() - 1.0;
-    if (!o.blank.empty()) {
-      const BlankSpec b = BlankSpec::parse(o.blank);
-      if (b.kind == BlankSpec::Box && b.box.min.z() < part.bounds().min.z()) bottom = b.box.min.z();
-    }
     if (progressMode() != ProgressMode::Quiet)
       std::fprintf(stderr,
                    "voxcam: the part is an open surface single-valued in Z: planned as the solid "
                    "below it\n");
-    r = planMesh(solidBelowSurface(part, bottom, o.partPath), o);
+    r = planMesh(solidBelowSurfaceOnBlank(part, o.blank, o.partPath), o);
   }
   r.toolpath.name = o.partPath;
   if (!o.outPath.empty()) {

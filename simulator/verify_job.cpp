@@ -102,19 +102,11 @@ PartLoad loadPart(const VerifyJobOptions& o) {
             why + ")",
         o.partPath);
   }
-  // On the blank's bottom where it lies below the surface (those faces then measure zero); else
-  // 1 mm below the surface (a surface reaching below a box blank is a misfit the measure shows).
-  const double surfaceBottom = m.bounds().min.z();
-  double bottom = surfaceBottom - 1.0;
-  if (!isAutoBlank(o.blank)) {
-    const BlankSpec b = BlankSpec::parse(o.blank);
-    if (b.kind == BlankSpec::Box && b.box.min.z() < surfaceBottom) bottom = b.box.min.z();
-  }
   if (!o.partSurface && o.progress)
     std::fprintf(stderr,
                  "voxcam: the part is an open surface single-valued in Z: measured as the solid "
                  "below it (--part-surface says so)\n");
-  r.solid = solidBelowSurface(m, bottom, o.partPath);
+  r.solid = solidBelowSurfaceOnBlank(m, o.blank, o.partPath);
   r.surface = true;
   return r;
 }

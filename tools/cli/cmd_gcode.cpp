@@ -28,8 +28,7 @@ int runGcodeMoves(const GcodeMovesOptions& opts, Context& ctx) {
   if (opts.jsonl == "-") {
     gcode::Interpreter interp(io);
     gcode::JsonlMoveSink sink(std::cout);
-    interp.runFile(opts.file, sink);
-    flushStdout();
+    interp.runFile(opts.file, sink);  // main flushes and checks stdout after every command
   } else {
     gcode::writeMovesJsonlFile(opts.file, opts.jsonl, io);
   }
