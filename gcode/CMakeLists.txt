@@ -6,6 +6,7 @@ voxcam_library(gcode
     expression.cpp
     parser.cpp
     interpreter.cpp
+    cutter_comp.cpp
     tool_header.cpp
     stock_header.cpp
     moves_jsonl.cpp

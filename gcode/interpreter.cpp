@@ -18,6 +18,7 @@
 #include "gcode/expression.h"
 #include "gcode/lexer.h"
 #include "gcode/parser.h"
+#include "gcode/cutter_comp.h"
 #include "gcode/stock_header.h"
 #include "gcode/tool_header.h"
 
@@ -189,12 +190,23 @@ struct Interpreter::Impl : ParameterSource {
   double tlo = 0;
   int coordSys = 1;
   bool retractOldZ = false;    // G98; default G99 (R plane)
-  Vec4d pos = Vec4d::Zero();   // machine frame, mm / deg
-  bool firstMotion = true;
+  Vec4d pos = Vec4d::Zero();   // machine frame, mm / deg (LinuxCNC current: after G40 the
+                               // programmed point, while the tool stays where it was)
+  Vec4d machine = Vec4d::Zero();  // where the tool is: the end of the last move sent
+  bool firstMotion = true;     // no motion generated yet
+  bool firstSent = true;       // no motion sent yet (compensation holds moves back)
+  CutterComp comp{file};
+  std::vector<CutterComp::Out> compOut;
+  bool arcNotAllowed = false;  // the move after G40 must be straight (LinuxCNC)
   bool ended = false;
   int percentCount = 0;
   // Canned cycle memory (program units, raw)
   double cycleR = 0, cycleCC = 0, cycleQ = 0, cycleP = 0;
+  // The initial level of a series of canned cycles (LinuxCNC cycle_il): the normal-axis
+  // position when the first cycle of the series started; a motion that is not a cycle ends
+  // the series. G98 retracts to it, whatever cycles and retract modes came between.
+  double cycleIl = 0;
+  bool cycleIlValid = false;
   std::vector<double> params = std::vector<double>(kNumParams, 0.0);
   std::unordered_map<std::string, double> globals;
   std::vector<Frame> frames;
@@ -342,21 +354,47 @@ struct Interpreter::Impl : ParameterSource {
   }
 
   // ---- motion output ----
-  void emit(MoveKind kind, const Vec4d& to, int line, double feedMmMin) {
+  // A move as the program states it (kind, line, feed, tool, spindle); `from`/`to` are set by
+  // whoever sends it.
+  Move moveTemplate(MoveKind kind, int line, double feedMmMin) const {
     Move m;
     m.kind = kind;
     m.line = line;
-    m.from = pos;
-    m.to = to;
     m.feed = kind == MoveKind::Rapid ? 0.0 : feedMmMin;
     m.inverseTime = inverseTime && kind != MoveKind::Rapid;
     m.tool = tool;
     m.spindle = spindleRpm * spindleDir;
     m.toolLengthOffset = tlo;
-    m.fromUnknown = firstMotion;
-    firstMotion = false;
-    pos = to;
+    return m;
+  }
+  // Every move reaches the sink here: it starts where the tool is.
+  void send(Move& m) {
+    m.from = machine;
+    if (m.kind == MoveKind::Arc) m.center[planeAxes(m.plane).n] = m.from[planeAxes(m.plane).n];
+    m.fromUnknown = firstSent;
+    firstSent = false;
+    machine = m.to;
     sink->onMove(m);
+  }
+  // What cutter compensation released (moves and the dwells queued behind them).
+  void drainComp() {
+    for (CutterComp::Out& o : compOut) {
+      if (o.dwellSeconds >= 0) sink->onDwell(o.move.line, o.dwellSeconds);
+      else send(o.move);
+    }
+    compOut.clear();
+  }
+  void emit(MoveKind kind, const Vec4d& to, int line, double feedMmMin) {
+    Move m = moveTemplate(kind, line, feedMmMin);
+    firstMotion = false;
+    if (comp.moving()) {
+      comp.straight(m, to, pos, compOut);
+      drainComp();
+      return;
+    }
+    m.to = to;
+    pos = to;
+    send(m);
   }
   double feedFor(double lengthMm, double angleDeg, int line, int col) {
     // LinuxCNC: a move that turns only A reads F in deg/min, unconverted by G20.
@@ -402,7 +440,15 @@ struct Interpreter::Impl : ParameterSource {
 
   // End point of a motion from the axis words (find_ends), machine frame.
   Vec4d target(const Block& b, bool g53) const {
+    // After the entry move the in-plane axes a block leaves out (or moves incrementally) are
+    // the programmed point's, not the compensated tool's (LinuxCNC find_ends).
     Vec4d t = pos;
+    if (comp.middle() && !g53) {
+      const PlaneAxes ax = planeAxes(comp.plane());
+      t[ax.a] = comp.programmed()[ax.a];
+      t[ax.b] = comp.programmed()[ax.b];
+    }
+    const Vec4d base = t;
     const Vec4d off = offsets();
     if (b.hasWord(kPolarR) || b.hasWord(kPolarA)) {
       // LinuxCNC polar coordinates: @ distance and ^ angle (deg) from the XY origin (G90).
@@ -411,7 +457,8 @@ struct Interpreter::Impl : ParameterSource {
         fail("cannot use polar coordinates (@ ^) with X or Y words", b.line, col);
       if (g53) fail("polar coordinates (@ ^) cannot be used with G53", b.line, col);
       // G91: the words add to the current point's polar distance and angle.
-      const Vec4d p = programPos();
+      Vec4d p = base - off;
+      for (int k = 0; k < 3; ++k) p[k] /= toMm;
       const double r0 = std::hypot(p[0], p[1]), th0 = radToDeg(std::atan2(p[1], p[0]));
       const double dr = b.hasWord(kPolarR) ? b.word(kPolarR) : (absolute ? r0 : 0.0);
       const double dth = b.hasWord(kPolarA) ? b.word(kPolarA) : (absolute ? th0 : 0.0);
@@ -425,7 +472,7 @@ struct Interpreter::Impl : ParameterSource {
       const double v = b.word(kAxes[k]) * scale(k);
       if (g53) t[k] = v;
       else if (absolute) t[k] = v + off[k];
-      else t[k] = pos[k] + v;
+      else t[k] = base[k] + v;
     }
     return t;
   }
@@ -473,6 +520,9 @@ struct Interpreter::Impl : ParameterSource {
         if (!b.hasWord('Q')) fail("Q word missing with M61", L, b.mCol[kMToolChange]);
         tool = int(std::llround(b.word('Q')));
       }
+      // LinuxCNC re-reads the position after a tool change: the tool is where it is (after G40
+      // the interpreter's point was the programmed one).
+      pos = machine;
       sink->onToolChange(L, tool);
     }
     // 9. spindle
@@ -485,10 +535,17 @@ struct Interpreter::Impl : ParameterSource {
     const int g0 = b.g[kGNonModal];
     if (g0 == 40) {
       if (!b.hasWord('P')) fail("dwell time P word missing with G4", L, b.gCol[kGNonModal]);
-      sink->onDwell(L, b.word('P'));
+      comp.dwell(L, b.word('P'), compOut);  // waits behind a compensated move, as LinuxCNC's
+      drainComp();
     }
     // 15. plane
     if (int g = b.g[kGPlane]; g != kNoCode) {
+      const Plane want = g == 170 ? Plane::XY : g == 180 ? Plane::ZX : Plane::YZ;
+      if (comp.on() && want != plane)
+        fail("cannot change planes with cutter radius compensation on", L, b.gCol[kGPlane]);
+      if (comp.on() && want == Plane::YZ)
+        fail("cutter radius compensation is allowed only in the XY and XZ planes", L,
+             b.gCol[kGPlane]);
       if (g == 170) plane = Plane::XY;
       else if (g == 180) plane = Plane::ZX;
       else if (g == 190) plane = Plane::YZ;
@@ -501,8 +558,11 @@ struct Interpreter::Impl : ParameterSource {
       resolveHeaderTools();
     }
     // 17. cutter radius compensation
-    if (int g = b.g[kGCutterComp]; g != kNoCode && g != 400)
-      fail("cutter radius compensation (G41/G42) is not supported", L, b.gCol[kGCutterComp]);
+    if (int g = b.g[kGCutterComp]; g != kNoCode) {
+      cutterComp(b, g);
+    } else if (b.hasWord('D') && opts.dialect == Dialect::LinuxCNC) {
+      fail("D word with no G41 or G42 to use it", L, b.wordCol('D'));
+    }
     // 18. tool length offset
     if (int g = b.g[kGToolLength]; g != kNoCode) {
       if (g == 490) {
@@ -522,16 +582,26 @@ struct Interpreter::Impl : ParameterSource {
     }
     // 19. coordinate system
     if (int g = b.g[kGCoordSys]; g != kNoCode) {
+      if (comp.on())
+        fail("cannot change coordinate systems with cutter radius compensation on", L,
+             b.gCol[kGCoordSys]);
       static constexpr int kCodes[9] = {540, 550, 560, 570, 580, 590, 591, 592, 593};
       for (int i = 0; i < 9; ++i)
         if (kCodes[i] == g) coordSys = i + 1;
       params[5220] = coordSys;
     }
     // 20. path control: accepted, no effect on the path. 21. distance modes
+    if (b.g[kGPathControl] != kNoCode && comp.on())
+      fail("cannot change control mode with cutter radius compensation on", L,
+           b.gCol[kGPathControl]);
     if (int g = b.g[kGDistance]; g != kNoCode) absolute = g == 900;
     if (int g = b.g[kGArcDistance]; g != kNoCode) arcAbsolute = g == 901;
     // 22. retract mode
-    if (int g = b.g[kGRetract]; g != kNoCode) retractOldZ = g == 980;
+    if (int g = b.g[kGRetract]; g != kNoCode) {
+      if (comp.on())
+        fail("cannot change retract mode with cutter radius compensation on", L, b.gCol[kGRetract]);
+      retractOldZ = g == 980;
+    }
     if (b.g[kGLatheDiameter] == 70)
       fail("G7 (lathe diameter mode) is not supported", L, b.gCol[kGLatheDiameter]);
     if (b.g[kGSpindleMode] == 960)
@@ -539,6 +609,14 @@ struct Interpreter::Impl : ParameterSource {
     // 23. G28/G30, G10, G92
     bool axesUsed = false;
     bool g53 = false;
+    if (comp.on()) {
+      const int col = b.gCol[kGNonModal];
+      if (g0 == 280 || g0 == 300) fail("cannot use G28 or G30 with cutter radius compensation", L, col);
+      if (g0 == 281 || g0 == 301)
+        fail("cannot set a reference point with cutter radius compensation on", L, col);
+      if (g0 == 920 || g0 == 921 || g0 == 922 || g0 == 923 || g0 == 520)
+        fail("cannot change axis offsets with cutter radius compensation on", L, col);
+    }
     switch (g0) {
       case kNoCode: case 40: break;
       case 530: g53 = true; break;
@@ -577,10 +655,18 @@ struct Interpreter::Impl : ParameterSource {
     }
     if (g53 && mv != 0 && mv != 10)
       fail("must use G0 or G1 with G53", L, b.gCol[kGNonModal]);
+    if (g53 && comp.moving()) fail("cannot use G53 with cutter radius compensation", L, b.gCol[kGNonModal]);
     if (g53 && !absolute) fail("cannot use G53 incremental", L, b.gCol[kGNonModal]);
     if (mv != kNoCode) doMotion(b, mv, mvCol, axes, g53);
-    // 25. stop
-    if (int m = b.m[kMStop]; m == 2 || m == 30) ended = true;
+    // 25. stop: a stop ends a compensated move where the tool is (LinuxCNC convert_stop)
+    if (int m = b.m[kMStop]; m != kNoCode) {
+      comp.flush(pos, L, compOut);
+      drainComp();
+      if (m == 2 || m == 30) {
+        ended = true;
+        comp.reset();
+      }
+    }
   }
 
   void g10(Block& b) {
@@ -597,6 +683,8 @@ struct Interpreter::Impl : ParameterSource {
     int p = int(std::llround(b.word('P')));
     if (p == 0) p = coordSys;
     if (p < 1 || p > 9) fail("G10 P number out of range (1-9)", L, b.wordCol('P'));
+    if (comp.on() && p == coordSys)
+      fail("cannot change the active coordinate system with cutter radius compensation on", L, col);
     if (b.hasWord('R') && b.word('R') != 0.0)
       fail("G10 L2 R (XY rotation) is not supported", L, b.wordCol('R'));
     const size_t base = size_t(5221 + 20 * (p - 1));
@@ -643,6 +731,8 @@ struct Interpreter::Impl : ParameterSource {
     // A motion G code on the line moves even without axis words (LinuxCNC emits the zero-length
     // move; G2/G3 with only I/J make a full circle).
     const bool explicitMotion = b.g[kGMotion] != kNoCode;
+    const bool isCycle = mv == 730 || mv == 810 || mv == 820 || mv == 830 || mv == 850 || mv == 890;
+    if (!isCycle) cycleIlValid = false;
     switch (mv) {
       case 800:
         if (axes) fail("cannot use axis values with G80", L, mvCol);
@@ -650,11 +740,13 @@ struct Interpreter::Impl : ParameterSource {
         if (opts.dialect != Dialect::LinuxCNC) motion = motionBeforeCycle;
         return;
       case 0:
+        arcNotAllowed = false;
         motion = 0;
         motionBeforeCycle = 0;
         if (axes || explicitMotion) rapid(target(b, g53), L);
         return;
       case 10:
+        arcNotAllowed = false;
         motion = 10;
         motionBeforeCycle = 10;
         if (axes || explicitMotion) {
@@ -681,6 +773,10 @@ struct Interpreter::Impl : ParameterSource {
     if (firstMotion) resolveHeaderTools();
     if (inverseTime && !b.hasWord('F')) fail("F word missing with inverse time arc move", L, mvCol);
     if (!inverseTime && feed <= 0.0) fail("cannot make arc with zero feed rate", L, mvCol);
+    if (arcNotAllowed)
+      fail("the move just after exiting cutter compensation mode (G40) must be straight, not an "
+           "arc",
+           L, mvCol);
     const PlaneAxes ax = planeAxes(plane);
     const Vec4d end = target(b, false);
     const char offLetter[3] = {'I', 'J', 'K'};
@@ -705,7 +801,9 @@ struct Interpreter::Impl : ParameterSource {
       p = int(std::llround(pv));
       if (p < 1 || std::fabs(pv - p) > 1e-9) fail("P word of an arc must be a positive integer", L, b.wordCol('P'));
     }
-    const double sa = pos[ax.a], sb = pos[ax.b];
+    // The arc starts at the programmed point under compensation (the entry arc: at the tool).
+    const Vec4d& start = comp.middle() ? comp.programmed() : pos;
+    const double sa = start[ax.a], sb = start[ax.b];
     const double ea = end[ax.a], eb = end[ax.b];
     double ca = 0, cb = 0;
     const double k = toMm;
@@ -761,10 +859,7 @@ struct Interpreter::Impl : ParameterSource {
         fail(msg, L, col);
       }
     }
-    Move m;
-    m.kind = MoveKind::Arc;
-    m.line = L;
-    m.from = pos;
+    Move m = moveTemplate(MoveKind::Arc, L, feed);
     m.to = end;
     m.center = pos.head<3>();
     m.center[ax.a] = ca;
@@ -772,7 +867,6 @@ struct Interpreter::Impl : ParameterSource {
     m.plane = plane;
     m.cw = cw;
     m.turns = p - 1;
-    m.inverseTime = inverseTime;
     if (inverseTime) {
       // Helix length: swept angle times radius, combined with the normal travel.
       double a0 = std::atan2(sb - cb, sa - ca), a1 = std::atan2(eb - cb, ea - ca);
@@ -782,16 +876,60 @@ struct Interpreter::Impl : ParameterSource {
       const double r = std::hypot(sa - ca, sb - cb);
       const double len = std::hypot(sweep * r, end[ax.n] - pos[ax.n]);
       m.feed = inverseF * (len > 1e-12 ? len : std::fabs(end[3] - pos[3]));
-    } else {
-      m.feed = feed;
     }
-    m.tool = tool;
-    m.spindle = spindleRpm * spindleDir;
-    m.toolLengthOffset = tlo;
-    m.fromUnknown = firstMotion;
     firstMotion = false;
+    if (comp.moving()) {
+      comp.arc(m, end, ca, cb, cw ? -p : p, pos, compOut);
+      drainComp();
+      return;
+    }
     pos = end;
-    sink->onMove(m);
+    send(m);
+  }
+
+  // G40, G41/G42 (D: a tool's diameter from the tool table, the program's header comments or
+  // the fallback), G41.1/G42.1 (D: the diameter itself).
+  void cutterComp(const Block& b, int g) {
+    const int L = b.line, col = b.gCol[kGCutterComp];
+    if (g == 400) {
+      const bool was = comp.moving() && !comp.firstMove();
+      pos = comp.stop(pos, L, compOut);
+      drainComp();
+      if (was) arcNotAllowed = true;
+      return;
+    }
+    const std::string name = gCodeName(g);
+    if (plane == Plane::YZ)
+      fail("cutter radius compensation is allowed only in the XY and XZ planes", L, col);
+    if (comp.on()) fail("cannot turn cutter radius compensation on when it is on", L, col);
+    double diameter = 0;
+    if (g == 411 || g == 421) {
+      if (!b.hasWord('D')) fail(name + " with no D word", L, col);
+      if (b.hasWord('L')) fail(name + " with an L word (lathe tool orientation) is not supported", L, b.wordCol('L'));
+      diameter = b.word('D') * toMm;
+    } else {
+      int number = tool;
+      if (b.hasWord('D')) {
+        const double d = b.word('D');
+        if (std::fabs(d - std::round(d)) > 1e-4)
+          fail(name + " requires the D word to be a whole number", L, b.wordCol('D'));
+        if (d < 0) fail("negative D word (tool radius index) used", L, b.wordCol('D'));
+        number = int(std::llround(d));
+      }
+      if (auto it = opts.toolTable.find(number); it != opts.toolTable.end()) {
+        diameter = it->second.diameter;
+      } else if (auto h = headerTools.find(number); h != headerTools.end()) {
+        diameter = h->second.diameter;
+      } else if (opts.compDiameter > 0) {
+        diameter = opts.compDiameter;
+      } else if (number != 0) {
+        fail(name + ": no diameter known for tool " + std::to_string(number) +
+                 " (give a tool table, a header comment or --tool)",
+             L, b.hasWord('D') ? b.wordCol('D') : col);
+      }
+    }
+    comp.start(g == 410 || g == 411 ? CompSide::Left : CompSide::Right, diameter / 2, plane,
+               toMm);
   }
 
   void cycle(Block& b, int mv, int mvCol) {
@@ -799,6 +937,7 @@ struct Interpreter::Impl : ParameterSource {
     if (firstMotion) resolveHeaderTools();
     if (feed <= 0.0) fail("cannot feed with zero feed rate", L, mvCol);
     if (inverseTime) fail("cannot use inverse time feed with canned cycles", L, mvCol);
+    if (comp.on()) fail("cannot use canned cycles with cutter radius compensation on", L, mvCol);
     const bool fresh = motion != mv;
     if (fresh && (motion == 0 || motion == 10)) motionBeforeCycle = motion;
     const PlaneAxes ax = planeAxes(plane);
@@ -814,8 +953,12 @@ struct Interpreter::Impl : ParameterSource {
       if (repeat == 0) fail("cannot do zero repeats of canned cycle", L, b.wordCol('L'));
       if (repeat < 0) fail("negative L word used in canned cycle", L, b.wordCol('L'));
     }
-    if (b.hasWord(kPolarR) || b.hasWord(kPolarA))
-      fail("polar coordinates (@ ^) in canned cycles are not supported", L,
+    const bool polar = b.hasWord(kPolarR) || b.hasWord(kPolarA);
+    if (polar && plane != Plane::XY)
+      fail("polar coordinates (@ ^) in a canned cycle need the XY plane (G17)", L,
+           b.hasWord(kPolarR) ? b.wordCol(kPolarR) : b.wordCol(kPolarA));
+    if (polar && (b.hasWord('X') || b.hasWord('Y')))
+      fail("cannot use polar coordinates (@ ^) with X or Y words", L,
            b.hasWord(kPolarR) ? b.wordCol(kPolarR) : b.wordCol(kPolarA));
     if (fresh && !b.hasWord(lc))
       fail(std::string(1, lc) + " value unspecified in canned cycle", L, mvCol);
@@ -833,19 +976,37 @@ struct Interpreter::Impl : ParameterSource {
       pDwell = b.hasWord('P') ? b.word('P') : cycleP;
       cycleP = pDwell;
     }
+    // LinuxCNC convert_cycle_xy (and _yz, _zx), in the machine frame.
     const Vec4d off = offsets();
     const double k = toMm;
-    double oldCC = pos[ax.n];
-    double aa, bb, aaInc = 0, bbInc = 0, r, cc;
+    double currentCC = pos[ax.n];
+    double oldCC;
+    if (cycleIlValid) {
+      oldCC = cycleIl;
+    } else {
+      oldCC = cycleIl = currentCC;
+      cycleIlValid = true;
+    }
+    double aa, bb, aaInc = 0, bbInc = 0, rInc = 0, thInc = 0, r, cc;
     if (absolute) {
       r = rRaw * k + off[ax.n];
       cc = ccRaw * k + off[ax.n];
-      aa = b.hasWord(la) ? b.word(la) * k + off[ax.a] : pos[ax.a];
-      bb = b.hasWord(lb) ? b.word(lb) * k + off[ax.b] : pos[ax.b];
-
+      if (polar) {
+        // @ and ^ about the program origin; a missing one is the current point's.
+        const double px = (pos[0] - off[0]) / k, py = (pos[1] - off[1]) / k;
+        const double radius = b.hasWord(kPolarR) ? b.word(kPolarR) : std::hypot(py, px);
+        const double theta = b.hasWord(kPolarA) ? degToRad(b.word(kPolarA)) : std::atan2(py, px);
+        aa = radius * std::cos(theta) * k + off[0];
+        bb = radius * std::sin(theta) * k + off[1];
+      } else {
+        aa = b.hasWord(la) ? b.word(la) * k + off[ax.a] : pos[ax.a];
+        bb = b.hasWord(lb) ? b.word(lb) * k + off[ax.b] : pos[ax.b];
+      }
     } else {
       aaInc = b.hasWord(la) ? b.word(la) * k : 0.0;
       bbInc = b.hasWord(lb) ? b.word(lb) * k : 0.0;
+      if (b.hasWord(kPolarR)) rInc = b.word(kPolarR);
+      if (b.hasWord(kPolarA)) thInc = degToRad(b.word(kPolarA));
       r = rRaw * k + oldCC;
       cc = r + ccRaw * k;
       aa = pos[ax.a];
@@ -859,9 +1020,11 @@ struct Interpreter::Impl : ParameterSource {
       p[ax.n] = c;
       return p;
     };
+    // Below the R plane: straight up to it first.
     if (oldCC < r) {
       rapid(at(pos[ax.a], pos[ax.b], r), L);
       oldCC = r;
+      currentCC = oldCC;
     }
     const double clear = retractOldZ ? oldCC : r;
     const double delta = q * k;
@@ -870,8 +1033,30 @@ struct Interpreter::Impl : ParameterSource {
     for (int i = repeat; i > 0; --i) {
       aa += aaInc;
       bb += bbInc;
-      rapid(at(aa, bb, oldCC), L);
-      if (oldCC != r) rapid(at(aa, bb, r), L);
+      if (rInc != 0.0 || thInc != 0.0) {
+        // G91 polar: the radius, then the angle, of the point about the program origin grow.
+        double px = (aa - off[0]) / k, py = (bb - off[1]) / k;
+        if (px == 0 && py == 0)
+          fail("incremental motion with polar coordinates is indeterminate when at the origin", L,
+               mvCol);
+        if (rInc != 0.0) {
+          const double th = std::atan2(py, px), rad = std::hypot(py, px) + rInc;
+          px = rad * std::cos(th), py = rad * std::sin(th);
+        }
+        if (thInc != 0.0) {
+          const double th = std::atan2(py, px) + thInc, rad = std::hypot(py, px);
+          px = rad * std::cos(th), py = rad * std::sin(th);
+        }
+        aa = px * k + off[0];
+        bb = py * k + off[1];
+      }
+      if (i == repeat && currentCC > r) {
+        rapid(at(aa, bb, currentCC), L);
+        rapid(at(aa, bb, r), L);
+      } else {
+        rapid(at(aa, bb, clear), L);
+        if (clear > r) rapid(at(aa, bb, r), L);
+      }
       switch (mv) {
         case 810:
           cycleFeed(at(aa, bb, cc), L);
@@ -903,7 +1088,6 @@ struct Interpreter::Impl : ParameterSource {
           break;
         }
       }
-      oldCC = clear;
     }
     cycleR = rRaw;
     cycleCC = ccRaw;
@@ -1172,7 +1356,13 @@ struct Interpreter::Impl : ParameterSource {
     motion = opts.dialect == Dialect::LinuxCNC ? 800 : 0;
     motionBeforeCycle = 0;
     pos = opts.startPosition;
+    machine = pos;
     firstMotion = true;
+    firstSent = true;
+    comp.reset();
+    compOut.clear();
+    arcNotAllowed = false;
+    cycleIlValid = false;
     ended = false;
     percentCount = 0;
     skip = SkipMode::None;
@@ -1218,6 +1408,8 @@ struct Interpreter::Impl : ParameterSource {
       execute(block);
     }
     if (skip != SkipMode::None) fail("file ended inside o" + skipLabel + " (missing end)", lineNo);
+    comp.flush(pos, lineNo, compOut);  // a program without M2 still ends its last move
+    drainComp();
     if (!ended && percentCount < 2)
       warn("program has no end (M2/M30) or closing %", lineNo);
     resolveHeaderTools();

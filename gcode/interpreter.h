@@ -39,7 +39,11 @@ struct Diagnostic {
 struct InterpreterOptions {
   Units defaultUnits = Units::Mm;          // --units-in: the machine's power-on units
   Dialect dialect = Dialect::LinuxCNC;
-  std::map<int, ToolDef> toolTable;        // overrides header comments; used by G43 H
+  std::map<int, ToolDef> toolTable;        // overrides header comments; used by G43 H and
+                                           // G41/G42 D
+  // Diameter (mm) for G41/G42 of a tool that neither the table nor a header comment
+  // describes (the CLI's --tool); 0: such a G41/G42 is an error.
+  double compDiameter = 0;
   // Centre-format arcs: start/end radius mismatch allowed, mm — at least LinuxCNC's own
   // (0.0028 in / 0.028 mm), and only an error when the relative mismatch also exceeds 0.1 %.
   double arcTolerance = 1e-3;
@@ -64,7 +68,9 @@ struct InterpreterOptions {
 //    #5221-#5389 (G54..G59.3) are kept in mm / degrees; all start at 0.
 // Rapids carry feed 0. Arcs: Move::center holds the centre in the plane and the start's value
 // on the normal axis; turns = P - 1.
-// Unsupported (clear InputError): G41/G42 cutter compensation, B/C axis motion, U/V/W, G33,
+// Cutter radius compensation G40/G41/G42/G41.1/G42.1 follows LinuxCNC (gcode/cutter_comp.h):
+// the moves are the compensated tool-centre path, each with the line that commanded it.
+// Unsupported (clear InputError): B/C axis motion, U/V/W, G33,
 // G76, G84, G86-G88, G95, G10 L2 R rotation, NURBS; M98/M99 Fanuc subprograms.
 class Interpreter {
  public:

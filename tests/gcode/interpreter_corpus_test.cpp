@@ -77,7 +77,7 @@ TEST(InterpreterCorpus, MotionCountsMatchLinuxCnc) {
   }
 }
 
-TEST(InterpreterCorpus, ThreadmillNeedsCutterCompensation) {
+TEST(InterpreterCorpus, ThreadmillNeedsADiameterForItsCompensation) {
   if (!std::filesystem::exists(corpus(""))) GTEST_SKIP() << "corpus absent";
   InterpreterOptions o;
   o.onWarning = [](const Diagnostic&) {};
@@ -87,10 +87,51 @@ TEST(InterpreterCorpus, ThreadmillNeedsCutterCompensation) {
     interp.runFile(corpus("threadmill_G91_helical_G42.gcode"), sink);
     FAIL() << "expected an error";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("G41/G42"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("no diameter known for tool 8"), std::string::npos)
+        << e.what();
     EXPECT_EQ(e.location().line, 5);
   }
   EXPECT_EQ(sink.c.feed, 1);  // the G1 Z-0.6533 before the G42 line
+}
+
+// A posted thread-milling program (G91, G42 D08, R-format helical arcs outward): with the
+// tool's diameter known (the CLI's --tool), every arc is cut one tool radius outside the
+// programmed one (G42 on a counter-clockwise arc keeps the tool away from its centre).
+TEST(InterpreterCorpus, ThreadmillArcsAreOffsetByTheToolRadius) {
+  if (!std::filesystem::exists(corpus(""))) GTEST_SKIP() << "corpus absent";
+  InterpreterOptions o;
+  o.onWarning = [](const Diagnostic&) {};
+  o.compDiameter = 2.54;
+  MoveList moves;
+  try {
+    moves = interpretFile(corpus("threadmill_G91_helical_G42.gcode"), o);
+    FAIL() << "expected the error of line 19 (two T words, as rs274)";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.location().line, 19) << e.what();
+  }
+  Interpreter interp(o);
+  MoveCollector c;
+  EXPECT_THROW(interp.runFile(corpus("threadmill_G91_helical_G42.gcode"), c), InputError);
+  const double programmedR[] = {0.0939, 0.1179, 0.1185, 0.1191, 0.1196,
+                                0.1202, 0.1207, 0.1213, 0.1218, 0.0975};
+  int arcs = 0, corners = 0;
+  for (const Move& m : c.moves) {
+    if (m.kind != MoveKind::Arc) continue;
+    if (std::abs((m.to.head<2>() - m.center.head<2>()).norm() - 1.27) < 1e-9) {
+      ++corners;  // an arc of the tool radius about a programmed corner (the entry's)
+      continue;
+    }
+    ASSERT_LT(arcs, 10);
+    const double want = programmedR[arcs] * 25.4 + 1.27;
+    EXPECT_NEAR((m.to.head<2>() - m.center.head<2>()).norm(), want, 1e-3) << "line " << m.line;
+    EXPECT_EQ(m.line, 7 + arcs);
+    EXPECT_FALSE(m.cw);
+    ++arcs;
+  }
+  // Line 16's arc is still waiting for the next move when line 19 fails (rs274 sends 12 moves
+  // too: entry, corner, 9 arcs, and the G1 before G42).
+  EXPECT_EQ(arcs, 9);
+  EXPECT_LE(corners, 1);
 }
 
 TEST(InterpreterCorpus, HeatSunkG73BareAxisAfterG80) {

@@ -339,7 +339,8 @@ TEST(Interpreter, ErrorsNameLineAndColumn) {
   InputError f = errorOf("G0 X0\nG1 X1\nM2\n");
   EXPECT_EQ(f.location().line, 2);
   EXPECT_NE(std::string(f.what()).find("zero feed rate"), std::string::npos);
-  EXPECT_NE(std::string(errorOf("G41 D1\n").what()).find("G41/G42"), std::string::npos);
+  EXPECT_NE(std::string(errorOf("G41 D1\n").what()).find("no diameter known for tool 1"),
+            std::string::npos);
   EXPECT_NE(std::string(errorOf("G0 B10\n").what()).find("B/C axis"), std::string::npos);
   EXPECT_NE(std::string(errorOf("G0 X1 X2\n").what()).find("multiple X"), std::string::npos);
   EXPECT_EQ(errorOf("G0 X1\nG2 X2 Y0 I1 K1 F10\n").location().line, 2);  // K in XY plane

@@ -65,6 +65,15 @@ std::string shellQuote(const std::string& s) {
 // The controller's power-on units a file relies on (Estlcam writes no G20/G21).
 bool defaultInch(const std::string& name) { return name.rfind("estlcam", 0) == 0; }
 
+// Files that use cutter radius compensation are run on both sides with every tool of this
+// diameter (rs274_canon.py --tool-diameter; its default 0 would make G41/G42 a no-op). Small
+// enough for every inside arc of LinuxCNC's comp demos, large enough to move every path.
+constexpr double kCompToolDiameterMm = 2.54;
+bool usesCutterComp(const std::string& text) {
+  static const std::regex comp(R"((^|[^A-Za-z<_#])[Gg]0*4[12](\.1)?(?![0-9]))");
+  return std::regex_search(text, comp);
+}
+
 struct Unsupported {
   std::map<std::string, std::string> reasons;  // file name -> reason
 };
@@ -152,6 +161,11 @@ int runReference(const fs::path& script, const fs::path& root, const Job& j) {
   std::string cmd = "HOME=" + shellQuote(home.string()) + " python3 " + shellQuote(script.string()) + " " + shellQuote(j.file.string()) +
                     " --mm --machine --lenient --lcnc-root " + shellQuote(root.string());
   if (defaultInch(j.file.filename().string())) cmd += " --preamble G20";
+  if (usesCutterComp(readAll(j.file))) {
+    char d[32];
+    std::snprintf(d, sizeof d, " --tool-diameter %.4f", kCompToolDiameterMm);
+    cmd += d;
+  }
   cmd += " -o " + shellQuote(tmp) + " 2>" + shellQuote(j.cache.string() + ".err") + " </dev/null";
   const int status = std::system(cmd.c_str());
   const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : 99;
@@ -195,6 +209,12 @@ struct FileResult {
   std::string detail;
 };
 
+bool releasedBy(const MoveList& moves, size_t i, int line) {
+  for (size_t k = i + 1; k < moves.size() && k <= i + 4; ++k)
+    if (moves[k].line == line) return true;
+  return false;
+}
+
 FileResult compareFile(const fs::path& file, const Reference& ref) {
   FileResult res;
   res.name = file.filename().string();
@@ -208,6 +228,23 @@ FileResult compareFile(const fs::path& file, const Reference& ref) {
 
   InterpreterOptions opts;
   opts.defaultUnits = defaultInch(res.name) ? Units::Inch : Units::Mm;
+  const bool comp = usesCutterComp(text);
+  // "G20 F60" in one block: F is read (step 4) before the units change (step 16). A real
+  // LinuxCNC keeps the physical feed across the change (emccanon GET_EXTERNAL_FEED_RATE
+  // converts: 60 mm/min), as voxcam does; the standalone rs274's canon keeps the number (60
+  // in/min). Feeds of such a file are only reported.
+  static const std::regex feedWithUnits(
+      R"((^|\n)[^(\n]*([Gg]0*2[01][^0-9.][^\n]*[Ff][0-9.]|[Ff][0-9.][^\n]*[Gg]0*2[01]([^0-9.]|$)))");
+  const bool feedsInformational = std::regex_search(text, feedWithUnits);
+  if (comp) {
+    // rs274_canon.py's table: T1..T99 and every number in the file; T0 (no tool) has none.
+    for (int t = 1; t < 1000; ++t) {
+      ToolDef d;
+      d.number = t;
+      d.diameter = kCompToolDiameterMm;
+      opts.toolTable[t] = d;
+    }
+  }
   opts.onWarning = [](const Diagnostic&) {};
   MoveCollector c;
   std::string ourError;
@@ -248,7 +285,12 @@ FileResult compareFile(const fs::path& file, const Reference& ref) {
       what = "B/C motion";
     else if (r.kind != kind)
       what = std::string("kind ") + kind + " vs " + r.kind;
-    else if (r.line >= 0 && r.line != m.line)
+    // Under compensation rs274 prints a move when a later block releases it from the queue,
+    // with the line being read then; ours keep the commanding line. So rs274's line must be
+    // ours or a later one (G40 and M2 release too), or the line of one of our next few moves
+    // (a loop jumped back).
+    else if (r.line >= 0 && r.line != m.line &&
+             !(comp && (r.line > m.line || releasedBy(c.moves, i, r.line))))
       what = "line " + std::to_string(m.line) + " vs " + std::to_string(r.line);
     else if ((m.to.head<3>() - r.end.head<3>()).cwiseAbs().maxCoeff() > tol)
       what = "end point";
@@ -262,7 +304,13 @@ FileResult compareFile(const fs::path& file, const Reference& ref) {
     const bool xyz = (r.end.head<3>() - r.start.head<3>()).norm() > 1e-9;
     if (what.empty() && xyz && r.feed >= 0 && m.kind != MoveKind::Rapid &&
         std::abs(m.feed - r.feed) > 1e-4 * r.feed + tol) {
-      what = "feed " + std::to_string(m.feed) + " vs " + std::to_string(r.feed);
+      if (!feedsInformational) {
+        what = "feed " + std::to_string(m.feed) + " vs " + std::to_string(r.feed);
+      } else if (res.feedMismatches++ == 0) {
+        res.firstFeedMismatch = "line " + std::to_string(m.line) + ": F " +
+                                std::to_string(m.feed) + " vs rs274 " + std::to_string(r.feed) +
+                                " (F and G20/G21 in one block)";
+      }
     }
     // An A-only move's F is deg/min on both sides and must match; a full circle (start = end
     // in XYZ) is only reported, since rs274_canon.py leaves its F unconverted.
@@ -339,8 +387,11 @@ TEST(LcncOracle, MotionsMatchRs274) {
   std::vector<Job> jobs, missing;
   for (const fs::path& f : files) {
     if (unsupported.reasons.count(f.filename().string())) continue;
-    const uint64_t h = fnv1a(
-        readAll(f), fnv1a(scriptText, fnv1a(defaultInch(f.filename().string()) ? "in" : "mm")));
+    const std::string text = readAll(f);
+    const std::string mode = std::string(defaultInch(f.filename().string()) ? "in" : "mm") +
+                             (usesCutterComp(text) ? "comp" + std::to_string(kCompToolDiameterMm)
+                                                   : std::string());
+    const uint64_t h = fnv1a(text, fnv1a(scriptText, fnv1a(mode)));
     char hex[20];
     std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
     Job j{f, cacheDir / (f.filename().string() + "." + hex + ".jsonl")};
