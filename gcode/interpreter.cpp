@@ -4,11 +4,13 @@
 // (work offsets applied), which is the frame of INTERFACES.md since all offsets start at zero.
 #include "gcode/interpreter.h"
 
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <unordered_map>
 #include <unordered_set>
@@ -136,6 +138,7 @@ struct Frame {
   std::unordered_map<std::string, double> locals;
   Pos returnPos;
   size_t ctrlDepth = 0;
+  size_t fileDepth = 0;  // subroutine files open at the call
 };
 
 // Plane axis indices: first, second (in-plane), normal.
@@ -211,7 +214,26 @@ struct Interpreter::Impl : ParameterSource {
   std::unordered_map<std::string, double> globals;
   std::vector<Frame> frames;
   std::vector<Ctrl> ctrls;
-  std::unordered_map<std::string, Pos> subs;
+  std::unordered_map<std::string, Pos> subs;  // the main program's subroutines
+  // Subroutine files (o<name> call of a name.ngc, LinuxCNC's SUBROUTINE_PATH), innermost last.
+  struct SubFile {
+    std::string path;
+    std::ifstream in;
+    std::unique_ptr<LineReader> reader;
+    std::unordered_map<std::string, Pos> subs;
+  };
+  std::vector<std::unique_ptr<SubFile>> subFiles;
+  std::string mainFile;
+  LineReader* mainReader = nullptr;
+  std::unordered_map<std::string, Pos>& currentSubs() {
+    return subFiles.empty() ? subs : subFiles.back()->subs;
+  }
+  // Leaves the subroutine files opened deeper than `depth` (a return, or an error unwinding).
+  void closeSubFiles(size_t depth) {
+    while (subFiles.size() > depth) subFiles.pop_back();
+    reader = subFiles.empty() ? mainReader : subFiles.back()->reader.get();
+    file = subFiles.empty() ? mainFile : subFiles.back()->path;
+  }
   std::unordered_set<int> warnedM;
   bool warnedK0 = false, warnedONumber = false;
   std::string nameKey;  // reused for named-parameter lookups
@@ -916,12 +938,15 @@ struct Interpreter::Impl : ParameterSource {
         if (d < 0) fail("negative D word (tool radius index) used", L, b.wordCol('D'));
         number = int(std::llround(d));
       }
+      resolveHeaderTools();
       if (auto it = opts.toolTable.find(number); it != opts.toolTable.end()) {
         diameter = it->second.diameter;
-      } else if (auto h = headerTools.find(number); h != headerTools.end()) {
-        diameter = h->second.diameter;
+      } else if (auto c = opts.cutterDiameters.find(number); c != opts.cutterDiameters.end()) {
+        diameter = c->second;
       } else if (opts.compDiameter > 0) {
         diameter = opts.compDiameter;
+      } else if (auto h = headerTools.find(number); h != headerTools.end()) {
+        diameter = h->second.diameter;
       } else if (number != 0) {
         fail(name + ": no diameter known for tool " + std::to_string(number) +
                  " (give a tool table, a header comment or --tool)",
@@ -1154,7 +1179,8 @@ struct Interpreter::Impl : ParameterSource {
     return nullptr;
   }
 
-  void findSub(const std::string& label, int line, int col) {
+  // Looks ahead in the current file for "o<label> sub"; remembers every definition it passes.
+  bool scanSub(const std::string& label) {
     const Pos back = reader->tell();
     std::string_view text;
     int no = 0;
@@ -1170,15 +1196,63 @@ struct Interpreter::Impl : ParameterSource {
         std::string lab = t[i + 1].kind == TokenKind::Name
                               ? std::string(t[i + 1].text)
                               : std::to_string((long long)std::llround(t[i + 1].value));
-        subs[lab] = reader->tell();
+        currentSubs()[lab] = reader->tell();
         if (lab == label) {
           reader->seek(back);
-          return;
+          return true;
         }
       }
     }
     reader->seek(back);
-    fail("unknown subroutine o" + label + " called", line, col);
+    return false;
+  }
+
+  // "name.ngc" (LinuxCNC lower-cases o<Name>) in the program's folder, then in each
+  // opts.subroutinePath folder.
+  std::string findSubFile(const std::string& label) const {
+    if (label.empty() || std::isdigit(static_cast<unsigned char>(label[0]))) return {};
+    std::string name = label;
+    for (char& c : name) c = char(std::tolower(static_cast<unsigned char>(c)));
+    name += ".ngc";
+    std::vector<std::filesystem::path> dirs;
+    dirs.push_back(std::filesystem::path(mainFile).parent_path());
+    for (const std::string& d : opts.subroutinePath) dirs.emplace_back(d);
+    for (const auto& d : dirs) {
+      std::error_code ec;
+      const auto p = (d.empty() ? std::filesystem::path(".") : d) / name;
+      if (std::filesystem::is_regular_file(p, ec)) return p.string();
+    }
+    return {};
+  }
+
+  // Where a call goes: a subroutine of the current file, or of its own file (opened here; the
+  // reader and the file name of errors switch to it).
+  Pos locateSub(const std::string& label, int line, int col) {
+    auto& table = currentSubs();
+    if (auto it = table.find(label); it != table.end()) return it->second;
+    if (scanSub(label)) return currentSubs().at(label);
+    const std::string path = findSubFile(label);
+    if (path.empty()) {
+      std::string where = "the program's folder";
+      for (const std::string& d : opts.subroutinePath) where += ", " + d;
+      fail("unknown subroutine o" + label + " called (not defined in this file; no " +
+               [&] {
+                 std::string n = label;
+                 for (char& c : n) c = char(std::tolower(static_cast<unsigned char>(c)));
+                 return n;
+               }() + ".ngc in " + where + "; see --subroutine-path)",
+           line, col);
+    }
+    auto sf = std::make_unique<SubFile>();
+    sf->path = path;
+    sf->in.open(path, std::ios::binary);
+    if (!sf->in) fail("cannot open subroutine file " + path, line, col);
+    sf->reader = std::make_unique<LineReader>(sf->in, sf->path);
+    subFiles.push_back(std::move(sf));
+    reader = subFiles.back()->reader.get();
+    file = subFiles.back()->path;
+    if (!scanSub(label)) fail("subroutine file does not define o<" + label + "> sub", 0, 0);
+    return currentSubs().at(label);
   }
 
   void oword(Block& b) {
@@ -1186,7 +1260,7 @@ struct Interpreter::Impl : ParameterSource {
     const int L = b.line;
     switch (o.keyword) {
       case OKeyword::Sub:
-        subs[o.label] = reader->tell();
+        currentSubs()[o.label] = reader->tell();
         startSkip(SkipMode::ToEnd, o.label, OKeyword::EndSub);
         return;
       case OKeyword::EndSub:
@@ -1203,27 +1277,26 @@ struct Interpreter::Impl : ParameterSource {
         for (int i = 0; i < 30; ++i) params[size_t(i + 1)] = f.saved[size_t(i)];
         ctrls.resize(f.ctrlDepth);
         const Pos ret = f.returnPos;
+        const size_t depth = f.fileDepth;
         frames.pop_back();
+        closeSubFiles(depth);  // back in the caller's file
         reader->seek(ret);
         return;
       }
       case OKeyword::Call: {
         if (frames.size() >= size_t(kMaxCallDepth)) fail("subroutine calls nested too deep", L, o.col);
-        auto it = subs.find(o.label);
-        if (it == subs.end()) {
-          findSub(o.label, L, o.col);
-          it = subs.find(o.label);
-        }
         Frame f;
+        f.returnPos = reader->tell();
+        f.fileDepth = subFiles.size();
+        const Pos target = locateSub(o.label, L, o.col);
         for (int i = 0; i < 30; ++i) {
           f.saved[size_t(i)] = params[size_t(i + 1)];
           params[size_t(i + 1)] = size_t(i) < o.args.size() ? o.args[size_t(i)] : 0.0;
         }
-        f.returnPos = reader->tell();
         f.ctrlDepth = ctrls.size();
         globals["_VALUE_RETURNED"] = 0.0;
         frames.push_back(std::move(f));
-        reader->seek(it->second);
+        reader->seek(target);
         return;
       }
       case OKeyword::If:
@@ -1348,8 +1421,11 @@ struct Interpreter::Impl : ParameterSource {
 
   void run(std::istream& in, const std::string& fileName, MoveSink& s) {
     file = fileName;
-    LineReader r(in, file);
+    mainFile = fileName;
+    LineReader r(in, mainFile);
     reader = &r;
+    mainReader = &r;
+    subFiles.clear();
     sink = &s;
     inch = opts.defaultUnits == Units::Inch;
     toMm = inch ? kMmPerInch : 1.0;
@@ -1372,7 +1448,7 @@ struct Interpreter::Impl : ParameterSource {
     params[5220] = 1;
     std::string_view text;
     int lineNo = 0;
-    while (!ended && r.next(text, lineNo, lineStart)) {
+    while (!ended && reader->next(text, lineNo, lineStart)) {
       ++linesRead;
       if ((linesRead & 4095) == 0 && cancelRequested()) throw CancelledError();
       lexer.lex(text, file, lineNo, lexed);
@@ -1408,12 +1484,15 @@ struct Interpreter::Impl : ParameterSource {
       execute(block);
     }
     if (skip != SkipMode::None) fail("file ended inside o" + skipLabel + " (missing end)", lineNo);
+    if (!subFiles.empty()) fail("subroutine file ended before its endsub", lineNo);
     comp.flush(pos, lineNo, compOut);  // a program without M2 still ends its last move
     drainComp();
     if (!ended && percentCount < 2)
       warn("program has no end (M2/M30) or closing %", lineNo);
     resolveHeaderTools();
+    subFiles.clear();
     reader = nullptr;
+    mainReader = nullptr;
   }
 };
 

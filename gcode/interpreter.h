@@ -41,8 +41,11 @@ struct InterpreterOptions {
   Dialect dialect = Dialect::LinuxCNC;
   std::map<int, ToolDef> toolTable;        // overrides header comments; used by G43 H and
                                            // G41/G42 D
-  // Diameter (mm) for G41/G42 of a tool that neither the table nor a header comment
-  // describes (the CLI's --tool); 0: such a G41/G42 is an error.
+  // G41/G42 D<n> (or the loaded tool) take the diameter (mm) of tool n from, in order:
+  // toolTable, cutterDiameters (the CLI's --tool T<n>=…: the cutter that is simulated),
+  // compDiameter when > 0 (a single --tool, for every number), the program's header comments;
+  // none of them: an error naming the tool.
+  std::map<int, double> cutterDiameters;
   double compDiameter = 0;
   // Centre-format arcs: start/end radius mismatch allowed, mm — at least LinuxCNC's own
   // (0.0028 in / 0.028 mm), and only an error when the relative mismatch also exceeds 0.1 %.
@@ -53,6 +56,9 @@ struct InterpreterOptions {
   // o-word loop iterations (while/do/repeat jumps back) in the whole program before it is
   // refused as an endless loop (LinuxCNC itself would hang).
   uint64_t maxLoopIterations = 10'000'000;
+  // Folders searched, after the program's own, for the file name.ngc of an o<name> call that
+  // the program does not define (LinuxCNC's SUBROUTINE_PATH; the CLI's --subroutine-path).
+  std::vector<std::string> subroutinePath;
 };
 
 // Machine start state (documented contract):

@@ -51,7 +51,8 @@ void writeJsonFile(const std::string& path, const nlohmann::json& j) {
 
 SimulationRun runSimulation(const std::string& gcodePath, const std::string& unitsIn,
                             const std::vector<std::string>& toolArgs, const std::string& blank,
-                            double voxel, Backend backend, bool progress) {
+                            double voxel, Backend backend, bool progress,
+                            const std::vector<std::string>& subroutinePath) {
   if (!(voxel > 0)) throw UsageError("--voxel must be > 0");
   const auto t0 = Clock::now();
   SimulationRun r;
@@ -62,10 +63,6 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
   } else if (unitsIn != "mm") {
     throw UsageError("--units-in must be mm or inch");
   }
-  gcode::Interpreter interp(io);
-  gcode::MoveCollector moves;
-  interp.runFile(gcodePath, moves);
-
   for (const std::string& arg : toolArgs) {
     const auto [number, spec] = splitToolArg(arg);
     Cutter c = Cutter::parse(spec);
@@ -77,6 +74,15 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
       r.tools.emplace(number, c);
     }
   }
+  // Cutter compensation (G41/G42 D) offsets by the diameter of the cutter that is simulated.
+  for (const auto& [number, c] : r.tools) {
+    if (number < 0) io.compDiameter = c.diameter();
+    else io.cutterDiameters[number] = c.diameter();
+  }
+  io.subroutinePath = subroutinePath;
+  gcode::Interpreter interp(io);
+  gcode::MoveCollector moves;
+  interp.runFile(gcodePath, moves);
   if (r.tools.empty()) {
     for (const auto& [number, def] : interp.headerTools()) {
       try {

@@ -32,10 +32,13 @@ struct SimulationRun {
 // Interprets gcodePath (unitsIn "mm" | "inch"), resolves `toolArgs` ("ball:6" or "T1=ball:6";
 // empty: the program's header), builds the stock from `blank` at `voxel` ("auto[:MARGIN]":
 // auto_blank.h; a one-line notice says what it chose unless `progress` is off) and cuts it.
+// Cutter compensation in the program uses the resolved tools' diameters; `subroutinePath` is
+// searched for o<name> call files after the program's folder (--subroutine-path).
 // Throws InputError, UsageError, ResourceError.
 SimulationRun runSimulation(const std::string& gcodePath, const std::string& unitsIn,
                             const std::vector<std::string>& toolArgs, const std::string& blank,
-                            double voxel, Backend backend, bool progress);
+                            double voxel, Backend backend, bool progress,
+                            const std::vector<std::string>& subroutinePath = {});
 
 // metrics.json keys of `voxcam simulate` that do not depend on written files: voxel_mm, backend,
 // moves, removed_volume_mm3, cycle_time_s, cycle_time, timing_s{load, simulate}, findings,

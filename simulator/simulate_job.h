@@ -20,6 +20,7 @@ struct SimulateJobOptions {
   std::vector<std::string> tools;
   double voxel = 0;                // mm
   std::string unitsIn = "mm";      // mm | inch: units at program start
+  std::vector<std::string> subroutinePath;  // folders for o<name> call files (--subroutine-path)
   Backend backend = Backend::Auto;
   bool writeStl = true;
   bool writePly = false;

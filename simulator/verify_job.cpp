@@ -131,7 +131,8 @@ VerifyResult runVerifyJob(const VerifyJobOptions& o) {
   const double tPart = since(t0);
 
   SimulationRun run =
-      runSimulation(o.gcodePath, o.unitsIn, o.tools, o.blank, o.voxel, o.backend, o.progress);
+      runSimulation(o.gcodePath, o.unitsIn, o.tools, o.blank, o.voxel, o.backend, o.progress,
+                    o.subroutinePath);
 
   const auto t1 = Clock::now();
   MeasureOptions mo;

@@ -16,6 +16,7 @@ struct GcodeMovesOptions {
   std::string unitsIn = "mm";
   std::string dialect = "linuxcnc";
   std::string jsonl;
+  std::vector<std::string> subroutinePath;
 };
 
 int runGcodeMoves(const GcodeMovesOptions& opts, Context& ctx) {
@@ -25,6 +26,7 @@ int runGcodeMoves(const GcodeMovesOptions& opts, Context& ctx) {
   io.dialect = opts.dialect == "fanuc"  ? gcode::Dialect::Fanuc
                : opts.dialect == "grbl" ? gcode::Dialect::Grbl
                                         : gcode::Dialect::LinuxCNC;
+  io.subroutinePath = opts.subroutinePath;
   if (opts.jsonl == "-") {
     gcode::Interpreter interp(io);
     gcode::JsonlMoveSink sink(std::cout);
@@ -51,6 +53,9 @@ void registerGcode(CLI::App& app, Context& ctx) {
       ->check(CLI::IsMember({"mm", "inch"}));
   moves->add_option("--dialect", opts->dialect, "Controller dialect (default linuxcnc)")
       ->check(CLI::IsMember({"linuxcnc", "fanuc", "grbl"}));
+  moves->add_option("--subroutine-path", opts->subroutinePath,
+                    "Folder searched for name.ngc of an o<name> call the program does not "
+                    "define, after the program's own folder; repeatable");
   moves->add_option("--jsonl", opts->jsonl, "Output: one JSON object per move ('-' for stdout)")
       ->required();
   ctx.on(moves, [opts, &ctx] {

@@ -8,7 +8,7 @@ namespace {
 
 struct SimulateOptions {
   std::string gcode, blank, out, unitsIn = "mm";
-  std::vector<std::string> tools;
+  std::vector<std::string> tools, subroutinePath;
   double voxel = 0;
 };
 
@@ -20,6 +20,7 @@ int runSimulate(const SimulateOptions& opts, Context& ctx) {
   job.tools = opts.tools;
   job.voxel = opts.voxel;
   job.unitsIn = opts.unitsIn;
+  job.subroutinePath = opts.subroutinePath;
   job.backend = parseBackend(ctx.backend);
   job.progress = !ctx.quiet;
   simulator::runSimulateJob(job);
@@ -44,6 +45,9 @@ void registerSimulate(CLI::App& app, Context& ctx) {
   cmd->add_option("--voxel", o->voxel, "Voxel edge, mm")->required()->check(CLI::PositiveNumber);
   cmd->add_option("--units-in", o->unitsIn, "Units at program start (default mm)")
       ->check(CLI::IsMember({"mm", "inch"}));
+  cmd->add_option("--subroutine-path", o->subroutinePath,
+                  "Folder searched for name.ngc of an o<name> call the program does not define, "
+                  "after the program's own folder (LinuxCNC's SUBROUTINE_PATH); repeatable");
   cmd->add_option("--out", o->out, "Output directory (metrics.json, cut stock)")->required();
   ctx.on(cmd, [o, &ctx] {
     return withOutputs({{o->out, true, "--out"}}, [&] { return runSimulate(*o, ctx); });

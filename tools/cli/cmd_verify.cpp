@@ -16,7 +16,7 @@ namespace {
 
 struct VerifyOptions {
   std::string gcode, part, partSurface, blank, spec, out, unitsIn = "mm";
-  std::vector<std::string> tools;
+  std::vector<std::string> tools, subroutinePath;
   double voxel = 0;
   bool noRender = false;
 };
@@ -35,6 +35,7 @@ int runVerify(const VerifyOptions& opts, Context& ctx) {
   job.tools = opts.tools;
   job.voxel = opts.voxel;
   job.unitsIn = opts.unitsIn;
+  job.subroutinePath = opts.subroutinePath;
   job.specPath = opts.spec;
   job.backend = parseBackend(ctx.backend);
   job.progress = !ctx.quiet;
@@ -89,6 +90,9 @@ void registerVerify(CLI::App& app, Context& ctx) {
   cmd->add_option("--spec", o->spec,
                   "Acceptance limits (SPEC.json: max_gouge_mm, max_scallop_mm, max_residual_mm, "
                   "ignore_uncut); default 0.005 / 0.02 / 0.35 / false");
+  cmd->add_option("--subroutine-path", o->subroutinePath,
+                  "Folder searched for name.ngc of an o<name> call the program does not define, "
+                  "after the program's own folder (LinuxCNC's SUBROUTINE_PATH); repeatable");
   cmd->add_option("--units-in", o->unitsIn, "Units at program start (default mm)")
       ->check(CLI::IsMember({"mm", "inch"}));
   cmd->add_flag("--no-render", o->noRender, "Skip images and report.html");
