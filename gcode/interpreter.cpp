@@ -196,6 +196,9 @@ struct Interpreter::Impl : ParameterSource {
   Vec4d pos = Vec4d::Zero();   // machine frame, mm / deg (LinuxCNC current: after G40 the
                                // programmed point, while the tool stays where it was)
   Vec4d machine = Vec4d::Zero();  // where the tool is: the end of the last move sent
+  Vec2d bc = Vec2d::Zero();       // B and C, machine frame, degrees
+  Vec2d machineBC = Vec2d::Zero();
+  Vec2d bcTarget = Vec2d::Zero();  // B and C at the end of the motion being generated
   bool firstMotion = true;     // no motion generated yet
   bool firstSent = true;       // no motion sent yet (compensation holds moves back)
   CutterComp comp{file};
@@ -264,6 +267,7 @@ struct Interpreter::Impl : ParameterSource {
       if (index == 5423) return p[3];
       return 0.0;
     }
+    if (index == 5424 || index == 5425) return programBC()[index - 5424];
     if (index == 5400) return tool;
     return params[size_t(index)];
   }
@@ -280,7 +284,9 @@ struct Interpreter::Impl : ParameterSource {
     else if (n == "_Y") v = p[1];
     else if (n == "_Z") v = p[2];
     else if (n == "_A") v = p[3];
-    else if (n == "_B" || n == "_C" || n == "_U" || n == "_V" || n == "_W") v = 0;
+    else if (n == "_B") v = programBC()[0];
+    else if (n == "_C") v = programBC()[1];
+    else if (n == "_U" || n == "_V" || n == "_W") v = 0;
     else if (n == "_METRIC") v = inch ? 0 : 1;
     else if (n == "_IMPERIAL") v = inch ? 1 : 0;
     else if (n == "_ABSOLUTE") v = absolute ? 1 : 0;
@@ -339,6 +345,28 @@ struct Interpreter::Impl : ParameterSource {
     return p;
   }
   double scale(int axis) const { return axis < 3 ? toMm : 1.0; }
+  // B and C: work offsets at parameters base + 4, + 5 of each system, G92 at 5215, 5216.
+  Vec2d offsetsBC() const {
+    const size_t base = size_t(5221 + 20 * (coordSys - 1));
+    const bool g92 = params[5210] != 0.0;
+    Vec2d o;
+    for (int k = 0; k < 2; ++k)
+      o[k] = params[base + 4 + size_t(k)] + (g92 ? params[size_t(5215 + k)] : 0.0);
+    return o;
+  }
+  Vec2d programBC() const { return bc - offsetsBC(); }
+  // End B/C of a motion block (G53: machine values).
+  Vec2d targetBC(const Block& b, bool g53) const {
+    Vec2d t = bc;
+    const Vec2d off = offsetsBC();
+    const char letters[2] = {'B', 'C'};
+    for (int k = 0; k < 2; ++k) {
+      if (!b.hasWord(letters[k])) continue;
+      const double v = b.word(letters[k]);
+      t[k] = g53 ? v : absolute ? v + off[k] : bc[k] + v;
+    }
+    return t;
+  }
 
   // ---- header tools ----
   void resolveHeaderTools() {
@@ -387,11 +415,14 @@ struct Interpreter::Impl : ParameterSource {
     m.tool = tool;
     m.spindle = spindleRpm * spindleDir;
     m.toolLengthOffset = tlo;
+    m.toBC = bcTarget;
     return m;
   }
   // Every move reaches the sink here: it starts where the tool is.
   void send(Move& m) {
     m.from = machine;
+    m.fromBC = machineBC;
+    machineBC = m.toBC;
     if (m.kind == MoveKind::Arc) m.center[planeAxes(m.plane).n] = m.from[planeAxes(m.plane).n];
     m.fromUnknown = firstSent;
     firstSent = false;
@@ -408,6 +439,7 @@ struct Interpreter::Impl : ParameterSource {
   }
   void emit(MoveKind kind, const Vec4d& to, int line, double feedMmMin) {
     Move m = moveTemplate(kind, line, feedMmMin);
+    bc = bcTarget;
     firstMotion = false;
     if (comp.moving()) {
       comp.straight(m, to, pos, compOut);
@@ -419,7 +451,8 @@ struct Interpreter::Impl : ParameterSource {
     send(m);
   }
   double feedFor(double lengthMm, double angleDeg, int line, int col) {
-    // LinuxCNC: a move that turns only A reads F in deg/min, unconverted by G20.
+    // LinuxCNC: a move that turns only rotary axes reads F in deg/min, unconverted by G20.
+    angleDeg = std::sqrt(angleDeg * angleDeg + (bcTarget - bc).squaredNorm());
     if (!inverseTime) return lengthMm > 1e-12 || angleDeg == 0.0 ? feed : feedProgrammed;
     double len = lengthMm > 1e-12 ? lengthMm : std::fabs(angleDeg);
     (void)line;
@@ -458,6 +491,8 @@ struct Interpreter::Impl : ParameterSource {
     return -1;
   }
   static constexpr char kAxes[4] = {'X', 'Y', 'Z', 'A'};
+  static constexpr char kAxes6[6] = {'X', 'Y', 'Z', 'A', 'B', 'C'};
+  double axisPos(int k) const { return k < 4 ? pos[k] : bc[k - 4]; }
   static constexpr char kPolarR = kPolarDistanceLetter, kPolarA = kPolarAngleLetter;
 
   // End point of a motion from the axis words (find_ends), machine frame.
@@ -492,7 +527,8 @@ struct Interpreter::Impl : ParameterSource {
     for (int k = 0; k < 4; ++k) {
       if (!b.hasWord(kAxes[k])) continue;
       const double v = b.word(kAxes[k]) * scale(k);
-      if (g53) t[k] = v;
+      // G53 is the machine position of the spindle: the tip is one tool length below it.
+      if (g53) t[k] = k == 2 ? v - tlo : v;
       else if (absolute) t[k] = v + off[k];
       else t[k] = base[k] + v;
     }
@@ -505,9 +541,6 @@ struct Interpreter::Impl : ParameterSource {
     // Unsupported axes and words.
     for (char c : {'U', 'V', 'W'})
       if (b.hasWord(c)) fail(std::string(1, c) + " axis words are not supported", L, b.wordCol(c));
-    for (char c : {'B', 'C'})
-      if (b.hasWord(c) && b.word(c) != 0.0)
-        fail("B/C axis motion is not supported", L, b.wordCol(c));
     for (auto [code, col] : b.unknownM) {
       if (code == 98 || code == 99) fail("M98/M99 Fanuc subprograms are not supported", L, col);
       if (warnedM.insert(code).second)
@@ -646,7 +679,7 @@ struct Interpreter::Impl : ParameterSource {
       case 280: case 300: home(b, g0 == 280); axesUsed = true; break;
       case 281: case 301: {
         const int base = g0 == 281 ? 5161 : 5181;
-        for (int k = 0; k < 4; ++k) params[size_t(base + k)] = pos[k];
+        for (int k = 0; k < 4; ++k) params[size_t(base + k)] = pos[k] + (k == 2 ? tlo : 0.0);
         break;
       }
       case 920: case 520: g92(b, g0 == 520); axesUsed = true; break;
@@ -711,13 +744,13 @@ struct Interpreter::Impl : ParameterSource {
       fail("G10 L2 R (XY rotation) is not supported", L, b.wordCol('R'));
     const size_t base = size_t(5221 + 20 * (p - 1));
     const bool g92on = params[5210] != 0.0;
-    for (int k = 0; k < 4; ++k) {
-      if (!b.hasWord(kAxes[k])) continue;
-      const double v = b.word(kAxes[k]) * scale(k);
+    for (int k = 0; k < 6; ++k) {
+      if (!b.hasWord(kAxes6[k])) continue;
+      const double v = b.word(kAxes6[k]) * scale(k);
       if (l == 2) {
         params[base + size_t(k)] = v;
       } else {
-        params[base + size_t(k)] = pos[k] - v - (g92on ? params[size_t(5211 + k)] : 0.0);
+        params[base + size_t(k)] = axisPos(k) - v - (g92on ? params[size_t(5211 + k)] : 0.0);
       }
     }
   }
@@ -725,13 +758,13 @@ struct Interpreter::Impl : ParameterSource {
   void g92(Block& b, bool g52) {
     const size_t base = size_t(5221 + 20 * (coordSys - 1));
     const bool g92on = params[5210] != 0.0;
-    for (int k = 0; k < 4; ++k) {
-      if (!b.hasWord(kAxes[k])) {
+    for (int k = 0; k < 6; ++k) {
+      if (!b.hasWord(kAxes6[k])) {
         if (!g92on) params[size_t(5211 + k)] = 0.0;
         continue;
       }
-      const double v = b.word(kAxes[k]) * scale(k);
-      params[size_t(5211 + k)] = g52 ? v : pos[k] - params[base + size_t(k)] - v;
+      const double v = b.word(kAxes6[k]) * scale(k);
+      params[size_t(5211 + k)] = g52 ? v : axisPos(k) - params[base + size_t(k)] - v;
     }
     params[5210] = 1;
   }
@@ -744,7 +777,8 @@ struct Interpreter::Impl : ParameterSource {
     Vec4d end = mid;
     const bool none = !hasAxis(b);
     for (int k = 0; k < 4; ++k)
-      if (none || b.hasWord(kAxes[k])) end[k] = params[size_t(base + k)];
+      // The stored positions are the spindle's; the tip is a tool length below.
+      if (none || b.hasWord(kAxes[k])) end[k] = params[size_t(base + k)] - (k == 2 ? tlo : 0.0);
     rapid(end, L);
   }
 
@@ -753,6 +787,7 @@ struct Interpreter::Impl : ParameterSource {
     // A motion G code on the line moves even without axis words (LinuxCNC emits the zero-length
     // move; G2/G3 with only I/J make a full circle).
     const bool explicitMotion = b.g[kGMotion] != kNoCode;
+    bcTarget = mv == 0 || mv == 10 || mv == 20 || mv == 30 ? targetBC(b, g53) : bc;
     const bool isCycle = mv == 730 || mv == 810 || mv == 820 || mv == 830 || mv == 850 || mv == 890;
     if (!isCycle) cycleIlValid = false;
     switch (mv) {
@@ -899,6 +934,7 @@ struct Interpreter::Impl : ParameterSource {
       const double len = std::hypot(sweep * r, end[ax.n] - pos[ax.n]);
       m.feed = inverseF * (len > 1e-12 ? len : std::fabs(end[3] - pos[3]));
     }
+    bc = bcTarget;
     firstMotion = false;
     if (comp.moving()) {
       comp.arc(m, end, ca, cb, cw ? -p : p, pos, compOut);
@@ -1392,12 +1428,17 @@ struct Interpreter::Impl : ParameterSource {
       if (!((b.has >> i) & 1u)) continue;
       const char c = i < 26 ? char('A' + i) : i == 26 ? '@' : '^';
       const double v = b.value[size_t(i)];
-      char num[32];
-      std::snprintf(num, sizeof num, "%g", v);
+      // (the number is formatted only for the message: snprintf per word was a third of the
+      // interpretation time)
+      const auto num = [v] {
+        char t[32];
+        std::snprintf(t, sizeof t, "%g", v);
+        return std::string(t);
+      };
       if (!(std::fabs(v) <= kMaxWordValue))
-        fail(std::string(1, c) + " value " + num + " is out of range", L, b.col[size_t(i)]);
+        fail(std::string(1, c) + " value " + num() + " is out of range", L, b.col[size_t(i)]);
       if (std::strchr("XYZIJKR@", c) && !(std::fabs(v) * toMm <= kMaxCoordMm))
-        fail(std::string(1, c) + " value " + num + (inch ? " in" : " mm") +
+        fail(std::string(1, c) + " value " + num() + (inch ? " in" : " mm") +
                  " is out of range (more than 1 km)",
              L, b.col[size_t(i)]);
     }
@@ -1433,6 +1474,7 @@ struct Interpreter::Impl : ParameterSource {
     motionBeforeCycle = 0;
     pos = opts.startPosition;
     machine = pos;
+    bc = machineBC = bcTarget = Vec2d::Zero();
     firstMotion = true;
     firstSent = true;
     comp.reset();

@@ -17,7 +17,11 @@ struct Move {
   int line = 0;                 // 1-based source line (0 = generated)
   Vec4d from = Vec4d::Zero();   // x, y, z, a (deg)
   Vec4d to = Vec4d::Zero();
-  double feed = 0;              // mm/min (G94); deg/min for a move that turns only A (LinuxCNC);
+  // B (about Y) and C (about Z), degrees, as the program commands them; zero in a program
+  // without B/C words (the simulator takes one rotary axis: simulator/rotary.h).
+  Vec2d fromBC = Vec2d::Zero();
+  Vec2d toBC = Vec2d::Zero();
+  double feed = 0;              // mm/min (G94); deg/min for a move that turns only rotary axes;
                                 // for G93 the interpreter stores the equivalent
   bool inverseTime = false;     // programmed in G93
   int tool = 0;                 // tool number in the spindle

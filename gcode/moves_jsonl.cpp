@@ -1,24 +1,36 @@
 #include "gcode/moves_jsonl.h"
 
+#include <array>
 #include <charconv>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <vector>
 
 #include "core/errors.h"
 #include "core/file_io.h"
+#include "gcode/number_format.h"
 
 namespace voxcam::gcode {
 namespace {
 
-// Shortest round-trip decimal; "-0" printed as "0"; always valid JSON.
+// Numbers with 9 decimals (a picometre in mm; trailing zeros dropped, never "-0") through the
+// post's integer fast path (number_format.h): several times faster than shortest round-trip,
+// and exact for every coordinate a program writes. Non-finite values (none reach here: the
+// interpreter refuses them) would print as null.
+constexpr int kDecimals = 9;
+
 void num(std::string& s, double v) {
-  if (v == 0.0) v = 0.0;
   if (!std::isfinite(v)) {
     s += "null";
     return;
   }
-  char buf[32];
+  char buf[kNumberBuffer];
+  s.append(buf, formatNumber(buf, v, kDecimals, false));
+}
+
+void integer(std::string& s, long long v) {
+  char buf[24];
   auto r = std::to_chars(buf, buf + sizeof buf, v);
   s.append(buf, r.ptr);
 }
@@ -34,44 +46,141 @@ void vec(std::string& s, const double* v, int n) {
 
 }  // namespace
 
-void writeMoveJsonl(std::ostream& out, const Move& m) {
-  thread_local std::string s;
-  s.clear();
+namespace {
+
+// `toCache`: where the text of m.to is kept; `fromCached`: m.from is the last m.to, whose text
+// the cache holds (a program's moves are continuous: half the numbers need no formatting).
+void appendMove(std::string& s, const Move& m, bool withBC, std::string* toCache,
+                bool fromCached) {
   s += "{\"line\":";
-  s += std::to_string(m.line);
-  s += ",\"kind\":\"";
-  s += m.kind == MoveKind::Rapid ? "rapid" : m.kind == MoveKind::Feed ? "feed" : "arc";
-  s += "\",\"from\":";
-  vec(s, m.from.data(), 4);
+  integer(s, m.line);
+  s += m.kind == MoveKind::Rapid  ? ",\"kind\":\"rapid\",\"from\":"
+       : m.kind == MoveKind::Feed ? ",\"kind\":\"feed\",\"from\":"
+                                  : ",\"kind\":\"arc\",\"from\":";
+  if (fromCached) s += *toCache;
+  else vec(s, m.from.data(), 4);
   s += ",\"to\":";
+  const size_t toStart = s.size();
   vec(s, m.to.data(), 4);
+  if (toCache) toCache->assign(s, toStart, s.size() - toStart);
+  if (withBC) {
+    s += ",\"from_bc\":";
+    vec(s, m.fromBC.data(), 2);
+    s += ",\"to_bc\":";
+    vec(s, m.toBC.data(), 2);
+  }
   s += ",\"feed\":";
   num(s, m.feed);
   s += ",\"tool\":";
-  s += std::to_string(m.tool);
+  integer(s, m.tool);
   if (m.kind == MoveKind::Arc) {
     s += ",\"center\":";
     vec(s, m.center.data(), 3);
-    s += ",\"plane\":\"";
-    s += m.plane == Plane::XY ? "xy" : m.plane == Plane::ZX ? "zx" : "yz";
-    s += "\",\"dir\":\"";
-    s += m.cw ? "cw" : "ccw";
-    s += "\",\"turns\":";
-    s += std::to_string(m.turns);
+    s += m.plane == Plane::XY   ? ",\"plane\":\"xy\""
+         : m.plane == Plane::ZX ? ",\"plane\":\"zx\""
+                                : ",\"plane\":\"yz\"";
+    s += m.cw ? ",\"dir\":\"cw\",\"turns\":" : ",\"dir\":\"ccw\",\"turns\":";
+    integer(s, m.turns);
   }
   s += "}\n";
+}
+
+}  // namespace
+
+void appendMoveJsonl(std::string& s, const Move& m, bool withBC) {
+  appendMove(s, m, withBC, nullptr, false);
+}
+
+void writeMoveJsonl(std::ostream& out, const Move& m, bool withBC) {
+  thread_local std::string s;
+  s.clear();
+  appendMove(s, m, withBC, nullptr, false);
   out.write(s.data(), std::streamsize(s.size()));
+}
+
+void JsonlMoveSink::onMove(const Move& m) {
+  const bool cached = count_ > 0 && m.from == lastTo_;
+  appendMove(buf_, m, withBC_, &lastToText_, cached);
+  lastTo_ = m.to;
+  ++count_;
+  if (buf_.size() >= (size_t(1) << 20)) flush();
+}
+
+void JsonlMoveSink::flush() {
+  out_.write(buf_.data(), std::streamsize(buf_.size()));
+  buf_.clear();
+}
+
+namespace {
+
+// Whether the text has a B or C letter outside comments (a cheap test before the pass that
+// decides; letters of o<names>, #<params> and keywords only cost that pass).
+constexpr auto kSpecialTable = [] {
+  std::array<bool, 256> t{};
+  for (unsigned char c : {'\n', '(', ')', ';', 'B', 'b', 'C', 'c'}) t[c] = true;
+  return t;
+}();
+constexpr const std::array<bool, 256>& kSpecial = kSpecialTable;
+
+bool mayHaveBC(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::vector<char> buf(size_t(1) << 20);
+  bool paren = false, semi = false;
+  while (in) {
+    in.read(buf.data(), std::streamsize(buf.size()));
+    const size_t n = size_t(in.gcount());
+    for (size_t i = 0; i < n; ++i) {
+      const unsigned char c = static_cast<unsigned char>(buf[i]);
+      if (!kSpecial[c]) continue;  // most bytes: digits, X Y Z, spaces
+      if (c == '\n') {
+        paren = semi = false;
+      } else if (semi) {
+      } else if (paren) {
+        if (c == ')') paren = false;
+      } else if (c == '(') {
+        paren = true;
+      } else if (c == ';') {
+        semi = true;
+      } else if (c != ')') {
+        return true;  // B, b, C, c
+      }
+    }
+  }
+  return false;
+}
+
+struct BCMotionSink : MoveSink {
+  bool moves = false;
+  void onMove(const Move& m) override { moves |= m.fromBC != m.toBC; }
+};
+
+}  // namespace
+
+bool programMovesBC(const std::string& gcodePath, const InterpreterOptions& opts) {
+  if (!mayHaveBC(gcodePath)) return false;
+  InterpreterOptions quiet = opts;
+  quiet.onWarning = [](const Diagnostic&) {};  // the writing pass reports them
+  Interpreter interp(quiet);
+  BCMotionSink sink;
+  try {
+    interp.runFile(gcodePath, sink);
+  } catch (const InputError&) {
+    // The writing pass reports the error; the moves before it decide.
+  }
+  return sink.moves;
 }
 
 size_t writeMovesJsonlFile(const std::string& gcodePath, const std::string& jsonlPath,
                            const InterpreterOptions& opts) {
   size_t count = 0;
+  const bool withBC = programMovesBC(gcodePath, opts);
   writeFileAtomic(
       jsonlPath,
       [&](std::ostream& out) {
         Interpreter interp(opts);
-        JsonlMoveSink sink(out);
+        JsonlMoveSink sink(out, withBC);
         interp.runFile(gcodePath, sink);
+        sink.flush();
         count = sink.count();
       },
       "moves file");

@@ -74,12 +74,25 @@ size_t formatNumber(char* buf, double v, int dec, bool keepPoint) {
   // The digits of |r| least significant first (divisions by the constant 10 only), padded so
   // that the integer part has at least one digit; the point goes `dec` digits from the right.
   uint64_t a = uint64_t(r < 0 ? -r : r);
+  // Two digits per division (a table of "00".."99"): posting and `gcode moves` write millions.
+  static constexpr char kPairs[] =
+      "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+      "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+      "8081828384858687888990919293949596979899";
   char d[32];
   int k = 0;
-  do {
-    d[k++] = char('0' + a % 10);
-    a /= 10;
-  } while (a);
+  while (a >= 100) {
+    const unsigned q = unsigned(a % 100);
+    a /= 100;
+    d[k++] = kPairs[2 * q + 1];
+    d[k++] = kPairs[2 * q];
+  }
+  if (a >= 10) {
+    d[k++] = kPairs[2 * a + 1];
+    d[k++] = kPairs[2 * a];
+  } else {
+    d[k++] = char('0' + a);
+  }
   while (k < dec + 1) d[k++] = '0';
   int fz = 0;  // trailing zeros of the fraction
   while (fz < dec && d[fz] == '0') ++fz;

@@ -341,7 +341,6 @@ TEST(Interpreter, ErrorsNameLineAndColumn) {
   EXPECT_NE(std::string(f.what()).find("zero feed rate"), std::string::npos);
   EXPECT_NE(std::string(errorOf("G41 D1\n").what()).find("no diameter known for tool 1"),
             std::string::npos);
-  EXPECT_NE(std::string(errorOf("G0 B10\n").what()).find("B/C axis"), std::string::npos);
   EXPECT_NE(std::string(errorOf("G0 X1 X2\n").what()).find("multiple X"), std::string::npos);
   EXPECT_EQ(errorOf("G0 X1\nG2 X2 Y0 I1 K1 F10\n").location().line, 2);  // K in XY plane
 }
@@ -456,4 +455,57 @@ TEST(MovesJsonl, WritesInterfaceFormatAndNothingOnError) {
   EXPECT_FALSE(fs::exists(badOut));
   EXPECT_FALSE(fs::exists(badOut.string() + ".tmp"));
   fs::remove_all(dir);
+}
+
+// B (about Y) and C (about Z): absolute and incremental, work offsets (G10 L2, G92), G53, the
+// parameters and a rotary-only move's feed in deg/min (LinuxCNC); `gcode moves` writes from_bc /
+// to_bc on every move of a program that turns B or C, and not otherwise.
+TEST(Interpreter, BAndCAxes) {
+  InterpreterOptions o;
+  o.onWarning = [](const Diagnostic&) {};
+  const MoveList m = interpretString(
+      "G21 G90 F100\nG0 X1 B10\nG1 C30\nG91 G1 B5 C-10\nG90\nG10 L2 P1 B100\nG0 B0\n"
+      "G92 C0\nG0 C5\nG53 G0 C7\n#1=#5424\n#2=#<_C>\nG0 X#1 Y#2\nM2\n",
+      o);
+  ASSERT_EQ(m.size(), 7u);
+  EXPECT_EQ(m[0].toBC, Vec2d(10, 0));
+  EXPECT_EQ(m[1].fromBC, Vec2d(10, 0));
+  EXPECT_EQ(m[1].toBC, Vec2d(10, 30));
+  EXPECT_DOUBLE_EQ(m[1].feed, 100);  // deg/min: a rotary-only move
+  EXPECT_EQ(m[2].toBC, Vec2d(15, 20));
+  EXPECT_EQ(m[3].toBC, Vec2d(100, 20));  // B0 in a system whose B origin is 100
+  // G92 C0 at C20: the program's C0 is machine 20; C5 is machine 25.
+  EXPECT_EQ(m[4].toBC, Vec2d(100, 25));
+  EXPECT_EQ(m[5].toBC, Vec2d(100, 7));  // G53: machine values
+  // #5424 (B) and #<_C> are program values: B 0, C 7 - 20 = -13.
+  EXPECT_NEAR(m[6].to[0], 0.0, 1e-12);
+  EXPECT_NEAR(m[6].to[1], -13.0, 1e-12);
+}
+
+TEST(Interpreter, MovesJsonlCarriesBCOnlyWhenTheProgramTurnsThem) {
+  const auto dir = std::filesystem::temp_directory_path() / "voxcam_bc_jsonl";
+  std::filesystem::create_directories(dir);
+  const auto write = [&](const std::string& name, const std::string& text) {
+    std::ofstream(dir / name) << text;
+    return (dir / name).string();
+  };
+  const auto read = [](const std::string& p) {
+    std::ifstream f(p);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+  };
+  const std::string bc = write("bc.ngc", "G21 (C comment) F100\nG0 X1\nG1 C90\nM2\n");
+  const std::string plain = write("plain.ngc", "G21 (Cut B side) F100\nG0 X1\nG1 X2 B0\nM2\n");
+  writeMovesJsonlFile(bc, (dir / "bc.jsonl").string());
+  writeMovesJsonlFile(plain, (dir / "plain.jsonl").string());
+  const std::string a = read((dir / "bc.jsonl").string());
+  EXPECT_NE(a.find("{\"line\":2,\"kind\":\"rapid\",\"from\":[0,0,0,0],\"to\":[1,0,0,0],"
+                   "\"from_bc\":[0,0],\"to_bc\":[0,0]"),
+            std::string::npos)
+      << a;
+  EXPECT_NE(a.find("\"from_bc\":[0,0],\"to_bc\":[0,90],\"feed\":100"), std::string::npos) << a;
+  const std::string b = read((dir / "plain.jsonl").string());
+  EXPECT_EQ(b.find("_bc"), std::string::npos) << b;  // B0 never turns B
+  std::filesystem::remove_all(dir);
 }

@@ -96,7 +96,7 @@ struct RefMove {
   Vec3d center = Vec3d::Zero();
   std::string plane;
   int rotation = 0;
-  bool bcMoves = false;
+  Vec2d startBC = Vec2d::Zero(), endBC = Vec2d::Zero();
   double feed = -1;  // units/min converted to mm/min by --mm; -1 for rapids
 };
 
@@ -128,8 +128,8 @@ Reference parseReference(const fs::path& jsonl, int rc) {
       m.start = Vec4d(s[0], s[1], s[2], s[3]);
       m.end = Vec4d(e[0], e[1], e[2], e[3]);
       if (j.contains("feed") && j["feed"].is_number()) m.feed = j["feed"];
-      m.bcMoves = std::abs(double(s[4]) - double(e[4])) > 1e-9 ||
-                  std::abs(double(s[5]) - double(e[5])) > 1e-9;
+      m.startBC = Vec2d(s[4], s[5]);
+      m.endBC = Vec2d(e[4], e[5]);
       if (k == "arc") {
         const auto& c = j.at("center");
         m.center = Vec3d(c[0], c[1], c[2]);
@@ -281,9 +281,7 @@ FileResult compareFile(const fs::path& file, const Reference& ref) {
     const char* kind = m.kind == MoveKind::Rapid  ? "rapid"
                        : m.kind == MoveKind::Feed ? "feed"
                                                   : "arc";
-    if (r.bcMoves)
-      what = "B/C motion";
-    else if (r.kind != kind)
+    if (r.kind != kind)
       what = std::string("kind ") + kind + " vs " + r.kind;
     // Under compensation rs274 prints a move when a later block releases it from the queue,
     // with the line being read then; ours keep the commanding line. So rs274's line must be
@@ -296,6 +294,9 @@ FileResult compareFile(const fs::path& file, const Reference& ref) {
       what = "end point";
     else if (std::abs(m.to[3] - r.end[3]) > tolA)
       what = "A";
+    else if ((m.toBC - r.endBC).cwiseAbs().maxCoeff() > tolA ||
+             (m.fromBC - r.startBC).cwiseAbs().maxCoeff() > tolA)
+      what = "B/C";
     else if (r.kind == "arc")
       planeMismatch(m, r, tol, what);
     // Feeds: checked where start and end differ in XYZ (mm/min). rs274_canon.py --mm leaves F
@@ -314,7 +315,8 @@ FileResult compareFile(const fs::path& file, const Reference& ref) {
     }
     // An A-only move's F is deg/min on both sides and must match; a full circle (start = end
     // in XYZ) is only reported, since rs274_canon.py leaves its F unconverted.
-    const bool aOnly = !xyz && r.kind != "arc" && std::abs(r.end[3] - r.start[3]) > 1e-9;
+    const bool aOnly = !xyz && r.kind != "arc" &&
+                       (std::abs(r.end[3] - r.start[3]) > 1e-9 || (r.endBC - r.startBC).norm() > 1e-9);
     if (what.empty() && aOnly && r.feed >= 0 && m.kind != MoveKind::Rapid &&
         std::abs(m.feed - r.feed) > 1e-4 * r.feed + 1e-6) {
       what = "A-only feed " + std::to_string(m.feed) + " deg/min vs " + std::to_string(r.feed);

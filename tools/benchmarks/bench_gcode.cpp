@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "gcode/interpreter.h"
+#include "gcode/moves_jsonl.h"
 #include "tools/benchmarks/bench.h"
 
 namespace fs = std::filesystem;
@@ -140,6 +141,20 @@ VOXCAM_BENCH("gcode_interpret_1M_lines") {
   r.metrics.push_back({"lines/s (CPU)", nBig / cpuS});
   r.metrics.push_back({"lines/s (wall)", nBig / r.seconds});
   r.metrics.push_back({"moves", double(moves)});
+  // What `voxcam gcode moves` does: interpret and write the JSON lines to a file (issue 21's
+  // target: >= 3M moves/s written on this machine).
+  std::vector<double> cpuW;
+  const double wall = bench::timeMedian(
+      [&] {
+        const double c0 = threadCpuSeconds();
+        writeMovesJsonlFile(big.string(), (dir / "moves.jsonl").string());
+        cpuW.push_back(threadCpuSeconds() - c0);
+      },
+      3);
+  std::sort(cpuW.begin(), cpuW.end());
+  const double cpuWs = cpuW[cpuW.size() / 2];
+  r.metrics.push_back({"moves written/s (CPU)", moves / cpuWs});
+  r.metrics.push_back({"moves written/s (wall)", moves / wall});
   const long kbSmall = peakGrowthKb(small);
   const long kbBig = peakGrowthKb(big);
   r.metrics.push_back({"peak RSS growth 100k lines MiB", kbSmall / 1024.0});
@@ -164,6 +179,7 @@ VOXCAM_BENCH("gcode_interpret_1M_lines") {
     r.metrics.push_back({"rs274 lines/s (wall)", nBig / s});
     r.metrics.push_back({"ratio vs rs274 (CPU)", sc / cpuS});
     r.metrics.push_back({"ratio vs rs274 (wall)", s / r.seconds});
+    r.metrics.push_back({"gcode moves ratio vs rs274 (CPU)", sc / cpuWs});
     if (rc != 0) r.note = "rs274 exit status " + std::to_string(rc);
   } else {
     r.note = "rs274 not found (shared/tools/lcnc-fetch.sh): no ratio";

@@ -29,8 +29,9 @@ int runGcodeMoves(const GcodeMovesOptions& opts, Context& ctx) {
   io.subroutinePath = opts.subroutinePath;
   if (opts.jsonl == "-") {
     gcode::Interpreter interp(io);
-    gcode::JsonlMoveSink sink(std::cout);
-    interp.runFile(opts.file, sink);  // main flushes and checks stdout after every command
+    gcode::JsonlMoveSink sink(std::cout, gcode::programMovesBC(opts.file, io));
+    interp.runFile(opts.file, sink);
+    sink.flush();  // main flushes and checks stdout after every command
   } else {
     gcode::writeMovesJsonlFile(opts.file, opts.jsonl, io);
   }
