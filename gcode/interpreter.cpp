@@ -1268,6 +1268,8 @@ struct Interpreter::Impl : ParameterSource {
     if (auto it = table.find(label); it != table.end()) return it->second;
     if (scanSub(label)) return currentSubs().at(label);
     const std::string path = findSubFile(label);
+    if (path.empty() && (label.empty() || std::isdigit(static_cast<unsigned char>(label[0]))))
+      fail("unknown subroutine o" + label + " called", line, col);
     if (path.empty()) {
       std::string where = "the program's folder";
       for (const std::string& d : opts.subroutinePath) where += ", " + d;

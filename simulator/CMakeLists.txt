@@ -10,6 +10,7 @@ voxcam_library(simulator
     simulate_job.cpp
     job_common.cpp
     auto_blank.cpp
+    rotary_table.cpp
     measure.cpp
     acceptance.cpp
     verify_job.cpp

@@ -9,6 +9,7 @@
 #include "core/file_io.h"
 #include "core/units.h"
 #include "gcode/cycle_time.h"
+#include "simulator/rotary_table.h"
 
 namespace voxcam::simulator {
 
@@ -83,6 +84,8 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
   gcode::Interpreter interp(io);
   gcode::MoveCollector moves;
   interp.runFile(gcodePath, moves);
+  // The machine's time is its own axes' motion: estimated before a C table is folded in.
+  r.cycleTime = gcode::estimateCycleTime(moves.moves);
   if (r.tools.empty()) {
     for (const auto& [number, def] : interp.headerTools()) {
       try {
@@ -95,6 +98,13 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
     }
     if (r.tools.empty())
       throw UsageError("no --tool given and the program's header comments name no tool");
+  }
+  // A C rotary table: the simulation works in the workpiece frame (rotary_table.h).
+  if (programRotaryAxis(moves.moves) == RotaryAxis::C) {
+    double cutterRadius = 0;
+    for (const auto& [n, c] : r.tools) cutterRadius = std::max(cutterRadius, c.radius());
+    moves.moves = foldRotaryTable(moves.moves, maxRadiusAboutZ(moves.moves) + cutterRadius,
+                                  0.05 * voxel);
   }
 
   r.blank = blank;
@@ -128,7 +138,7 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
 }
 
 nlohmann::json simulationMetrics(const SimulationRun& r, double voxel) {
-  const gcode::CycleTime ct = gcode::estimateCycleTime(r.sim->moves());
+  const gcode::CycleTime& ct = r.cycleTime;
   nlohmann::json findings = nlohmann::json::array();
   for (const Finding& f : r.sim->findings())
     findings.push_back({{"kind", f.kind},

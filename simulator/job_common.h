@@ -11,6 +11,7 @@
 
 #include "core/cutter.h"
 #include "core/parallel.h"
+#include "gcode/cycle_time.h"
 #include "gcode/interpreter.h"
 #include "gcode/move.h"
 #include "simulator/auto_blank.h"
@@ -27,6 +28,7 @@ struct SimulationRun {
   double removedVolume = 0;
   std::string blank;                   // the BLANK the stock was built from (auto resolved)
   std::optional<AutoBlank> autoBlank;  // set for --blank auto[:MARGIN] (auto_blank.h)
+  gcode::CycleTime cycleTime;          // of the program's own moves (a C table not folded in)
 };
 
 // Interprets gcodePath (unitsIn "mm" | "inch"), resolves `toolArgs` ("ball:6" or "T1=ball:6";
