@@ -14,5 +14,6 @@ voxcam_library(gcode
     number_format.cpp
     post.cpp
     cycle_time.cpp
+    machine_profile.cpp
   PUBLIC_DEPS voxcam::core
   PRIVATE_DEPS nlohmann_json::nlohmann_json)

@@ -52,24 +52,66 @@ CycleTimeEstimator::CycleTimeEstimator(MachineLimits limits) : lim_(limits) {
   }
 }
 
-void CycleTimeEstimator::addTime(bool rapid, int tool, double s) {
+void CycleTimeEstimator::addTime(bool rapid, int tool, int op, double s) {
   (rapid ? t_.rapid_s : t_.feed_s) += s;
   t_.total_s += s;
   t_.perTool_s[tool] += s;
+  if (op >= 0) t_.operations[size_t(op)].seconds += s;
+}
+
+int CycleTimeEstimator::currentOp(int line) {
+  if (op_ < 0) {
+    OperationTime o;
+    if (heading_.empty()) {
+      o.name = "T";  // appended piecewise: GCC 12 misfires -Wrestrict on "T" + to_string
+      o.name += std::to_string(tool_);
+    } else {
+      o.name = heading_;
+    }
+    o.tool = tool_;
+    o.line = heading_.empty() ? line : headingLine_;
+    heading_.clear();
+    t_.operations.push_back(o);
+    op_ = int(t_.operations.size()) - 1;
+    movedInOp_ = false;
+  }
+  return op_;
+}
+
+void CycleTimeEstimator::onComment(int line, const std::string& text) {
+  if (op_ >= 0 && !movedInOp_) {
+    // A heading right after a tool change names that operation.
+    t_.operations[size_t(op_)].name = text;
+    return;
+  }
+  if (op_ >= 0 && movedInOp_) op_ = -1;  // the next motion opens a new operation
+  heading_ = text;
+  headingLine_ = line;
 }
 
 void CycleTimeEstimator::onMove(const Move& m) {
   const bool rapid = m.kind == MoveKind::Rapid;
   const double dA = std::abs(m.to[3] - m.from[3]);
+  const Vec2d dBC = (m.toBC - m.fromBC).cwiseAbs();
+  const double dRot = std::max(dA, dBC.maxCoeff());  // the slowest rotary axis
   double len = m.kind == MoveKind::Arc ? arcLength(m) : (m.to.head<3>() - m.from.head<3>()).norm();
   const bool aOnly = len < 1e-12;
-  if (aOnly) len = dA;  // deg, feed read as deg/min
+  if (aOnly) len = std::sqrt(dA * dA + dBC.squaredNorm());  // deg, feed read as deg/min
   if (len < 1e-12) return;
+  const int opIndex = currentOp(m.line);
+  movedInOp_ = true;
 
   double rate;  // length units per minute
   if (rapid) {
     rate = aOnly ? lim_.rotaryRapidDegPerMin : lim_.rapidRate;
-    if (!aOnly && dA > 0) rate = std::min(rate, len / (dA / lim_.rotaryRapidDegPerMin));
+    if (!aOnly && dRot > 0) rate = std::min(rate, len / (dRot / lim_.rotaryRapidDegPerMin));
+    if (!aOnly) {
+      double slowest = 0;  // minutes: every axis moves at once, the slowest one sets the time
+      for (int k = 0; k < 3; ++k)
+        if (lim_.axisRapid[k] > 0)
+          slowest = std::max(slowest, std::abs(m.to[k] - m.from[k]) / lim_.axisRapid[k]);
+      if (slowest > 0) rate = std::min(rate, len / slowest);
+    }
   } else {
     if (!(m.feed > 0)) {
       throw InputError("feed move without a feed rate (F)", SourceLocation{"", m.line, 0});
@@ -81,7 +123,7 @@ void CycleTimeEstimator::onMove(const Move& m) {
   if (tool != tool_) tool_ = tool;
 
   if (lim_.accel <= 0) {
-    addTime(rapid, tool, len / rate * 60.0);
+    addTime(rapid, tool, opIndex, len / rate * 60.0);
     return;
   }
 
@@ -99,6 +141,7 @@ void CycleTimeEstimator::onMove(const Move& m) {
     s.dirIn = s.dirOut = (m.to.head<3>() - m.from.head<3>()) / len;
   }
   s.tool = tool;
+  s.op = opIndex;
   s.rapid = rapid;
   // Entry junction limit (grbl): θ the angle between the directions; a reversal or an
   // undefined direction stops, a straight line keeps the lower of the two speeds.
@@ -159,7 +202,7 @@ void CycleTimeEstimator::commitFront(size_t count) {
     const double vi = std::min(vExit_, s.plannedEntry);
     const double plannedExit = k + 1 < buf_.size() ? buf_[k + 1].plannedEntry : 0.0;
     const double ve = std::min(plannedExit, std::sqrt(vi * vi + 2 * a * s.length));
-    addTime(s.rapid, s.tool, profileTime(s.length, vi, ve, s.vmax, a));
+    addTime(s.rapid, s.tool, s.op, profileTime(s.length, vi, ve, s.vmax, a));
     vExit_ = ve;
     bufLen_ -= s.length;
   }
@@ -174,12 +217,15 @@ void CycleTimeEstimator::stop() {
   haveLast_ = false;
 }
 
-void CycleTimeEstimator::onToolChange(int /*line*/, int tool) {
+void CycleTimeEstimator::onToolChange(int line, int tool) {
   stop();
+  tool_ = tool;
+  op_ = -1;
+  const int op = currentOp(line);  // the change is the start of the tool's operation
   t_.toolChange_s += lim_.toolChangeSeconds;
   t_.total_s += lim_.toolChangeSeconds;
   t_.perTool_s[tool] += lim_.toolChangeSeconds;
-  tool_ = tool;
+  t_.operations[size_t(op)].seconds += lim_.toolChangeSeconds;
 }
 
 void CycleTimeEstimator::onDwell(int /*line*/, double seconds) {
@@ -188,6 +234,7 @@ void CycleTimeEstimator::onDwell(int /*line*/, double seconds) {
   t_.dwell_s += s;
   t_.total_s += s;
   t_.perTool_s[tool_] += s;
+  if (op_ >= 0) t_.operations[size_t(op_)].seconds += s;
 }
 
 const CycleTime& CycleTimeEstimator::finish() {

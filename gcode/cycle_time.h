@@ -4,6 +4,7 @@
 // trapezoidal speed profile per move with junction speeds from a bounded look-ahead (streaming).
 #include <deque>
 #include <map>
+#include <string>
 #include <vector>
 
 #include "gcode/move.h"
@@ -19,12 +20,26 @@ struct MachineLimits {
   double toolChangeSeconds = 5;
   double rotaryRapidDegPerMin = 3600;
   double junctionDeviation = 0.01;  // mm, grbl's junction deviation (accel > 0 only)
+  // Per-axis rapid rates X, Y, Z (mm/min; 0 = only the vector rate): every axis moves at once,
+  // so a rapid takes at least max |Δk| / rate_k (machine profile, machine_profile.h).
+  Vec3d axisRapid = Vec3d::Zero();
+};
+
+// The time between two operation boundaries: a tool change, or a comment-only line after
+// motion (posts head each operation with one, "(2D Adaptive1)"); named by that comment, else
+// "T<n>".
+struct OperationTime {
+  std::string name;
+  int tool = 0;
+  int line = 0;  // where it starts (the heading or the tool change)
+  double seconds = 0;
 };
 
 struct CycleTime {
   double total_s = 0, rapid_s = 0, feed_s = 0, toolChange_s = 0, dwell_s = 0;
   // Motion time of the moves cut with each tool plus the change to it (tool 0 = none loaded).
   std::map<int, double> perTool_s;
+  std::vector<OperationTime> operations;
 };
 
 // Streams moves (a MoveSink): memory is bounded by the look-ahead window, not by the program.
@@ -39,6 +54,7 @@ class CycleTimeEstimator : public MoveSink {
   void onMove(const Move& m) override;
   void onToolChange(int line, int tool) override;
   void onDwell(int line, double seconds) override;
+  void onComment(int line, const std::string& text) override;
   // Plans what is still in the look-ahead to a stop and returns the totals; more moves may follow.
   const CycleTime& finish();
 
@@ -50,12 +66,14 @@ class CycleTimeEstimator : public MoveSink {
     double plannedEntry;  // from the backward pass
     Vec3d dirIn, dirOut;  // unit tangents at start and end (zero: undefined, forces a stop)
     int tool;
+    int op;
     bool rapid;
   };
   void planBackward();
   void commitFront(size_t count);
   void stop();  // the machine comes to rest (tool change, dwell, end)
-  void addTime(bool rapid, int tool, double s);
+  void addTime(bool rapid, int tool, int op, double s);
+  int currentOp(int line);  // opens an operation when none is open
 
   MachineLimits lim_;
   CycleTime t_;
@@ -66,6 +84,10 @@ class CycleTimeEstimator : public MoveSink {
   Vec3d lastDir_ = Vec3d::Zero();
   bool haveLast_ = false;
   int tool_ = 0;
+  int op_ = -1;             // the open operation (index into t_.operations)
+  bool movedInOp_ = false;
+  std::string heading_;     // the last comment-only line since the last motion
+  int headingLine_ = 0;
 };
 
 // Convenience: the whole list.

@@ -403,6 +403,24 @@ struct Interpreter::Impl : ParameterSource {
     }
   }
 
+  // A comment-only line (an operation heading in posted programs), trimmed; MSG/DEBUG/PRINT
+  // controller comments are not headings.
+  void headingComment(int line, std::string_view c) {
+    while (!c.empty() && (c.front() == ' ' || c.front() == '\t')) c.remove_prefix(1);
+    while (!c.empty() && (c.back() == ' ' || c.back() == '\t' || c.back() == '\r')) c.remove_suffix(1);
+    if (c.empty()) return;
+    const auto starts = [&](const char* p) {
+      const size_t n = std::strlen(p);
+      if (c.size() < n) return false;
+      for (size_t i = 0; i < n; ++i)
+        if (std::toupper(static_cast<unsigned char>(c[i])) != p[i]) return false;
+      return true;
+    };
+    if (starts("MSG,") || starts("DEBUG,") || starts("PRINT,") || starts("LOG")) return;
+    if (comp.queued()) return;  // (a heading between queued compensated moves would reorder)
+    sink->onComment(line, std::string(c));
+  }
+
   // ---- motion output ----
   // A move as the program states it (kind, line, feed, tool, spindle); `from`/`to` are set by
   // whoever sends it.
@@ -1511,7 +1529,10 @@ struct Interpreter::Impl : ParameterSource {
       }
       if (lexed.blockDelete) continue;
       if (!lexed.comments.empty()) readComments(lexed);
-      if (lexed.tokens.empty()) continue;
+      if (lexed.tokens.empty()) {
+        if (!lexed.comments.empty()) headingComment(lineNo, lexed.comments.front());
+        continue;
+      }
       parser.parse(lexed, file, lineNo, *this, block);
       for (const ParamAssign& a : block.assigns) assign(a);
       if (block.oword.present) {

@@ -3,6 +3,7 @@
 // consumes a stream of these. Units mm and degrees; positions are the tool tip in the program's
 // work frame (INTERFACES.md `voxcam gcode moves`).
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "core/math.h"
@@ -48,6 +49,8 @@ class MoveSink {
   // Non-motion events the simulator and cycle-time estimator care about.
   virtual void onToolChange(int /*line*/, int /*tool*/) {}
   virtual void onDwell(int /*line*/, double /*seconds*/) {}
+  // A line holding only a comment: posts write operation headings so ("(2D Adaptive1)").
+  virtual void onComment(int /*line*/, const std::string& /*text*/) {}
 };
 
 class MoveCollector : public MoveSink {

@@ -53,7 +53,7 @@ void writeJsonFile(const std::string& path, const nlohmann::json& j) {
 SimulationRun runSimulation(const std::string& gcodePath, const std::string& unitsIn,
                             const std::vector<std::string>& toolArgs, const std::string& blank,
                             double voxel, Backend backend, bool progress,
-                            const std::vector<std::string>& subroutinePath) {
+                            const ProgramSetup& program) {
   if (!(voxel > 0)) throw UsageError("--voxel must be > 0");
   const auto t0 = Clock::now();
   SimulationRun r;
@@ -80,12 +80,29 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
     if (number < 0) io.compDiameter = c.diameter();
     else io.cutterDiameters[number] = c.diameter();
   }
-  io.subroutinePath = subroutinePath;
+  io.subroutinePath = program.subroutinePath;
   gcode::Interpreter interp(io);
-  gcode::MoveCollector moves;
-  interp.runFile(gcodePath, moves);
-  // The machine's time is its own axes' motion: estimated before a C table is folded in.
-  r.cycleTime = gcode::estimateCycleTime(moves.moves);
+  // The moves, and the cycle time of the machine's own axes (tool changes, dwells and the
+  // operation headings included), estimated as the program streams, before a C table is folded.
+  struct Tee : gcode::MoveSink {
+    gcode::MoveCollector moves;
+    gcode::CycleTimeEstimator time;
+    explicit Tee(const gcode::MachineLimits& l) : time(l) {}
+    void onMove(const gcode::Move& m) override {
+      moves.onMove(m);
+      time.onMove(m);
+    }
+    void onToolChange(int line, int tool) override { time.onToolChange(line, tool); }
+    void onDwell(int line, double s) override { time.onDwell(line, s); }
+    void onComment(int line, const std::string& t) override { time.onComment(line, t); }
+  } tee(program.machine ? program.machine->limits : gcode::MachineLimits{});
+  interp.runFile(gcodePath, tee);
+  r.cycleTime = tee.time.finish();
+  gcode::MoveCollector& moves = tee.moves;
+  if (program.machine) {
+    r.machineName = program.machine->name;
+    r.travel = gcode::checkTravel(moves.moves, *program.machine, 100, &r.travelCount);
+  }
   if (r.tools.empty()) {
     for (const auto& [number, def] : interp.headerTools()) {
       try {
@@ -172,6 +189,25 @@ nlohmann::json simulationMetrics(const SimulationRun& r, double voxel) {
     blank["entry_line"] = r.autoBlank->entryLine;
   }
   m["blank"] = blank;
+  nlohmann::json ops = nlohmann::json::array();
+  for (const gcode::OperationTime& o : ct.operations)
+    ops.push_back({{"name", o.name}, {"tool", toolKey(o.tool)}, {"line", o.line},
+                   {"seconds", o.seconds}});
+  m["cycle_time"]["per_operation"] = ops;
+  if (!r.machineName.empty()) m["machine"] = r.machineName;
+  // Moves past the machine's travel limits (the collisions block's `travel` class).
+  nlohmann::json travel = nlohmann::json::array();
+  for (const gcode::TravelEvent& e : r.travel) {
+    const double past = std::abs(e.value - e.limit);
+    travel.push_back({{"class", "travel"},
+                      {"line", e.line},
+                      {"axis", std::string(1, e.axis)},
+                      {"value", e.value},
+                      {"limit", e.limit},
+                      {"past_mm", past},
+                      {"at", {e.at.x(), e.at.y(), e.at.z()}}});
+  }
+  m["travel"] = {{"count", r.travelCount}, {"events", travel}};
   return m;
 }
 

@@ -13,12 +13,20 @@
 #include "core/parallel.h"
 #include "gcode/cycle_time.h"
 #include "gcode/interpreter.h"
+#include "gcode/machine_profile.h"
 #include "gcode/move.h"
 #include "simulator/auto_blank.h"
 #include "simulator/simulation.h"
 #include "simulator/stock.h"
 
 namespace voxcam::simulator {
+
+// What the program runs on besides the tools (issue 21): where its subroutine files are and the
+// machine (cycle-time limits, rapids, travel).
+struct ProgramSetup {
+  std::vector<std::string> subroutinePath;  // --subroutine-path
+  std::optional<gcode::MachineProfile> machine;  // --machine / a scene's `machine`
+};
 
 struct SimulationRun {
   std::map<int, Cutter> tools;   // -1: one tool for every number
@@ -29,18 +37,22 @@ struct SimulationRun {
   std::string blank;                   // the BLANK the stock was built from (auto resolved)
   std::optional<AutoBlank> autoBlank;  // set for --blank auto[:MARGIN] (auto_blank.h)
   gcode::CycleTime cycleTime;          // of the program's own moves (a C table not folded in)
+  std::string machineName;             // the profile's name ("" none)
+  std::vector<gcode::TravelEvent> travel;  // moves past the machine's travel limits
+  size_t travelCount = 0;
 };
 
 // Interprets gcodePath (unitsIn "mm" | "inch"), resolves `toolArgs` ("ball:6" or "T1=ball:6";
 // empty: the program's header), builds the stock from `blank` at `voxel` ("auto[:MARGIN]":
 // auto_blank.h; a one-line notice says what it chose unless `progress` is off) and cuts it.
-// Cutter compensation in the program uses the resolved tools' diameters; `subroutinePath` is
-// searched for o<name> call files after the program's folder (--subroutine-path).
+// Cutter compensation in the program uses the resolved tools' diameters; `program` gives the
+// subroutine folders and the machine: its limits time the cycle (per tool and per operation),
+// its travel limits are checked on every move.
 // Throws InputError, UsageError, ResourceError.
 SimulationRun runSimulation(const std::string& gcodePath, const std::string& unitsIn,
                             const std::vector<std::string>& toolArgs, const std::string& blank,
                             double voxel, Backend backend, bool progress,
-                            const std::vector<std::string>& subroutinePath = {});
+                            const ProgramSetup& program = {});
 
 // metrics.json keys of `voxcam simulate` that do not depend on written files: voxel_mm, backend,
 // moves, removed_volume_mm3, cycle_time_s, cycle_time, timing_s{load, simulate}, findings,

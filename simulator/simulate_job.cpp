@@ -16,7 +16,7 @@ nlohmann::json runSimulateJob(const SimulateJobOptions& o) {
   checkOutputDirPath(o.outDir, "--out");  // before the simulation, not after it
   const SimulationRun run =
       runSimulation(o.gcodePath, o.unitsIn, o.tools, o.blank, o.voxel, o.backend, o.progress,
-                    o.subroutinePath);
+                    o.program);
   const Stock& stock = *run.stock;
 
   ensureOutputDir(o.outDir, "--out folder");

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/parallel.h"
+#include "simulator/job_common.h"
 
 namespace voxcam::simulator {
 
@@ -20,7 +21,7 @@ struct SimulateJobOptions {
   std::vector<std::string> tools;
   double voxel = 0;                // mm
   std::string unitsIn = "mm";      // mm | inch: units at program start
-  std::vector<std::string> subroutinePath;  // folders for o<name> call files (--subroutine-path)
+  ProgramSetup program;            // subroutine folders, machine profile (job_common.h)
   Backend backend = Backend::Auto;
   bool writeStl = true;
   bool writePly = false;

@@ -132,7 +132,7 @@ VerifyResult runVerifyJob(const VerifyJobOptions& o) {
 
   SimulationRun run =
       runSimulation(o.gcodePath, o.unitsIn, o.tools, o.blank, o.voxel, o.backend, o.progress,
-                    o.subroutinePath);
+                    o.program);
 
   const auto t1 = Clock::now();
   MeasureOptions mo;

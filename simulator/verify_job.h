@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "core/parallel.h"
+#include "simulator/job_common.h"
 
 namespace voxcam::simulator {
 
@@ -37,7 +38,7 @@ struct VerifyJobOptions {
   std::vector<std::string> tools;  // as SimulateJobOptions::tools
   double voxel = 0;                // mm
   std::string unitsIn = "mm";
-  std::vector<std::string> subroutinePath;  // as SimulateJobOptions::subroutinePath
+  ProgramSetup program;            // as SimulateJobOptions::program
   std::string specPath;            // SPEC.json; empty: defaults of acceptance.h (or `spec`)
   std::optional<nlohmann::json> spec;  // inline spec (scenes); wins over specPath
   Backend backend = Backend::Auto;

@@ -1,4 +1,5 @@
 // voxcam simulate: replay G-code on a voxel blank; writes metrics.json and the cut stock (issue 5).
+#include "gcode/machine_profile.h"
 #include "simulator/simulate_job.h"
 #include "tools/cli/cli.h"
 
@@ -9,6 +10,7 @@ namespace {
 struct SimulateOptions {
   std::string gcode, blank, out, unitsIn = "mm";
   std::vector<std::string> tools, subroutinePath;
+  std::string machine;
   double voxel = 0;
 };
 
@@ -20,7 +22,8 @@ int runSimulate(const SimulateOptions& opts, Context& ctx) {
   job.tools = opts.tools;
   job.voxel = opts.voxel;
   job.unitsIn = opts.unitsIn;
-  job.subroutinePath = opts.subroutinePath;
+  job.program.subroutinePath = opts.subroutinePath;
+  if (!opts.machine.empty()) job.program.machine = gcode::readMachineProfile(opts.machine);
   job.backend = parseBackend(ctx.backend);
   job.progress = !ctx.quiet;
   simulator::runSimulateJob(job);
@@ -45,6 +48,9 @@ void registerSimulate(CLI::App& app, Context& ctx) {
   cmd->add_option("--voxel", o->voxel, "Voxel edge, mm")->required()->check(CLI::PositiveNumber);
   cmd->add_option("--units-in", o->unitsIn, "Units at program start (default mm)")
       ->check(CLI::IsMember({"mm", "inch"}));
+  cmd->add_option("--machine", o->machine,
+                  "MACHINE.json: rapid rates, acceleration, tool-change time, travel limits "
+                  "(README: machine profile)");
   cmd->add_option("--subroutine-path", o->subroutinePath,
                   "Folder searched for name.ngc of an o<name> call the program does not define, "
                   "after the program's own folder (LinuxCNC's SUBROUTINE_PATH); repeatable");

@@ -6,6 +6,7 @@
 
 #include "core/errors.h"
 #include "simulator/job_common.h"
+#include "gcode/machine_profile.h"
 #include "simulator/verify_job.h"
 #include "tools/cli/cli.h"
 #include "tools/cli/render_api.h"
@@ -17,6 +18,7 @@ namespace {
 struct VerifyOptions {
   std::string gcode, part, partSurface, blank, spec, out, unitsIn = "mm";
   std::vector<std::string> tools, subroutinePath;
+  std::string machine;
   double voxel = 0;
   bool noRender = false;
 };
@@ -35,7 +37,8 @@ int runVerify(const VerifyOptions& opts, Context& ctx) {
   job.tools = opts.tools;
   job.voxel = opts.voxel;
   job.unitsIn = opts.unitsIn;
-  job.subroutinePath = opts.subroutinePath;
+  job.program.subroutinePath = opts.subroutinePath;
+  if (!opts.machine.empty()) job.program.machine = gcode::readMachineProfile(opts.machine);
   job.specPath = opts.spec;
   job.backend = parseBackend(ctx.backend);
   job.progress = !ctx.quiet;
@@ -90,6 +93,9 @@ void registerVerify(CLI::App& app, Context& ctx) {
   cmd->add_option("--spec", o->spec,
                   "Acceptance limits (SPEC.json: max_gouge_mm, max_scallop_mm, max_residual_mm, "
                   "ignore_uncut); default 0.005 / 0.02 / 0.35 / false");
+  cmd->add_option("--machine", o->machine,
+                  "MACHINE.json: rapid rates, acceleration, tool-change time, travel limits "
+                  "(README: machine profile)");
   cmd->add_option("--subroutine-path", o->subroutinePath,
                   "Folder searched for name.ngc of an o<name> call the program does not define, "
                   "after the program's own folder (LinuxCNC's SUBROUTINE_PATH); repeatable");
