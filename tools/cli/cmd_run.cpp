@@ -13,7 +13,7 @@ namespace voxcam::cli {
 namespace {
 
 struct RunCmdOptions {
-  std::string scene, out, gcode;
+  std::string scene, out, gcode, machine;
   double voxel = 0, planVoxel = 0;
   bool noRender = false;
 };
@@ -34,6 +34,7 @@ int runCmd(const RunCmdOptions& o, Context& ctx) {
       throw UsageError("--gcode needs a scene whose part is a mesh or generated, not from_relief",
                        "--gcode");
   }
+  if (!o.machine.empty()) s.machine.profile = gcode::readMachineProfile(o.machine);
   if (o.voxel > 0) s.voxel = o.voxel;
   if (o.planVoxel > 0) s.planVoxel = o.planVoxel;
   else if (o.voxel > 0) s.planVoxel = o.voxel;
@@ -66,6 +67,9 @@ void registerRun(CLI::App& app, Context& ctx) {
   cmd->add_option("SCENE", o->scene, "Scene file (JSON, see README 'Scenes')")->required();
   cmd->add_option("--out", o->out, "Output directory (default out/<scene name>)");
   cmd->add_option("--gcode", o->gcode, "Verify this G-code instead of planning");
+  cmd->add_option("--machine", o->machine,
+                  "MACHINE.json instead of the scene's machine block (rapids, acceleration, "
+                  "tool change, travel limits)");
   cmd->add_option("--voxel", o->voxel, "Override simulation.voxel (and plan_voxel), mm")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--plan-voxel", o->planVoxel, "Override simulation.plan_voxel, mm")

@@ -154,6 +154,8 @@ RunResult runScene(const Scene& s, const RunOptions& opts) {
   vo.tools = tools;
   vo.voxel = s.voxel;
   vo.unitsIn = unitsIn;
+  vo.program.subroutinePath = s.subroutinePath;
+  vo.program.machine = s.machine.profile;
   vo.spec = s.acceptance;
   vo.backend = backend;
   vo.progress = opts.progress;

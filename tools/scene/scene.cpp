@@ -229,7 +229,28 @@ Scene parseScene(const nlohmann::json& j, const std::string& file, const std::st
     s.machine.spindle = m.positive("spindle", s.machine.spindle);
     s.machine.rapidMmMin = m.positive("rapid_mm_min", s.machine.rapidMmMin);
     s.machine.accelMmS2 = m.nonNegative("accel_mm_s2", s.machine.accelMmS2);
+    nlohmann::json prof = nlohmann::json::object();
+    prof["rapid_mm_min"] = s.machine.rapidMmMin;
+    prof["accel_mm_s2"] = s.machine.accelMmS2;
+    bool profileKeys = false;
+    for (const char* k : {"name", "axis_rapid", "max_feed_mm_min", "junction_deviation_mm",
+                          "tool_change_s", "rapid", "travel", "work_offset"}) {
+      if (!m.has(k)) continue;
+      prof[k] = m.raw(k);
+      profileKeys = true;
+    }
+    if (m.has("profile")) {
+      if (profileKeys) m.fail("profile", "a MACHINE.json path without the profile keys beside it");
+      const fs::path p = fs::path(dir) / m.string("profile");
+      s.machine.profile = gcode::readMachineProfile(p.lexically_normal().string());
+    } else {
+      s.machine.profile = gcode::parseMachineProfile(prof.dump(), file + ": machine");
+    }
     m.done();
+  }
+  if (root.has("subroutine_path")) {
+    for (const std::string& d : root.strings("subroutine_path"))
+      s.subroutinePath.push_back((fs::path(dir) / d).lexically_normal().string());
   }
   {
     if (!root.has("simulation")) root.fail("simulation", "an object with \"voxel\"");

@@ -25,7 +25,10 @@
 //     "gcode": "program.ngc",                    verify this program instead of planning
 //     "units_in": "mm" | "inch",                 units at program start (gcode)
 //     "machine": {"post": "linuxcnc", "safe_z": 5, "feed": 1000, "plunge_feed": 300,
-//                 "spindle": 10000, "rapid_mm_min": 5000, "accel_mm_s2": 0},
+//                 "spindle": 10000, "rapid_mm_min": 5000, "accel_mm_s2": 0,
+//                 MACHINE.json keys (travel, axis_rapid, tool_change_s, rapid, …) |
+//                 "profile": "machine.json"},
+//     "subroutine_path": ["subs"],               folders for o<name> call files (gcode)
 //     "simulation": {"voxel": 0.25, "plan_voxel": 0.25, "ray_spacing": 0.125, "backend": "auto"},
 //     "acceptance": {"max_gouge_mm": 0.005, "max_scallop_mm": 0.02, ...},   SPEC.json keys
 //     "render": {"enabled": true, "views": ["iso", "top"], "size": [1280, 960]}
@@ -37,6 +40,7 @@
 #include <string>
 #include <vector>
 
+#include "gcode/machine_profile.h"
 #include "planner/relief/relief_job.h"
 
 namespace voxcam::scene {
@@ -68,6 +72,10 @@ struct Machine {
   double safeZ = std::numeric_limits<double>::quiet_NaN();  // NaN: planner default
   double feed = 1000, plungeFeed = 300, spindle = 10000;
   double rapidMmMin = 5000, accelMmS2 = 0;
+  // The machine the program is verified on (gcode/machine_profile.h): the block's profile keys
+  // (rapid_mm_min, accel_mm_s2, axis_rapid, travel, tool_change_s, rapid, …) or "profile":
+  // "MACHINE.json" (then no other profile key).
+  gcode::MachineProfile profile;
 };
 
 struct Scene {
@@ -80,6 +88,7 @@ struct Scene {
   std::vector<Operation> operations;
   std::string gcode;                      // absolute; non-empty: verify it instead of planning
   std::string unitsIn = "mm";
+  std::vector<std::string> subroutinePath;  // absolute
   Machine machine;
   double voxel = 0.25, planVoxel = 0;     // planVoxel 0: voxel
   // Planner ray spacing (mm); 0: planVoxel / 2. The planner's between-ray tolerance
