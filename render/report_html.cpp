@@ -198,11 +198,27 @@ std::string reportHtml(const ReportContent& c) {
   if (at(m, "cycle_time").is_object()) {
     h << "<table><tr><th>part</th><th>seconds</th></tr>\n";
     std::vector<std::pair<std::string, std::string>> ct;
-    flatten(at(m, "cycle_time"), "cycle_time", ct);
+    nlohmann::json parts = at(m, "cycle_time");
+    parts.erase("per_operation");  // its own table below
+    flatten(parts, "cycle_time", ct);
     for (const auto& [k, v] : ct)
       h << "<tr><td>" << xmlEscape(k) << "</td><td class=\"num\">" << xmlEscape(v)
         << "</td></tr>\n";
     h << "</table>\n";
+    // Per operation: between tool changes and the headings posts write ("(2D Adaptive1)").
+    const nlohmann::json& ops = at(at(m, "cycle_time"), "per_operation");
+    if (ops.is_array() && !ops.empty()) {
+      h << "<table><tr><th>operation</th><th>tool</th><th>line</th><th>seconds</th>"
+           "<th>time</th></tr>\n";
+      for (const auto& o : ops) {
+        const double sec = at(o, "seconds").is_number() ? at(o, "seconds").get<double>() : 0.0;
+        h << "<tr><td>" << xmlEscape(valueText(at(o, "name"))) << "</td><td>"
+          << xmlEscape(valueText(at(o, "tool"))) << "</td><td class=\"num\">"
+          << xmlEscape(valueText(at(o, "line"))) << "</td><td class=\"num\">" << numText(sec)
+          << "</td><td>" << xmlEscape(duration(sec)) << "</td></tr>\n";
+      }
+      h << "</table>\n";
+    }
   }
 
   // Checks.
