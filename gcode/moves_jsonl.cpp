@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <utility>
 #include <vector>
 
 #include "core/errors.h"
@@ -14,13 +15,17 @@
 namespace voxcam::gcode {
 namespace {
 
-// Numbers with 9 decimals (a picometre in mm; trailing zeros dropped, never "-0") through the
+// Numbers with 6 decimals (a nanometre in mm; trailing zeros dropped, never "-0") through the
 // post's integer fast path (number_format.h): several times faster than shortest round-trip,
 // and exact for every coordinate a program writes. Non-finite values (none reach here: the
 // interpreter refuses them) would print as null.
-constexpr int kDecimals = 9;
+constexpr int kDecimals = 6;
 
 void num(std::string& s, double v) {
+  if (v == 0.0) {  // A, and every untouched axis: most numbers of a 3-axis program's lines
+    s += '0';
+    return;
+  }
   if (!std::isfinite(v)) {
     s += "null";
     return;
@@ -51,7 +56,7 @@ namespace {
 // `toCache`: where the text of m.to is kept; `fromCached`: m.from is the last m.to, whose text
 // the cache holds (a program's moves are continuous: half the numbers need no formatting).
 void appendMove(std::string& s, const Move& m, bool withBC, std::string* toCache,
-                bool fromCached) {
+                bool fromCached, std::pair<double, std::string>* feedCache = nullptr) {
   s += "{\"line\":";
   integer(s, m.line);
   s += m.kind == MoveKind::Rapid  ? ",\"kind\":\"rapid\",\"from\":"
@@ -70,7 +75,16 @@ void appendMove(std::string& s, const Move& m, bool withBC, std::string* toCache
     vec(s, m.toBC.data(), 2);
   }
   s += ",\"feed\":";
-  num(s, m.feed);
+  if (feedCache && feedCache->first == m.feed && !feedCache->second.empty()) {
+    s += feedCache->second;  // feeds change rarely
+  } else {
+    const size_t at = s.size();
+    num(s, m.feed);
+    if (feedCache) {
+      feedCache->first = m.feed;
+      feedCache->second.assign(s, at, s.size() - at);
+    }
+  }
   s += ",\"tool\":";
   integer(s, m.tool);
   if (m.kind == MoveKind::Arc) {
@@ -98,17 +112,77 @@ void writeMoveJsonl(std::ostream& out, const Move& m, bool withBC) {
   out.write(s.data(), std::streamsize(s.size()));
 }
 
-void JsonlMoveSink::onMove(const Move& m) {
-  const bool cached = count_ > 0 && m.from == lastTo_;
-  appendMove(buf_, m, withBC_, &lastToText_, cached);
-  lastTo_ = m.to;
-  ++count_;
-  if (buf_.size() >= (size_t(1) << 20)) flush();
+JsonlMoveSink::JsonlMoveSink(std::ostream& out, bool withBC) : out_(out), withBC_(withBC) {
+  batch_.reserve(kBatch);
+}
+
+JsonlMoveSink::~JsonlMoveSink() {
+  flush();  // what was sent is written, also when the run stops at an error
+  if (thread_.joinable()) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    thread_.join();
+  }
+}
+
+void JsonlMoveSink::handOff() {
+  if (batch_.empty()) return;
+  std::unique_lock<std::mutex> lock(mu_);
+  if (!thread_.joinable()) thread_ = std::thread([this] { writerLoop(); });
+  // At most two batches wait: the interpreter cannot run far ahead of the disk.
+  done_.wait(lock, [&] { return queue_.size() < 2; });
+  queue_.push_back(std::move(batch_));
+  batch_ = std::vector<Move>();
+  batch_.reserve(kBatch);
+  lock.unlock();
+  wake_.notify_one();
 }
 
 void JsonlMoveSink::flush() {
-  out_.write(buf_.data(), std::streamsize(buf_.size()));
+  if (!thread_.joinable()) {
+    write(batch_);  // a small program: no thread was started
+    batch_.clear();
+    return;
+  }
+  handOff();
+  std::unique_lock<std::mutex> lock(mu_);
+  done_.wait(lock, [&] { return queue_.empty() && !writing_; });
+}
+
+void JsonlMoveSink::writerLoop() {
+  for (;;) {
+    std::vector<Move> moves;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      wake_.wait(lock, [&] { return stop_ || !queue_.empty(); });
+      if (queue_.empty()) return;  // stop_ and nothing left
+      moves = std::move(queue_.front());
+      queue_.pop_front();
+      writing_ = true;
+    }
+    done_.notify_all();  // room in the queue
+    write(moves);
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      writing_ = false;
+    }
+    done_.notify_all();
+  }
+}
+
+void JsonlMoveSink::write(const std::vector<Move>& moves) {
   buf_.clear();
+  for (const Move& m : moves) {
+    // A move starts where the last one ended: its "from" is the last "to", already formatted.
+    const bool cached = haveLast_ && m.from == lastTo_;
+    appendMove(buf_, m, withBC_, &lastToText_, cached, &feedText_);
+    lastTo_ = m.to;
+    haveLast_ = true;
+  }
+  out_.write(buf_.data(), std::streamsize(buf_.size()));
 }
 
 namespace {

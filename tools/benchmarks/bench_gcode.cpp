@@ -99,6 +99,12 @@ double threadCpuSeconds() {
   return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
+double processCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
 double childCpuSeconds() {
   rusage u{};
   getrusage(RUSAGE_CHILDREN, &u);
@@ -143,12 +149,13 @@ VOXCAM_BENCH("gcode_interpret_1M_lines") {
   r.metrics.push_back({"moves", double(moves)});
   // What `voxcam gcode moves` does: interpret and write the JSON lines to a file (issue 21's
   // target: >= 3M moves/s written on this machine).
+  // CPU: the whole process (the sink writes on a thread of its own, moves_jsonl.h).
   std::vector<double> cpuW;
   const double wall = bench::timeMedian(
       [&] {
-        const double c0 = threadCpuSeconds();
+        const double c0 = processCpuSeconds();
         writeMovesJsonlFile(big.string(), (dir / "moves.jsonl").string());
-        cpuW.push_back(threadCpuSeconds() - c0);
+        cpuW.push_back(processCpuSeconds() - c0);
       },
       3);
   std::sort(cpuW.begin(), cpuW.end());
