@@ -1146,9 +1146,10 @@ struct Interpreter::Impl : ParameterSource {
           sink->onDwell(L, pDwell);
           rapid(at(aa, bb, clear), L);
           break;
-        case 850:
+        case 850:  // LinuxCNC: feed out to R, then rapid to the clearance (G98)
           cycleFeed(at(aa, bb, cc), L);
-          cycleFeed(at(aa, bb, clear), L);
+          cycleFeed(at(aa, bb, r), L);
+          rapid(at(aa, bb, clear), L);
           break;
         case 890:
           cycleFeed(at(aa, bb, cc), L);

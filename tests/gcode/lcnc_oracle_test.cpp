@@ -1,6 +1,6 @@
 // Oracle: LinuxCNC's own interpreter (rs274, extracted by shared/tools/lcnc-fetch.sh) run through
-// shared/tools/rs274_canon.py --mm --machine --lenient on LinuxCNC's ncfiles, the posted corpus and
-// our own posts (tests/gcode/golden/post_*);
+// shared/tools/rs274_canon.py --mm --machine --lenient on LinuxCNC's ncfiles, the posted corpus,
+// our own posts (tests/gcode/golden/post_*) and programs written for it (golden/oracle_*);
 // our interpreter must give the same motions: kind, end points, arc centres, sense and turns,
 // source line and the feed of moves with XYZ motion, within rs274's printed precision (4 decimals
 // of the program unit). Files listed in
@@ -372,7 +372,10 @@ TEST(LcncOracle, MotionsMatchRs274) {
   const fs::path golden = fs::path(VOXCAM_TEST_DATA).parent_path() / "gcode" / "golden";
   if (fs::exists(golden)) {
     for (const auto& e : fs::directory_iterator(golden)) {
-      if (e.is_regular_file() && e.path().filename().string().rfind("post_", 0) == 0)
+      const std::string n = e.path().filename().string();
+      // Our posts, and programs written for this comparison (oracle_*.ngc: cycle corners,
+      // compensation cases).
+      if (e.is_regular_file() && (n.rfind("post_", 0) == 0 || n.rfind("oracle_", 0) == 0))
         files.push_back(e.path());
     }
   }
