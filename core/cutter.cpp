@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <cctype>
 #include <optional>
 #include <string_view>
 #include <vector>
@@ -61,6 +62,53 @@ std::vector<std::string_view> splitColons(std::string_view s) {
   return out;
 }
 
+double jsonNumber(const nlohmann::json& v, const std::string& key) {
+  if (!v.is_number()) throw InputError("key '" + key + "' must be a number");
+  const double d = v.get<double>();
+  if (!std::isfinite(d)) throw InputError("key '" + key + "' is not finite");
+  return d;
+}
+
+// Holder / spindle segments: [{"h": .., "d": .., "d_top": ..}, ...]; `field` names the key.
+std::vector<RevolvedSegment> parseSegments(const nlohmann::json& v, const std::string& field) {
+  if (v.is_string()) {
+    if (field != "holder")
+      throw InputError("key '" + field + "' must be an array of segments {h, d, d_top}");
+    return holderPreset(v.get<std::string>());
+  }
+  if (!v.is_array() || v.empty())
+    throw InputError("key '" + field + "' must be a non-empty array of segments {h, d, d_top}" +
+                     (field == "holder" ? std::string(" or a preset name") : std::string()));
+  std::vector<RevolvedSegment> out;
+  for (size_t i = 0; i < v.size(); ++i) {
+    const std::string at = field + "[" + std::to_string(i) + "]";
+    const nlohmann::json& e = v[i];
+    if (!e.is_object()) throw InputError("key '" + at + "' must be an object {h, d, d_top}");
+    RevolvedSegment seg;
+    bool hasH = false, hasD = false, hasTop = false;
+    for (const auto& [key, value] : e.items()) {
+      const std::string k = at + "." + key;
+      if (key == "h") {
+        seg.h = jsonNumber(value, k);
+        hasH = true;
+      } else if (key == "d") {
+        seg.d = jsonNumber(value, k);
+        hasD = true;
+      } else if (key == "d_top") {
+        seg.dTop = jsonNumber(value, k);
+        hasTop = true;
+      } else {
+        throw InputError("unknown key '" + k + "' (h, d, d_top)");
+      }
+    }
+    if (!hasH) throw InputError("key '" + at + ".h' is missing");
+    if (!hasD) throw InputError("key '" + at + ".d' is missing");
+    if (!hasTop) seg.dTop = seg.d;
+    out.push_back(seg);
+  }
+  return out;
+}
+
 Cutter parseJson(std::string_view text, std::optional<double>& flute) {
   nlohmann::json j;
   try {
@@ -75,31 +123,126 @@ Cutter parseJson(std::string_view text, std::optional<double>& flute) {
   }
   if (!j.is_object()) throw InputError("a JSON tool must be an object");
   CutterParams p;
-  auto number = [](const nlohmann::json& v, const std::string& key) {
-    if (!v.is_number()) throw InputError("key '" + key + "' must be a number");
-    const double d = v.get<double>();
-    if (!std::isfinite(d)) throw InputError("key '" + key + "' is not finite");
-    return d;
-  };
+  std::optional<std::string> type;
+  std::optional<double> D, r, angle, tipD, stickout, shankD;
+  ToolAssembly as;
+  bool generalizedKeys = false;
+  auto number = jsonNumber;
   for (const auto& [key, value] : j.items()) {
-    if (key == "R1")
+    if (key == "R1") {
       p.R1 = number(value, key);
-    else if (key == "R2")
+      generalizedKeys = true;
+    } else if (key == "R2") {
       p.R2 = number(value, key);
-    else if (key == "beta1_deg")
+      generalizedKeys = true;
+    } else if (key == "beta1_deg") {
       p.beta1 = degToRad(number(value, key));
-    else if (key == "beta2_deg")
+      generalizedKeys = true;
+    } else if (key == "beta2_deg") {
       p.beta2 = degToRad(number(value, key));
-    else if (key == "L")
+      generalizedKeys = true;
+    } else if (key == "L") {
       p.L = number(value, key);
-    else if (key == "flute_length") {
-      if (flute) throw InputError("flute length given twice (key 'flute_length' and '@')");
+      generalizedKeys = true;
+    } else if (key == "flute_length" || key == "flute") {
+      if (flute) throw InputError("flute length given twice (key '" + key + "' and '@')");
       flute = number(value, key);
+    } else if (key == "type") {
+      if (!value.is_string()) throw InputError("key 'type' must be a string");
+      type = value.get<std::string>();
+    } else if (key == "D") {
+      D = number(value, key);
+    } else if (key == "r") {
+      r = number(value, key);
+    } else if (key == "angle" || key == "angle_deg") {
+      angle = number(value, key);
+    } else if (key == "tip_d" || key == "tip_D") {
+      tipD = number(value, key);
+    } else if (key == "flutes") {
+      const double n = number(value, key);
+      if (n < 0 || n != std::floor(n) || n > 1000)
+        throw InputError("key 'flutes' must be a whole number ≥ 0");
+      as.flutes = int(n);
+    } else if (key == "stickout") {
+      stickout = number(value, key);
+    } else if (key == "shank_d") {
+      shankD = number(value, key);
+    } else if (key == "neck") {
+      if (!value.is_object()) throw InputError("key 'neck' must be an object {d, length}");
+      bool hasD = false, hasL = false;
+      for (const auto& [nk, nv] : value.items()) {
+        if (nk == "d") {
+          as.neckDiameter = number(nv, "neck.d");
+          hasD = true;
+        } else if (nk == "length") {
+          as.neckLength = number(nv, "neck.length");
+          hasL = true;
+        } else {
+          throw InputError("unknown key 'neck." + nk + "' (d, length)");
+        }
+      }
+      if (!hasD) throw InputError("key 'neck.d' is missing");
+      if (!hasL) throw InputError("key 'neck.length' is missing");
+      if (!(as.neckDiameter > 0))
+        throw InputError("neck.d = " + fmt(as.neckDiameter) + " must be > 0");
+    } else if (key == "holder") {
+      as.holder = parseSegments(value, "holder");
+      if (value.is_string()) as.holderName = value.get<std::string>();
+    } else if (key == "spindle") {
+      as.spindle = parseSegments(value, "spindle");
     } else {
-      throw InputError("unknown key '" + key + "' (R1, R2, beta1_deg, beta2_deg, L, flute_length)");
+      throw InputError("unknown key '" + key +
+                       "' (type, D, r, angle, tip_d, flute, flutes, stickout, shank_d, neck, "
+                       "holder, spindle; or R1, R2, beta1_deg, beta2_deg, L, flute_length)");
     }
   }
-  return Cutter::generalized(p);
+  Cutter c;
+  if (type) {
+    if (generalizedKeys)
+      throw InputError("key 'type' and the generalized keys R1, R2, beta1_deg, beta2_deg, L "
+                       "exclude each other");
+    if (!D) throw InputError("key 'D' is missing (the cutting diameter)");
+    const std::string& t = *type;
+    auto need = [&](const std::optional<double>& v, const char* k) {
+      if (!v) throw InputError("type '" + t + "' needs key '" + k + "'");
+      return *v;
+    };
+    if (t == "flat")
+      c = Cutter::flat(*D);
+    else if (t == "ball")
+      c = Cutter::ball(*D);
+    else if (t == "bull")
+      c = Cutter::bull(*D, need(r, "r"));
+    else if (t == "vee")
+      c = Cutter::vee(*D, need(angle, "angle"));
+    else if (t == "taper")
+      c = Cutter::taper(*D, need(tipD, "tip_d"), need(angle, "angle"));
+    else if (t == "drill")
+      c = angle ? Cutter::drill(*D, *angle) : Cutter::drill(*D);
+    else
+      throw InputError("key 'type': unknown tool type '" + t +
+                       "' (flat, ball, bull, vee, taper, drill)");
+  } else {
+    if (D || r || angle || tipD)
+      throw InputError("keys D, r, angle, tip_d need key 'type'");
+    c = Cutter::generalized(p);
+  }
+  if (flute) {
+    c.setFluteLength(*flute);
+    flute.reset();
+  }
+  if (stickout || shankD) {
+    const double len = stickout ? *stickout : c.length();
+    if (stickout && *stickout < c.fluteLength())
+      throw InputError("stickout = " + fmt(*stickout) + " is shorter than the flutes (" +
+                       fmt(c.fluteLength()) + " mm)");
+    const double sr = shankD ? *shankD / 2 : c.shankRadius();
+    if (shankD && !(*shankD > 0)) throw InputError("shank_d = " + fmt(*shankD) + " must be > 0");
+    c.setShank(sr, len);
+  }
+  as.stickoutGiven = stickout.has_value();
+  c.setAssembly(as);
+  return c;
 }
 
 Cutter parseSpecString(std::string_view body) {
@@ -299,6 +442,13 @@ std::string Cutter::describe() const {
   }
   s += " flute " + fmt(fluteLength_);
   if (shankRadius_ != r3_) s += " shank D" + fmt(2 * shankRadius_);
+  if (asm_.neckDiameter > 0)
+    s += " neck D" + fmt(asm_.neckDiameter) + " to " + fmt(asm_.neckLength);
+  if (!asm_.holder.empty()) {
+    s += " holder " + (asm_.holderName.empty() ? std::to_string(asm_.holder.size()) + " segments"
+                                               : asm_.holderName);
+    s += " stickout " + fmt(length_);
+  }
   return s;
 }
 
@@ -342,6 +492,69 @@ void Cutter::setFluteLength(double l) {
     throw InputError("flute length " + fmt(l) + " exceeds the tool length " + fmt(length_));
   fluteLength_ = flute;
   if (!lengthSet_) length_ = fluteLength_ + 2 * diameter();
+}
+
+double ToolAssembly::holderHeight() const {
+  double h = 0;
+  for (const RevolvedSegment& s : holder) h += s.h;
+  return h;
+}
+
+double ToolAssembly::spindleHeight() const {
+  double h = 0;
+  for (const RevolvedSegment& s : spindle) h += s.h;
+  return h;
+}
+
+// Typical catalogue dimensions (mm), from the nose upward, each ending in a 40-taper flange
+// (BT40 / SK40: flange Ø63, about 16 mm thick, JIS B 6339 / DIN 69871):
+//   ER collet chucks: the clamping nut of ISO 15488 / DIN 6499 (Rego-Fix ER nut catalogue: ER16
+//   Ø32 × 17.5, ER25 Ø42 × 20, ER32 Ø50 × 22.5), then the chuck body up to the flange;
+//   shrink-fit: DIN 69882-8 shrink chuck for a 6 mm shank, nose Ø21, 4.5° half-angle over 80 mm;
+//   side-lock: a DIN 1835-B (Weldon) end mill holder for 12 mm shanks, body Ø42 × 50.
+std::vector<RevolvedSegment> holderPreset(const std::string& name) {
+  std::string n;
+  for (char ch : name) n += char(std::tolower(static_cast<unsigned char>(ch)));
+  const RevolvedSegment flange{16, 63, 63};
+  if (n == "er16") return {{17.5, 32, 32}, {30, 32, 40}, flange};
+  if (n == "er25") return {{20, 42, 42}, {30, 42, 50}, flange};
+  if (n == "er32") return {{22.5, 50, 50}, {30, 50, 56}, flange};
+  if (n == "shrink-fit" || n == "shrinkfit" || n == "shrink")
+    return {{80, 21, 21 + 2 * 80 * std::tan(degToRad(4.5))}, flange};
+  if (n == "side-lock" || n == "sidelock" || n == "weldon") return {{50, 42, 42}, flange};
+  throw InputError("holder: unknown preset '" + name +
+                   "' (ER16, ER25, ER32, shrink-fit, side-lock or segments [{h, d, d_top}])");
+}
+
+void Cutter::setAssembly(const ToolAssembly& a) {
+  if (a.neckDiameter != 0 || a.neckLength != 0) {
+    if (!std::isfinite(a.neckDiameter) || !(a.neckDiameter > 0))
+      throw InputError("neck.d = " + fmt(a.neckDiameter) + " must be > 0");
+    if (!std::isfinite(a.neckLength) || a.neckLength < fluteLength_)
+      throw InputError("neck.length = " + fmt(a.neckLength) +
+                       " must reach at least the flute length (" + fmt(fluteLength_) +
+                       " mm; it is measured from the tip)");
+    if (a.neckLength > length_)
+      throw InputError("neck.length = " + fmt(a.neckLength) + " exceeds the stickout (" +
+                       fmt(length_) + " mm)");
+  }
+  auto check = [](const std::vector<RevolvedSegment>& segs, const char* field) {
+    for (size_t i = 0; i < segs.size(); ++i) {
+      const std::string at = std::string(field) + "[" + std::to_string(i) + "]";
+      const RevolvedSegment& s = segs[i];
+      if (!std::isfinite(s.h) || !(s.h > 0))
+        throw InputError(at + ".h = " + fmt(s.h) + " must be > 0");
+      if (!std::isfinite(s.d) || !(s.d > 0))
+        throw InputError(at + ".d = " + fmt(s.d) + " must be > 0");
+      if (!std::isfinite(s.dTop) || !(s.dTop > 0))
+        throw InputError(at + ".d_top = " + fmt(s.dTop) + " must be > 0");
+    }
+  };
+  check(a.holder, "holder");
+  check(a.spindle, "spindle");
+  if (!a.spindle.empty() && a.holder.empty())
+    throw InputError("spindle: a spindle nose needs a holder below it");
+  asm_ = a;
 }
 
 void Cutter::setShank(double radius, double length) {

@@ -11,6 +11,7 @@
 // the tool's total length. Defaults: fluteLength = max(profileHeight, 4·D), shankRadius =
 // radius(), length = fluteLength + 2·D (the length follows setFluteLength until setShank fixes it).
 #include <string>
+#include <vector>
 
 #include "core/hd.h"
 #include "core/math.h"
@@ -26,6 +27,35 @@ struct CutterParams {
 };
 
 enum class CutterKind { Flat, Ball, Bull, Vee, Taper, Drill, Generalized };
+
+// One revolved segment of a holder or spindle nose, from its lower face upward (mm): a cylinder
+// (dTop == d) or a cone frustum.
+struct RevolvedSegment {
+  double h = 0;     // height
+  double d = 0;     // lower diameter
+  double dTop = 0;  // upper diameter
+};
+
+// What sits above the cutting flutes (issue 20), in the tool frame (tip at 0, axis +z): an
+// optional neck (diameter neckDiameter from the flute top up to neckLength above the tip), the
+// shank (Cutter::shankRadius) up to the stick-out (Cutter::length(): tip to holder nose), the
+// holder segments stacked from the nose upward and the spindle nose segments above the holder.
+struct ToolAssembly {
+  double neckDiameter = 0;  // 0: no neck
+  double neckLength = 0;    // reach: from the tip to the neck's top (mm)
+  std::vector<RevolvedSegment> holder;
+  std::vector<RevolvedSegment> spindle;
+  std::string holderName;   // the preset's name ("ER32"), "" for explicit segments or none
+  bool stickoutGiven = false;
+  int flutes = 0;           // informational (0: unknown)
+  double holderHeight() const;   // sum of the holder segments' heights
+  double spindleHeight() const;  // sum of the spindle segments' heights
+};
+
+// Holder presets (mm, typical catalogue dimensions, see cutter.cpp): "ER16", "ER25", "ER32"
+// (collet chucks: nut + body + flange), "shrink-fit" (a 4.5° shrink chuck for 6 mm shanks) and
+// "side-lock" (a Weldon holder). Throws InputError naming the known presets.
+std::vector<RevolvedSegment> holderPreset(const std::string& name);
 
 class Cutter {
  public:
@@ -47,7 +77,12 @@ class Cutter {
   // TOOL strings of INTERFACES.md: "ball:6", "flat:10", "bull:10:1", "vee:6:90", "taper:6:1:10",
   // "drill:5[:118]", a JSON object {"R1":..,"R2":..,"beta1_deg":..,"beta2_deg":..,"L":..} (missing
   // keys are 0; "flute_length" is accepted too), each optionally followed by "@flute_length" or
-  // ":@flute_length" (e.g. "ball:6:@25"). Throws InputError "tool '<spec>': <what is wrong>".
+  // ":@flute_length" (e.g. "ball:6:@25"), or the assembly form of INTERFACES.md:
+  // {"type": "flat"|"ball"|"bull"|"vee"|"taper"|"drill", "D": 6, "r": 1, "angle": 90, "tip_d": 1,
+  //  "flute": 15, "flutes": 3, "stickout": 25, "shank_d": 6, "neck": {"d": 5.5, "length": 20},
+  //  "holder": [{"h": 40, "d": 30, "d_top": 30}, ...] | "ER32", "spindle": [segments]}
+  // (the assembly keys are accepted with the R1..L form too). Throws InputError
+  // "tool '<spec>': <field>: <what is wrong>".
   static Cutter parse(const std::string& spec);
 
   CutterKind kind() const { return kind_; }
@@ -73,6 +108,14 @@ class Cutter {
   bool centreCutting() const { return centreCutting_; }
   void setCentreCutting(bool c) { centreCutting_ = c; }
 
+  // The assembly above the flutes (neck, holder, spindle nose); the stick-out is length().
+  const ToolAssembly& assembly() const { return asm_; }
+  bool hasHolder() const { return !asm_.holder.empty() || !asm_.spindle.empty(); }
+  // Validates against the flutes and the stick-out and sets it; throws InputError naming the
+  // field (neck.d, neck.length, holder[i].h, ...).
+  void setAssembly(const ToolAssembly& a);
+  double stickout() const { return length_; }
+
   // Signed distance (mm, < 0 inside the tool body) from point p to the tool whose tip is at `tip`
   // with unit axis `axis` (pointing from the tip into the holder). The body is the revolved
   // profile, the flutes up to fluteLength and the shank above up to length().
@@ -96,6 +139,7 @@ class Cutter {
   double shankRadius_ = 0;
   double length_ = 0;
   bool centreCutting_ = true;
+  ToolAssembly asm_;
 };
 
 }  // namespace voxcam

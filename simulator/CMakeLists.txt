@@ -6,6 +6,7 @@ voxcam_library(simulator
     removal.cpp
     removal_cpu.cpp
     simulation.cpp
+    collision.cpp
     stock_io.cpp
     simulate_job.cpp
     job_common.cpp

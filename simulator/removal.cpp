@@ -1,5 +1,6 @@
 #include "simulator/removal.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -35,37 +36,69 @@ ToolShape makeToolShape(const Cutter& cutter, double overlapMm) {
   s.fluteTop = flute;
   const double top = cutter.length();
   const double shankR = cutter.shankRadius() > 0 ? cutter.shankRadius() : s.p3r;
-  if (top > flute) {
-    s.shankR = shankR;
-    s.shankTop = top;
-    if (shankR >= s.p3r) {
-      // The narrower cutting body reaches up into the shank.
-      s.cutTop = flute + std::min(overlapMm, top - flute);
-      s.shankBottom = flute;
+  // Lowest height where the cutting profile is at least `r` wide: a narrower cylinder above the
+  // flutes may reach down to there without poking out of the cutting body.
+  auto profileReaches = [&](double r) {
+    if (r > s.p3r) return s.p3z;
+    double a = 0, b = s.p3z;
+    for (int it = 0; it < 80; ++it) {
+      const double m = 0.5 * (a + b);
+      (detail::profileRadius(s, m) >= r ? b : a) = m;
+    }
+    return b;
+  };
+  const ToolAssembly& as = cutter.assembly();
+  // The piece right above the flutes: the neck when there is one, else the shank.
+  const bool neck = as.neckDiameter > 0 && as.neckLength > flute;
+  const double aboveR = neck ? as.neckDiameter / 2 : shankR;
+  const double aboveTop = neck ? std::min(as.neckLength, top) : top;
+  s.neckR = 0;
+  s.neckBottom = s.neckTop = flute;
+  if (aboveTop > flute) {
+    double bottom;
+    if (aboveR >= s.p3r) {
+      // The narrower cutting body reaches up into the piece above.
+      s.cutTop = flute + std::min(overlapMm, aboveTop - flute);
+      bottom = flute;
     } else {
-      // The narrower shank reaches down into the flutes, but not below where the profile is
-      // at least as wide as the shank (it would poke out of the cutting body there).
+      // The narrower piece reaches down into the flutes, but not below where the profile is
+      // at least as wide as it (it would poke out of the cutting body there).
       s.cutTop = flute;
-      double zs = s.p3z;
-      if (shankR <= s.p3r) {
-        double a = 0, b = s.p3z;
-        for (int it = 0; it < 80; ++it) {
-          const double m = 0.5 * (a + b);
-          (detail::profileRadius(s, m) >= shankR ? b : a) = m;
+      bottom = std::max(flute - overlapMm, profileReaches(aboveR));
+    }
+    if (neck) {
+      s.neckR = aboveR;
+      s.neckBottom = bottom;
+      s.neckTop = aboveTop;
+      if (top > aboveTop) {
+        s.shankR = shankR;
+        s.shankTop = top;
+        if (shankR >= s.neckR) {
+          s.neckTop = std::min(aboveTop + overlapMm, top);
+          s.shankBottom = aboveTop;
+        } else {
+          s.shankBottom = std::max(aboveTop - overlapMm, s.neckBottom);
         }
-        zs = b;
+      } else {
+        s.shankR = 0;
+        s.shankBottom = s.shankTop = top;
       }
-      s.shankBottom = std::max(flute - overlapMm, zs);
+    } else {
+      s.shankR = shankR;
+      s.shankTop = top;
+      s.shankBottom = bottom;
     }
   } else {
     s.shankR = 0;
     s.cutTop = flute;
     s.shankBottom = s.shankTop = flute;
   }
-  s.radius = std::max(s.p3r, s.shankR);
+  s.radius = std::max({s.p3r, s.shankR, s.neckR});
   s.ball = (p.R1 == 0 && p.R2 > 0 && p.beta1 == 0 && p.beta2 == 0 && p.L == 0) ? 1 : 0;
   // The rounded top of the "vertical capsule" (cutTop + R) must lie inside the shank.
-  if (s.ball && s.shankR >= s.p3r && s.shankTop >= s.cutTop + s.r2) s.ball = 2;
+  if (s.ball && s.shankR >= s.p3r && s.shankTop >= s.cutTop + s.r2 &&
+      s.neckR == 0)
+    s.ball = 2;
   return s;
 }
 
@@ -183,6 +216,11 @@ class CudaRemoval final : public RemovalBackend {
   void apply(const CutPrimitive* prims, size_t n, PrimResult* results) override {
     if (!core_) makeCore();
     guard([&] { core_->apply(prims, n, results); });
+  }
+  void check(const CutPrimitive* prims, size_t n, const detail::CheckShape* shapes,
+             size_t nShapes, double horizon, detail::CheckResult* out) override {
+    if (!core_) makeCore();
+    guard([&] { core_->checkCollisions(prims, n, shapes, nShapes, horizon, out); });
   }
   void sync() override {
     if (!core_) return;  // the host is current

@@ -19,6 +19,7 @@
 #include "core/cutter.h"
 #include "core/parallel.h"
 #include "gcode/move.h"
+#include "simulator/collision_impl.h"
 #include "simulator/removal_impl.h"
 #include "simulator/stock.h"
 
@@ -60,6 +61,11 @@ class RemovalBackend {
   // batch short (cancel); the GPU wants fewer, larger batches (fixed cost per batch).
   virtual size_t preferredBatch() const = 0;
   virtual Backend backend() const = 0;
+  // The collision check (collision_impl.h, collision.h) of n primitives against the stock as it
+  // is now, on this backend (the CUDA backend on its device grid); shapes by CutPrimitive::tool
+  // (nShapes), the cutter class from the backend's tool shapes.
+  virtual void check(const CutPrimitive* prims, size_t n, const detail::CheckShape* shapes,
+                     size_t nShapes, double horizon, detail::CheckResult* out) = 0;
 };
 
 std::unique_ptr<RemovalBackend> makeCpuRemoval(Stock& stock, std::vector<ToolShape> tools);

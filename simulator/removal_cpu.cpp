@@ -18,6 +18,7 @@
 #endif
 
 #include "core/progress.h"
+#include "simulator/collision.h"
 #include "simulator/removal.h"
 
 #if defined(VOXCAM_HAVE_OPENMP)
@@ -234,6 +235,11 @@ class CpuRemoval final : public RemovalBackend {
   void sync() override {}
   void syncAndCompact() override { stock_.compact(); }
   size_t preferredBatch() const override { return 8192; }
+  void check(const CutPrimitive* prims, size_t n, const CheckShape* shapes, size_t,
+             double horizon, CheckResult* out) override {
+    checkCpu(stock_.mutableView(), mlo_, mhi_, mr_, shapes, tools_.data(), prims, n, horizon,
+             out);
+  }
 
   void apply(const CutPrimitive* prims, size_t n, PrimResult* results) override {
     for (size_t i = 0; i < n; ++i) results[i] = PrimResult{0, {0, 0, 0}};
@@ -506,7 +512,7 @@ class CpuRemoval final : public RemovalBackend {
     a.lo = -g.w;
     a.hi = g.w;
     a.ball = s.ball;
-    a.shankBottom = s.shankR > 0 ? s.shankBottom : 1e300;
+    a.shankBottom = shankOrNeckBottom(s);
     return a.vv > 0;
   }
 

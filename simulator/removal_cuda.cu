@@ -296,7 +296,7 @@ __device__ __forceinline__ bool ballMayDrop(const ToolShape& s, const CutPrimiti
   const double zlow = dmin(0.0, dz), R = s.r2, hi = w;
   const double rz = qz - R;
   const bool capsule = s.ball == 2 ? rz <= zlow : qz - zlow - R <= -hi;
-  const double shankBottom = s.shankR > 0 ? s.shankBottom : 1e300;
+  const double shankBottom = shankOrNeckBottom(s);
   if (!capsule || qz - zlow - shankBottom > -hi) return true;  // general path decides
   double t = (qx * dx + qy * dy + rz * dz) * (1.0 / vv);
   t = dmin(dmax(t, 0.0), 1.0);
@@ -434,6 +434,50 @@ __global__ void __launch_bounds__(kCutThreads)
   }
 }
 
+// Collision check (collision_impl.h): block (x = primitive, y = chunk) walks the voxels of the
+// primitive's check bricks; the same checkVoxel as the CPU loop, merged with order-independent
+// atomics (min key, fixed-point sum, max), so the results equal the CPU's bit for bit.
+__global__ void checkKernel(StockView g, const CheckShape* shapes, const ToolShape* tools,
+                            const CutPrimitive* prims, double mlo0, double mlo1, double mlo2,
+                            double mhi0, double mhi1, double mhi2, double mr, double horizon,
+                            double tolV, CheckResult* out) {
+  const int p = blockIdx.x;
+  const CutPrimitive c = prims[p];
+  const CheckShape& s = shapes[c.tool];
+  if (s.n == 0 && !s.cutter) return;
+  const double mlo[3] = {mlo0, mlo1, mlo2}, mhi[3] = {mhi0, mhi1, mhi2};
+  const BrickRange r = checkBricks(g, s, c, mlo, mhi, mr, horizon);
+  if (r.empty()) return;
+  const long long ni = r.i1 - r.i0 + 1, nj = r.j1 - r.j0 + 1, nk = r.k1 - r.k0 + 1;
+  const long long total = ni * nj * nk * kBV;
+  const double v = g.voxel;
+  for (long long q = (long long)blockIdx.y * blockDim.x + threadIdx.x; q < total;
+       q += (long long)gridDim.y * blockDim.x) {
+    const int l = int(q % kBV);
+    const long long bq = q / kBV;
+    const int bi = r.i0 + int(bq % ni), bj = r.j0 + int((bq / ni) % nj),
+              bk = r.k0 + int(bq / (ni * nj));
+    const int b = bi + g.bx * (bj + g.by * bk);
+    const uint32_t t = g.table[b];
+    if (t == kTagOutside) continue;
+    const int li = l % kB, lj = (l / kB) % kB, lk = l / (kB * kB);
+    const int i = bi * kB + li, j = bj * kB + lj, k = bk * kB + lk;
+    if (i >= g.nx || j >= g.ny || k >= g.nz) continue;
+    const uint8_t byte = t >= 2 ? g.pool[size_t(t - 2) * kBV + l] : uint8_t(255);
+    if (byte == 0) continue;
+    unsigned long long key[kNumCls], vol[kNumCls];
+    unsigned int need;
+    checkVoxel(s, tools[c.tool], c, g.ox + v * i, g.oy + v * j, g.oz + v * k,
+               decodeTarget(byte, g.w), horizon, v, tolV,
+               uint32_t(b) * uint32_t(kBV) + uint32_t(l), key, vol, &need);
+    for (int cl = 0; cl < kNumCls; ++cl) {
+      if (key[cl] != kNoGap) atomicMin(&out[p].minKey[cl], key[cl]);
+      if (vol[cl]) atomicAdd(&out[p].volume[cl], vol[cl]);
+    }
+    if (need) atomicMax(&out[p].needKey, need);
+  }
+}
+
 // Sync (v1): one warp per brick classifies it as Stock::compact does (voxels past the grid's
 // edge are padding; all 0 -> outside, all 255 and never cut -> inside, else keep) and lists the
 // kept slots the host lacks: written by the cut (dirty) or allocated here (>= hostSlots).
@@ -566,6 +610,9 @@ struct CudaRemovalCore::State {
     cudaFree(d_flags_);
     cudaFree(d_pos_);
     cudaFree(d_starts_);
+    cudaFree(d_cprims_);
+    cudaFree(d_cres_);
+    cudaFree(d_cshapes_);
   }
 
   void apply(const CutPrimitive* prims, size_t n, PrimResult* results) {
@@ -692,6 +739,41 @@ struct CudaRemovalCore::State {
       prof_.groups += h_ctl_->groups;
       prof_.addPhases(ev_, true);
     }
+  }
+
+  void checkCollisions(const CutPrimitive* prims, size_t n, const CheckShape* shapes,
+                       size_t nShapes, double horizon, CheckResult* out) {
+    for (size_t i = 0; i < n; ++i) {
+      for (int k = 0; k < kNumCls; ++k) {
+        out[i].minKey[k] = kNoGap;
+        out[i].volume[k] = 0;
+      }
+      out[i].needKey = 0;
+      out[i].pad = 0;
+    }
+    if (n == 0) return;
+    ensure(d_cprims_, cprimCap_, n, "check primitives");
+    ensure(d_cres_, cresCap_, n, "check results");
+    ensure(d_cshapes_, cshapeCap_, nShapes, "check shapes");
+    check(cudaMemcpyAsync(d_cprims_, prims, n * sizeof(CutPrimitive), cudaMemcpyHostToDevice,
+                          stream_),
+          "upload check primitives");
+    check(cudaMemcpyAsync(d_cshapes_, shapes, nShapes * sizeof(CheckShape),
+                          cudaMemcpyHostToDevice, stream_),
+          "upload check shapes");
+    check(cudaMemcpyAsync(d_cres_, out, n * sizeof(CheckResult), cudaMemcpyHostToDevice,
+                          stream_),
+          "clear check results");
+    if (n > 0x7fffffffu) throw std::runtime_error("CUDA collision check: batch too large");
+    const dim3 grid(unsigned(n), 64);
+    checkKernel<<<grid, 256, 0, stream_>>>(view(), d_cshapes_, d_tools_, d_cprims_, mlo_[0],
+                                           mlo_[1], mlo_[2], mhi_[0], mhi_[1], mhi_[2], mr_,
+                                           horizon, voxelTolerance(geom_.voxel), d_cres_);
+    checkLaunch("collision check kernel");
+    check(cudaMemcpyAsync(out, d_cres_, n * sizeof(CheckResult), cudaMemcpyDeviceToHost,
+                          stream_),
+          "download check results");
+    check(cudaStreamSynchronize(stream_), "collision check kernel");
   }
 
   // Session 2's pipeline (VOXCAM_SIM_CUDA_V0=1), kept for back-to-back timing.
@@ -1058,6 +1140,10 @@ struct CudaRemovalCore::State {
   size_t posCap_ = 0;
   int* d_starts_ = nullptr;
   size_t startCap_ = 0;
+  CutPrimitive* d_cprims_ = nullptr;
+  CheckResult* d_cres_ = nullptr;
+  CheckShape* d_cshapes_ = nullptr;
+  size_t cprimCap_ = 0, cresCap_ = 0, cshapeCap_ = 0;
 };
 
 CudaRemovalCore::CudaRemovalCore(const StockView& geom, const uint32_t* table, size_t tableCount,
@@ -1078,6 +1164,12 @@ size_t CudaRemovalCore::usedSlots() const { return st_->usedSlots(); }
 void CudaRemovalCore::download(uint32_t* table, uint8_t* pool, uint32_t* moves,
                                size_t slots) const {
   st_->download(table, pool, moves, slots);
+}
+
+void CudaRemovalCore::checkCollisions(const CutPrimitive* prims, size_t n,
+                                      const CheckShape* shapes, size_t nShapes, double horizon,
+                                      CheckResult* out) {
+  st_->checkCollisions(prims, n, shapes, nShapes, horizon, out);
 }
 
 bool CudaRemovalCore::downloadForCompact(uint32_t* table, uint8_t* verdict,

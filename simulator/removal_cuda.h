@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <functional>
 
+#include "simulator/collision_impl.h"
 #include "simulator/removal_impl.h"
 
 namespace voxcam::simulator::detail {
@@ -26,6 +27,10 @@ class CudaRemovalCore {
   CudaRemovalCore& operator=(const CudaRemovalCore&) = delete;
 
   void apply(const CutPrimitive* prims, size_t n, PrimResult* results);
+  // The collision check (collision_impl.h) of n primitives against the device stock as it is
+  // now; shapes by CutPrimitive::tool (nShapes of them).
+  void checkCollisions(const CutPrimitive* prims, size_t n, const CheckShape* shapes,
+                       size_t nShapes, double horizon, CheckResult* out);
   size_t usedSlots() const;
   // Copies the table (tableCount) and the first `slots` pool slots back to the host.
   void download(uint32_t* table, uint8_t* pool, uint32_t* moves, size_t slots) const;

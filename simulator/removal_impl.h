@@ -61,7 +61,16 @@ struct ToolShape {
   double fluteTop;            // flute length as given (findings)
   int ball;                   // pure ball end (R1 = 0, beta = 0, L = 0): 1 capsule + flank,
                               // 2 (shank at least as wide) the exact "vertical capsule" sweep
+  double neckR;               // 0 = no neck: a cylinder [neckBottom, neckTop] between the
+  double neckBottom, neckTop; // flutes and the shank (core/cutter.h ToolAssembly)
 };
+
+// Lowest tool-frame height of the shank or the neck (1e300: neither).
+VOXCAM_HD_INLINE double shankOrNeckBottom(const ToolShape& s) {
+  double b = s.shankR > 0 ? s.shankBottom : 1e300;
+  if (s.neckR > 0 && s.neckBottom < b) b = s.neckBottom;
+  return b;
+}
 
 // One straight motion of one tool: tip from p0 to p1 in the frame rotated by `a` (rad) about X,
 // i.e. a workpiece point P is looked up at R_x(-a)·P. a = 0 for 3-axis moves.
@@ -162,11 +171,12 @@ VOXCAM_HD_INLINE double cylinderSdf(double R, double r, double z, double bottom,
   return dmin(dmax(dx, dz), 0.0) + sqrt(ox * ox + oz * oz);
 }
 
-// piece 0 = cutting body, 1 = shank, 2 = a ball's straight flank above its centre; `ext`
-// extends the top (vertical sweeps).
+// piece 0 = cutting body, 1 = shank, 2 = a ball's straight flank above its centre, 3 = the neck;
+// `ext` extends the top (vertical sweeps).
 VOXCAM_HD_INLINE double pieceSdf(const ToolShape& s, int piece, double r, double z, double ext) {
   if (piece == 0) return cutBodySdf(s, r, z, s.cutTop + ext);
   if (piece == 1) return shankSdf(s, r, z, s.shankBottom, s.shankTop + ext);
+  if (piece == 3) return cylinderSdf(s.neckR, r, z, s.neckBottom, s.neckTop + ext);
   return cylinderSdf(s.r2, r, z, s.r2, s.cutTop + ext);
 }
 
@@ -311,6 +321,8 @@ VOXCAM_HD_INLINE double sweptDistance(const ToolShape& s, const CutPrimitive& c,
     if (qz - zlow - s.shankBottom > -hi)
       dShank = sweepPiece(s, 1, qx, qy, qz, dx, dy, dz, lo, hi, tol);
   }
+  if (s.neckR > 0 && dShank > lo && qz - zlow - s.neckBottom > -hi)
+    dShank = dmin(dShank, sweepPiece(s, 3, qx, qy, qz, dx, dy, dz, lo, hi, tol));
   *cutOnly = dCut;
   *shankOnly = dShank;
   return dmin(dCut, dShank);
@@ -362,7 +374,8 @@ struct BrickRange {
 VOXCAM_HD_INLINE BrickRange primBricks(const StockView& g, const ToolShape& s,
                                        const CutPrimitive& c, const double* mlo,
                                        const double* mhi, double mr) {
-  const double top = dmax(s.cutTop, s.shankR > 0 ? s.shankTop : 0.0);
+  const double top = dmax(dmax(s.cutTop, s.shankR > 0 ? s.shankTop : 0.0),
+                          s.neckR > 0 ? s.neckTop : 0.0);
   double lo[3], hi[3];
   for (int a = 0; a < 3; ++a) {
     lo[a] = dmin(c.p0[a], c.p1[a]);

@@ -1,5 +1,6 @@
 #include "simulator/simulation.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -11,6 +12,18 @@ namespace voxcam::simulator {
 namespace {
 constexpr uint8_t kRapidBit = 1, kShankBit = 2, kPlungeBit = 4;
 constexpr size_t kProgressMoves = 20000;  // shorter runs stay silent
+
+// The centre of voxel `vid` (brick * 512 + voxel in the brick, collision_impl.h) of a grid.
+Vec3d voxelCentre(const StockSpec& spec, uint32_t vid) {
+  const Vec3i bd = spec.brickDims();
+  const uint32_t b = vid / uint32_t(detail::kBV), l = vid % uint32_t(detail::kBV);
+  const int bi = int(b % uint32_t(bd.x())), bj = int((b / uint32_t(bd.x())) % uint32_t(bd.y())),
+            bk = int(b / (uint32_t(bd.x()) * uint32_t(bd.y())));
+  const int i = bi * detail::kB + int(l % detail::kB),
+            j = bj * detail::kB + int((l / detail::kB) % detail::kB),
+            k = bk * detail::kB + int(l / (detail::kB * detail::kB));
+  return spec.origin + spec.voxel * Vec3d(i, j, k);
+}
 
 std::string fmtPoint(const float* p) {
   char b[96];
@@ -27,7 +40,28 @@ Simulation::Simulation(Stock& stock, std::map<int, Cutter> tools, const Simulati
   for (const auto& [number, cutter] : tools_) {
     shapeOf_[number] = uint32_t(shapes_.size());
     shapes_.push_back(makeToolShape(cutter, overlap));
+    checkShapes_.push_back(makeCheckShape(cutter, false));
+    fixtureShapes_.push_back(makeCheckShape(cutter, true));
   }
+  nShapes_ = uint32_t(shapes_.size());
+  checking_ = opts_.collisions;
+  // The flutes alone (a checked group is cut with these first): no shank, no neck.
+  for (uint32_t i = 0; i < nShapes_; ++i) {
+    ToolShape f = shapes_[i];
+    f.shankR = 0;
+    f.neckR = 0;
+    f.shankBottom = f.shankTop = f.fluteTop;
+    f.cutTop = f.fluteTop;
+    f.radius = f.p3r;
+    if (f.ball) f.ball = 1;
+    shapes_.push_back(f);
+  }
+  const Aabb mb = stock.materialBounds();
+  for (int a = 0; a < 3; ++a) {
+    mlo_[a] = mb.empty() ? -1e300 : mb.min[a];
+    mhi_[a] = mb.empty() ? 1e300 : mb.max[a];
+  }
+  mr_ = stock.materialRadius();
   backend_ = makeRemoval(opts.backend, stock_, shapes_);
   if (opts_.batchPrimitives == 0) opts_.batchPrimitives = backend_->preferredBatch();
   ctx_.voxel = stock.spec().voxel;
@@ -89,7 +123,26 @@ void Simulation::cutFrom(size_t first) {
     // With several tools, motion before the first tool change has no tool in the spindle.
     if (m.tool == 0 && shapes_.size() > 1 && !shapeOf_.count(0)) continue;
     const uint32_t t = toolIndex(m.tool, m.line);
-    appendPrimitives(m, uint32_t(i), t, shapes_[t], ctx_, pending_);
+    const size_t before = pending_.size();
+    appendMove(m, uint32_t(i), t);
+    if (checking_) {
+      bool any = false;
+      for (size_t p = before; p < pending_.size() && !any; ++p) any = risky(pending_[p]);
+      if (any) {
+        // Everything before this move is cut first; the move joins the checked group.
+        group_.insert(group_.end(), pending_.begin() + std::ptrdiff_t(before), pending_.end());
+        pending_.resize(before);
+        flush();
+        if (group_.size() >= opts_.collisionGroup) processGroup();
+        continue;
+      }
+      if (!group_.empty()) {
+        std::vector<CutPrimitive> mine(pending_.begin() + std::ptrdiff_t(before), pending_.end());
+        pending_.resize(before);
+        processGroup();
+        pending_.insert(pending_.end(), mine.begin(), mine.end());
+      }
+    }
     if (pending_.size() >= opts_.batchPrimitives) {
       flush();
       if (progress) {
@@ -99,25 +152,176 @@ void Simulation::cutFrom(size_t first) {
     }
   }
   flush();
+  processGroup();
   if (progress) progress->set(count);
 }
 
+void Simulation::appendMove(const gcode::Move& m, uint32_t index, uint32_t t) {
+  if (!(opts_.rapidDogleg && m.kind == gcode::MoveKind::Rapid)) {
+    appendPrimitives(m, index, t, shapes_[t], ctx_, pending_);
+    return;
+  }
+  // Dogleg: Z up to the higher end first, then XY (and A) at that height, then Z down.
+  const double top = std::max(m.from[2], m.to[2]);
+  Vec4d a = m.from, b = m.from, c = m.to, d = m.to;
+  b[2] = top;
+  c[2] = top;
+  const Vec4d pts[4] = {a, b, c, d};
+  for (int leg = 0; leg < 3; ++leg) {
+    if ((pts[leg + 1] - pts[leg]).norm() <= 1e-12) continue;
+    gcode::Move part = m;
+    part.from = pts[leg];
+    part.to = pts[leg + 1];
+    appendPrimitives(part, index, t, shapes_[t], ctx_, pending_);
+  }
+}
+
+bool Simulation::risky(const CutPrimitive& c) const {
+  const double H = opts_.collisionHorizonMm;
+  const StockSpec& sp = stock_.spec();
+  detail::StockView g{};
+  const Vec3i bd = sp.brickDims();
+  g.nx = sp.dims.x();
+  g.ny = sp.dims.y();
+  g.nz = sp.dims.z();
+  g.bx = bd.x();
+  g.by = bd.y();
+  g.bz = bd.z();
+  g.ox = sp.origin.x();
+  g.oy = sp.origin.y();
+  g.oz = sp.origin.z();
+  g.voxel = sp.voxel;
+  g.w = sp.rampHalfWidth();
+  const CheckShape& cs = checkShapes_[c.tool];
+  if (cs.n > 0 && !detail::checkBricks(g, cs, c, mlo_, mhi_, mr_, H).empty()) return true;
+  for (const auto& f : opts_.fixtures) {
+    const Aabb fb = f->materialBounds();
+    const double lo[3] = {fb.min.x(), fb.min.y(), fb.min.z()};
+    const double hi[3] = {fb.max.x(), fb.max.y(), fb.max.z()};
+    if (!detail::checkBricks(g, fixtureShapes_[c.tool], c, lo, hi, 1e300, H).empty()) return true;
+  }
+  return false;
+}
+
+void Simulation::processGroup() {
+  if (group_.empty()) return;
+  std::vector<CutPrimitive> flutes = group_;
+  for (CutPrimitive& c : flutes) c.tool += nShapes_;
+  applyBatch(flutes);
+  const size_t n = group_.size();
+  checkResults_.resize(n);
+  backend_->check(group_.data(), n, checkShapes_.data(), checkShapes_.size(),
+                  opts_.collisionHorizonMm, checkResults_.data());
+  takeChecks(checkResults_.data(), n, false, stock_.spec());
+  for (const auto& f : opts_.fixtures) {
+    const Aabb fb = f->materialBounds();
+    const double lo[3] = {fb.min.x(), fb.min.y(), fb.min.z()};
+    const double hi[3] = {fb.max.x(), fb.max.y(), fb.max.z()};
+    Stock& fs = const_cast<Stock&>(*f);  // read only: mutableView is the raw layout
+    checkCpu(fs.mutableView(), lo, hi, 1e300, fixtureShapes_.data(), shapes_.data(),
+             group_.data(), n, opts_.collisionHorizonMm, checkResults_.data());
+    takeChecks(checkResults_.data(), n, true, fs.spec());
+  }
+  applyBatch(group_);
+  primitives_ -= n;  // counted once (the flutes' pass counted them)
+  group_.clear();
+}
+
+void Simulation::takeChecks(const CheckResult* res, size_t n, bool fixture,
+                            const StockSpec& spec) {
+  const double voxel = spec.voxel;
+  const double contact = voxel / 8;
+  for (size_t p = 0; p < n; ++p) {
+    const CutPrimitive& c = group_[p];
+    const gcode::Move& m = moves_[c.move];
+    const std::string tool = "T" + std::to_string(m.tool);
+    ToolClearance& tc = perTool_[tool];
+    const Cutter& cutter = cutterFor(m.tool);
+    tc.stickout = cutter.length();
+    tc.hasHolder = cutter.hasHolder();
+    const CheckResult& r = res[p];
+    for (int k = 0; k < detail::kNumCls; ++k) {
+      if (r.minKey[k] == detail::kNoGap) continue;
+      const double gap = detail::unorderFloat(uint32_t(r.minKey[k] >> 32));
+      const uint32_t vid = uint32_t(r.minKey[k] & 0xffffffffu);
+      const bool holderLike = k == detail::kClsHolder || k == detail::kClsSpindle;
+      if (!fixture && k != detail::kClsCutter) {
+        std::optional<double>& slot = holderLike ? tc.holder : tc.shank;
+        const double g = std::max(gap, 0.0);
+        if (!slot || g < *slot) {
+          slot = g;
+          if (holderLike || !tc.holder) tc.line = m.line;
+        }
+      }
+      if (gap > -contact) continue;
+      const int cls = fixture ? kClassFixture : k;
+      CollisionEvent e;
+      e.cls = collisionClassName(cls);
+      e.tool = tool;
+      e.line = m.line;
+      e.move = c.move;
+      e.depthMm = -gap;
+      e.volumeMm3 = double(r.volume[k]) * detail::kVolumeUnit * voxel * voxel * voxel;
+      if (fixture) e.part = collisionClassName(k);
+      e.at = voxelCentre(spec, vid);
+      const auto key = std::make_pair(c.move, cls);
+      const auto it = eventOf_.find(key);
+      if (it != eventOf_.end()) {
+        CollisionEvent& old = events_[it->second];
+        if (e.depthMm > old.depthMm) {
+          old.depthMm = e.depthMm;
+          old.at = e.at;
+          if (fixture) old.part = e.part;
+        }
+        old.volumeMm3 += e.volumeMm3;
+        continue;
+      }
+      ++eventCounts_[e.cls];
+      if (events_.size() >= 100000) continue;
+      eventOf_[key] = events_.size();
+      events_.push_back(std::move(e));
+    }
+    if (!fixture && r.needKey) {
+      const double need = detail::unorderFloat(r.needKey);
+      if (!tc.neededStickout || need > *tc.neededStickout) tc.neededStickout = need;
+    }
+  }
+}
+
 void Simulation::flush() {
-  if (pending_.empty()) return;
-  results_.resize(pending_.size());
-  backend_->apply(pending_.data(), pending_.size(), results_.data());
+  applyBatch(pending_);
+  pending_.clear();
+}
+
+void Simulation::applyBatch(std::vector<CutPrimitive>& prims) {
+  if (prims.empty()) return;
+  results_.resize(prims.size());
+  backend_->apply(prims.data(), prims.size(), results_.data());
   if (cancelRequested()) throw CancelledError();
-  primitives_ += pending_.size();
-  for (size_t p = 0; p < pending_.size(); ++p) {
+  primitives_ += prims.size();
+  for (size_t p = 0; p < prims.size(); ++p) {
     const PrimResult& r = results_[p];
     if (!r.flags) continue;
-    const uint32_t mi = pending_[p].move;
+    const uint32_t mi = prims[p].move;
     const gcode::Move& m = moves_[mi];
     if ((r.flags & detail::kFlagChanged) && m.kind == gcode::MoveKind::Rapid &&
         !(reported_[mi] & kRapidBit)) {
       reported_[mi] |= kRapidBit;
       addFinding("rapid_in_stock", mi, r.at,
                  "rapid move cuts material at " + fmtPoint(r.at));
+      if (checking_) {
+        CollisionEvent e;
+        e.cls = "rapid";
+        e.tool = "T" + std::to_string(m.tool);
+        e.line = m.line;
+        e.move = mi;
+        e.at = Vec3d(r.at[0], r.at[1], r.at[2]);
+        ++eventCounts_[e.cls];
+        if (events_.size() < 100000) {
+          eventOf_[std::make_pair(mi, int(kClassRapid))] = events_.size();
+          events_.push_back(std::move(e));
+        }
+      }
     }
     if ((r.flags & detail::kFlagShank) && !(reported_[mi] & kShankBit)) {
       reported_[mi] |= kShankBit;
@@ -135,7 +339,6 @@ void Simulation::flush() {
       }
     }
   }
-  pending_.clear();
 }
 
 void Simulation::addFinding(const char* kind, uint32_t move, const float* at,
@@ -153,7 +356,33 @@ void Simulation::addFinding(const char* kind, uint32_t move, const float* at,
 
 void Simulation::finish() {
   flush();
+  processGroup();
   backend_->syncAndCompact();
+}
+
+Collisions Simulation::collisions() const {
+  Collisions c;
+  c.horizonMm = opts_.collisionHorizonMm;
+  std::vector<CollisionEvent> ev = events_;
+  std::stable_sort(ev.begin(), ev.end(), [](const CollisionEvent& a, const CollisionEvent& b) {
+    return a.move < b.move;
+  });
+  c.events = std::move(ev);
+  c.counts = eventCounts_;
+  c.perTool = perTool_;
+  // Tools that were never near anything still get their entry.
+  for (const gcode::Move& m : moves_) {
+    if (m.fromUnknown) continue;
+    if (m.tool == 0 && tools_.size() > 1 && !tools_.count(0)) continue;
+    const std::string tool = "T" + std::to_string(m.tool);
+    if (c.perTool.count(tool)) continue;
+    const auto it = tools_.size() == 1 ? tools_.begin() : tools_.find(m.tool);
+    if (it == tools_.end()) continue;
+    ToolClearance& tc = c.perTool[tool];
+    tc.stickout = it->second.length();
+    tc.hasHolder = it->second.hasHolder();
+  }
+  return c;
 }
 
 }  // namespace voxcam::simulator

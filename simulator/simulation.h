@@ -12,6 +12,18 @@
 //   * "shank_contact": the shank (above the flute length) removed material the flutes did not;
 //   * "plunge_non_centre_cutting": a feed move descending more steeply than 45° with a tool that
 //     is not centre cutting, removing material.
+//
+// Collisions (issue 20, collision.h): when a primitive's checked parts (shank, neck, holder,
+// spindle; every part against fixtures) come within the horizon of the material box or of a
+// fixture, the primitive joins a "checked group" (up to collisionGroup primitives in a row; the
+// batch before it is cut first). A group is cut with the flutes alone, checked against the stock
+// as it is then (holder and spindle: any contact; shank and neck: material the flutes did not
+// remove) and against the fixtures, then cut with the whole tool body (today's shank cut and
+// finding). Within a group a primitive sees the flutes' cut of the whole group: material the
+// group's later primitives remove is not seen by its earlier ones (never a false collision; a
+// contact missed only where later flutes of the same group cut exactly what the holder touched).
+// Primitives far from any material cost one box test. Rapids move along their real path: straight
+// (LinuxCNC), or with rapidDogleg Z up first, then XY (and A), then Z down.
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -21,6 +33,7 @@
 #include "core/cutter.h"
 #include "core/parallel.h"
 #include "gcode/move.h"
+#include "simulator/collision.h"
 #include "simulator/removal.h"
 #include "simulator/stock.h"
 
@@ -40,6 +53,13 @@ struct SimulationOptions {
                                    // choice (RemovalBackend::preferredBatch)
   bool progress = true;            // core/progress.h on long runs
   size_t maxFindings = 1000;       // per kind; more are counted, not listed
+  bool collisions = true;          // the checks of collision.h (false: today's findings only)
+  double collisionHorizonMm = 3;   // clearance and needed stick-out are measured within this
+  size_t collisionGroup = 64;      // primitives per checked group (see above)
+  bool rapidDogleg = false;        // rapids: Z up first, then XY, then Z down (machine profile)
+  // Fixtures (vises, clamps): never cut, every tool part checked against them. Grids of the
+  // stock's voxel size (Stock::fromBlank of a box or a mesh).
+  std::vector<std::shared_ptr<const Stock>> fixtures;
 };
 
 class Simulation {
@@ -68,10 +88,18 @@ class Simulation {
   Backend backend() const { return backend_->backend(); }
   size_t primitives() const { return primitives_; }
   const Cutter& cutterFor(int toolNumber) const;  // throws InputError when none
+  // The collision result so far (events per move and class, clearance and needed stick-out per
+  // tool as "T<n>"); complete after finish().
+  Collisions collisions() const;
 
  private:
   void cutFrom(size_t first);  // cuts moves_[first..]
   void flush();
+  void applyBatch(std::vector<CutPrimitive>& prims);
+  void processGroup();
+  bool risky(const CutPrimitive& c) const;
+  void takeChecks(const CheckResult* r, size_t n, bool fixture, const StockSpec& spec);
+  void appendMove(const gcode::Move& m, uint32_t index, uint32_t tool);
   uint32_t toolIndex(int toolNumber, int line);
   void addFinding(const char* kind, uint32_t move, const float* at, const std::string& msg);
 
@@ -89,6 +117,18 @@ class Simulation {
   std::map<std::string, size_t> counts_;
   std::vector<uint8_t> reported_;  // per move: finding kinds already reported (bit mask)
   size_t primitives_ = 0;
+  // Collision checking (collision.h).
+  bool checking_ = false;
+  uint32_t nShapes_ = 0;                  // shapes_ holds nShapes_ full + nShapes_ flute-only
+  std::vector<CheckShape> checkShapes_;   // against the stock
+  std::vector<CheckShape> fixtureShapes_; // against fixtures (the flutes too)
+  std::vector<CutPrimitive> group_;
+  std::vector<CheckResult> checkResults_;
+  double mlo_[3], mhi_[3], mr_ = 0;
+  std::vector<CollisionEvent> events_;
+  std::map<std::pair<uint32_t, int>, size_t> eventOf_;  // (move, class) -> events_ index
+  std::map<std::string, size_t> eventCounts_;
+  std::map<std::string, ToolClearance> perTool_;
 };
 
 }  // namespace voxcam::simulator
