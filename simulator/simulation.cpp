@@ -176,9 +176,9 @@ void Simulation::appendMove(const gcode::Move& m, uint32_t index, uint32_t t) {
   }
 }
 
-bool Simulation::risky(const CutPrimitive& c) const {
-  const double H = opts_.collisionHorizonMm;
-  const StockSpec& sp = stock_.spec();
+namespace {
+// The grid geometry of a spec (no data pointers): what checkBricks needs.
+detail::StockView geometryOf(const StockSpec& sp) {
   detail::StockView g{};
   const Vec3i bd = sp.brickDims();
   g.nx = sp.dims.x();
@@ -192,13 +192,23 @@ bool Simulation::risky(const CutPrimitive& c) const {
   g.oz = sp.origin.z();
   g.voxel = sp.voxel;
   g.w = sp.rampHalfWidth();
+  return g;
+}
+}  // namespace
+
+bool Simulation::risky(const CutPrimitive& c) const {
+  const double H = opts_.collisionHorizonMm;
   const CheckShape& cs = checkShapes_[c.tool];
-  if (cs.n > 0 && !detail::checkBricks(g, cs, c, mlo_, mhi_, mr_, H).empty()) return true;
+  if (cs.n > 0 &&
+      !detail::checkBricks(geometryOf(stock_.spec()), cs, c, mlo_, mhi_, mr_, H).empty())
+    return true;
   for (const auto& f : opts_.fixtures) {
     const Aabb fb = f->materialBounds();
     const double lo[3] = {fb.min.x(), fb.min.y(), fb.min.z()};
     const double hi[3] = {fb.max.x(), fb.max.y(), fb.max.z()};
-    if (!detail::checkBricks(g, fixtureShapes_[c.tool], c, lo, hi, 1e300, H).empty()) return true;
+    if (!detail::checkBricks(geometryOf(f->spec()), fixtureShapes_[c.tool], c, lo, hi, 1e300, H)
+             .empty())
+      return true;
   }
   return false;
 }

@@ -1,0 +1,48 @@
+// The analytic collision cases of collision_test.cpp on the CUDA backend (suite CollisionCuda,
+// label gpu, skipped without a device), and CPU–CUDA parity of the collision results on random
+// moves of a holder tool near the stock: the same events, depths, places, clearances and needed
+// stick-outs, bit for bit.
+#define VOXCAM_COLLISION_TEST_CUDA 1
+#include "collision_test.cpp"
+
+namespace voxcam::simulator {
+namespace {
+
+Collisions randomRun(Backend backend, Stock& stock) {
+  std::mt19937 rng(20);
+  std::uniform_real_distribution<double> xy(5, 35), z(-12, 2);
+  MoveList moves;
+  Vec3d at(20, 20, 10);
+  for (int i = 0; i < 300; ++i) {
+    const Vec3d to(xy(rng), xy(rng), i % 3 == 0 ? 10.0 : z(rng));
+    moves.push_back(mv(i % 3 == 0 ? MoveKind::Rapid : MoveKind::Feed, at, to, i + 1));
+    at = to;
+  }
+  SimulationOptions so;
+  so.backend = backend;
+  so.progress = false;
+  so.collisionHorizonMm = 4;
+  so.fixtures.push_back(
+      std::make_shared<const Stock>(Stock::fromBlank("box:-5,0,-10,3,40,8", 0.25)));
+  Simulation sim(stock,
+                 {{1, Cutter::parse(R"({"type": "ball", "D": 6, "flute": 8, "stickout": 14,
+                                       "neck": {"d": 5, "length": 11}, "holder": "ER16"})")}},
+                 so);
+  sim.run(moves);
+  sim.finish();
+  return sim.collisions();
+}
+
+TEST(CollisionParity, CpuAndCudaGiveTheSameEvents) {
+  if (!cudaAvailable()) GTEST_SKIP() << (cudaBuilt() ? "no CUDA device" : "built without CUDA");
+  Stock a = Stock::box(box({0, 0, -15}, {40, 40, 0}), 0.25);
+  Stock b = Stock::box(box({0, 0, -15}, {40, 40, 0}), 0.25);
+  const Collisions cpu = randomRun(Backend::Cpu, a);
+  const Collisions gpu = randomRun(Backend::Cuda, b);
+  ASSERT_GT(cpu.count(), 0u);
+  EXPECT_EQ(cpu.toJson().dump(), gpu.toJson().dump());
+  EXPECT_EQ(a.pool(), b.pool());
+}
+
+}  // namespace
+}  // namespace voxcam::simulator
