@@ -15,6 +15,7 @@ voxcam_library(core
     sdf_sample.cpp
     height_map.cpp
     cutter.cpp
+    tool_library.cpp
     blank_spec.cpp
     units.cpp
     voxelize.cpp

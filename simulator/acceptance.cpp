@@ -1,5 +1,6 @@
 #include "simulator/acceptance.h"
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -12,7 +13,9 @@ namespace voxcam::simulator {
 
 namespace {
 
-const char* kKeys = "max_gouge_mm, max_scallop_mm, max_residual_mm, ignore_uncut";
+const char* kKeys =
+    "max_gouge_mm, max_scallop_mm, max_residual_mm, ignore_uncut, max_collisions, "
+    "min_holder_clearance_mm";
 
 double number(const nlohmann::json& v, const std::string& key, const std::string& where) {
   if (!v.is_number())
@@ -51,6 +54,14 @@ AcceptanceSpec parseSpec(const nlohmann::json& j, const std::string& where) {
             "expected true or false for 'ignore_uncut', got " + std::string(v.type_name()),
             where + ": " + key);
       s.ignoreUncut = v.get<bool>();
+    } else if (key == "max_collisions") {
+      if (!v.is_number_integer() && !(v.is_number() && v.get<double>() == std::floor(v.get<double>())))
+        throw InputError("expected a whole number for 'max_collisions', got " +
+                             std::string(v.type_name()),
+                         where + ": " + key);
+      s.maxCollisions = number(v, key, where);
+    } else if (key == "min_holder_clearance_mm") {
+      s.minHolderClearanceMm = number(v, key, where);
     } else {
       throw InputError("unknown key '" + key + "' (expected one of " + kKeys + ")",
                        where + ": " + key);
@@ -98,6 +109,39 @@ std::vector<Check> runChecks(const AcceptanceSpec& spec, const CheckInputs& in) 
                   " mm2 the tool did not reach (ignore_uncut: true to accept)";
     out.push_back(c);
   }
+  for (Check& c : collisionChecks(spec, in)) out.push_back(std::move(c));
+  return out;
+}
+
+std::vector<Check> collisionChecks(const AcceptanceSpec& spec, const CheckInputs& in) {
+  std::vector<Check> out;
+  size_t total = 0;
+  for (const auto& [cls, n] : in.collisions) total += n;
+  for (const auto& [cls, n] : in.collisions) {
+    Check c;
+    c.name = "collisions." + cls;
+    c.limit = spec.maxCollisions;
+    c.value = double(n);
+    c.unit = "";
+    c.pass = n == 0 || double(total) <= spec.maxCollisions;
+    if (!c.pass)
+      c.message = std::to_string(n) + " " + cls + " collision" + (n == 1 ? "" : "s") + " (" +
+                  std::to_string(total) + " in all, max_collisions " + fmt(spec.maxCollisions) +
+                  ")";
+    out.push_back(c);
+  }
+  if (spec.minHolderClearanceMm) {
+    Check c;
+    c.name = "min_holder_clearance";
+    c.limit = *spec.minHolderClearanceMm;
+    c.value = in.holderClearance ? *in.holderClearance : 1e30;
+    c.pass = !in.holderClearance || *in.holderClearance >= *spec.minHolderClearanceMm;
+    if (!in.holderClearance) c.value = -1;  // nothing came within the horizon: passes
+    if (!c.pass)
+      c.message = "holder clearance " + fmt(c.value) + " mm is below the minimum " +
+                  fmt(c.limit) + " mm";
+    out.push_back(c);
+  }
   return out;
 }
 
@@ -121,7 +165,10 @@ nlohmann::json specJson(const AcceptanceSpec& s) {
   return {{"max_gouge_mm", s.maxGougeMm},
           {"max_scallop_mm", s.maxScallopMm},
           {"max_residual_mm", s.maxResidualMm},
-          {"ignore_uncut", s.ignoreUncut}};
+          {"ignore_uncut", s.ignoreUncut},
+          {"max_collisions", s.maxCollisions},
+          {"min_holder_clearance_mm", s.minHolderClearanceMm ? nlohmann::json(*s.minHolderClearanceMm)
+                                                             : nlohmann::json(nullptr)}};
 }
 
 std::string junitXml(const std::vector<Check>& checks, double seconds, const std::string& suite) {
@@ -137,8 +184,9 @@ std::string junitXml(const std::vector<Check>& checks, double seconds, const std
   for (const Check& c : checks) {
     o << "    <testcase name=\"" << xmlEscape(c.name) << "\" classname=\"" << xmlEscape(suite)
       << "\" time=\"0\">\n";
-    o << "      <system-out>value " << fmt(c.value) << " mm, limit " << fmt(c.limit)
-      << " mm</system-out>\n";
+    const std::string u = c.unit.empty() ? "" : " " + c.unit;
+    o << "      <system-out>value " << fmt(c.value) << u << ", limit " << fmt(c.limit) << u
+      << "</system-out>\n";
     if (!c.pass)
       o << "      <failure message=\"" << xmlEscape(c.message) << "\" type=\"" << xmlEscape(c.name)
         << "\">" << xmlEscape(c.message) << "</failure>\n";

@@ -5,7 +5,13 @@
 // key path (e.g. "SPEC.json: max_gouge_mm") and what was expected.
 // Checks, in this order: max_gouge (gouge.max_depth_mm <= max_gouge_mm), max_scallop
 // (scallop.max_mm), max_residual (residual.max_mm; without the uncut samples when ignore_uncut),
-// uncut (unless ignore_uncut: uncut.max_mm must not exceed max_scallop_mm, i.e. no uncut area).
+// uncut (unless ignore_uncut: uncut.max_mm must not exceed max_scallop_mm, i.e. no uncut area),
+// then one check per collision class (issue 20, collision.h) "collisions.holder" ...
+// "collisions.travel": its count, failing when the total exceeds max_collisions (default 0) and
+// the class has any, and "min_holder_clearance" (the smallest holder clearance over the tools)
+// when min_holder_clearance_mm is set.
+#include <map>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -17,6 +23,8 @@ struct AcceptanceSpec {
   double maxScallopMm = 0.02;
   double maxResidualMm = 0.35;
   bool ignoreUncut = false;
+  double maxCollisions = 0;                       // count
+  std::optional<double> minHolderClearanceMm;     // mm
 };
 
 // `where` names the source in messages ("SPEC.json path" or "scene.spec"). Throws InputError.
@@ -29,6 +37,7 @@ struct Check {
   double value = 0;
   bool pass = true;
   std::string message;  // why it failed ("" on pass)
+  std::string unit = "mm";  // of value and limit ("" for counts)
 };
 
 // Values used by the checks (mm).
@@ -39,7 +48,12 @@ struct CheckInputs {
   double residualMaxFinished = 0;  // over samples not uncut
   double uncutMax = 0;
   double uncutArea = 0;
+  std::map<std::string, size_t> collisions;  // per class (every class of collision.h listed)
+  std::optional<double> holderClearance;     // smallest over the tools, mm (none: no holder seen)
 };
+
+// The collision checks alone (also part of runChecks): what `voxcam simulate` could apply.
+std::vector<Check> collisionChecks(const AcceptanceSpec& spec, const CheckInputs& in);
 
 std::vector<Check> runChecks(const AcceptanceSpec& spec, const CheckInputs& in);
 bool verdict(const std::vector<Check>& checks);               // all pass

@@ -8,6 +8,7 @@
 #include "core/errors.h"
 #include "core/file_io.h"
 #include "core/units.h"
+#include "core/tool_library.h"
 #include "gcode/cycle_time.h"
 
 namespace voxcam::simulator {
@@ -51,7 +52,8 @@ void writeJsonFile(const std::string& path, const nlohmann::json& j) {
 
 SimulationRun runSimulation(const std::string& gcodePath, const std::string& unitsIn,
                             const std::vector<std::string>& toolArgs, const std::string& blank,
-                            double voxel, Backend backend, bool progress) {
+                            double voxel, Backend backend, bool progress,
+                            const CollisionSetup& collide) {
   if (!(voxel > 0)) throw UsageError("--voxel must be > 0");
   const auto t0 = Clock::now();
   SimulationRun r;
@@ -66,9 +68,30 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
   gcode::MoveCollector moves;
   interp.runFile(gcodePath, moves);
 
+  r.collisionSetup = collide;
+  if (collide.holderClearanceMm && !(*collide.holderClearanceMm >= 0))
+    throw UsageError("--holder-clearance must be a number >= 0");
+  // Fixtures and the library first: a typo there should not cost the program's interpretation.
+  std::vector<std::shared_ptr<const Stock>> fixtures;
+  for (const std::string& f : collide.fixtures) {
+    try {
+      fixtures.push_back(std::make_shared<const Stock>(Stock::fromBlank(f, voxel)));
+    } catch (const InputError& e) {
+      throw InputError(std::string("fixture '") + f + "': " + e.what());
+    }
+  }
+  std::map<int, Cutter> library;
+  if (!collide.toolLibrary.empty()) library = loadToolLibrary(collide.toolLibrary);
   for (const std::string& arg : toolArgs) {
     const auto [number, spec] = splitToolArg(arg);
-    Cutter c = Cutter::parse(spec);
+    Cutter c = [&, number = number, spec = spec] {
+      try {
+        return Cutter::parse(spec);
+      } catch (const InputError& e) {
+        if (number < 0) throw;
+        throw InputError(toolKey(number) + ": " + e.what());
+      }
+    }();
     if (number < 0) {
       if (toolArgs.size() > 1)
         throw UsageError("with several --tool options each needs T<number>=TOOL ('" + arg + "')");
@@ -77,6 +100,8 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
       r.tools.emplace(number, c);
     }
   }
+  if (!library.empty() && (r.tools.empty() || !r.tools.count(-1)))
+    for (const auto& [number, c] : library) r.tools.emplace(number, c);  // --tool wins
   if (r.tools.empty()) {
     for (const auto& [number, def] : interp.headerTools()) {
       try {
@@ -109,13 +134,41 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
   const double before = r.stock->insideVolume();
   r.tLoad = since(t0);
 
+  // Stick-out from the tool table (G43 H): the length offset is the gauge length from the spindle
+  // to the tip, so the stick-out is that minus the holder's height.
+  for (auto& [number, c] : r.tools) {
+    if (c.assembly().stickoutGiven || c.assembly().holder.empty()) continue;
+    for (const gcode::Move& m : moves.moves) {
+      if ((number >= 0 && m.tool != number) || !(m.toolLengthOffset > 0)) continue;
+      const double s = m.toolLengthOffset - c.assembly().holderHeight();
+      const std::string name = number >= 0 ? toolKey(number) : std::string("the tool");
+      if (!(s >= c.fluteLength()))
+        throw InputError(name + ": the G43 length " + formatNumber(m.toolLengthOffset) +
+                             " mm less the holder's " + formatNumber(c.assembly().holderHeight()) +
+                             " mm leaves a stick-out shorter than the flutes (" +
+                             formatNumber(c.fluteLength()) + " mm)",
+                         SourceLocation{gcodePath, m.line, 0});
+      c.setShank(c.shankRadius(), s);
+      ToolAssembly as = c.assembly();
+      as.stickoutGiven = true;
+      c.setAssembly(as);
+      break;
+    }
+  }
+
   const auto t1 = Clock::now();
   SimulationOptions so;
   so.backend = backend;
   so.progress = progress;
+  so.collisions = collide.enabled;
+  so.rapidDogleg = collide.rapidDogleg;
+  so.fixtures = std::move(fixtures);
+  if (collide.holderClearanceMm)
+    so.collisionHorizonMm = std::max(so.collisionHorizonMm, 2 * *collide.holderClearanceMm);
   r.sim = std::make_unique<Simulation>(*r.stock, r.tools, so);
   r.sim->run(std::move(moves.moves));  // the program's moves live on in sim->moves()
   r.sim->finish();
+  r.collisions = r.sim->collisions();
   r.tSimulate = since(t1);
   r.removedVolume = before - r.stock->insideVolume();
   return r;
@@ -156,6 +209,23 @@ nlohmann::json simulationMetrics(const SimulationRun& r, double voxel) {
     blank["entry_line"] = r.autoBlank->entryLine;
   }
   m["blank"] = blank;
+  m["collisions"] = r.collisions.toJson();
+  if (r.collisionSetup.holderClearanceMm) {
+    m["collisions"]["holder_clearance_limit_mm"] = *r.collisionSetup.holderClearanceMm;
+    for (const auto& [tool, c] : r.collisions.perTool) {
+      if (!c.holder || *c.holder >= *r.collisionSetup.holderClearanceMm) continue;
+      m["findings"].push_back(
+          {{"kind", "holder_clearance"},
+           {"line", c.line},
+           {"tool", tool},
+           {"message", "the holder of " + tool + " comes within " + formatNumber(*c.holder) +
+                           " mm of the stock (--holder-clearance " +
+                           formatNumber(*r.collisionSetup.holderClearanceMm) + ")"}});
+      m["findings_count"]["holder_clearance"] =
+          m["findings_count"].value("holder_clearance", 0) + 1;
+    }
+  }
+  if (!r.collisionSetup.fixtures.empty()) m["fixtures"] = r.collisionSetup.fixtures;
   return m;
 }
 

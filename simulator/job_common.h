@@ -19,6 +19,15 @@
 
 namespace voxcam::simulator {
 
+// The collision options of simulate / verify / run (issue 20, collision.h).
+struct CollisionSetup {
+  std::vector<std::string> fixtures;  // FIX: "box:x0,y0,z0,x1,y1,z1" or a mesh path, each
+  std::string toolLibrary;            // --tool-library (core/tool_library.h); "" none
+  std::optional<double> holderClearanceMm;  // --holder-clearance: a finding below it
+  bool rapidDogleg = false;           // the machine's rapids: Z up, XY, Z down
+  bool enabled = true;
+};
+
 struct SimulationRun {
   std::map<int, Cutter> tools;   // -1: one tool for every number
   std::unique_ptr<Stock> stock;  // stable address: sim refers to it
@@ -27,19 +36,27 @@ struct SimulationRun {
   double removedVolume = 0;
   std::string blank;                   // the BLANK the stock was built from (auto resolved)
   std::optional<AutoBlank> autoBlank;  // set for --blank auto[:MARGIN] (auto_blank.h)
+  Collisions collisions;               // after the cut (collision.h)
+  CollisionSetup collisionSetup;
 };
 
 // Interprets gcodePath (unitsIn "mm" | "inch"), resolves `toolArgs` ("ball:6" or "T1=ball:6";
 // empty: the program's header), builds the stock from `blank` at `voxel` ("auto[:MARGIN]":
 // auto_blank.h; a one-line notice says what it chose unless `progress` is off) and cuts it.
 // Throws InputError, UsageError, ResourceError.
+// `collide` adds fixtures, a tool library (its tools by number, --tool wins), the clearance limit
+// and the dogleg rapids. Tools without a stick-out but with a holder take it from the program's
+// G43 H length offset (tool table length − holder height) when the program sets one.
 SimulationRun runSimulation(const std::string& gcodePath, const std::string& unitsIn,
                             const std::vector<std::string>& toolArgs, const std::string& blank,
-                            double voxel, Backend backend, bool progress);
+                            double voxel, Backend backend, bool progress,
+                            const CollisionSetup& collide = {});
 
 // metrics.json keys of `voxcam simulate` that do not depend on written files: voxel_mm, backend,
 // moves, removed_volume_mm3, cycle_time_s, cycle_time, timing_s{load, simulate}, findings,
-// findings_count, tools, blank {spec, source: given | header | toolpath, margin_mm, entry_line}.
+// findings_count, tools, blank {spec, source: given | header | toolpath, margin_mm, entry_line},
+// collisions (INTERFACES.md; always, count 0 included; a finding "holder_clearance" per tool whose
+// holder came closer than --holder-clearance).
 nlohmann::json simulationMetrics(const SimulationRun& run, double voxel);
 
 // Writes j (indented) through a temporary name renamed on success.

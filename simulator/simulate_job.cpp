@@ -15,7 +15,8 @@ nlohmann::json runSimulateJob(const SimulateJobOptions& o) {
   if (o.outDir.empty()) throw UsageError("--out is required");
   checkOutputDirPath(o.outDir, "--out");  // before the simulation, not after it
   const SimulationRun run =
-      runSimulation(o.gcodePath, o.unitsIn, o.tools, o.blank, o.voxel, o.backend, o.progress);
+      runSimulation(o.gcodePath, o.unitsIn, o.tools, o.blank, o.voxel, o.backend, o.progress,
+                    o.collide);
   const Stock& stock = *run.stock;
 
   ensureOutputDir(o.outDir, "--out folder");

@@ -131,7 +131,8 @@ VerifyResult runVerifyJob(const VerifyJobOptions& o) {
   const double tPart = since(t0);
 
   SimulationRun run =
-      runSimulation(o.gcodePath, o.unitsIn, o.tools, o.blank, o.voxel, o.backend, o.progress);
+      runSimulation(o.gcodePath, o.unitsIn, o.tools, o.blank, o.voxel, o.backend, o.progress,
+                    o.collide);
 
   const auto t1 = Clock::now();
   MeasureOptions mo;
@@ -151,6 +152,16 @@ VerifyResult runVerifyJob(const VerifyJobOptions& o) {
   ci.residualMaxFinished = ms.scallop.max;
   ci.uncutMax = ms.uncutMax;
   ci.uncutArea = ms.uncutArea;
+  for (const char* k : {"holder", "spindle", "shank", "neck", "rapid", "fixture", "travel"}) {
+    const auto it = run.collisions.counts.find(k);
+    ci.collisions[k] = it == run.collisions.counts.end() ? 0 : it->second;
+  }
+  for (const auto& [tool, c] : run.collisions.perTool)
+    if (c.holder && (!ci.holderClearance || *c.holder < *ci.holderClearance))
+      ci.holderClearance = *c.holder;
+  // --holder-clearance is the spec's min_holder_clearance_mm unless the spec sets it.
+  if (!spec.minHolderClearanceMm && o.collide.holderClearanceMm)
+    spec.minHolderClearanceMm = o.collide.holderClearanceMm;
   const std::vector<Check> checks = runChecks(spec, ci);
   const bool pass = verdict(checks);
 

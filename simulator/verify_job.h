@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "core/parallel.h"
+#include "simulator/job_common.h"
 
 namespace voxcam::simulator {
 
@@ -41,6 +42,7 @@ struct VerifyJobOptions {
   std::optional<nlohmann::json> spec;  // inline spec (scenes); wins over specPath
   Backend backend = Backend::Auto;
   bool progress = true;
+  CollisionSetup collide;              // fixtures, tool library, clearance, dogleg (job_common.h)
 };
 
 struct VerifyResult {

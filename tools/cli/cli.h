@@ -81,6 +81,31 @@ inline int withOutputs(const std::vector<OutputArg>& outs, const std::function<i
   return removingOutputsOnCancel(paths, action);
 }
 
+// The collision options of simulate and verify (issue 20; simulator/job_common.h CollisionSetup).
+struct CollideArgs {
+  std::string toolLibrary;
+  std::vector<std::string> fixtures;
+  double holderClearance = -1;  // < 0: not given
+  bool rapidDogleg = false;
+};
+
+inline void addCollideOptions(CLI::App* cmd, CollideArgs& a) {
+  cmd->add_option("--tool-library", a.toolLibrary,
+                  "Tools with holders by number: a Fusion 360 tool library JSON export or a "
+                  "CAMotics tool table (--tool wins for the numbers it gives)");
+  cmd->add_option("--fixture", a.fixtures,
+                  "A fixture the tool must not touch (vise jaw, clamp): box:x0,y0,z0,x1,y1,z1 or "
+                  "a mesh path; repeatable")
+      ->allow_extra_args(false);
+  cmd->add_option("--holder-clearance", a.holderClearance,
+                  "Smallest allowed distance (mm) from the holder to the stock and fixtures: a "
+                  "finding below it (and a failed check in verify)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--rapid-dogleg", a.rapidDogleg,
+                "Rapids move Z up first, then XY, then Z down (the machine's rapid path; "
+                "default: straight, as LinuxCNC)");
+}
+
 // Throws NotImplementedError "'<name>' is not implemented yet (issue N)".
 [[noreturn]] void notImplemented(const std::string& name, int issue);
 

@@ -10,6 +10,7 @@ struct SimulateOptions {
   std::string gcode, blank, out, unitsIn = "mm";
   std::vector<std::string> tools;
   double voxel = 0;
+  CollideArgs collide;
 };
 
 int runSimulate(const SimulateOptions& opts, Context& ctx) {
@@ -22,6 +23,10 @@ int runSimulate(const SimulateOptions& opts, Context& ctx) {
   job.unitsIn = opts.unitsIn;
   job.backend = parseBackend(ctx.backend);
   job.progress = !ctx.quiet;
+  job.collide.toolLibrary = opts.collide.toolLibrary;
+  job.collide.fixtures = opts.collide.fixtures;
+  if (opts.collide.holderClearance >= 0) job.collide.holderClearanceMm = opts.collide.holderClearance;
+  job.collide.rapidDogleg = opts.collide.rapidDogleg;
   simulator::runSimulateJob(job);
   return 0;
 }
@@ -45,6 +50,7 @@ void registerSimulate(CLI::App& app, Context& ctx) {
   cmd->add_option("--units-in", o->unitsIn, "Units at program start (default mm)")
       ->check(CLI::IsMember({"mm", "inch"}));
   cmd->add_option("--out", o->out, "Output directory (metrics.json, cut stock)")->required();
+  addCollideOptions(cmd, o->collide);
   ctx.on(cmd, [o, &ctx] {
     return withOutputs({{o->out, true, "--out"}}, [&] { return runSimulate(*o, ctx); });
   });

@@ -19,6 +19,7 @@ struct VerifyOptions {
   std::vector<std::string> tools;
   double voxel = 0;
   bool noRender = false;
+  CollideArgs collide;
 };
 
 int runVerify(const VerifyOptions& opts, Context& ctx) {
@@ -38,6 +39,10 @@ int runVerify(const VerifyOptions& opts, Context& ctx) {
   job.specPath = opts.spec;
   job.backend = parseBackend(ctx.backend);
   job.progress = !ctx.quiet;
+  job.collide.toolLibrary = opts.collide.toolLibrary;
+  job.collide.fixtures = opts.collide.fixtures;
+  if (opts.collide.holderClearance >= 0) job.collide.holderClearanceMm = opts.collide.holderClearance;
+  job.collide.rapidDogleg = opts.collide.rapidDogleg;
   const simulator::VerifyResult r = simulator::runVerifyJob(job);
   if (!opts.noRender) {
     // Render step: images + report.html from the verify directory; its time goes into
@@ -59,8 +64,10 @@ int runVerify(const VerifyOptions& opts, Context& ctx) {
     std::cout << "verdict: " << m["verdict"].get<std::string>() << "\n";
     for (const auto& c : m["checks"])
       std::cout << "  " << (c["pass"].get<bool>() ? "pass" : "FAIL") << "  "
-                << c["name"].get<std::string>() << ": " << c["value"].get<double>() << " mm (limit "
-                << c["limit"].get<double>() << " mm)\n";
+                << c["name"].get<std::string>() << ": " << c["value"].get<double>()
+                << (c["name"].get<std::string>().starts_with("collisions.") ? "" : " mm")
+                << " (limit " << c["limit"].get<double>()
+                << (c["name"].get<std::string>().starts_with("collisions.") ? ")\n" : " mm)\n");
   }
   return r.pass ? 0 : 1;
 }
@@ -96,6 +103,7 @@ void registerVerify(CLI::App& app, Context& ctx) {
                   "Output directory (metrics.json, junit.xml, stock.vxs, deviation.bin, "
                   "report.html, *.png)")
       ->required();
+  addCollideOptions(cmd, o->collide);
   ctx.on(cmd, [o, &ctx] {
     return withOutputs({{o->out, true, "--out"}}, [&] { return runVerify(*o, ctx); });
   });

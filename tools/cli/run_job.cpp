@@ -155,6 +155,8 @@ RunResult runScene(const Scene& s, const RunOptions& opts) {
   vo.voxel = s.voxel;
   vo.unitsIn = unitsIn;
   vo.spec = s.acceptance;
+  vo.collide.fixtures = s.fixtures;
+  vo.collide.rapidDogleg = s.rapidDogleg;
   vo.backend = backend;
   vo.progress = opts.progress;
   simulator::VerifyResult vr = simulator::runVerifyJob(vo);

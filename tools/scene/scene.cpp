@@ -219,6 +219,21 @@ Scene parseScene(const nlohmann::json& j, const std::string& file, const std::st
     }
     s.blank = b;
   }
+  // Fixtures (issue 20): BLANK-like strings, mesh paths relative to the scene.
+  for (std::string f : root.strings("fixtures")) {
+    BlankSpec spec;
+    try {
+      spec = BlankSpec::parse(f);
+    } catch (const InputError& e) {
+      throw InputError(std::string("fixtures: ") + e.what(), SourceLocation{file});
+    }
+    if (spec.kind == BlankSpec::Mesh) {
+      f = resolve(dir, f);
+      if (!fs::is_regular_file(f))
+        throw InputError("fixtures: mesh file not found: " + f, SourceLocation{file});
+    }
+    s.fixtures.push_back(f);
+  }
 
   if (root.has("machine")) {
     JsonObject m = root.object("machine");
@@ -238,6 +253,7 @@ Scene parseScene(const nlohmann::json& j, const std::string& file, const std::st
     s.planVoxel = sim.positive("plan_voxel", s.voxel);
     s.raySpacing = sim.positive("ray_spacing", 0);
     s.backend = sim.oneOf("backend", {"auto", "cpu", "cuda"}, "auto");
+    s.rapidDogleg = sim.boolean("rapid_dogleg", false);
     sim.done();
   }
   if (root.has("acceptance")) {
@@ -246,6 +262,9 @@ Scene parseScene(const nlohmann::json& j, const std::string& file, const std::st
     for (const char* k : {"max_gouge_mm", "max_scallop_mm", "max_residual_mm"})
       if (a.has(k)) s.acceptance[k] = a.nonNegative(k, 0);
     if (a.has("ignore_uncut")) s.acceptance["ignore_uncut"] = a.boolean("ignore_uncut", false);
+    if (a.has("max_collisions")) s.acceptance["max_collisions"] = a.nonNegative("max_collisions", 0);
+    if (a.has("min_holder_clearance_mm"))
+      s.acceptance["min_holder_clearance_mm"] = a.nonNegative("min_holder_clearance_mm", 0);
     a.done();
   }
   if (root.has("render")) {

@@ -11,6 +11,7 @@
 //           | {"generate": "freeform_mold"}      a built-in part (scene_parts.h), or
 //           | {"from_relief": true}              the relief operation's target part
 //     "blank": "box:x0,y0,z0,x1,y1,z1" | "cyl:x0,x1,r" | "mesh path"
+//     "fixtures": ["box:...", "vise.stl"],       optional: never to be touched (issue 20)
 //     "tools": {"T1": "ball:6.35", "T2": TOOL},  TOOL strings or objects (INTERFACES.md)
 //     "operations": [                           in order; or "gcode" instead
 //        {"type": "rough",  "tool": "T1", "stepdown": 3, "stepover": 2.5, "allowance": 0.3},
@@ -26,8 +27,10 @@
 //     "units_in": "mm" | "inch",                 units at program start (gcode)
 //     "machine": {"post": "linuxcnc", "safe_z": 5, "feed": 1000, "plunge_feed": 300,
 //                 "spindle": 10000, "rapid_mm_min": 5000, "accel_mm_s2": 0},
-//     "simulation": {"voxel": 0.25, "plan_voxel": 0.25, "ray_spacing": 0.125, "backend": "auto"},
-//     "acceptance": {"max_gouge_mm": 0.005, "max_scallop_mm": 0.02, ...},   SPEC.json keys
+//     "simulation": {"voxel": 0.25, "plan_voxel": 0.25, "ray_spacing": 0.125, "backend": "auto",
+//                    "rapid_dogleg": false},
+//     "acceptance": {"max_gouge_mm": 0.005, "max_scallop_mm": 0.02, "max_collisions": 0,
+//                    "min_holder_clearance_mm": 1, ...},   SPEC.json keys
 //     "render": {"enabled": true, "views": ["iso", "top"], "size": [1280, 960]}
 //   }
 #include <limits>
@@ -76,6 +79,8 @@ struct Scene {
   std::string name, description;
   PartSource part;
   std::string blank;                      // BLANK string (mesh paths made absolute)
+  std::vector<std::string> fixtures;      // "fixtures": [BLANK-like strings] (issue 20)
+  bool rapidDogleg = false;               // "simulation": {"rapid_dogleg": true}
   std::map<std::string, std::string> tools;  // "T1" -> TOOL string
   std::vector<Operation> operations;
   std::string gcode;                      // absolute; non-empty: verify it instead of planning
