@@ -12,6 +12,13 @@ namespace voxcam {
 
 namespace {
 
+// "T3", appended piecewise: GCC 12 misfires -Wrestrict on "T" + std::to_string(n) (PR 105329).
+std::string tLabel(int n) {
+  std::string s = "T";
+  s += std::to_string(n);
+  return s;
+}
+
 using json = nlohmann::json;
 
 struct Ctx {
@@ -46,7 +53,7 @@ std::pair<int, Cutter> fusionTool(const Ctx& cx, const json& e, const std::strin
   } else {
     cx.fail(where, "key 'post-process' (with the tool number) is missing");
   }
-  const std::string name = "T" + std::to_string(number);
+  const std::string name = tLabel(number);
   const auto g = e.find("geometry");
   if (g == e.end() || !g->is_object())
     throw InputError(name + " (" + where + "): the entry has no 'geometry'", cx.path);
@@ -118,7 +125,7 @@ std::pair<int, Cutter> fusionTool(const Ctx& cx, const json& e, const std::strin
     c.setAssembly(as);
     return {number, c};
   } catch (const InputError& ex) {
-    if (!ex.location().file.empty()) throw;
+    if (!ex.where().empty()) throw;
     throw InputError(name + " (" + where + "): " + ex.what(), cx.path);
   }
 }
@@ -134,7 +141,7 @@ std::pair<int, Cutter> camoticsTool(const Ctx& cx, const std::string& key, const
   }
   if (used != key.size() || number < 0) cx.fail(where, "expected a tool number as the key");
   if (!e.is_object()) cx.fail(where, "expected an object");
-  const std::string name = "T" + std::to_string(number);
+  const std::string name = tLabel(number);
   double scale = 1;
   if (const auto u = e.find("units"); u != e.end()) {
     if (!u->is_string()) cx.fail(where + ".units", "expected a string");
@@ -170,7 +177,7 @@ std::pair<int, Cutter> camoticsTool(const Ctx& cx, const std::string& key, const
     }
     return {number, c};
   } catch (const InputError& ex) {
-    if (!ex.location().file.empty()) throw;
+    if (!ex.where().empty()) throw;
     throw InputError(name + " (" + where + "): " + ex.what(), cx.path);
   }
 }

@@ -1,7 +1,9 @@
 #include "render/report_html.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <sstream>
 
 #include "simulator/acceptance.h"
@@ -161,6 +163,78 @@ std::string histogramSvg(const nlohmann::json& h, const DeviationScale& scale) {
   return s.str();
 }
 
+// The collisions block of metrics.json (issue 20) at the top of the report: counts per class,
+// the events (worst first within their class) with the G-code lines around each, clearance and
+// needed stick-out per tool.
+static void collisionsSection(std::ostringstream& h, const nlohmann::json& m) {
+  const nlohmann::json& c = at(m, "collisions");
+  if (!c.is_object()) return;
+  h << "<h2>Collisions</h2>\n";
+  const size_t count = at(c, "count").is_number() ? at(c, "count").get<size_t>() : 0;
+  h << "<p>" << (count == 0 ? "No collisions." : std::to_string(count) + " collision" +
+                                                     (count == 1 ? "" : "s") + ".")
+    << "</p>\n";
+  if (at(c, "by_class").is_object()) {
+    h << "<table><tr>";
+    for (const auto& [k, v] : at(c, "by_class").items()) h << "<th>" << xmlEscape(k) << "</th>";
+    h << "</tr>\n<tr>";
+    for (const auto& [k, v] : at(c, "by_class").items())
+      h << "<td class=\"num " << (v.is_number() && v.get<double>() > 0 ? "fail" : "pass")
+        << "\">" << xmlEscape(valueText(v)) << "</td>";
+    h << "</tr></table>\n";
+  }
+  // The program's lines, for the context of each event.
+  std::vector<std::string> lines;
+  const nlohmann::json& in = at(m, "inputs");
+  if (count > 0 && at(in, "gcode").is_string()) {
+    std::ifstream f(at(in, "gcode").get<std::string>());
+    for (std::string l; std::getline(f, l) && lines.size() < 5000000;) lines.push_back(l);
+  }
+  const nlohmann::json& ev = at(c, "events");
+  if (ev.is_array() && !ev.empty()) {
+    h << "<table><tr><th>class</th><th>tool</th><th>line</th><th>at (mm)</th><th>depth "
+         "(mm)</th><th>volume (mm³)</th><th>program</th></tr>\n";
+    size_t shown = 0;
+    for (const auto& e : ev) {
+      if (++shown > 25) break;
+      std::string where;
+      if (at(e, "at").is_array())
+        for (const auto& x : at(e, "at"))
+          where += (where.empty() ? "" : ", ") + numText(x.is_number() ? x.get<double>() : 0);
+      const int line = at(e, "line").is_number() ? at(e, "line").get<int>() : 0;
+      std::string ctx;
+      for (int l = std::max(1, line - 2); line > 0 && l <= line + 2 && l <= int(lines.size());
+           ++l)
+        ctx += (l == line ? "&gt; " : "&nbsp; ") + std::to_string(l) + ": " +
+               xmlEscape(lines[size_t(l - 1)]) + "<br>";
+      std::string cls = valueText(at(e, "class"));
+      if (at(e, "part").is_string()) cls += " (" + at(e, "part").get<std::string>() + ")";
+      h << "<tr><td class=\"fail\">" << xmlEscape(cls) << "</td><td>"
+        << xmlEscape(valueText(at(e, "tool"))) << "</td><td class=\"num\">" << line
+        << "</td><td>" << xmlEscape(where) << "</td><td class=\"num\">"
+        << xmlEscape(valueText(at(e, "depth_mm"))) << "</td><td class=\"num\">"
+        << xmlEscape(valueText(at(e, "volume_mm3"))) << "</td><td><code>" << ctx
+        << "</code></td></tr>\n";
+    }
+    h << "</table>\n";
+  }
+  const nlohmann::json& cl = at(c, "min_clearance_mm");
+  if (cl.is_object() && !cl.empty()) {
+    const nlohmann::json& need = at(c, "needed_stickout_mm");
+    h << "<table><tr><th>tool</th><th>holder clearance (mm)</th><th>shank clearance "
+         "(mm)</th><th>line</th><th>needed stick-out (mm)</th></tr>\n";
+    for (const auto& [tool, v] : cl.items())
+      h << "<tr><td>" << xmlEscape(tool) << "</td><td class=\"num\">"
+        << xmlEscape(valueText(at(v, "holder"))) << "</td><td class=\"num\">"
+        << xmlEscape(valueText(at(v, "shank"))) << "</td><td class=\"num\">"
+        << xmlEscape(valueText(at(v, "line"))) << "</td><td class=\"num\">"
+        << xmlEscape(need.is_object() && need.contains(tool) ? valueText(need[tool]) : "")
+        << "</td></tr>\n";
+    h << "</table>\n<p>Clearances are measured within " << xmlEscape(valueText(at(c, "horizon_mm")))
+      << " mm (null: nothing came that close).</p>\n";
+  }
+}
+
 std::string reportHtml(const ReportContent& c) {
   const nlohmann::json& m = c.metrics;
   const nlohmann::json& in = at(m, "inputs");
@@ -173,6 +247,8 @@ std::string reportHtml(const ReportContent& c) {
   if (!verdict.empty())
     h << "<p><span class=\"verdict " << (verdict == "pass" ? "pass" : "fail") << "\">"
       << xmlEscape(verdict == "pass" ? "PASS" : "FAIL") << "</span></p>\n";
+
+  collisionsSection(h, m);
 
   // Scene and tools.
   h << "<h2>Scene and tools</h2>\n<table>\n";

@@ -10,6 +10,13 @@
 namespace voxcam::simulator {
 
 namespace {
+
+// "T3", appended piecewise: GCC 12 misfires -Wrestrict on "T" + std::to_string(n) (PR 105329).
+std::string tLabel(int n) {
+  std::string s = "T";
+  s += std::to_string(n);
+  return s;
+}
 constexpr uint8_t kRapidBit = 1, kShankBit = 2, kPlungeBit = 4;
 constexpr size_t kProgressMoves = 20000;  // shorter runs stay silent
 
@@ -80,7 +87,7 @@ const Cutter& Simulation::cutterFor(int toolNumber) const {
 }
 
 uint32_t Simulation::toolIndex(int toolNumber, int line) {
-  if (shapes_.size() == 1) return 0;
+  if (nShapes_ == 1) return 0;
   const auto it = shapeOf_.find(toolNumber);
   if (it == shapeOf_.end())
     throw InputError("no tool given for T" + std::to_string(toolNumber) + " (--tool T" +
@@ -121,7 +128,7 @@ void Simulation::cutFrom(size_t first) {
     const gcode::Move& m = moves_[i];
     if (m.fromUnknown) continue;  // the assumed start: nothing known to cut along the way
     // With several tools, motion before the first tool change has no tool in the spindle.
-    if (m.tool == 0 && shapes_.size() > 1 && !shapeOf_.count(0)) continue;
+    if (m.tool == 0 && nShapes_ > 1 && !shapeOf_.count(0)) continue;
     const uint32_t t = toolIndex(m.tool, m.line);
     const size_t before = pending_.size();
     appendMove(m, uint32_t(i), t);
@@ -244,7 +251,7 @@ void Simulation::takeChecks(const CheckResult* res, size_t n, bool fixture,
   for (size_t p = 0; p < n; ++p) {
     const CutPrimitive& c = group_[p];
     const gcode::Move& m = moves_[c.move];
-    const std::string tool = "T" + std::to_string(m.tool);
+    const std::string tool = tLabel(m.tool);
     ToolClearance& tc = perTool_[tool];
     const Cutter& cutter = cutterFor(m.tool);
     tc.stickout = cutter.length();
@@ -322,7 +329,7 @@ void Simulation::applyBatch(std::vector<CutPrimitive>& prims) {
       if (checking_) {
         CollisionEvent e;
         e.cls = "rapid";
-        e.tool = "T" + std::to_string(m.tool);
+        e.tool = tLabel(m.tool);
         e.line = m.line;
         e.move = mi;
         e.at = Vec3d(r.at[0], r.at[1], r.at[2]);
@@ -384,7 +391,7 @@ Collisions Simulation::collisions() const {
   for (const gcode::Move& m : moves_) {
     if (m.fromUnknown) continue;
     if (m.tool == 0 && tools_.size() > 1 && !tools_.count(0)) continue;
-    const std::string tool = "T" + std::to_string(m.tool);
+    const std::string tool = tLabel(m.tool);
     if (c.perTool.count(tool)) continue;
     const auto it = tools_.size() == 1 ? tools_.begin() : tools_.find(m.tool);
     if (it == tools_.end()) continue;

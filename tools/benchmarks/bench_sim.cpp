@@ -143,10 +143,12 @@ struct Timed {
 // `moves` by value: the job hands the interpreter's list to the simulation (job_common.cpp,
 // Simulation::run(MoveList&&)), so the timed region holds no copy of it (until issue 5 it
 // copied the 1M moves, 160 MB, inside run()).
-Timed runOn(Backend b, Stock stock, gcode::MoveList moves, const Cutter& c) {
+Timed runOn(Backend b, Stock stock, gcode::MoveList moves, const Cutter& c,
+            bool collisions = true) {
   SimulationOptions o;
   o.backend = b;
   o.progress = false;
+  o.collisions = collisions;
   const double before = stock.insideVolume();
   using Clock = std::chrono::steady_clock;
   const auto since = [](Clock::time_point t) {
@@ -225,7 +227,26 @@ struct ScopedEnv {
   }
 };
 
-bench::BenchResult finishCase(Backend b, double voxel, bool v0 = false) {
+// Collision checking variants of the finishing case (issue 20): "nocheck" turns the checks off,
+// "holder" adds an ER32 holder at the default stick-out (36 mm: far above the stock, one box test
+// per primitive), "holder near" a 6 mm stick-out whose holder nose runs 2–4 mm above the blank's
+// top, so every primitive is checked against the stock (the worst case: no collision, all work).
+enum class Check { Default, Off, Holder, HolderNear };
+
+Cutter finishTool(Check k) {
+  switch (k) {
+    case Check::Holder:
+      return Cutter::parse(R"({"type": "ball", "D": 6, "holder": "ER32"})");
+    case Check::HolderNear:
+      return Cutter::parse(R"({"type": "ball", "D": 6, "flute": 4, "stickout": 6,
+                               "holder": "ER32"})");
+    default:
+      return Cutter::ball(6);
+  }
+}
+
+bench::BenchResult finishCase(Backend b, double voxel, bool v0 = false,
+                              Check check = Check::Default) {
   bench::BenchResult r;
   if (b == Backend::Cuda && !cudaAvailable()) {
     r.skipped = true;
@@ -242,7 +263,7 @@ bench::BenchResult finishCase(Backend b, double voxel, bool v0 = false) {
   if (b == Backend::Cuda)
     std::fprintf(stderr, "[sim cuda] case finish %.2f mm, %zu moves%s\n", voxel, n,
                  v0 ? " (v0)" : "");
-  const Timed t = runOn(b, std::move(blank), moves, Cutter::ball(6));
+  const Timed t = runOn(b, std::move(blank), moves, finishTool(check), check != Check::Off);
   const double perMove = t.seconds / double(n);
   r.seconds = t.seconds;
   r.metrics = {{"moves", double(n)},
@@ -296,6 +317,24 @@ bench::BenchResult roughCase(Backend b) {
 VOXCAM_BENCH("sim/finish ball6 0.1mm cpu") { return finishCase(Backend::Cpu, 0.1); }
 VOXCAM_BENCH("sim/finish ball6 0.1mm cuda") { return finishCase(Backend::Cuda, 0.1); }
 VOXCAM_BENCH("sim/finish ball6 0.1mm cuda v0") { return finishCase(Backend::Cuda, 0.1, true); }
+VOXCAM_BENCH("sim/finish ball6 0.1mm cpu nocheck") {
+  return finishCase(Backend::Cpu, 0.1, false, Check::Off);
+}
+VOXCAM_BENCH("sim/finish ball6 0.1mm cpu holder") {
+  return finishCase(Backend::Cpu, 0.1, false, Check::Holder);
+}
+VOXCAM_BENCH("sim/finish ball6 0.1mm cpu holder near") {
+  return finishCase(Backend::Cpu, 0.1, false, Check::HolderNear);
+}
+VOXCAM_BENCH("sim/finish ball6 0.1mm cuda nocheck") {
+  return finishCase(Backend::Cuda, 0.1, false, Check::Off);
+}
+VOXCAM_BENCH("sim/finish ball6 0.1mm cuda holder") {
+  return finishCase(Backend::Cuda, 0.1, false, Check::Holder);
+}
+VOXCAM_BENCH("sim/finish ball6 0.1mm cuda holder near") {
+  return finishCase(Backend::Cuda, 0.1, false, Check::HolderNear);
+}
 VOXCAM_BENCH("sim/finish ball6 0.05mm cpu") { return finishCase(Backend::Cpu, 0.05); }
 VOXCAM_BENCH("sim/finish ball6 0.05mm cuda") { return finishCase(Backend::Cuda, 0.05); }
 VOXCAM_BENCH("sim/finish ball6 0.05mm cuda v0") { return finishCase(Backend::Cuda, 0.05, true); }
