@@ -68,6 +68,8 @@ CheckShape makeCheckShape(const Cutter& cutter, bool withCutter) {
     z += g.h;
   }
   s.cutter = withCutter ? 1 : 0;
+  s.cutterRadius = cutter.radius();
+  s.cutterTop = flute;
   s.stickout = stick;
   s.hasHolder = (!as.holder.empty() || !as.spindle.empty()) ? 1 : 0;
   s.radius = withCutter ? cutter.radius() : 0;
@@ -105,11 +107,12 @@ void checkCpu(const StockView& g, const double* mlo, const double* mhi, double m
     const CheckShape& s = shapes[c.tool];
     if (s.n == 0 && !s.cutter) continue;
     const ToolShape& ts = tools[c.tool];
-    const BrickRange r = checkBricks(g, s, c, mlo, mhi, mr, horizon);
+    CheckResult& res = out[p];
+    for (int u = 0; u < checkUnits(s); ++u) {
+    const BrickRange r = checkBricks(g, unitBox(s, u), c, mlo, mhi, mr, horizon);
     if (r.empty()) continue;
     const int ni = r.i1 - r.i0 + 1, nj = r.j1 - r.j0 + 1, nk = r.k1 - r.k0 + 1;
     const int64_t total = int64_t(ni) * nj * nk;
-    CheckResult& res = out[p];
 #pragma omp parallel for schedule(dynamic, 16)
     for (int64_t q = 0; q < total; ++q) {
       const int bi = r.i0 + int(q % ni), bj = r.j0 + int((q / ni) % nj),
@@ -125,7 +128,7 @@ void checkCpu(const StockView& g, const double* mlo, const double* mhi, double m
         unsigned long long key[kNumCls], vol[kNumCls];
         unsigned int need;
         // With sm = w + hd the reach covers every voxel of the brick (gap bound below H).
-        checkVoxel(s, ts, c, x, y, z, w + hd + tolB, horizon, v, tolB, 0, key, vol, &need);
+        checkVoxel(s, ts, c, x, y, z, w + hd + tolB, horizon, v, tolB, 0, u, key, vol, &need);
         bool any = false;
         for (int k = 0; k < kNumCls; ++k) any = any || key[k] != kNoGap;
         if (!any) continue;
@@ -147,7 +150,7 @@ void checkCpu(const StockView& g, const double* mlo, const double* mhi, double m
         unsigned long long key[kNumCls], vol[kNumCls];
         unsigned int need;
         checkVoxel(s, ts, c, g.ox + v * i, g.oy + v * j, g.oz + v * k, sm, horizon, v, tolV,
-                   uint32_t(b) * uint32_t(kBV) + uint32_t(l), key, vol, &need);
+                   uint32_t(b) * uint32_t(kBV) + uint32_t(l), u, key, vol, &need);
         for (int cl = 0; cl < kNumCls; ++cl) {
           bestKey[cl] = std::min(bestKey[cl], key[cl]);
           sumVol[cl] += vol[cl];
@@ -159,6 +162,7 @@ void checkCpu(const StockView& g, const double* mlo, const double* mhi, double m
         if (sumVol[cl]) atomicAddU64(res.volume[cl], sumVol[cl]);
       }
       if (bestNeed) atomicMaxU32(res.needKey, bestNeed);
+    }
     }
   }
 }

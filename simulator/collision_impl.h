@@ -52,7 +52,27 @@ struct CheckShape {
   double zLow, zHigh;     // lowest and highest tool-frame height of the checked parts
   double stickout;        // holder nose above the tip (needed stick-out reference)
   int hasHolder;          // any holder or spindle part
+  double cutterRadius, cutterTop;  // the flutes' reach (cutter == 1)
 };
+
+// The units of work of a shape: its parts, then the flutes when they count. The brick loops walk
+// each unit's own box (a wide holder far above the stock costs nothing where the shank is near).
+VOXCAM_HD_INLINE int checkUnits(const CheckShape& s) { return s.n + (s.cutter ? 1 : 0); }
+
+// The shape restricted to unit u for its box (radius, zLow, zHigh).
+VOXCAM_HD_INLINE CheckShape unitBox(const CheckShape& s, int u) {
+  CheckShape b = s;
+  if (u < s.n) {
+    b.radius = dmax(s.part[u].r0, s.part[u].r1);
+    b.zLow = s.part[u].z0;
+    b.zHigh = s.part[u].z1;
+  } else {
+    b.radius = s.cutterRadius;
+    b.zLow = 0;
+    b.zHigh = s.cutterTop;
+  }
+  return b;
+}
 
 // Per primitive: per class the smallest gap key, the overlap volume (fixed point, kVolumeUnit
 // voxel³) and the needed stick-out key (ordered float, max; 0 = none).
@@ -171,10 +191,12 @@ VOXCAM_HD_INLINE double decodeTarget(uint8_t b, double w) { return w * (double(b
 // One voxel (workpiece point x, y, z with target value sm, voxel id `vid`) against one primitive:
 // updates `out` (plain stores; the caller merges with min / add / max as its threads need). The
 // per-class record is returned in gapKey[], volume in vol[], the needed stick-out key in *need.
+// `only`: the one unit (checkUnits) to evaluate, or -1 for all.
 VOXCAM_HD_INLINE void checkVoxel(const CheckShape& s, const ToolShape& ts, const CutPrimitive& c,
                                  double x, double y, double z, double sm, double H, double voxel,
-                                 double tol, unsigned int vid, unsigned long long* gapKey,
-                                 unsigned long long* vol, unsigned int* need) {
+                                 double tol, unsigned int vid, int only,
+                                 unsigned long long* gapKey, unsigned long long* vol,
+                                 unsigned int* need) {
   for (int k = 0; k < kNumCls; ++k) {
     gapKey[k] = kNoGap;
     vol[k] = 0;
@@ -199,11 +221,16 @@ VOXCAM_HD_INLINE void checkVoxel(const CheckShape& s, const ToolShape& ts, const
   double dCls[kNumCls];
   for (int k = 0; k < kNumCls; ++k) dCls[k] = 1e30;
   for (int i = 0; i < s.n; ++i) {
+    if (only >= 0 && only != i) continue;
     const CheckPart& p = s.part[i];
+    // The part's own reach first (the bounds above are the whole assembly's): a holder far
+    // above the stock costs no sweep where only the shank is near.
+    if (qz - zlow < p.z0 - reach || qz - zhigh > p.z1 + reach || r - dmax(p.r0, p.r1) >= reach)
+      continue;
     const double d = sweepFrustum(p, qx, qy, qz, dx, dy, dz, -1e30, hi, tol);
     dCls[p.cls] = dmin(dCls[p.cls], d);
   }
-  if (s.cutter) {
+  if (s.cutter && (only < 0 || only == s.n)) {
     double dc, dsh;
     sweptDistance(ts, c, c.ca, c.sa, x, y, z, -1e30, hi, tol, &dc, &dsh);
     dCls[kClsCutter] = dc;

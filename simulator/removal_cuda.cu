@@ -446,8 +446,9 @@ __global__ void checkKernel(StockView g, const CheckShape* shapes, const ToolSha
   const CheckShape& s = shapes[c.tool];
   if (s.n == 0 && !s.cutter) return;
   const double mlo[3] = {mlo0, mlo1, mlo2}, mhi[3] = {mhi0, mhi1, mhi2};
-  const BrickRange r = checkBricks(g, s, c, mlo, mhi, mr, horizon);
-  if (r.empty()) return;
+  for (int u = 0; u < checkUnits(s); ++u) {
+  const BrickRange r = checkBricks(g, unitBox(s, u), c, mlo, mhi, mr, horizon);
+  if (r.empty()) continue;
   const long long ni = r.i1 - r.i0 + 1, nj = r.j1 - r.j0 + 1, nk = r.k1 - r.k0 + 1;
   const long long total = ni * nj * nk * kBV;
   const double v = g.voxel;
@@ -469,12 +470,13 @@ __global__ void checkKernel(StockView g, const CheckShape* shapes, const ToolSha
     unsigned int need;
     checkVoxel(s, tools[c.tool], c, g.ox + v * i, g.oy + v * j, g.oz + v * k,
                decodeTarget(byte, g.w), horizon, v, tolV,
-               uint32_t(b) * uint32_t(kBV) + uint32_t(l), key, vol, &need);
+               uint32_t(b) * uint32_t(kBV) + uint32_t(l), u, key, vol, &need);
     for (int cl = 0; cl < kNumCls; ++cl) {
       if (key[cl] != kNoGap) atomicMin(&out[p].minKey[cl], key[cl]);
       if (vol[cl]) atomicAdd(&out[p].volume[cl], vol[cl]);
     }
     if (need) atomicMax(&out[p].needKey, need);
+  }
   }
 }
 
