@@ -1,8 +1,8 @@
 #include "core/cutter.h"
 
+#include <cctype>
 #include <cmath>
 #include <nlohmann/json.hpp>
-#include <cctype>
 #include <optional>
 #include <string_view>
 #include <vector>
@@ -199,8 +199,9 @@ Cutter parseJson(std::string_view text, std::optional<double>& flute) {
   Cutter c;
   if (type) {
     if (generalizedKeys)
-      throw InputError("key 'type' and the generalized keys R1, R2, beta1_deg, beta2_deg, L "
-                       "exclude each other");
+      throw InputError(
+          "key 'type' and the generalized keys R1, R2, beta1_deg, beta2_deg, L "
+          "exclude each other");
     if (!D) throw InputError("key 'D' is missing (the cutting diameter)");
     const std::string& t = *type;
     auto need = [&](const std::optional<double>& v, const char* k) {
@@ -223,8 +224,7 @@ Cutter parseJson(std::string_view text, std::optional<double>& flute) {
       throw InputError("key 'type': unknown tool type '" + t +
                        "' (flat, ball, bull, vee, taper, drill)");
   } else {
-    if (D || r || angle || tipD)
-      throw InputError("keys D, r, angle, tip_d need key 'type'");
+    if (D || r || angle || tipD) throw InputError("keys D, r, angle, tip_d need key 'type'");
     c = Cutter::generalized(p);
   }
   if (flute) {

@@ -45,9 +45,9 @@ struct ToolAssembly {
   double neckLength = 0;    // reach: from the tip to the neck's top (mm)
   std::vector<RevolvedSegment> holder;
   std::vector<RevolvedSegment> spindle;
-  std::string holderName;   // the preset's name ("ER32"), "" for explicit segments or none
+  std::string holderName;  // the preset's name ("ER32"), "" for explicit segments or none
   bool stickoutGiven = false;
-  int flutes = 0;           // informational (0: unknown)
+  int flutes = 0;                // informational (0: unknown)
   double holderHeight() const;   // sum of the holder segments' heights
   double spindleHeight() const;  // sum of the spindle segments' heights
 };

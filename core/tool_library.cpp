@@ -92,8 +92,8 @@ std::pair<int, Cutter> fusionTool(const Ctx& cx, const json& e, const std::strin
                        "' is not supported (flat, ball, bull nose end mill, drill, spot drill, "
                        "chamfer mill)");
     if (g->contains("LCF")) c.setFluteLength(num(cx, *g, "LCF", gw, true) * scale);
-    const double shankR = g->contains("SFDM") ? num(cx, *g, "SFDM", gw, true) * scale / 2
-                                              : c.shankRadius();
+    const double shankR =
+        g->contains("SFDM") ? num(cx, *g, "SFDM", gw, true) * scale / 2 : c.shankRadius();
     const bool hasLB = g->contains("LB");
     if (hasLB || g->contains("SFDM")) {
       const double lb = hasLB ? num(cx, *g, "LB", gw, true) * scale : c.length();
@@ -168,7 +168,8 @@ std::pair<int, Cutter> camoticsTool(const Ctx& cx, const std::string& key, const
     else if (shape == "conical")
       c = Cutter::vee(D, num(cx, e, "angle", where, false, 90));
     else
-      throw InputError("shape '" + shape + "' is not supported (cylindrical, ballnose, snubnose, "
+      throw InputError("shape '" + shape +
+                       "' is not supported (cylindrical, ballnose, snubnose, "
                        "conical)");
     if (e.contains("length")) {
       const double L = num(cx, e, "length", where, true) * scale;

@@ -425,7 +425,8 @@ struct Interpreter::Impl : ParameterSource {
       const double v = b.word(kAxes[k]) * scale(k);
       if (g53) t[k] = v;
       else if (absolute) t[k] = v + off[k];
-      else t[k] = pos[k] + v;
+      else
+        t[k] = pos[k] + v;
     }
     return t;
   }
@@ -575,8 +576,7 @@ struct Interpreter::Impl : ParameterSource {
         }
       }
     }
-    if (g53 && mv != 0 && mv != 10)
-      fail("must use G0 or G1 with G53", L, b.gCol[kGNonModal]);
+    if (g53 && mv != 0 && mv != 10) fail("must use G0 or G1 with G53", L, b.gCol[kGNonModal]);
     if (g53 && !absolute) fail("cannot use G53 incremental", L, b.gCol[kGNonModal]);
     if (mv != kNoCode) doMotion(b, mv, mvCol, axes, g53);
     // 25. stop

@@ -39,7 +39,7 @@ struct Diagnostic {
 struct InterpreterOptions {
   Units defaultUnits = Units::Mm;          // --units-in: the machine's power-on units
   Dialect dialect = Dialect::LinuxCNC;
-  std::map<int, ToolDef> toolTable;        // overrides header comments; used by G43 H
+  std::map<int, ToolDef> toolTable;  // overrides header comments; used by G43 H
   // Centre-format arcs: start/end radius mismatch allowed, mm — at least LinuxCNC's own
   // (0.0028 in / 0.028 mm), and only an error when the relative mismatch also exceeds 0.1 %.
   double arcTolerance = 1e-3;

@@ -171,16 +171,17 @@ static void collisionsSection(std::ostringstream& h, const nlohmann::json& m) {
   if (!c.is_object()) return;
   h << "<h2>Collisions</h2>\n";
   const size_t count = at(c, "count").is_number() ? at(c, "count").get<size_t>() : 0;
-  h << "<p>" << (count == 0 ? "No collisions." : std::to_string(count) + " collision" +
-                                                     (count == 1 ? "" : "s") + ".")
+  h << "<p>"
+    << (count == 0 ? "No collisions."
+                   : std::to_string(count) + " collision" + (count == 1 ? "" : "s") + ".")
     << "</p>\n";
   if (at(c, "by_class").is_object()) {
     h << "<table><tr>";
     for (const auto& [k, v] : at(c, "by_class").items()) h << "<th>" << xmlEscape(k) << "</th>";
     h << "</tr>\n<tr>";
     for (const auto& [k, v] : at(c, "by_class").items())
-      h << "<td class=\"num " << (v.is_number() && v.get<double>() > 0 ? "fail" : "pass")
-        << "\">" << xmlEscape(valueText(v)) << "</td>";
+      h << "<td class=\"num " << (v.is_number() && v.get<double>() > 0 ? "fail" : "pass") << "\">"
+        << xmlEscape(valueText(v)) << "</td>";
     h << "</tr></table>\n";
   }
   // The program's lines, for the context of each event.
@@ -203,18 +204,16 @@ static void collisionsSection(std::ostringstream& h, const nlohmann::json& m) {
           where += (where.empty() ? "" : ", ") + numText(x.is_number() ? x.get<double>() : 0);
       const int line = at(e, "line").is_number() ? at(e, "line").get<int>() : 0;
       std::string ctx;
-      for (int l = std::max(1, line - 2); line > 0 && l <= line + 2 && l <= int(lines.size());
-           ++l)
+      for (int l = std::max(1, line - 2); line > 0 && l <= line + 2 && l <= int(lines.size()); ++l)
         ctx += (l == line ? "&gt; " : "&nbsp; ") + std::to_string(l) + ": " +
                xmlEscape(lines[size_t(l - 1)]) + "<br>";
       std::string cls = valueText(at(e, "class"));
       if (at(e, "part").is_string()) cls += " (" + at(e, "part").get<std::string>() + ")";
       h << "<tr><td class=\"fail\">" << xmlEscape(cls) << "</td><td>"
-        << xmlEscape(valueText(at(e, "tool"))) << "</td><td class=\"num\">" << line
-        << "</td><td>" << xmlEscape(where) << "</td><td class=\"num\">"
-        << xmlEscape(valueText(at(e, "depth_mm"))) << "</td><td class=\"num\">"
-        << xmlEscape(valueText(at(e, "volume_mm3"))) << "</td><td><code>" << ctx
-        << "</code></td></tr>\n";
+        << xmlEscape(valueText(at(e, "tool"))) << "</td><td class=\"num\">" << line << "</td><td>"
+        << xmlEscape(where) << "</td><td class=\"num\">" << xmlEscape(valueText(at(e, "depth_mm")))
+        << "</td><td class=\"num\">" << xmlEscape(valueText(at(e, "volume_mm3")))
+        << "</td><td><code>" << ctx << "</code></td></tr>\n";
     }
     h << "</table>\n";
   }

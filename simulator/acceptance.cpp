@@ -55,10 +55,11 @@ AcceptanceSpec parseSpec(const nlohmann::json& j, const std::string& where) {
             where + ": " + key);
       s.ignoreUncut = v.get<bool>();
     } else if (key == "max_collisions") {
-      if (!v.is_number_integer() && !(v.is_number() && v.get<double>() == std::floor(v.get<double>())))
-        throw InputError("expected a whole number for 'max_collisions', got " +
-                             std::string(v.type_name()),
-                         where + ": " + key);
+      if (!v.is_number_integer() &&
+          !(v.is_number() && v.get<double>() == std::floor(v.get<double>())))
+        throw InputError(
+            "expected a whole number for 'max_collisions', got " + std::string(v.type_name()),
+            where + ": " + key);
       s.maxCollisions = number(v, key, where);
     } else if (key == "min_holder_clearance_mm") {
       s.minHolderClearanceMm = number(v, key, where);
@@ -138,8 +139,8 @@ std::vector<Check> collisionChecks(const AcceptanceSpec& spec, const CheckInputs
     c.pass = !in.holderClearance || *in.holderClearance >= *spec.minHolderClearanceMm;
     if (!in.holderClearance) c.value = -1;  // nothing came within the horizon: passes
     if (!c.pass)
-      c.message = "holder clearance " + fmt(c.value) + " mm is below the minimum " +
-                  fmt(c.limit) + " mm";
+      c.message =
+          "holder clearance " + fmt(c.value) + " mm is below the minimum " + fmt(c.limit) + " mm";
     out.push_back(c);
   }
   return out;
@@ -162,13 +163,14 @@ nlohmann::json checksJson(const std::vector<Check>& checks) {
 }
 
 nlohmann::json specJson(const AcceptanceSpec& s) {
-  return {{"max_gouge_mm", s.maxGougeMm},
-          {"max_scallop_mm", s.maxScallopMm},
-          {"max_residual_mm", s.maxResidualMm},
-          {"ignore_uncut", s.ignoreUncut},
-          {"max_collisions", s.maxCollisions},
-          {"min_holder_clearance_mm", s.minHolderClearanceMm ? nlohmann::json(*s.minHolderClearanceMm)
-                                                             : nlohmann::json(nullptr)}};
+  return {
+      {"max_gouge_mm", s.maxGougeMm},
+      {"max_scallop_mm", s.maxScallopMm},
+      {"max_residual_mm", s.maxResidualMm},
+      {"ignore_uncut", s.ignoreUncut},
+      {"max_collisions", s.maxCollisions},
+      {"min_holder_clearance_mm",
+       s.minHolderClearanceMm ? nlohmann::json(*s.minHolderClearanceMm) : nlohmann::json(nullptr)}};
 }
 
 std::string junitXml(const std::vector<Check>& checks, double seconds, const std::string& suite) {

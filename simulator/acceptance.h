@@ -11,8 +11,8 @@
 // the class has any, and "min_holder_clearance" (the smallest holder clearance over the tools)
 // when min_holder_clearance_mm is set.
 #include <map>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,8 +23,8 @@ struct AcceptanceSpec {
   double maxScallopMm = 0.02;
   double maxResidualMm = 0.35;
   bool ignoreUncut = false;
-  double maxCollisions = 0;                       // count
-  std::optional<double> minHolderClearanceMm;     // mm
+  double maxCollisions = 0;                    // count
+  std::optional<double> minHolderClearanceMm;  // mm
 };
 
 // `where` names the source in messages ("SPEC.json path" or "scene.spec"). Throws InputError.

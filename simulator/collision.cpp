@@ -96,8 +96,8 @@ void clearResults(CheckResult* out, size_t n) {
 }
 
 void checkCpu(const StockView& g, const double* mlo, const double* mhi, double mr,
-              const CheckShape* shapes, const ToolShape* tools, const CutPrimitive* prims,
-              size_t n, double horizon, CheckResult* out) {
+              const CheckShape* shapes, const ToolShape* tools, const CutPrimitive* prims, size_t n,
+              double horizon, CheckResult* out) {
   clearResults(out, n);
   const double v = g.voxel, w = g.w;
   const double hd = 0.5 * std::sqrt(3.0) * (kB - 1) * v;
@@ -109,60 +109,60 @@ void checkCpu(const StockView& g, const double* mlo, const double* mhi, double m
     const ToolShape& ts = tools[c.tool];
     CheckResult& res = out[p];
     for (int u = 0; u < checkUnits(s); ++u) {
-    const BrickRange r = checkBricks(g, unitBox(s, u), c, mlo, mhi, mr, horizon);
-    if (r.empty()) continue;
-    const int ni = r.i1 - r.i0 + 1, nj = r.j1 - r.j0 + 1, nk = r.k1 - r.k0 + 1;
-    const int64_t total = int64_t(ni) * nj * nk;
+      const BrickRange r = checkBricks(g, unitBox(s, u), c, mlo, mhi, mr, horizon);
+      if (r.empty()) continue;
+      const int ni = r.i1 - r.i0 + 1, nj = r.j1 - r.j0 + 1, nk = r.k1 - r.k0 + 1;
+      const int64_t total = int64_t(ni) * nj * nk;
 #pragma omp parallel for schedule(dynamic, 16)
-    for (int64_t q = 0; q < total; ++q) {
-      const int bi = r.i0 + int(q % ni), bj = r.j0 + int((q / ni) % nj),
-                bk = r.k0 + int(q / (int64_t(ni) * nj));
-      const int b = bi + g.bx * (bj + g.by * bk);
-      const uint32_t t = g.table[b];
-      if (t == kTagOutside) continue;
-      // Brick test at the centre: every gap in the brick is at least d − hd − tolB − w.
-      {
-        const double x = g.ox + v * (bi * kB + 0.5 * (kB - 1));
-        const double y = g.oy + v * (bj * kB + 0.5 * (kB - 1));
-        const double z = g.oz + v * (bk * kB + 0.5 * (kB - 1));
-        unsigned long long key[kNumCls], vol[kNumCls];
-        unsigned int need;
-        // With sm = w + hd the reach covers every voxel of the brick (gap bound below H).
-        checkVoxel(s, ts, c, x, y, z, w + hd + tolB, horizon, v, tolB, 0, u, key, vol, &need);
-        bool any = false;
-        for (int k = 0; k < kNumCls; ++k) any = any || key[k] != kNoGap;
-        if (!any) continue;
-      }
-      const uint8_t* vox = t >= 2 ? g.pool + size_t(t - 2) * kBV : nullptr;
-      unsigned long long bestKey[kNumCls], sumVol[kNumCls];
-      for (int k = 0; k < kNumCls; ++k) {
-        bestKey[k] = kNoGap;
-        sumVol[k] = 0;
-      }
-      unsigned int bestNeed = 0;
-      for (int l = 0; l < kBV; ++l) {
-        const int li = l % kB, lj = (l / kB) % kB, lk = l / (kB * kB);
-        const int i = bi * kB + li, j = bj * kB + lj, k = bk * kB + lk;
-        if (i >= g.nx || j >= g.ny || k >= g.nz) continue;
-        const uint8_t byte = vox ? vox[l] : uint8_t(255);
-        if (byte == 0) continue;
-        const double sm = decodeTarget(byte, w);
-        unsigned long long key[kNumCls], vol[kNumCls];
-        unsigned int need;
-        checkVoxel(s, ts, c, g.ox + v * i, g.oy + v * j, g.oz + v * k, sm, horizon, v, tolV,
-                   uint32_t(b) * uint32_t(kBV) + uint32_t(l), u, key, vol, &need);
-        for (int cl = 0; cl < kNumCls; ++cl) {
-          bestKey[cl] = std::min(bestKey[cl], key[cl]);
-          sumVol[cl] += vol[cl];
+      for (int64_t q = 0; q < total; ++q) {
+        const int bi = r.i0 + int(q % ni), bj = r.j0 + int((q / ni) % nj),
+                  bk = r.k0 + int(q / (int64_t(ni) * nj));
+        const int b = bi + g.bx * (bj + g.by * bk);
+        const uint32_t t = g.table[b];
+        if (t == kTagOutside) continue;
+        // Brick test at the centre: every gap in the brick is at least d − hd − tolB − w.
+        {
+          const double x = g.ox + v * (bi * kB + 0.5 * (kB - 1));
+          const double y = g.oy + v * (bj * kB + 0.5 * (kB - 1));
+          const double z = g.oz + v * (bk * kB + 0.5 * (kB - 1));
+          unsigned long long key[kNumCls], vol[kNumCls];
+          unsigned int need;
+          // With sm = w + hd the reach covers every voxel of the brick (gap bound below H).
+          checkVoxel(s, ts, c, x, y, z, w + hd + tolB, horizon, v, tolB, 0, u, key, vol, &need);
+          bool any = false;
+          for (int k = 0; k < kNumCls; ++k) any = any || key[k] != kNoGap;
+          if (!any) continue;
         }
-        bestNeed = std::max(bestNeed, need);
+        const uint8_t* vox = t >= 2 ? g.pool + size_t(t - 2) * kBV : nullptr;
+        unsigned long long bestKey[kNumCls], sumVol[kNumCls];
+        for (int k = 0; k < kNumCls; ++k) {
+          bestKey[k] = kNoGap;
+          sumVol[k] = 0;
+        }
+        unsigned int bestNeed = 0;
+        for (int l = 0; l < kBV; ++l) {
+          const int li = l % kB, lj = (l / kB) % kB, lk = l / (kB * kB);
+          const int i = bi * kB + li, j = bj * kB + lj, k = bk * kB + lk;
+          if (i >= g.nx || j >= g.ny || k >= g.nz) continue;
+          const uint8_t byte = vox ? vox[l] : uint8_t(255);
+          if (byte == 0) continue;
+          const double sm = decodeTarget(byte, w);
+          unsigned long long key[kNumCls], vol[kNumCls];
+          unsigned int need;
+          checkVoxel(s, ts, c, g.ox + v * i, g.oy + v * j, g.oz + v * k, sm, horizon, v, tolV,
+                     uint32_t(b) * uint32_t(kBV) + uint32_t(l), u, key, vol, &need);
+          for (int cl = 0; cl < kNumCls; ++cl) {
+            bestKey[cl] = std::min(bestKey[cl], key[cl]);
+            sumVol[cl] += vol[cl];
+          }
+          bestNeed = std::max(bestNeed, need);
+        }
+        for (int cl = 0; cl < kNumCls; ++cl) {
+          if (bestKey[cl] != kNoGap) atomicMinU64(res.minKey[cl], bestKey[cl]);
+          if (sumVol[cl]) atomicAddU64(res.volume[cl], sumVol[cl]);
+        }
+        if (bestNeed) atomicMaxU32(res.needKey, bestNeed);
       }
-      for (int cl = 0; cl < kNumCls; ++cl) {
-        if (bestKey[cl] != kNoGap) atomicMinU64(res.minKey[cl], bestKey[cl]);
-        if (sumVol[cl]) atomicAddU64(res.volume[cl], sumVol[cl]);
-      }
-      if (bestNeed) atomicMaxU32(res.needKey, bestNeed);
-    }
     }
   }
 }
@@ -204,12 +204,9 @@ nlohmann::json Collisions::toJson() const {
   }
   nlohmann::json ev = nlohmann::json::array();
   for (const CollisionEvent& e : events) {
-    nlohmann::json j = {{"class", e.cls},
-                        {"tool", e.tool},
-                        {"line", e.line},
-                        {"at", {e.at.x(), e.at.y(), e.at.z()}},
-                        {"depth_mm", e.depthMm},
-                        {"volume_mm3", e.volumeMm3}};
+    nlohmann::json j = {{"class", e.cls},        {"tool", e.tool},
+                        {"line", e.line},        {"at", {e.at.x(), e.at.y(), e.at.z()}},
+                        {"depth_mm", e.depthMm}, {"volume_mm3", e.volumeMm3}};
     if (!e.part.empty()) j["part"] = e.part;
     if (!e.message.empty()) j["message"] = e.message;
     ev.push_back(j);
@@ -224,9 +221,8 @@ nlohmann::json Collisions::toJson() const {
     if (c.hasHolder)
       need[tool] = c.neededStickout ? nlohmann::json(*c.neededStickout) : nlohmann::json(nullptr);
   }
-  return {{"count", count()},       {"by_class", byClass},
-          {"events", ev},           {"min_clearance_mm", clear},
-          {"needed_stickout_mm", need}, {"horizon_mm", horizonMm}};
+  return {{"count", count()},          {"by_class", byClass},        {"events", ev},
+          {"min_clearance_mm", clear}, {"needed_stickout_mm", need}, {"horizon_mm", horizonMm}};
 }
 
 }  // namespace voxcam::simulator

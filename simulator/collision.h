@@ -43,21 +43,21 @@ const char* collisionClassName(int cls);  // 0..4 as collision_impl.h, 5 rapid, 
 constexpr int kClassRapid = 5, kClassFixture = 6, kClassTravel = 7, kNumClasses = 8;
 
 struct CollisionEvent {
-  std::string cls;        // holder | spindle | shank | neck | rapid | fixture | travel
-  std::string tool;       // "T1" ("T?" for a single tool serving every number: "all")
-  std::string part;       // fixture events: the tool part that touched it (holder, flutes, ...)
+  std::string cls;   // holder | spindle | shank | neck | rapid | fixture | travel
+  std::string tool;  // "T1" ("T?" for a single tool serving every number: "all")
+  std::string part;  // fixture events: the tool part that touched it (holder, flutes, ...)
   int line = 0;
-  uint32_t move = 0;      // index into the simulation's moves (travel: 0)
+  uint32_t move = 0;  // index into the simulation's moves (travel: 0)
   Vec3d at = Vec3d::Zero();
-  double depthMm = 0;     // penetration (mm); 0 where not measured (rapid, travel)
-  double volumeMm3 = 0;   // overlap volume (mm³, to a voxel's resolution)
+  double depthMm = 0;    // penetration (mm); 0 where not measured (rapid, travel)
+  double volumeMm3 = 0;  // overlap volume (mm³, to a voxel's resolution)
   std::string message;
 };
 
 struct ToolClearance {
-  std::optional<double> holder, shank;  // smallest gap within the horizon (mm, ≥ 0)
-  int line = 0;                         // where the holder's (else the shank's) minimum is
-  std::optional<double> neededStickout; // mm; see collision_impl.h
+  std::optional<double> holder, shank;   // smallest gap within the horizon (mm, ≥ 0)
+  int line = 0;                          // where the holder's (else the shank's) minimum is
+  std::optional<double> neededStickout;  // mm; see collision_impl.h
   double stickout = 0;
   bool hasHolder = false;
 };

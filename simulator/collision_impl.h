@@ -8,15 +8,15 @@
 // stock after the flutes' cut, or a fixture) with the target's signed value sm (mm, > 0 inside,
 // decoded from the byte, exact within the ramp ±w, clamped beyond) the *gap* of a part is
 //     gap = d − sm,   d = the part's swept distance along the primitive (exact, as removal_impl.h)
-// Both are 1-Lipschitz distance fields, so min over voxels of gap is the distance between the part's
-// sweep and the target's surface where it is positive (the clearance), and minus the penetration
-// depth where it is negative (a collision): exact to the voxel quantisation (w/128) plus the
-// voxel's offset from the segment joining the two nearest points, which vanishes for the plane
-// and cylinder faces of holders and walls.
-// A gap is recorded only where it is at most the horizon H (mm): beyond it nothing is measured,
-// which keeps the work on the voxels near the tool. The record per primitive and class is a 64-bit
-// key (ordered float of the gap << 32 | voxel id), so the minimum and its place do not depend on
-// the order of evaluation (CPU threads or CUDA blocks give the same bits).
+// Both are 1-Lipschitz distance fields, so min over voxels of gap is the distance between the
+// part's sweep and the target's surface where it is positive (the clearance), and minus the
+// penetration depth where it is negative (a collision): exact to the voxel quantisation (w/128)
+// plus the voxel's offset from the segment joining the two nearest points, which vanishes for the
+// plane and cylinder faces of holders and walls. A gap is recorded only where it is at most the
+// horizon H (mm): beyond it nothing is measured, which keeps the work on the voxels near the tool.
+// The record per primitive and class is a 64-bit key (ordered float of the gap << 32 | voxel id),
+// so the minimum and its place do not depend on the order of evaluation (CPU threads or CUDA blocks
+// give the same bits).
 //
 // Needed stick-out (holder and spindle): a material voxel (sm ≥ 0) at tool-frame height zq above
 // the primitive's lowest tip and closest horizontal approach r would clear the holder only if the
@@ -45,13 +45,13 @@ struct CheckPart {
 };
 
 struct CheckShape {
-  int n;                  // parts (the cutter's flutes are part kClsCutter via the ToolShape)
+  int n;  // parts (the cutter's flutes are part kClsCutter via the ToolShape)
   CheckPart part[kMaxParts];
-  int cutter;             // 1: the flutes count too (fixtures), evaluated through ToolShape
-  double radius;          // largest radius of any checked part, mm
-  double zLow, zHigh;     // lowest and highest tool-frame height of the checked parts
-  double stickout;        // holder nose above the tip (needed stick-out reference)
-  int hasHolder;          // any holder or spindle part
+  int cutter;          // 1: the flutes count too (fixtures), evaluated through ToolShape
+  double radius;       // largest radius of any checked part, mm
+  double zLow, zHigh;  // lowest and highest tool-frame height of the checked parts
+  double stickout;     // holder nose above the tip (needed stick-out reference)
+  int hasHolder;       // any holder or spindle part
   double cutterRadius, cutterTop;  // the flutes' reach (cutter == 1)
 };
 
@@ -116,9 +116,8 @@ VOXCAM_HD_INLINE double frustumSdf(const CheckPart& p, double r, double z, doubl
 }
 
 // Minimum over t in [0, 1] of the frustum's SDF at q − t·D, clamped to [lo, hi] (as sweepPiece).
-VOXCAM_HD_INLINE double sweepFrustum(const CheckPart& p, double qx, double qy, double qz,
-                                     double dx, double dy, double dz, double lo, double hi,
-                                     double tol) {
+VOXCAM_HD_INLINE double sweepFrustum(const CheckPart& p, double qx, double qy, double qz, double dx,
+                                     double dy, double dz, double lo, double hi, double tol) {
   const double dxy2 = dx * dx + dy * dy;
   const double len = sqrt(dxy2 + dz * dz);
   if (len <= 1e-12) return dclamp(frustumSdf(p, sqrt(qx * qx + qy * qy), qz, 0), lo, hi);
@@ -186,7 +185,9 @@ VOXCAM_HD_INLINE double stackLowAt(const CheckShape& s, double r) {
 }
 
 // The target's signed value (mm, > 0 inside) of a byte.
-VOXCAM_HD_INLINE double decodeTarget(uint8_t b, double w) { return w * (double(b) - 128.0) / 128.0; }
+VOXCAM_HD_INLINE double decodeTarget(uint8_t b, double w) {
+  return w * (double(b) - 128.0) / 128.0;
+}
 
 // One voxel (workpiece point x, y, z with target value sm, voxel id `vid`) against one primitive:
 // updates `out` (plain stores; the caller merges with min / add / max as its threads need). The
@@ -194,9 +195,8 @@ VOXCAM_HD_INLINE double decodeTarget(uint8_t b, double w) { return w * (double(b
 // `only`: the one unit (checkUnits) to evaluate, or -1 for all.
 VOXCAM_HD_INLINE void checkVoxel(const CheckShape& s, const ToolShape& ts, const CutPrimitive& c,
                                  double x, double y, double z, double sm, double H, double voxel,
-                                 double tol, unsigned int vid, int only,
-                                 unsigned long long* gapKey, unsigned long long* vol,
-                                 unsigned int* need) {
+                                 double tol, unsigned int vid, int only, unsigned long long* gapKey,
+                                 unsigned long long* vol, unsigned int* need) {
   for (int k = 0; k < kNumCls; ++k) {
     gapKey[k] = kNoGap;
     vol[k] = 0;
@@ -255,8 +255,8 @@ VOXCAM_HD_INLINE void checkVoxel(const CheckShape& s, const ToolShape& ts, const
 // Bricks of grid g (inclusive ranges) a primitive's checked parts can come within H of, inside the
 // target's box [mlo, mhi] with material within radius mr of the X axis (as primBricks).
 VOXCAM_HD_INLINE BrickRange checkBricks(const StockView& g, const CheckShape& s,
-                                        const CutPrimitive& c, const double* mlo,
-                                        const double* mhi, double mr, double H) {
+                                        const CutPrimitive& c, const double* mlo, const double* mhi,
+                                        double mr, double H) {
   double lo[3], hi[3];
   for (int a = 0; a < 3; ++a) {
     lo[a] = dmin(c.p0[a], c.p1[a]);

@@ -7,8 +7,8 @@
 
 #include "core/errors.h"
 #include "core/file_io.h"
-#include "core/units.h"
 #include "core/tool_library.h"
+#include "core/units.h"
 #include "gcode/cycle_time.h"
 
 namespace voxcam::simulator {

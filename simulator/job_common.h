@@ -21,10 +21,10 @@ namespace voxcam::simulator {
 
 // The collision options of simulate / verify / run (issue 20, collision.h).
 struct CollisionSetup {
-  std::vector<std::string> fixtures;  // FIX: "box:x0,y0,z0,x1,y1,z1" or a mesh path, each
-  std::string toolLibrary;            // --tool-library (core/tool_library.h); "" none
+  std::vector<std::string> fixtures;        // FIX: "box:x0,y0,z0,x1,y1,z1" or a mesh path, each
+  std::string toolLibrary;                  // --tool-library (core/tool_library.h); "" none
   std::optional<double> holderClearanceMm;  // --holder-clearance: a finding below it
-  bool rapidDogleg = false;           // the machine's rapids: Z up, XY, Z down
+  bool rapidDogleg = false;                 // the machine's rapids: Z up, XY, Z down
   bool enabled = true;
 };
 

@@ -96,9 +96,7 @@ ToolShape makeToolShape(const Cutter& cutter, double overlapMm) {
   s.radius = std::max({s.p3r, s.shankR, s.neckR});
   s.ball = (p.R1 == 0 && p.R2 > 0 && p.beta1 == 0 && p.beta2 == 0 && p.L == 0) ? 1 : 0;
   // The rounded top of the "vertical capsule" (cutTop + R) must lie inside the shank.
-  if (s.ball && s.shankR >= s.p3r && s.shankTop >= s.cutTop + s.r2 &&
-      s.neckR == 0)
-    s.ball = 2;
+  if (s.ball && s.shankR >= s.p3r && s.shankTop >= s.cutTop + s.r2 && s.neckR == 0) s.ball = 2;
   return s;
 }
 
@@ -217,8 +215,8 @@ class CudaRemoval final : public RemovalBackend {
     if (!core_) makeCore();
     guard([&] { core_->apply(prims, n, results); });
   }
-  void check(const CutPrimitive* prims, size_t n, const detail::CheckShape* shapes,
-             size_t nShapes, double horizon, detail::CheckResult* out) override {
+  void check(const CutPrimitive* prims, size_t n, const detail::CheckShape* shapes, size_t nShapes,
+             double horizon, detail::CheckResult* out) override {
     if (!core_) makeCore();
     guard([&] { core_->checkCollisions(prims, n, shapes, nShapes, horizon, out); });
   }

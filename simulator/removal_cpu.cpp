@@ -235,10 +235,9 @@ class CpuRemoval final : public RemovalBackend {
   void sync() override {}
   void syncAndCompact() override { stock_.compact(); }
   size_t preferredBatch() const override { return 8192; }
-  void check(const CutPrimitive* prims, size_t n, const CheckShape* shapes, size_t,
-             double horizon, CheckResult* out) override {
-    checkCpu(stock_.mutableView(), mlo_, mhi_, mr_, shapes, tools_.data(), prims, n, horizon,
-             out);
+  void check(const CutPrimitive* prims, size_t n, const CheckShape* shapes, size_t, double horizon,
+             CheckResult* out) override {
+    checkCpu(stock_.mutableView(), mlo_, mhi_, mr_, shapes, tools_.data(), prims, n, horizon, out);
   }
 
   void apply(const CutPrimitive* prims, size_t n, PrimResult* results) override {

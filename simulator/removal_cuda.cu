@@ -447,36 +447,36 @@ __global__ void checkKernel(StockView g, const CheckShape* shapes, const ToolSha
   if (s.n == 0 && !s.cutter) return;
   const double mlo[3] = {mlo0, mlo1, mlo2}, mhi[3] = {mhi0, mhi1, mhi2};
   for (int u = 0; u < checkUnits(s); ++u) {
-  const BrickRange r = checkBricks(g, unitBox(s, u), c, mlo, mhi, mr, horizon);
-  if (r.empty()) continue;
-  const long long ni = r.i1 - r.i0 + 1, nj = r.j1 - r.j0 + 1, nk = r.k1 - r.k0 + 1;
-  const long long total = ni * nj * nk * kBV;
-  const double v = g.voxel;
-  for (long long q = (long long)blockIdx.y * blockDim.x + threadIdx.x; q < total;
-       q += (long long)gridDim.y * blockDim.x) {
-    const int l = int(q % kBV);
-    const long long bq = q / kBV;
-    const int bi = r.i0 + int(bq % ni), bj = r.j0 + int((bq / ni) % nj),
-              bk = r.k0 + int(bq / (ni * nj));
-    const int b = bi + g.bx * (bj + g.by * bk);
-    const uint32_t t = g.table[b];
-    if (t == kTagOutside) continue;
-    const int li = l % kB, lj = (l / kB) % kB, lk = l / (kB * kB);
-    const int i = bi * kB + li, j = bj * kB + lj, k = bk * kB + lk;
-    if (i >= g.nx || j >= g.ny || k >= g.nz) continue;
-    const uint8_t byte = t >= 2 ? g.pool[size_t(t - 2) * kBV + l] : uint8_t(255);
-    if (byte == 0) continue;
-    unsigned long long key[kNumCls], vol[kNumCls];
-    unsigned int need;
-    checkVoxel(s, tools[c.tool], c, g.ox + v * i, g.oy + v * j, g.oz + v * k,
-               decodeTarget(byte, g.w), horizon, v, tolV,
-               uint32_t(b) * uint32_t(kBV) + uint32_t(l), u, key, vol, &need);
-    for (int cl = 0; cl < kNumCls; ++cl) {
-      if (key[cl] != kNoGap) atomicMin(&out[p].minKey[cl], key[cl]);
-      if (vol[cl]) atomicAdd(&out[p].volume[cl], vol[cl]);
+    const BrickRange r = checkBricks(g, unitBox(s, u), c, mlo, mhi, mr, horizon);
+    if (r.empty()) continue;
+    const long long ni = r.i1 - r.i0 + 1, nj = r.j1 - r.j0 + 1, nk = r.k1 - r.k0 + 1;
+    const long long total = ni * nj * nk * kBV;
+    const double v = g.voxel;
+    for (long long q = (long long)blockIdx.y * blockDim.x + threadIdx.x; q < total;
+         q += (long long)gridDim.y * blockDim.x) {
+      const int l = int(q % kBV);
+      const long long bq = q / kBV;
+      const int bi = r.i0 + int(bq % ni), bj = r.j0 + int((bq / ni) % nj),
+                bk = r.k0 + int(bq / (ni * nj));
+      const int b = bi + g.bx * (bj + g.by * bk);
+      const uint32_t t = g.table[b];
+      if (t == kTagOutside) continue;
+      const int li = l % kB, lj = (l / kB) % kB, lk = l / (kB * kB);
+      const int i = bi * kB + li, j = bj * kB + lj, k = bk * kB + lk;
+      if (i >= g.nx || j >= g.ny || k >= g.nz) continue;
+      const uint8_t byte = t >= 2 ? g.pool[size_t(t - 2) * kBV + l] : uint8_t(255);
+      if (byte == 0) continue;
+      unsigned long long key[kNumCls], vol[kNumCls];
+      unsigned int need;
+      checkVoxel(s, tools[c.tool], c, g.ox + v * i, g.oy + v * j, g.oz + v * k,
+                 decodeTarget(byte, g.w), horizon, v, tolV,
+                 uint32_t(b) * uint32_t(kBV) + uint32_t(l), u, key, vol, &need);
+      for (int cl = 0; cl < kNumCls; ++cl) {
+        if (key[cl] != kNoGap) atomicMin(&out[p].minKey[cl], key[cl]);
+        if (vol[cl]) atomicAdd(&out[p].volume[cl], vol[cl]);
+      }
+      if (need) atomicMax(&out[p].needKey, need);
     }
-    if (need) atomicMax(&out[p].needKey, need);
-  }
   }
 }
 
@@ -760,11 +760,10 @@ struct CudaRemovalCore::State {
     check(cudaMemcpyAsync(d_cprims_, prims, n * sizeof(CutPrimitive), cudaMemcpyHostToDevice,
                           stream_),
           "upload check primitives");
-    check(cudaMemcpyAsync(d_cshapes_, shapes, nShapes * sizeof(CheckShape),
-                          cudaMemcpyHostToDevice, stream_),
-          "upload check shapes");
-    check(cudaMemcpyAsync(d_cres_, out, n * sizeof(CheckResult), cudaMemcpyHostToDevice,
+    check(cudaMemcpyAsync(d_cshapes_, shapes, nShapes * sizeof(CheckShape), cudaMemcpyHostToDevice,
                           stream_),
+          "upload check shapes");
+    check(cudaMemcpyAsync(d_cres_, out, n * sizeof(CheckResult), cudaMemcpyHostToDevice, stream_),
           "clear check results");
     if (n > 0x7fffffffu) throw std::runtime_error("CUDA collision check: batch too large");
     const dim3 grid(unsigned(n), 64);
@@ -772,8 +771,7 @@ struct CudaRemovalCore::State {
                                            mlo_[1], mlo_[2], mhi_[0], mhi_[1], mhi_[2], mr_,
                                            horizon, voxelTolerance(geom_.voxel), d_cres_);
     checkLaunch("collision check kernel");
-    check(cudaMemcpyAsync(out, d_cres_, n * sizeof(CheckResult), cudaMemcpyDeviceToHost,
-                          stream_),
+    check(cudaMemcpyAsync(out, d_cres_, n * sizeof(CheckResult), cudaMemcpyDeviceToHost, stream_),
           "download check results");
     check(cudaStreamSynchronize(stream_), "collision check kernel");
   }
@@ -1168,9 +1166,8 @@ void CudaRemovalCore::download(uint32_t* table, uint8_t* pool, uint32_t* moves,
   st_->download(table, pool, moves, slots);
 }
 
-void CudaRemovalCore::checkCollisions(const CutPrimitive* prims, size_t n,
-                                      const CheckShape* shapes, size_t nShapes, double horizon,
-                                      CheckResult* out) {
+void CudaRemovalCore::checkCollisions(const CutPrimitive* prims, size_t n, const CheckShape* shapes,
+                                      size_t nShapes, double horizon, CheckResult* out) {
   st_->checkCollisions(prims, n, shapes, nShapes, horizon, out);
 }
 

@@ -62,7 +62,7 @@ struct ToolShape {
   int ball;                   // pure ball end (R1 = 0, beta = 0, L = 0): 1 capsule + flank,
                               // 2 (shank at least as wide) the exact "vertical capsule" sweep
   double neckR;               // 0 = no neck: a cylinder [neckBottom, neckTop] between the
-  double neckBottom, neckTop; // flutes and the shank (core/cutter.h ToolAssembly)
+  double neckBottom, neckTop;  // flutes and the shank (core/cutter.h ToolAssembly)
 };
 
 // Lowest tool-frame height of the shank or the neck (1e300: neither).
@@ -374,8 +374,8 @@ struct BrickRange {
 VOXCAM_HD_INLINE BrickRange primBricks(const StockView& g, const ToolShape& s,
                                        const CutPrimitive& c, const double* mlo,
                                        const double* mhi, double mr) {
-  const double top = dmax(dmax(s.cutTop, s.shankR > 0 ? s.shankTop : 0.0),
-                          s.neckR > 0 ? s.neckTop : 0.0);
+  const double top =
+      dmax(dmax(s.cutTop, s.shankR > 0 ? s.shankTop : 0.0), s.neckR > 0 ? s.neckTop : 0.0);
   double lo[3], hi[3];
   for (int a = 0; a < 3; ++a) {
     lo[a] = dmin(c.p0[a], c.p1[a]);

@@ -14,9 +14,8 @@ nlohmann::json runSimulateJob(const SimulateJobOptions& o) {
   if (!(o.voxel > 0)) throw UsageError("--voxel must be > 0");
   if (o.outDir.empty()) throw UsageError("--out is required");
   checkOutputDirPath(o.outDir, "--out");  // before the simulation, not after it
-  const SimulationRun run =
-      runSimulation(o.gcodePath, o.unitsIn, o.tools, o.blank, o.voxel, o.backend, o.progress,
-                    o.collide);
+  const SimulationRun run = runSimulation(o.gcodePath, o.unitsIn, o.tools, o.blank, o.voxel,
+                                          o.backend, o.progress, o.collide);
   const Stock& stock = *run.stock;
 
   ensureOutputDir(o.outDir, "--out folder");

@@ -25,7 +25,7 @@ struct SimulateJobOptions {
   bool writeStl = true;
   bool writePly = false;
   bool progress = true;
-  CollisionSetup collide;          // fixtures, tool library, clearance, dogleg (job_common.h)
+  CollisionSetup collide;  // fixtures, tool library, clearance, dogleg (job_common.h)
 };
 
 // Runs the job and returns the metrics written to outDir/metrics.json. Throws InputError (bad

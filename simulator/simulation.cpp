@@ -235,8 +235,8 @@ void Simulation::processGroup() {
     const double lo[3] = {fb.min.x(), fb.min.y(), fb.min.z()};
     const double hi[3] = {fb.max.x(), fb.max.y(), fb.max.z()};
     Stock& fs = const_cast<Stock&>(*f);  // read only: mutableView is the raw layout
-    checkCpu(fs.mutableView(), lo, hi, 1e300, fixtureShapes_.data(), shapes_.data(),
-             group_.data(), n, opts_.collisionHorizonMm, checkResults_.data());
+    checkCpu(fs.mutableView(), lo, hi, 1e300, fixtureShapes_.data(), shapes_.data(), group_.data(),
+             n, opts_.collisionHorizonMm, checkResults_.data());
     takeChecks(checkResults_.data(), n, true, fs.spec());
   }
   applyBatch(group_);
@@ -244,8 +244,7 @@ void Simulation::processGroup() {
   group_.clear();
 }
 
-void Simulation::takeChecks(const CheckResult* res, size_t n, bool fixture,
-                            const StockSpec& spec) {
+void Simulation::takeChecks(const CheckResult* res, size_t n, bool fixture, const StockSpec& spec) {
   const double voxel = spec.voxel;
   const double contact = voxel / 8;
   for (size_t p = 0; p < n; ++p) {

@@ -119,9 +119,9 @@ class Simulation {
   size_t primitives_ = 0;
   // Collision checking (collision.h).
   bool checking_ = false;
-  uint32_t nShapes_ = 0;                  // shapes_ holds nShapes_ full + nShapes_ flute-only
-  std::vector<CheckShape> checkShapes_;   // against the stock
-  std::vector<CheckShape> fixtureShapes_; // against fixtures (the flutes too)
+  uint32_t nShapes_ = 0;                   // shapes_ holds nShapes_ full + nShapes_ flute-only
+  std::vector<CheckShape> checkShapes_;    // against the stock
+  std::vector<CheckShape> fixtureShapes_;  // against fixtures (the flutes too)
   std::vector<CutPrimitive> group_;
   std::vector<CheckResult> checkResults_;
   double mlo_[3], mhi_[3], mr_ = 0;

@@ -130,9 +130,8 @@ VerifyResult runVerifyJob(const VerifyJobOptions& o) {
   const Mesh& part = pl.solid;
   const double tPart = since(t0);
 
-  SimulationRun run =
-      runSimulation(o.gcodePath, o.unitsIn, o.tools, o.blank, o.voxel, o.backend, o.progress,
-                    o.collide);
+  SimulationRun run = runSimulation(o.gcodePath, o.unitsIn, o.tools, o.blank, o.voxel, o.backend,
+                                    o.progress, o.collide);
 
   const auto t1 = Clock::now();
   MeasureOptions mo;

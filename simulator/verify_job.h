@@ -42,7 +42,7 @@ struct VerifyJobOptions {
   std::optional<nlohmann::json> spec;  // inline spec (scenes); wins over specPath
   Backend backend = Backend::Auto;
   bool progress = true;
-  CollisionSetup collide;              // fixtures, tool library, clearance, dogleg (job_common.h)
+  CollisionSetup collide;  // fixtures, tool library, clearance, dogleg (job_common.h)
 };
 
 struct VerifyResult {

@@ -45,7 +45,8 @@ TEST(ToolAssembly, JsonFormGivesCutterNeckShankAndHolder) {
 TEST(ToolAssembly, PresetsAndOldSpellings) {
   for (const char* p : {"ER16", "ER25", "ER32", "shrink-fit", "side-lock", "er32"}) {
     const Cutter c = Cutter::parse(std::string(R"({"type": "flat", "D": 6, "flute": 12,
-                                                   "stickout": 30, "holder": ")") + p + "\"}");
+                                                   "stickout": 30, "holder": ")") +
+                                   p + "\"}");
     EXPECT_FALSE(c.assembly().holder.empty()) << p;
     for (const RevolvedSegment& s : c.assembly().holder) {
       EXPECT_GT(s.h, 0) << p;
@@ -58,8 +59,8 @@ TEST(ToolAssembly, PresetsAndOldSpellings) {
   EXPECT_DOUBLE_EQ(Cutter::parse("ball:6:@25").fluteLength(), 25);
   EXPECT_DOUBLE_EQ(Cutter::parse(R"({"R1": 3, "flute_length": 20})").fluteLength(), 20);
   // The generalized form takes assembly keys too.
-  EXPECT_TRUE(Cutter::parse(R"({"R2": 3, "flute": 10, "stickout": 20, "holder": "ER16"})")
-                  .hasHolder());
+  EXPECT_TRUE(
+      Cutter::parse(R"({"R2": 3, "flute": 10, "stickout": 20, "holder": "ER16"})").hasHolder());
 }
 
 TEST(ToolAssembly, BadInputNamesTheField) {

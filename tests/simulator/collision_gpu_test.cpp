@@ -24,8 +24,7 @@ Collisions randomRun(Backend backend, Stock& stock) {
   so.collisionHorizonMm = 4;
   so.fixtures.push_back(
       std::make_shared<const Stock>(Stock::fromBlank("box:-5,0,-10,3,40,8", 0.25)));
-  Simulation sim(stock,
-                 {{1, Cutter::parse(R"({"type": "ball", "D": 6, "flute": 8, "stickout": 14,
+  Simulation sim(stock, {{1, Cutter::parse(R"({"type": "ball", "D": 6, "flute": 8, "stickout": 14,
                                        "neck": {"d": 5, "length": 11}, "holder": "ER16"})")}},
                  so);
   sim.run(moves);

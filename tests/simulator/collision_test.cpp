@@ -2,6 +2,8 @@
 // depth, needed stick-out), a wall beside the holder (clearance), a neck-relieved tool against a
 // plain shank, a clamp (fixture), the dogleg rapid. On the CPU here; collision_gpu_test.cpp runs
 // the same cases on CUDA (VOXCAM_COLLISION_TEST_CUDA) and compares both backends on random moves.
+#include "simulator/collision.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -12,7 +14,6 @@
 #include "core/errors.h"
 #include "core/parallel.h"
 #include "gcode/move.h"
-#include "simulator/collision.h"
 #include "simulator/simulation.h"
 #include "simulator/stock.h"
 
@@ -63,7 +64,7 @@ struct SimRun {
 };
 
 SimRun simulate(const Aabb& blank, const std::string& tool, const MoveList& moves, double voxel,
-             SimulationOptions so = {}) {
+                SimulationOptions so = {}) {
   SimRun r;
   r.stock = std::make_unique<Stock>(Stock::box(blank, voxel));
   so.backend = kBackend;
@@ -154,18 +155,18 @@ TEST_F(VOXCAM_COLLISION_SUITE, NeckReliefPassesWherePlainShankRubs) {
     moves.push_back(mv(MoveKind::Rapid, {20, 45, 5}, {20, -5, 5}, line++));
   }
   const Aabb blank = box({0, 0, -20}, {40, 40, 0});
-  const SimRun plain = simulate(
-      blank, R"({"type": "flat", "D": 4, "flute": 8, "stickout": 40, "shank_d": 6})", moves,
-      kVoxel);
+  const SimRun plain =
+      simulate(blank, R"({"type": "flat", "D": 4, "flute": 8, "stickout": 40, "shank_d": 6})",
+               moves, kVoxel);
   const CollisionEvent* e = first(plain.col, "shank");
   ASSERT_NE(e, nullptr);
   EXPECT_EQ(e->line, 11);  // the slot pass at z = -12: the shank starts at z = -4
   EXPECT_NEAR(e->depthMm, 1.0, kTol);
   EXPECT_GT(e->volumeMm3, 0.0);
   const SimRun neck = simulate(blank,
-                            R"({"type": "flat", "D": 4, "flute": 8, "stickout": 40,
+                               R"({"type": "flat", "D": 4, "flute": 8, "stickout": 40,
                                 "shank_d": 6, "neck": {"d": 3.8, "length": 30}})",
-                            moves, kVoxel);
+                               moves, kVoxel);
   EXPECT_EQ(countOf(neck.col, "shank"), 0u);
   EXPECT_EQ(countOf(neck.col, "neck"), 0u);
   ASSERT_TRUE(neck.col.perTool.at("T1").shank.has_value());
@@ -218,10 +219,10 @@ TEST_F(VOXCAM_COLLISION_SUITE, NeededStickoutOfDeepPocket) {
                           mv(MoveKind::Feed, {20, 20, 5}, {20, 20, -25}, 11)};
   SimulationOptions so;
   so.collisionHorizonMm = 6;
-  const SimRun r = simulate(
-      box({0, 0, -30}, {40, 40, 0}),
-      R"({"type": "flat", "D": 6, "flute": 15, "stickout": 30, "holder": "ER32"})", moves,
-      kVoxel, so);
+  const SimRun r =
+      simulate(box({0, 0, -30}, {40, 40, 0}),
+               R"({"type": "flat", "D": 6, "flute": 15, "stickout": 30, "holder": "ER32"})", moves,
+               kVoxel, so);
   EXPECT_EQ(r.col.count(), 0u);
   const ToolClearance& tc = r.col.perTool.at("T1");
   ASSERT_TRUE(tc.neededStickout.has_value());

@@ -25,7 +25,8 @@ int runSimulate(const SimulateOptions& opts, Context& ctx) {
   job.progress = !ctx.quiet;
   job.collide.toolLibrary = opts.collide.toolLibrary;
   job.collide.fixtures = opts.collide.fixtures;
-  if (opts.collide.holderClearance >= 0) job.collide.holderClearanceMm = opts.collide.holderClearance;
+  if (opts.collide.holderClearance >= 0)
+    job.collide.holderClearanceMm = opts.collide.holderClearance;
   job.collide.rapidDogleg = opts.collide.rapidDogleg;
   simulator::runSimulateJob(job);
   return 0;

@@ -41,7 +41,8 @@ int runVerify(const VerifyOptions& opts, Context& ctx) {
   job.progress = !ctx.quiet;
   job.collide.toolLibrary = opts.collide.toolLibrary;
   job.collide.fixtures = opts.collide.fixtures;
-  if (opts.collide.holderClearance >= 0) job.collide.holderClearanceMm = opts.collide.holderClearance;
+  if (opts.collide.holderClearance >= 0)
+    job.collide.holderClearanceMm = opts.collide.holderClearance;
   job.collide.rapidDogleg = opts.collide.rapidDogleg;
   const simulator::VerifyResult r = simulator::runVerifyJob(job);
   if (!opts.noRender) {

@@ -262,7 +262,8 @@ Scene parseScene(const nlohmann::json& j, const std::string& file, const std::st
     for (const char* k : {"max_gouge_mm", "max_scallop_mm", "max_residual_mm"})
       if (a.has(k)) s.acceptance[k] = a.nonNegative(k, 0);
     if (a.has("ignore_uncut")) s.acceptance["ignore_uncut"] = a.boolean("ignore_uncut", false);
-    if (a.has("max_collisions")) s.acceptance["max_collisions"] = a.nonNegative("max_collisions", 0);
+    if (a.has("max_collisions"))
+      s.acceptance["max_collisions"] = a.nonNegative("max_collisions", 0);
     if (a.has("min_holder_clearance_mm"))
       s.acceptance["min_holder_clearance_mm"] = a.nonNegative("min_holder_clearance_mm", 0);
     a.done();
