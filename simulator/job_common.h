@@ -36,7 +36,9 @@ struct SimulationRun {
   double removedVolume = 0;
   std::string blank;                   // the BLANK the stock was built from (auto resolved)
   std::optional<AutoBlank> autoBlank;  // set for --blank auto[:MARGIN] (auto_blank.h)
-  Collisions collisions;               // after the cut (collision.h)
+  // After the cut (collision.h). Machine-limit (travel) events of a machine profile go in with
+  // collisions.addTravel(...) before simulationMetrics / the verify checks read it.
+  Collisions collisions;
   CollisionSetup collisionSetup;
 };
 

@@ -192,4 +192,76 @@ TEST(SimulateCli, BlankAutoFromTheToolpathOrTheHeader) {
   EXPECT_EQ(h["blank"]["spec"], "box:0,0,-10,50,20,0");
 }
 
+// Issue 20: a holder crash fails verify with the line named (collisions block, one JUnit testcase
+// per class); the same program with a long enough stick-out passes; simulate writes the block too,
+// a fixture hit is counted, and a library tool gets its holder.
+TEST(VerifyCli, HolderCrashFailsWithItsLine) {
+  Case c;
+  const std::string prog = (c.dir / "deep.ngc").string();
+  // A 1 mm hole down to the part's top (z = 0) on line 4 through a 3 mm allowance.
+  std::ofstream(prog) << "G21 G90\nG0 Z5\nG0 X2 Y2\nG1 Z0 F200\nG0 Z5\nM2\n";
+  const std::string spec = (c.dir / "loose.json").string();
+  std::ofstream(spec)
+      << R"({"max_gouge_mm": 0.005, "max_scallop_mm": 10, "max_residual_mm": 10, "ignore_uncut": true})";
+  const std::string blank = " --blank box:0,0,-1,4,4,3 ";
+  auto args = [&](const std::string& tool, const std::string& out, const std::string& extra) {
+    return "verify --gcode " + prog + " --part " + c.part + blank + "--tool '" + tool +
+           "' --voxel 0.1 --spec " + spec + " --no-render --out " + out + " " + extra;
+  };
+  std::string err;
+  const std::string crash = (c.dir / "crash").string();
+  const std::string shortTool =
+      R"({"type": "flat", "D": 1, "flute": 2.5, "stickout": 2.8, "holder": [{"h": 10, "d": 3}]})";
+  EXPECT_EQ(run(args(shortTool, crash, ""), &err), 1) << err;
+  const nlohmann::json m = nlohmann::json::parse(slurp(crash + "/metrics.json"));
+  EXPECT_EQ(m["verdict"], "fail");
+  const nlohmann::json* holder = nullptr;
+  for (const auto& e : m["collisions"]["events"])
+    if (e["class"] == "holder" && !holder) holder = &e;
+  ASSERT_NE(holder, nullptr) << m["collisions"].dump();
+  EXPECT_EQ((*holder)["line"], 4);
+  // The tip at 0 with 2.8 of stick-out: the nose 0.2 under the blank's top.
+  EXPECT_NEAR((*holder)["depth_mm"].get<double>(), 0.2, 0.01);
+  EXPECT_NEAR(m["collisions"]["needed_stickout_mm"]["T0"].get<double>(), 3.0, 0.01);
+  const std::string junit = slurp(crash + "/junit.xml");
+  for (const char* k : {"holder", "spindle", "shank", "neck", "rapid", "fixture", "travel"})
+    EXPECT_NE(junit.find(std::string("name=\"collisions.") + k + "\""), std::string::npos) << k;
+  EXPECT_NE(junit.find("holder collision"), std::string::npos) << junit;
+
+  const std::string ok = (c.dir / "long").string();
+  const std::string longTool =
+      R"({"type": "flat", "D": 1, "flute": 3.2, "stickout": 3.5, "holder": [{"h": 10, "d": 3}]})";
+  EXPECT_EQ(run(args(longTool, ok, "--holder-clearance 0.2"), &err), 0) << err;
+  const nlohmann::json k = nlohmann::json::parse(slurp(ok + "/metrics.json"));
+  EXPECT_EQ(k["collisions"]["count"], 0) << k["collisions"].dump();
+  EXPECT_NEAR(k["collisions"]["min_clearance_mm"]["T0"]["holder"].get<double>(), 0.5, 0.01);
+  // Below the clearance asked for: the check fails.
+  EXPECT_EQ(run(args(longTool, (c.dir / "tight").string(), "--holder-clearance 0.6"), &err), 1);
+
+  // simulate: the block is always there; a clamp above the hole is hit going down and up.
+  const std::string sim = (c.dir / "sim").string();
+  ASSERT_EQ(run("simulate --gcode " + prog + blank + "--tool flat:1 --voxel 0.1 --out " + sim +
+                    " --fixture box:1.5,1.5,3.5,2.5,2.5,4",
+                &err),
+            0)
+      << err;
+  const nlohmann::json sm = nlohmann::json::parse(slurp(sim + "/metrics.json"));
+  EXPECT_EQ(sm["collisions"]["by_class"]["fixture"], 2) << sm["collisions"].dump();
+  EXPECT_EQ(sm["collisions"]["events"][0]["line"], 4);
+
+  // A Fusion library tool with its holder.
+  const std::string lib = (c.dir / "lib.json").string();
+  std::ofstream(lib) << R"({"data": [{"type": "flat end mill", "geometry": {"DC": 1, "LCF": 2.5,
+      "LB": 2.8}, "holder": {"segments": [{"height": 10, "lower-diameter": 3,
+      "upper-diameter": 3}]}, "post-process": {"number": 0}}]})";
+  const std::string viaLib = (c.dir / "lib").string();
+  ASSERT_EQ(run("simulate --gcode " + prog + blank + "--tool-library " + lib +
+                    " --voxel 0.1 --out " + viaLib,
+                &err),
+            0)
+      << err;
+  const nlohmann::json lm = nlohmann::json::parse(slurp(viaLib + "/metrics.json"));
+  EXPECT_GE(lm["collisions"]["by_class"]["holder"].get<int>(), 1);
+}
+
 }  // namespace
