@@ -95,75 +95,99 @@ void clearResults(CheckResult* out, size_t n) {
   }
 }
 
+namespace {
+
+// One unit of one primitive over its brick box; `parallel`: OpenMP over the bricks (a lone
+// primitive), else serial (the caller spreads the primitives over the threads).
+void checkUnit(const StockView& g, const double* mlo, const double* mhi, double mr,
+               const CheckShape& s, const ToolShape& ts, const CutPrimitive& c, int u,
+               double horizon, bool parallel, CheckResult& res) {
+  const double v = g.voxel, w = g.w;
+  const double hd = 0.5 * std::sqrt(3.0) * (kB - 1) * v;
+  constexpr int kS = kB / 2;
+  const double hd4 = 0.5 * std::sqrt(3.0) * (kS - 1) * v;
+  const double tolB = brickTolerance(v), tolV = voxelTolerance(v);
+  const BrickRange r = checkBricks(g, unitBox(s, u), c, mlo, mhi, mr, horizon);
+  if (r.empty()) return;
+  const int ni = r.i1 - r.i0 + 1, nj = r.j1 - r.j0 + 1, nk = r.k1 - r.k0 + 1;
+  const int64_t total = int64_t(ni) * nj * nk;
+  // Does a test point with this reach record anything (every gap within it is above H if not)?
+  const auto anyAt = [&](double x, double y, double z, double reach) {
+    unsigned long long key[kNumCls], vol[kNumCls];
+    unsigned int need;
+    checkVoxel(s, ts, c, x, y, z, w + reach + tolB, horizon, v, tolB, 0, u, key, vol, &need);
+    for (int k = 0; k < kNumCls; ++k)
+      if (key[k] != kNoGap) return true;
+    return false;
+  };
+#pragma omp parallel for schedule(dynamic, 16) if (parallel)
+  for (int64_t q = 0; q < total; ++q) {
+    const int bi = r.i0 + int(q % ni), bj = r.j0 + int((q / ni) % nj),
+              bk = r.k0 + int(q / (int64_t(ni) * nj));
+    const int b = bi + g.bx * (bj + g.by * bk);
+    const uint32_t t = g.table[b];
+    if (t == kTagOutside) continue;
+    // The brick's centre, then its 4³ sub-blocks' (sm = w + half-diagonal: every voxel's gap
+    // is at least the test's), as the removal culls.
+    if (!anyAt(g.ox + v * (bi * kB + 0.5 * (kB - 1)), g.oy + v * (bj * kB + 0.5 * (kB - 1)),
+               g.oz + v * (bk * kB + 0.5 * (kB - 1)), hd))
+      continue;
+    const uint8_t* vox = t >= 2 ? g.pool + size_t(t - 2) * kBV : nullptr;
+    unsigned long long bestKey[kNumCls], sumVol[kNumCls];
+    for (int k = 0; k < kNumCls; ++k) {
+      bestKey[k] = kNoGap;
+      sumVol[k] = 0;
+    }
+    unsigned int bestNeed = 0;
+    for (int sb = 0; sb < 8; ++sb) {
+      const int si = (sb & 1) * kS, sj = ((sb >> 1) & 1) * kS, sk = ((sb >> 2) & 1) * kS;
+      if (!anyAt(g.ox + v * (bi * kB + si + 0.5 * (kS - 1)),
+                 g.oy + v * (bj * kB + sj + 0.5 * (kS - 1)),
+                 g.oz + v * (bk * kB + sk + 0.5 * (kS - 1)), hd4))
+        continue;
+      for (int lk = sk; lk < sk + kS; ++lk)
+        for (int lj = sj; lj < sj + kS; ++lj)
+          for (int li = si; li < si + kS; ++li) {
+            const int l = li + kB * (lj + kB * lk);
+            const int i = bi * kB + li, j = bj * kB + lj, k = bk * kB + lk;
+            if (i >= g.nx || j >= g.ny || k >= g.nz) continue;
+            const uint8_t byte = vox ? vox[l] : uint8_t(255);
+            if (byte == 0) continue;
+            unsigned long long key[kNumCls], vol[kNumCls];
+            unsigned int need;
+            checkVoxel(s, ts, c, g.ox + v * i, g.oy + v * j, g.oz + v * k,
+                       decodeTarget(byte, w), horizon, v, tolV,
+                       uint32_t(b) * uint32_t(kBV) + uint32_t(l), u, key, vol, &need);
+            for (int cl = 0; cl < kNumCls; ++cl) {
+              bestKey[cl] = std::min(bestKey[cl], key[cl]);
+              sumVol[cl] += vol[cl];
+            }
+            bestNeed = std::max(bestNeed, need);
+          }
+    }
+    for (int cl = 0; cl < kNumCls; ++cl) {
+      if (bestKey[cl] != kNoGap) atomicMinU64(res.minKey[cl], bestKey[cl]);
+      if (sumVol[cl]) atomicAddU64(res.volume[cl], sumVol[cl]);
+    }
+    if (bestNeed) atomicMaxU32(res.needKey, bestNeed);
+  }
+}
+
+}  // namespace
+
 void checkCpu(const StockView& g, const double* mlo, const double* mhi, double mr,
               const CheckShape* shapes, const ToolShape* tools, const CutPrimitive* prims, size_t n,
               double horizon, CheckResult* out) {
   clearResults(out, n);
-  const double v = g.voxel, w = g.w;
-  const double hd = 0.5 * std::sqrt(3.0) * (kB - 1) * v;
-  const double tolB = brickTolerance(v), tolV = voxelTolerance(v);
-  for (size_t p = 0; p < n; ++p) {
+  // A group's primitives over the threads (one parallel region per group); a lone primitive
+  // spreads its bricks instead.
+  const bool lone = n == 1;
+#pragma omp parallel for schedule(dynamic, 1) if (!lone)
+  for (int64_t p = 0; p < int64_t(n); ++p) {
     const CutPrimitive& c = prims[p];
     const CheckShape& s = shapes[c.tool];
-    if (s.n == 0 && !s.cutter) continue;
-    const ToolShape& ts = tools[c.tool];
-    CheckResult& res = out[p];
-    for (int u = 0; u < checkUnits(s); ++u) {
-      const BrickRange r = checkBricks(g, unitBox(s, u), c, mlo, mhi, mr, horizon);
-      if (r.empty()) continue;
-      const int ni = r.i1 - r.i0 + 1, nj = r.j1 - r.j0 + 1, nk = r.k1 - r.k0 + 1;
-      const int64_t total = int64_t(ni) * nj * nk;
-#pragma omp parallel for schedule(dynamic, 16)
-      for (int64_t q = 0; q < total; ++q) {
-        const int bi = r.i0 + int(q % ni), bj = r.j0 + int((q / ni) % nj),
-                  bk = r.k0 + int(q / (int64_t(ni) * nj));
-        const int b = bi + g.bx * (bj + g.by * bk);
-        const uint32_t t = g.table[b];
-        if (t == kTagOutside) continue;
-        // Brick test at the centre: every gap in the brick is at least d − hd − tolB − w.
-        {
-          const double x = g.ox + v * (bi * kB + 0.5 * (kB - 1));
-          const double y = g.oy + v * (bj * kB + 0.5 * (kB - 1));
-          const double z = g.oz + v * (bk * kB + 0.5 * (kB - 1));
-          unsigned long long key[kNumCls], vol[kNumCls];
-          unsigned int need;
-          // With sm = w + hd the reach covers every voxel of the brick (gap bound below H).
-          checkVoxel(s, ts, c, x, y, z, w + hd + tolB, horizon, v, tolB, 0, u, key, vol, &need);
-          bool any = false;
-          for (int k = 0; k < kNumCls; ++k) any = any || key[k] != kNoGap;
-          if (!any) continue;
-        }
-        const uint8_t* vox = t >= 2 ? g.pool + size_t(t - 2) * kBV : nullptr;
-        unsigned long long bestKey[kNumCls], sumVol[kNumCls];
-        for (int k = 0; k < kNumCls; ++k) {
-          bestKey[k] = kNoGap;
-          sumVol[k] = 0;
-        }
-        unsigned int bestNeed = 0;
-        for (int l = 0; l < kBV; ++l) {
-          const int li = l % kB, lj = (l / kB) % kB, lk = l / (kB * kB);
-          const int i = bi * kB + li, j = bj * kB + lj, k = bk * kB + lk;
-          if (i >= g.nx || j >= g.ny || k >= g.nz) continue;
-          const uint8_t byte = vox ? vox[l] : uint8_t(255);
-          if (byte == 0) continue;
-          const double sm = decodeTarget(byte, w);
-          unsigned long long key[kNumCls], vol[kNumCls];
-          unsigned int need;
-          checkVoxel(s, ts, c, g.ox + v * i, g.oy + v * j, g.oz + v * k, sm, horizon, v, tolV,
-                     uint32_t(b) * uint32_t(kBV) + uint32_t(l), u, key, vol, &need);
-          for (int cl = 0; cl < kNumCls; ++cl) {
-            bestKey[cl] = std::min(bestKey[cl], key[cl]);
-            sumVol[cl] += vol[cl];
-          }
-          bestNeed = std::max(bestNeed, need);
-        }
-        for (int cl = 0; cl < kNumCls; ++cl) {
-          if (bestKey[cl] != kNoGap) atomicMinU64(res.minKey[cl], bestKey[cl]);
-          if (sumVol[cl]) atomicAddU64(res.volume[cl], sumVol[cl]);
-        }
-        if (bestNeed) atomicMaxU32(res.needKey, bestNeed);
-      }
-    }
+    for (int u = 0; u < checkUnits(s); ++u)
+      checkUnit(g, mlo, mhi, mr, s, tools[c.tool], c, u, horizon, lone, out[p]);
   }
 }
 
