@@ -231,6 +231,31 @@ TEST_F(VOXCAM_COLLISION_SUITE, NeededStickoutOfDeepPocket) {
   EXPECT_NEAR(*tc.holder, 5.0, kTol);
 }
 
+// 4-axis: a cylinder of radius 10 about X, a holder whose nose stops 8 mm from the axis: 2 mm deep
+// into the cylinder's top, the same at A = 0 and at A = 90° (the stock turns under the tool).
+TEST_F(VOXCAM_COLLISION_SUITE, FourAxisHolderContactAtAnyAngle) {
+  for (const double a : {0.0, 90.0}) {
+    Move down = mv(MoveKind::Feed, {20, 0, 30}, {20, 0, 5}, 7);
+    down.from[3] = down.to[3] = a;
+    SimulationOptions so;
+    so.backend = kBackend;
+    so.progress = false;
+    Stock stock = Stock::cylinderX(0, 40, 10, kVoxel);
+    Simulation sim(stock,
+                   {{1, Cutter::parse(R"({"type": "flat", "D": 4, "flute": 2, "stickout": 3,
+                                          "holder": [{"h": 20, "d": 30}]})")}},
+                   so);
+    sim.run(MoveList{down});
+    sim.finish();
+    const Collisions c = sim.collisions();
+    const CollisionEvent* e = first(c, "holder");
+    ASSERT_NE(e, nullptr) << a;
+    EXPECT_EQ(e->line, 7);
+    EXPECT_NEAR(e->depthMm, 2.0, kTol) << a;
+    EXPECT_NEAR(*c.perTool.at("T1").neededStickout, 5.0, kTol) << a;
+  }
+}
+
 // Travel events come from outside (the machine profile): counted in their class.
 TEST(CollisionsJson, BlockHasEveryClassAndTakesTravel) {
   Collisions c;
