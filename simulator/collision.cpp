@@ -155,9 +155,9 @@ void checkUnit(const StockView& g, const double* mlo, const double* mhi, double 
             if (byte == 0) continue;
             unsigned long long key[kNumCls], vol[kNumCls];
             unsigned int need;
-            checkVoxel(s, ts, c, g.ox + v * i, g.oy + v * j, g.oz + v * k,
-                       decodeTarget(byte, w), horizon, v, tolV,
-                       uint32_t(b) * uint32_t(kBV) + uint32_t(l), u, key, vol, &need);
+            checkVoxel(s, ts, c, g.ox + v * i, g.oy + v * j, g.oz + v * k, decodeTarget(byte, w),
+                       horizon, v, tolV, uint32_t(b) * uint32_t(kBV) + uint32_t(l), u, key, vol,
+                       &need);
             for (int cl = 0; cl < kNumCls; ++cl) {
               bestKey[cl] = std::min(bestKey[cl], key[cl]);
               sumVol[cl] += vol[cl];

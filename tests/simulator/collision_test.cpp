@@ -241,8 +241,7 @@ TEST_F(VOXCAM_COLLISION_SUITE, FourAxisHolderContactAtAnyAngle) {
     so.backend = kBackend;
     so.progress = false;
     Stock stock = Stock::cylinderX(0, 40, 10, kVoxel);
-    Simulation sim(stock,
-                   {{1, Cutter::parse(R"({"type": "flat", "D": 4, "flute": 2, "stickout": 3,
+    Simulation sim(stock, {{1, Cutter::parse(R"({"type": "flat", "D": 4, "flute": 2, "stickout": 3,
                                           "holder": [{"h": 20, "d": 30}]})")}},
                    so);
     sim.run(MoveList{down});
