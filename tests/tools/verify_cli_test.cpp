@@ -267,11 +267,12 @@ TEST(VerifyCli, HolderCrashFailsWithItsLine) {
   const std::string g43 = (c.dir / "g43.ngc").string();
   std::ofstream(g43) << "G21 G90\nG43.1 Z12.8\nG0 Z5\nG0 X2 Y2\nG1 Z0 F200\nG0 Z5\nM2\n";
   const std::string viaG43 = (c.dir / "g43").string();
-  ASSERT_EQ(run("simulate --gcode " + g43 + blank +
-                    R"(--tool '{"type": "flat", "D": 1, "flute": 2.5, "holder": [{"h": 10, "d": 3}]}')" +
-                    " --voxel 0.1 --out " + viaG43,
-                &err),
-            0)
+  ASSERT_EQ(
+      run("simulate --gcode " + g43 + blank +
+              R"(--tool '{"type": "flat", "D": 1, "flute": 2.5, "holder": [{"h": 10, "d": 3}]}')" +
+              " --voxel 0.1 --out " + viaG43,
+          &err),
+      0)
       << err;
   const nlohmann::json gm = nlohmann::json::parse(slurp(viaG43 + "/metrics.json"));
   ASSERT_GE(gm["collisions"]["by_class"]["holder"].get<int>(), 1) << gm["collisions"].dump();
