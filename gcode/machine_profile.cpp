@@ -143,6 +143,7 @@ std::vector<TravelEvent> checkTravel(const MoveList& moves, const MachineProfile
       if (out.size() >= maxEvents) continue;
       TravelEvent e;
       e.line = m.line;
+      e.tool = m.tool;
       e.axis = "XYZABC"[k];
       e.value = over ? hi[k] : lo[k];
       e.limit = over ? t->second : t->first;

@@ -41,6 +41,7 @@ MachineProfile parseMachineProfile(const std::string& jsonText, const std::strin
 // One move past a travel limit.
 struct TravelEvent {
   int line = 0;
+  int tool = 0;  // the tool in the spindle
   char axis = 'X';
   double value = 0;  // the farthest coordinate reached, machine frame (mm or deg)
   double limit = 0;  // the limit passed

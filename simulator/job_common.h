@@ -28,6 +28,15 @@ struct ProgramSetup {
   std::optional<gcode::MachineProfile> machine;  // --machine / a scene's `machine`
 };
 
+// The collision options of simulate / verify / run (issue 20, collision.h).
+struct CollisionSetup {
+  std::vector<std::string> fixtures;        // FIX: "box:x0,y0,z0,x1,y1,z1" or a mesh path, each
+  std::string toolLibrary;                  // --tool-library (core/tool_library.h); "" none
+  std::optional<double> holderClearanceMm;  // --holder-clearance: a finding below it
+  bool rapidDogleg = false;                 // the machine's rapids: Z up, XY, Z down
+  bool enabled = true;
+};
+
 struct SimulationRun {
   std::map<int, Cutter> tools;   // -1: one tool for every number
   std::unique_ptr<Stock> stock;  // stable address: sim refers to it
@@ -40,6 +49,10 @@ struct SimulationRun {
   std::string machineName;             // the profile's name ("" none)
   std::vector<gcode::TravelEvent> travel;  // moves past the machine's travel limits
   size_t travelCount = 0;
+  // After the cut (collision.h). Machine-limit (travel) events of a machine profile go in with
+  // collisions.addTravel(...) before simulationMetrics / the verify checks read it.
+  Collisions collisions;
+  CollisionSetup collisionSetup;
 };
 
 // Interprets gcodePath (unitsIn "mm" | "inch"), resolves `toolArgs` ("ball:6" or "T1=ball:6";
@@ -49,14 +62,20 @@ struct SimulationRun {
 // subroutine folders and the machine: its limits time the cycle (per tool and per operation),
 // its travel limits are checked on every move.
 // Throws InputError, UsageError, ResourceError.
+// `collide` adds fixtures, a tool library (its tools by number, --tool wins), the clearance limit
+// and the dogleg rapids. Tools without a stick-out but with a holder take it from the program's
+// G43 H length offset (tool table length − holder height) when the program sets one.
 SimulationRun runSimulation(const std::string& gcodePath, const std::string& unitsIn,
                             const std::vector<std::string>& toolArgs, const std::string& blank,
                             double voxel, Backend backend, bool progress,
-                            const ProgramSetup& program = {});
+                            const ProgramSetup& program = {},
+                            const CollisionSetup& collide = {});
 
 // metrics.json keys of `voxcam simulate` that do not depend on written files: voxel_mm, backend,
 // moves, removed_volume_mm3, cycle_time_s, cycle_time, timing_s{load, simulate}, findings,
-// findings_count, tools, blank {spec, source: given | header | toolpath, margin_mm, entry_line}.
+// findings_count, tools, blank {spec, source: given | header | toolpath, margin_mm, entry_line},
+// collisions (INTERFACES.md; always, count 0 included; a finding "holder_clearance" per tool whose
+// holder came closer than --holder-clearance).
 nlohmann::json simulationMetrics(const SimulationRun& run, double voxel);
 
 // Writes j (indented) through a temporary name renamed on success.

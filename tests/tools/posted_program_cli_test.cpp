@@ -76,6 +76,8 @@ TEST(PostedProgramCli, CompensationSubroutineFileAndMachineProfile) {
   EXPECT_EQ(m["travel"]["events"][0]["line"], 10);
   EXPECT_EQ(m["travel"]["events"][0]["axis"], "X");
   EXPECT_DOUBLE_EQ(m["travel"]["events"][0]["past_mm"].get<double>(), 20.0);
+  // The over-travel is a collision of class travel (so it fails verify and run).
+  EXPECT_EQ(m["collisions"]["by_class"]["travel"], 1) << m["collisions"].dump();
   const auto& ops = m["cycle_time"]["per_operation"];
   ASSERT_EQ(ops.size(), 2u) << ops.dump();
   EXPECT_EQ(ops[0]["name"], "Contour");

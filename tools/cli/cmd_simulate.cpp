@@ -12,6 +12,7 @@ struct SimulateOptions {
   std::vector<std::string> tools, subroutinePath;
   std::string machine;
   double voxel = 0;
+  CollideArgs collide;
 };
 
 int runSimulate(const SimulateOptions& opts, Context& ctx) {
@@ -26,6 +27,11 @@ int runSimulate(const SimulateOptions& opts, Context& ctx) {
   if (!opts.machine.empty()) job.program.machine = gcode::readMachineProfile(opts.machine);
   job.backend = parseBackend(ctx.backend);
   job.progress = !ctx.quiet;
+  job.collide.toolLibrary = opts.collide.toolLibrary;
+  job.collide.fixtures = opts.collide.fixtures;
+  if (opts.collide.holderClearance >= 0)
+    job.collide.holderClearanceMm = opts.collide.holderClearance;
+  job.collide.rapidDogleg = opts.collide.rapidDogleg;
   simulator::runSimulateJob(job);
   return 0;
 }
@@ -55,6 +61,7 @@ void registerSimulate(CLI::App& app, Context& ctx) {
                   "Folder searched for name.ngc of an o<name> call the program does not define, "
                   "after the program's own folder (LinuxCNC's SUBROUTINE_PATH); repeatable");
   cmd->add_option("--out", o->out, "Output directory (metrics.json, cut stock)")->required();
+  addCollideOptions(cmd, o->collide);
   ctx.on(cmd, [o, &ctx] {
     return withOutputs({{o->out, true, "--out"}}, [&] { return runSimulate(*o, ctx); });
   });

@@ -157,6 +157,8 @@ RunResult runScene(const Scene& s, const RunOptions& opts) {
   vo.program.subroutinePath = s.subroutinePath;
   vo.program.machine = s.machine.profile;
   vo.spec = s.acceptance;
+  vo.collide.fixtures = s.fixtures;
+  vo.collide.rapidDogleg = s.rapidDogleg;
   vo.backend = backend;
   vo.progress = opts.progress;
   simulator::VerifyResult vr = simulator::runVerifyJob(vo);
