@@ -39,8 +39,29 @@ TEST(CollisionParity, CpuAndCudaGiveTheSameEvents) {
   const Collisions cpu = randomRun(Backend::Cpu, a);
   const Collisions gpu = randomRun(Backend::Cuda, b);
   ASSERT_GT(cpu.count(), 0u);
-  EXPECT_EQ(cpu.toJson().dump(), gpu.toJson().dump());
-  EXPECT_EQ(a.pool(), b.pool());
+  // Event by event, so a difference names the first one that differs.
+  const auto ja = cpu.toJson(), jb = gpu.toJson();
+  EXPECT_EQ(ja["by_class"].dump(), jb["by_class"].dump());
+  ASSERT_EQ(ja["events"].size(), jb["events"].size());
+  for (size_t i = 0; i < ja["events"].size(); ++i) {
+    auto ea = ja["events"][i], eb = jb["events"][i];
+    // A rapid's point is one voxel it cut (the removal's flag, removal.h): the backends may name
+    // different ones of the same move; every other field, and every other class, is exact.
+    if (ea.value("class", "") == "rapid") {
+      ea.erase("at");
+      eb.erase("at");
+    }
+    ASSERT_EQ(ea.dump(), eb.dump()) << "event " << i;
+  }
+  EXPECT_EQ(ja["min_clearance_mm"].dump(), jb["min_clearance_mm"].dump());
+  EXPECT_EQ(ja["needed_stickout_mm"].dump(), jb["needed_stickout_mm"].dump());
+  // The stock voxel by voxel (the backends' brick pools may order their slots differently).
+  const Vec3i d = a.spec().dims;
+  size_t differ = 0;
+  for (int k = 0; k < d.z(); ++k)
+    for (int j = 0; j < d.y(); ++j)
+      for (int i = 0; i < d.x(); ++i) differ += a.get(i, j, k) != b.get(i, j, k);
+  EXPECT_EQ(differ, 0u);
 }
 
 }  // namespace
