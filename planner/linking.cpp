@@ -140,12 +140,31 @@ std::vector<ToolpathPoint> linkPasses(const std::vector<std::vector<Vec3d>>& pas
     }
   }, 1);
 
-  // Points per pass: after the first, a Feed (connected) or a retract; an entry (rapid over,
-  // rapid down, plunge) unless connected; the pass's other points. A final retract.
+  // A retract leaves the cut at feed until the tool is clear of the stock at that place (the
+  // stock's drop there, or the pass's own entry top, plus the clearance), then rapids to the safe
+  // height: a straight rapid up from a finishing pass on a steep flank would rub the allowance
+  // still standing above it (a "rapid" collision, simulator/collision.h).
+  const auto retractTop = [&](size_t q) {
+    const size_t pi = used[q];
+    const Vec3d last = passes[pi].back();
+    double top = last.z();
+    if (entryTops && pi < entryTops->size()) top = std::max(top, (*entryTops)[pi]);
+    if (stock) {
+      long long a, b;
+      stock->latticeOf(last.x(), last.y(), a, b);
+      const float s = stock->dropAt(a, b);
+      if (s > 0.5f * detail::kNoMaterial) top = std::max(top, double(s));
+    }
+    return std::min(opts.safeZ, top + opts.clearance);
+  };
+  // Points per pass: after the first, a Feed (connected) or a retract (feed up, rapid up); an
+  // entry (rapid over, rapid down, plunge) unless connected; the pass's other points. A final
+  // retract.
   std::vector<size_t> at(used.size() + 1, 0);
   for (size_t q = 0; q < used.size(); ++q)
-    at[q + 1] = at[q] + (q > 0 ? 1 : 0) + (links[q].connected ? 0 : 3) + passes[used[q]].size() - 1;
-  std::vector<ToolpathPoint> out(at.back() + (used.empty() ? 0 : 1));
+    at[q + 1] = at[q] + (q > 0 ? (links[q].connected ? 1 : 2) : 0) +
+                (links[q].connected ? 0 : 3) + passes[used[q]].size() - 1;
+  std::vector<ToolpathPoint> out(at.back() + (used.empty() ? 0 : 2));
   const auto put = [](ToolpathPoint* o, const Vec3d& p, PointKind k) {
     o->p = Vec4d(p.x(), p.y(), p.z(), 0.0);
     o->kind = k;
@@ -158,8 +177,12 @@ std::vector<ToolpathPoint> linkPasses(const std::vector<std::vector<Vec3d>>& pas
     ToolpathPoint* o = out.data() + at[q];
     if (q > 0) {
       const Vec3d last = passes[used[q - 1]].back();
-      o = l.connected ? put(o, pass.front(), PointKind::Feed)
-                      : put(o, Vec3d(last.x(), last.y(), opts.safeZ), PointKind::Rapid);
+      if (l.connected) {
+        o = put(o, pass.front(), PointKind::Feed);
+      } else {
+        o = put(o, Vec3d(last.x(), last.y(), retractTop(q - 1)), PointKind::Plunge);
+        o = put(o, Vec3d(last.x(), last.y(), opts.safeZ), PointKind::Rapid);
+      }
     }
     if (!l.connected) {
       o = put(o, Vec3d(l.start.x(), l.start.y(), opts.safeZ), PointKind::Rapid);
@@ -170,7 +193,9 @@ std::vector<ToolpathPoint> linkPasses(const std::vector<std::vector<Vec3d>>& pas
   }, 16);
   if (!used.empty()) {
     const Vec3d last = passes[used.back()].back();
-    put(&out.back(), Vec3d(last.x(), last.y(), opts.safeZ), PointKind::Rapid);
+    ToolpathPoint* o = out.data() + out.size() - 2;
+    o = put(o, Vec3d(last.x(), last.y(), retractTop(used.size() - 1)), PointKind::Plunge);
+    put(o, Vec3d(last.x(), last.y(), opts.safeZ), PointKind::Rapid);
   }
   return out;
 }
