@@ -39,6 +39,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                        : voxcam::gcode::Dialect::Grbl;
   o.onWarning = [](const voxcam::gcode::Diagnostic&) {};
   o.maxLoopIterations = 10000;  // the cap itself is tested by the bad-input suite
+  // Every tool has a diameter (0.5 .. 8 mm from the first byte), so G41/G42 compensate rather
+  // than stop at "no diameter known": the compensation's corner geometry gets fuzzed too.
+  o.compDiameter = 0.5 + (data[0] >> 4) * 0.5;
   std::istringstream in(std::string(reinterpret_cast<const char*>(data) + 1, size - 1));
   voxcam::fuzz::expectClean([&] {
     voxcam::gcode::Interpreter interp(o);
