@@ -113,76 +113,22 @@ void writeMoveJsonl(std::ostream& out, const Move& m, bool withBC) {
 }
 
 JsonlMoveSink::JsonlMoveSink(std::ostream& out, bool withBC) : out_(out), withBC_(withBC) {
-  batch_.reserve(kBatch);
+  buf_.reserve((size_t(1) << 20) + 4096);
 }
 
-JsonlMoveSink::~JsonlMoveSink() {
-  flush();  // what was sent is written, also when the run stops at an error
-  if (thread_.joinable()) {
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      stop_ = true;
-    }
-    wake_.notify_all();
-    thread_.join();
-  }
-}
-
-void JsonlMoveSink::handOff() {
-  if (batch_.empty()) return;
-  std::unique_lock<std::mutex> lock(mu_);
-  if (!thread_.joinable()) thread_ = std::thread([this] { writerLoop(); });
-  // At most two batches wait: the interpreter cannot run far ahead of the disk.
-  done_.wait(lock, [&] { return queue_.size() < 2; });
-  queue_.push_back(std::move(batch_));
-  batch_ = std::vector<Move>();
-  batch_.reserve(kBatch);
-  lock.unlock();
-  wake_.notify_one();
+void JsonlMoveSink::onMove(const Move& m) {
+  // A move starts where the last one ended: its "from" is the last "to", already formatted.
+  const bool cached = count_ > 0 && m.from == lastTo_;
+  appendMove(buf_, m, withBC_, &lastToText_, cached, &feedText_);
+  lastTo_ = m.to;
+  ++count_;
+  if (buf_.size() >= (size_t(1) << 20)) flush();
 }
 
 void JsonlMoveSink::flush() {
-  if (!thread_.joinable()) {
-    write(batch_);  // a small program: no thread was started
-    batch_.clear();
-    return;
-  }
-  handOff();
-  std::unique_lock<std::mutex> lock(mu_);
-  done_.wait(lock, [&] { return queue_.empty() && !writing_; });
-}
-
-void JsonlMoveSink::writerLoop() {
-  for (;;) {
-    std::vector<Move> moves;
-    {
-      std::unique_lock<std::mutex> lock(mu_);
-      wake_.wait(lock, [&] { return stop_ || !queue_.empty(); });
-      if (queue_.empty()) return;  // stop_ and nothing left
-      moves = std::move(queue_.front());
-      queue_.pop_front();
-      writing_ = true;
-    }
-    done_.notify_all();  // room in the queue
-    write(moves);
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      writing_ = false;
-    }
-    done_.notify_all();
-  }
-}
-
-void JsonlMoveSink::write(const std::vector<Move>& moves) {
-  buf_.clear();
-  for (const Move& m : moves) {
-    // A move starts where the last one ended: its "from" is the last "to", already formatted.
-    const bool cached = haveLast_ && m.from == lastTo_;
-    appendMove(buf_, m, withBC_, &lastToText_, cached, &feedText_);
-    lastTo_ = m.to;
-    haveLast_ = true;
-  }
+  if (buf_.empty()) return;
   out_.write(buf_.data(), std::streamsize(buf_.size()));
+  buf_.clear();
 }
 
 namespace {

@@ -2,10 +2,6 @@
 // `voxcam gcode moves` output: one JSON object per Move (INTERFACES.md).
 #include <ostream>
 #include <vector>
-#include <thread>
-#include <mutex>
-#include <deque>
-#include <condition_variable>
 #include <string>
 #include <utility>
 
@@ -24,42 +20,27 @@ void writeMoveJsonl(std::ostream& out, const Move& m, bool withBC = false);
 // from_bc/to_bc). A cheap text scan first; only a program with B/C letters is interpreted.
 bool programMovesBC(const std::string& gcodePath, const InterpreterOptions& opts = {});
 
-// A sink that writes every move as a JSON line. The text is made and written on a thread of its
-// own, batch by batch and in order, while the interpreter goes on (the two take about the same
-// time); flush() (or the destructor) waits until everything sent so far is written.
+// A sink that writes every move as a JSON line, through a 1 MiB buffer; flush() (or the
+// destructor, so a run that stops at an error still writes the moves before it) writes the rest.
+// (A second thread making the text while the interpreter runs was tried: on this project's
+// 2-vCPU machine it cost more CPU than it saved in wall time.)
 class JsonlMoveSink : public MoveSink {
  public:
   explicit JsonlMoveSink(std::ostream& out, bool withBC = false);
-  ~JsonlMoveSink() override;
+  ~JsonlMoveSink() override { flush(); }
   JsonlMoveSink(const JsonlMoveSink&) = delete;
   JsonlMoveSink& operator=(const JsonlMoveSink&) = delete;
-  void onMove(const Move& m) override {
-    batch_.push_back(m);
-    ++count_;
-    if (batch_.size() >= kBatch) handOff();
-  }
+  void onMove(const Move& m) override;
   void flush();
   size_t count() const { return count_; }
 
  private:
-  static constexpr size_t kBatch = 8192;
-  void handOff();
-  void writerLoop();
-  void write(const std::vector<Move>& moves);  // writer thread (or the caller without one)
-
   std::ostream& out_;
   bool withBC_;
   size_t count_ = 0;
-  std::vector<Move> batch_;
-  std::mutex mu_;
-  std::condition_variable wake_, done_;
-  std::deque<std::vector<Move>> queue_;  // guarded by mu_
-  bool writing_ = false, stop_ = false;  // guarded by mu_
-  std::thread thread_;
-  // The writer's state: its text buffer and the caches of the last "to" and feed.
   std::string buf_;
+  // The caches of the last "to" and feed (a program's moves are continuous, feeds rarely change).
   Vec4d lastTo_ = Vec4d::Zero();
-  bool haveLast_ = false;
   std::string lastToText_;
   std::pair<double, std::string> feedText_{0.0, std::string()};
 };
