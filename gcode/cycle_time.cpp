@@ -90,6 +90,33 @@ void CycleTimeEstimator::onComment(int line, const std::string& text) {
 }
 
 void CycleTimeEstimator::onMove(const Move& m) {
+  if (lim_.rapidDogleg && m.kind == MoveKind::Rapid) {
+    const double top = std::max(m.from[2], m.to[2]);
+    const bool across = m.to.head<2>() != m.from.head<2>() || m.to[3] != m.from[3] ||
+                        m.toBC != m.fromBC;
+    if (across && (m.from[2] < top || m.to[2] < top)) {
+      Move leg = m;
+      lim_.rapidDogleg = false;  // each leg is a straight rapid
+      Vec4d up = m.from;
+      up[2] = top;
+      Vec4d over = m.to;
+      over[2] = top;
+      leg.to = up;
+      leg.toBC = m.fromBC;
+      onMove(leg);
+      leg.from = up;
+      leg.to = over;
+      leg.fromBC = m.fromBC;
+      leg.toBC = m.toBC;
+      onMove(leg);
+      leg.from = over;
+      leg.to = m.to;
+      leg.fromBC = m.toBC;
+      onMove(leg);
+      lim_.rapidDogleg = true;
+      return;
+    }
+  }
   const bool rapid = m.kind == MoveKind::Rapid;
   const double dA = std::abs(m.to[3] - m.from[3]);
   const Vec2d dBC = (m.toBC - m.fromBC).cwiseAbs();

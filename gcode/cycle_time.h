@@ -23,6 +23,9 @@ struct MachineLimits {
   // Per-axis rapid rates X, Y, Z (mm/min; 0 = only the vector rate): every axis moves at once,
   // so a rapid takes at least max |Δk| / rate_k (machine profile, machine_profile.h).
   Vec3d axisRapid = Vec3d::Zero();
+  // Rapids as a "dogleg" machine moves them: up to the higher end's Z, across, then down (as the
+  // collision check does, SimulationOptions::rapidDogleg); else every axis at once.
+  bool rapidDogleg = false;
 };
 
 // The time between two operation boundaries: a tool change, or a comment-only line after

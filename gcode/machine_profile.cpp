@@ -68,6 +68,7 @@ MachineProfile parseMachineProfile(const std::string& text, const std::string& w
     } else if (k == "rapid") {
       if (v != "straight" && v != "dogleg") bad(where, k, "expected \"straight\" or \"dogleg\"");
       p.rapidDogleg = v == "dogleg";
+      p.limits.rapidDogleg = p.rapidDogleg;
     } else if (k == "travel") {
       if (!v.is_object()) bad(where, k, "expected an object of axis: [min, max]");
       for (auto a = v.begin(); a != v.end(); ++a) {

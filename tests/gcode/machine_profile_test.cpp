@@ -123,6 +123,12 @@ TEST(MachineProfile, ExactCycleTimes) {
   r.rapidRate = 30000;
   r.axisRapid = Vec3d(6000, 2000, 3000);
   EXPECT_NEAR(timeOf("G21 G90 G0 X300 Y120\nM2\n", r).total_s, 3.6, 1e-9);
+  // A dogleg machine goes up 50 mm first (Z 3000 mm/min: 1 s), then across at Z50 (X 300 at
+  // 6000: 3 s), then down 50 mm (1 s); moving all axes at once it is the X time, 3 s.
+  const std::string dog = "G21 G90 G0 X0 Y0 Z0\nG0 X300 Z50\nG0 X0 Z0\nM2\n";
+  EXPECT_NEAR(timeOf(dog, r).total_s, 3 + 3, 1e-9);
+  r.rapidDogleg = true;
+  EXPECT_NEAR(timeOf(dog, r).total_s, (1 + 3) + (3 + 1), 1e-9);
 }
 
 TEST(MachineProfile, TimePerOperationHeading) {
