@@ -1,6 +1,8 @@
 #include "render/report_job.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -162,6 +164,65 @@ std::vector<std::string> runReportJob(const ReportJobOptions& opts) {
            renderCloseUp(renderer, c, at, eye, half, cw, ch), c.caption);
       content.closeupOf.push_back(int(content.images.size()) - 1);
       tick();
+    }
+  }
+
+  // The worst collisions: the cut stock around the contact with the whole tool assembly drawn
+  // translucent at its pose (metrics collisions.events[].pose: the tip and the outline), the
+  // contact ringed.
+  if (metrics.contains("collisions") && metrics["collisions"].contains("events") &&
+      metrics["collisions"]["events"].is_array()) {
+    int k = 0;
+    for (const auto& e : metrics["collisions"]["events"]) {
+      if (k >= 3 || !e.contains("pose") || !e["pose"].contains("tip")) continue;
+      const auto& pose = e["pose"];
+      const Vec3d tip(pose["tip"][0].get<double>(), pose["tip"][1].get<double>(),
+                      pose["tip"][2].get<double>());
+      const Vec3d at(e["at"][0].get<double>(), e["at"][1].get<double>(), e["at"][2].get<double>());
+      RenderMesh tool;
+      tool.closed = false;
+      constexpr int kSides = 48;
+      double maxR = 0, top = 0;
+      const auto& outline = pose["outline"];
+      for (size_t q = 0; q + 1 < outline.size(); ++q) {
+        const double z0 = outline[q][0].get<double>(), r0 = outline[q][1].get<double>();
+        const double z1 = outline[q + 1][0].get<double>(), r1 = outline[q + 1][1].get<double>();
+        maxR = std::max({maxR, r0, r1});
+        top = std::max(top, z1);
+        const uint32_t base = uint32_t(tool.vertexCount());
+        for (int a = 0; a <= kSides; ++a) {
+          const double th = 2 * kPi * a / kSides, cs = std::cos(th), sn = std::sin(th);
+          // Outward normal of the cone piece (radial where it is a cylinder).
+          Vec3d nrm(cs * (z1 - z0), sn * (z1 - z0), r0 - r1);
+          if (nrm.norm() < 1e-12) nrm = Vec3d(0, 0, r0 > r1 ? 1 : -1);
+          nrm.normalize();
+          for (const auto& [z, rr] : {std::pair{z0, r0}, std::pair{z1, r1}}) {
+            tool.positions.insert(tool.positions.end(),
+                                  {float(tip.x() + rr * cs), float(tip.y() + rr * sn),
+                                   float(tip.z() + z)});
+            tool.normals.insert(tool.normals.end(), {float(nrm.x()), float(nrm.y()), float(nrm.z())});
+          }
+        }
+        for (int a = 0; a < kSides; ++a) {
+          const uint32_t i0 = base + uint32_t(2 * a), i1 = i0 + 2;
+          tool.indices.insert(tool.indices.end(), {i0, i1, i0 + 1, i0 + 1, i1, i1 + 1});
+        }
+      }
+      if (tool.indices.empty()) continue;
+      ViewContent c;
+      c.stock = &materialMesh;
+      c.ghost = &tool;
+      c.contactRed = true;
+      ++k;
+      const std::string cls = e.value("class", std::string("collision"));
+      char cap[256];
+      std::snprintf(cap, sizeof cap, "collision %d: %s of %s, line %d, %s mm deep", k, cls.c_str(),
+                    e.value("tool", std::string("?")).c_str(), e.value("line", 0),
+                    formatMm(e.value("depth_mm", 0.0)).c_str());
+      c.caption = cap;
+      const double half = std::max({2.5 * maxR, 0.6 * top, 10.0});
+      emit("collision_" + std::to_string(k) + ".png",
+           renderCloseUp(renderer, c, at, isoDir(), half, cw, ch), c.caption);
     }
   }
 

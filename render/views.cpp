@@ -92,6 +92,7 @@ cv::Mat renderCloseUp(Renderer& r, const ViewContent& c, const Vec3d& at, const 
   const int rad = std::max(6, int(std::min(width, height) * 0.06));
   cv::circle(img, px, rad, {0, 0, 0}, std::max(1, width / 400), cv::LINE_AA);
   cv::circle(img, px, rad + std::max(1, width / 400), {255, 255, 255}, 1, cv::LINE_AA);
+  if (c.contactRed) cv::circle(img, px, std::max(3, rad / 3), {0, 0, 230}, cv::FILLED, cv::LINE_AA);
   decorate(img, c);
   return img;
 }

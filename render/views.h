@@ -18,6 +18,7 @@ struct ViewContent {
   bool toolpathOnly = false;                // lines without the stock
   std::optional<DeviationScale> scale;      // draws the colour bar when set
   std::string caption;
+  bool contactRed = false;  // close-ups: the marked point is a contact (a red dot in the ring)
 };
 
 // Supersampling for an image size: 3× for small images (tests, thumbnails), else 2×.

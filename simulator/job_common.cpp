@@ -1,6 +1,8 @@
 #include "simulator/job_common.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -269,6 +271,53 @@ nlohmann::json simulationMetrics(const SimulationRun& r, double voxel) {
   }
   m["travel"] = {{"count", r.travelCount}, {"events", travel}};
   m["collisions"] = r.collisions.toJson();
+  // The pose of the first few crash events (3-axis moves): the tip on the move where the tool's
+  // axis passes nearest the contact, and the assembly's outline (z, r) from the tip up, so the
+  // report can draw the tool there (render/report_job.cpp).
+  {
+    int drawn = 0;
+    auto& evJ = m["collisions"]["events"];
+    for (size_t i = 0; i < r.collisions.events.size() && i < evJ.size() && drawn < 3; ++i) {
+      const CollisionEvent& e = r.collisions.events[i];
+      if (e.cls == "rapid" || e.cls == "travel" || e.move >= r.sim->moves().size()) continue;
+      const gcode::Move& mv = r.sim->moves()[e.move];
+      if (mv.from[3] != 0.0 || mv.to[3] != 0.0) continue;  // a tilted tool: no pose drawn
+      int number = -1;
+      if (e.tool.size() > 1 && e.tool[0] == 'T') number = std::atoi(e.tool.c_str() + 1);
+      auto it = r.tools.find(number);
+      if (it == r.tools.end()) it = r.tools.find(-1);
+      if (it == r.tools.end()) continue;
+      const Cutter& c = it->second;
+      const Vec3d a = mv.from.head<3>(), b = mv.to.head<3>();
+      const Vec2d ab = (b - a).head<2>();
+      // (a vertical move: its lower end, where the tool reaches deepest)
+      double t = a.z() < b.z() ? 0.0 : 1.0;
+      if (ab.squaredNorm() > 1e-12)
+        t = std::clamp((e.at.head<2>() - a.head<2>()).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+      const Vec3d tip = a + t * (b - a);
+      nlohmann::json outline = nlohmann::json::array();
+      const ToolAssembly& as = c.assembly();
+      double z = 0;
+      outline.push_back({0.0, c.radius()});
+      outline.push_back({c.fluteLength(), c.radius()});
+      if (as.neckDiameter > 0 && as.neckLength > c.fluteLength()) {
+        outline.push_back({c.fluteLength(), 0.5 * as.neckDiameter});
+        outline.push_back({as.neckLength, 0.5 * as.neckDiameter});
+      }
+      outline.push_back({std::max(c.fluteLength(), as.neckLength), c.shankRadius()});
+      outline.push_back({c.stickout(), c.shankRadius()});
+      z = c.stickout();
+      for (const auto& segs : {as.holder, as.spindle}) {
+        for (const RevolvedSegment& sg : segs) {
+          outline.push_back({z, 0.5 * sg.d});
+          z += sg.h;
+          outline.push_back({z, 0.5 * (sg.dTop > 0 ? sg.dTop : sg.d)});
+        }
+      }
+      evJ[i]["pose"] = {{"tip", {tip.x(), tip.y(), tip.z()}}, {"outline", outline}};
+      ++drawn;
+    }
+  }
   if (r.collisionSetup.holderClearanceMm) {
     m["collisions"]["holder_clearance_limit_mm"] = *r.collisionSetup.holderClearanceMm;
     for (const auto& [tool, c] : r.collisions.perTool) {
