@@ -15,5 +15,6 @@ voxcam_library(gcode
     post.cpp
     cycle_time.cpp
     machine_profile.cpp
+    tool_table.cpp
   PUBLIC_DEPS voxcam::core
   PRIVATE_DEPS nlohmann_json::nlohmann_json)

@@ -12,6 +12,7 @@
 #include "core/tool_library.h"
 #include "core/units.h"
 #include "gcode/cycle_time.h"
+#include "gcode/tool_table.h"
 #include "simulator/rotary_table.h"
 
 namespace voxcam::simulator {
@@ -107,6 +108,7 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
     else io.cutterDiameters[number] = c.diameter();
   }
   io.subroutinePath = program.subroutinePath;
+  if (!program.toolTable.empty()) io.toolTable = gcode::readToolTable(program.toolTable);
   gcode::Interpreter interp(io);
   // The moves, and the cycle time of the machine's own axes (tool changes, dwells and the
   // operation headings included), estimated as the program streams, before a C table is folded.

@@ -26,6 +26,7 @@ namespace voxcam::simulator {
 struct ProgramSetup {
   std::vector<std::string> subroutinePath;  // --subroutine-path
   std::optional<gcode::MachineProfile> machine;  // --machine / a scene's `machine`
+  std::string toolTable;  // --tool-table: LinuxCNC tool.tbl (G43 H lengths, G41 D diameters)
 };
 
 // The collision options of simulate / verify / run (issue 20, collision.h).

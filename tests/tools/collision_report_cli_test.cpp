@@ -67,3 +67,29 @@ TEST(CollisionReportCli, HolderCrashIsDrawnAtItsPose) {
   EXPECT_NE(slurp(out + "/report.html").find("collision 1: holder"), std::string::npos);
   fs::remove_all(dir);
 }
+
+// The stick-out from a LinuxCNC tool table (--tool-table): G43 H1 takes T1's Z (the gauge length
+// from the spindle nose to the tip), so a tool with a holder and no stick-out of its own reaches
+// Z less the holder's height (ER32: 68.5 mm) out of it. A 35 mm plunge crashes the holder at
+// the tool's default reach and clears it at 40 mm.
+TEST(CollisionReportCli, StickoutFromTheToolTablesLengthWithG43H) {
+  const fs::path dir =
+      fs::path(::testing::TempDir()) / ("tool_table_cli_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream(dir / "p.ngc") << "G21 G90\nT1 M6\nG43 H1\nG0 X20 Y20 Z10\nG1 Z-35 F300\n"
+                                  "G0 Z10\nM2\n";
+  std::ofstream(dir / "tool.tbl") << "; LinuxCNC tool table\nT1 P1 D6 Z108.5 ;6 mm end mill\n";
+  const std::string base = "simulate --gcode " + (dir / "p.ngc").string() +
+                           " --blank box:0,0,-40,40,40,0 --tool "
+                           "'T1={\"type\":\"flat\",\"D\":6,\"flute\":15,\"holder\":\"ER32\"}'"
+                           " --voxel 0.25 --out ";
+  const std::string a = (dir / "a").string(), b = (dir / "b").string();
+  ASSERT_EQ(run(base + a), 0);
+  ASSERT_EQ(run(base + b + " --tool-table " + (dir / "tool.tbl").string()), 0);
+  const nlohmann::json ma = nlohmann::json::parse(slurp(a + "/metrics.json"));
+  const nlohmann::json mb = nlohmann::json::parse(slurp(b + "/metrics.json"));
+  EXPECT_GT(ma["collisions"]["by_class"]["holder"].get<int>(), 0) << ma["collisions"].dump();
+  EXPECT_EQ(mb["collisions"]["by_class"]["holder"].get<int>(), 0) << mb["collisions"].dump();
+  fs::remove_all(dir);
+}

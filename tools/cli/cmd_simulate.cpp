@@ -10,7 +10,7 @@ namespace {
 struct SimulateOptions {
   std::string gcode, blank, out, unitsIn = "mm";
   std::vector<std::string> tools, subroutinePath;
-  std::string machine;
+  std::string machine, toolTable;
   double voxel = 0;
   CollideArgs collide;
 };
@@ -24,6 +24,7 @@ int runSimulate(const SimulateOptions& opts, Context& ctx) {
   job.voxel = opts.voxel;
   job.unitsIn = opts.unitsIn;
   job.program.subroutinePath = opts.subroutinePath;
+  job.program.toolTable = opts.toolTable;
   if (!opts.machine.empty()) job.program.machine = gcode::readMachineProfile(opts.machine);
   job.backend = parseBackend(ctx.backend);
   job.progress = !ctx.quiet;
@@ -54,6 +55,9 @@ void registerSimulate(CLI::App& app, Context& ctx) {
   cmd->add_option("--voxel", o->voxel, "Voxel edge, mm")->required()->check(CLI::PositiveNumber);
   cmd->add_option("--units-in", o->unitsIn, "Units at program start (default mm)")
       ->check(CLI::IsMember({"mm", "inch"}));
+  cmd->add_option("--tool-table", o->toolTable,
+                  "LinuxCNC tool table (T P D Z): G43 H length offsets (a holder's stick-out) "
+                  "and G41/G42 D diameters");
   cmd->add_option("--machine", o->machine,
                   "MACHINE.json: rapid rates, acceleration, tool-change time, travel limits "
                   "(README: machine profile)");

@@ -18,7 +18,7 @@ namespace {
 struct VerifyOptions {
   std::string gcode, part, partSurface, blank, spec, out, unitsIn = "mm";
   std::vector<std::string> tools, subroutinePath;
-  std::string machine;
+  std::string machine, toolTable;
   double voxel = 0;
   bool noRender = false;
   CollideArgs collide;
@@ -39,6 +39,7 @@ int runVerify(const VerifyOptions& opts, Context& ctx) {
   job.voxel = opts.voxel;
   job.unitsIn = opts.unitsIn;
   job.program.subroutinePath = opts.subroutinePath;
+  job.program.toolTable = opts.toolTable;
   if (!opts.machine.empty()) job.program.machine = gcode::readMachineProfile(opts.machine);
   job.specPath = opts.spec;
   job.backend = parseBackend(ctx.backend);
@@ -101,6 +102,9 @@ void registerVerify(CLI::App& app, Context& ctx) {
   cmd->add_option("--spec", o->spec,
                   "Acceptance limits (SPEC.json: max_gouge_mm, max_scallop_mm, max_residual_mm, "
                   "ignore_uncut); default 0.005 / 0.02 / 0.35 / false");
+  cmd->add_option("--tool-table", o->toolTable,
+                  "LinuxCNC tool table (T P D Z): G43 H length offsets (a holder's stick-out) "
+                  "and G41/G42 D diameters");
   cmd->add_option("--machine", o->machine,
                   "MACHINE.json: rapid rates, acceleration, tool-change time, travel limits "
                   "(README: machine profile)");
