@@ -1,6 +1,7 @@
 #include "gcode/cycle_time.h"
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "core/errors.h"
@@ -63,8 +64,9 @@ int CycleTimeEstimator::currentOp(int line) {
   if (op_ < 0) {
     OperationTime o;
     if (heading_.empty()) {
-      o.name = "T";  // appended piecewise: GCC 12 misfires -Wrestrict on "T" + to_string
-      o.name += std::to_string(tool_);
+      char buf[24];  // (snprintf: GCC 12 misfires -Wrestrict on "T" + to_string, PR 105329)
+      std::snprintf(buf, sizeof buf, "T%d", tool_);
+      o.name = buf;
     } else {
       o.name = heading_;
     }

@@ -88,6 +88,48 @@ std::vector<std::string> runReportJob(const ReportJobOptions& opts) {
   }
   tick();
 
+  // Fixtures (metrics "fixtures": box:… or mesh paths), grey in every view.
+  std::vector<RenderMesh> fixtureMeshes;
+  if (metrics.contains("fixtures") && metrics["fixtures"].is_array()) {
+    for (const auto& f : metrics["fixtures"]) {
+      if (!f.is_string()) continue;
+      const BlankSpec b = BlankSpec::parse(f.get<std::string>());
+      RenderMesh fm;
+      if (b.kind == BlankSpec::Mesh) {
+        if (!fs::exists(b.meshPath)) continue;  // moved since the run: not drawn
+        fm = toRenderMesh(loadMesh(b.meshPath));
+      } else {
+        const Aabb bb = b.bounds();
+        // Six faces, four vertices each, outward normals, counter-clockwise seen from outside.
+        for (int axis = 0; axis < 3; ++axis)
+          for (int side = 0; side < 2; ++side) {
+            const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+            Vec3d n = Vec3d::Zero();
+            n[axis] = side ? 1 : -1;
+            const uint32_t base = uint32_t(fm.vertexCount());
+            for (int q = 0; q < 4; ++q) {
+              Vec3d p;
+              p[axis] = side ? bb.max[axis] : bb.min[axis];
+              const bool du = q == 1 || q == 2, dv = q >= 2;
+              p[u] = du ? bb.max[u] : bb.min[u];
+              p[v] = dv ? bb.max[v] : bb.min[v];
+              fm.positions.insert(fm.positions.end(), {float(p.x()), float(p.y()), float(p.z())});
+              fm.normals.insert(fm.normals.end(), {float(n.x()), float(n.y()), float(n.z())});
+            }
+            if (side)
+              fm.indices.insert(fm.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
+            else
+              fm.indices.insert(fm.indices.end(), {base, base + 2, base + 1, base, base + 3, base + 2});
+          }
+        fm.closed = false;  // (winding checked by eye; seen from both sides either way)
+      }
+      fm.color = {150, 150, 155, 255};
+      fixtureMeshes.push_back(std::move(fm));
+    }
+  }
+  std::vector<const RenderMesh*> fixtures;
+  for (const RenderMesh& f : fixtureMeshes) fixtures.push_back(&f);
+
   ReportContent content;
   content.metrics = metrics;
   content.glRenderer = renderer.glRenderer();
@@ -106,6 +148,7 @@ std::vector<std::string> runReportJob(const ReportJobOptions& opts) {
   for (const auto& v : views) {
     ViewContent c;
     c.stock = &stockMesh;
+    c.fixtures = fixtures;
     c.scale = scale;
     c.caption = (scale ? "deviation, " : "stock, ") + v.name + " view";
     emit(v.name + ".png", renderView(renderer, c, v, opts.width, opts.height), c.caption);
@@ -121,6 +164,7 @@ std::vector<std::string> runReportJob(const ReportJobOptions& opts) {
                                                   std::max(0.2 * stock.spec().voxel, 0.002));
     ViewContent c;
     c.stock = &materialMesh;
+    c.fixtures = fixtures;
     c.toolpath = &tp;
     c.caption = "toolpath on the cut stock, iso view";
     emit("toolpath.png", renderView(renderer, c, parseView("iso"), opts.width, opts.height),
@@ -211,6 +255,7 @@ std::vector<std::string> runReportJob(const ReportJobOptions& opts) {
       if (tool.indices.empty()) continue;
       ViewContent c;
       c.stock = &materialMesh;
+      c.fixtures = fixtures;
       c.ghost = &tool;
       c.contactRed = true;
       ++k;

@@ -9,6 +9,8 @@ namespace {
 Scene sceneOf(const ViewContent& c, int height) {
   Scene s;
   if (c.stock && !c.toolpathOnly) s.meshRefs.push_back(c.stock);
+  if (!c.toolpathOnly)
+    for (const RenderMesh* f : c.fixtures) s.meshRefs.push_back(f);
   if (c.ghost && !c.toolpathOnly) {
     RenderMesh g = *c.ghost;
     g.ghost = true;

@@ -4,6 +4,7 @@
 // or alone), and close-ups of single points (worst gouges) with a caption and a marker.
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "render/color_map.h"
 #include "render/renderer.h"
@@ -14,6 +15,7 @@ namespace voxcam::render {
 struct ViewContent {
   const RenderMesh* stock = nullptr;        // coloured per vertex or plain
   const RenderMesh* ghost = nullptr;        // part, drawn translucent
+  std::vector<const RenderMesh*> fixtures;  // drawn as they are (grey), in every view
   const ToolpathLines* toolpath = nullptr;  // overlay
   bool toolpathOnly = false;                // lines without the stock
   std::optional<DeviationScale> scale;      // draws the colour bar when set
