@@ -1264,11 +1264,14 @@ struct Interpreter::Impl : ParameterSource {
 
   // "name.ngc" (LinuxCNC lower-cases o<Name>) in the program's folder, then in each
   // opts.subroutinePath folder.
-  std::string findSubFile(const std::string& label) const {
-    if (label.empty() || std::isdigit(static_cast<unsigned char>(label[0]))) return {};
+  static std::string subFileName(const std::string& label) {
     std::string name = label;
     for (char& c : name) c = char(std::tolower(static_cast<unsigned char>(c)));
-    name += ".ngc";
+    return name + ".ngc";
+  }
+  std::string findSubFile(const std::string& label) const {
+    if (label.empty() || std::isdigit(static_cast<unsigned char>(label[0]))) return {};
+    const std::string name = subFileName(label);
     std::vector<std::filesystem::path> dirs;
     dirs.push_back(std::filesystem::path(mainFile).parent_path());
     for (const std::string& d : opts.subroutinePath) dirs.emplace_back(d);
@@ -1293,11 +1296,7 @@ struct Interpreter::Impl : ParameterSource {
       std::string where = "the program's folder";
       for (const std::string& d : opts.subroutinePath) where += ", " + d;
       fail("unknown subroutine o" + label + " called (not defined in this file; no " +
-               [&] {
-                 std::string n = label;
-                 for (char& c : n) c = char(std::tolower(static_cast<unsigned char>(c)));
-                 return n;
-               }() + ".ngc in " + where + "; see --subroutine-path)",
+               subFileName(label) + " in " + where + "; see --subroutine-path)",
            line, col);
     }
     auto sf = std::make_unique<SubFile>();

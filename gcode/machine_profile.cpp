@@ -27,6 +27,13 @@ double positive(const json& j, const std::string& where, const std::string& key,
 
 constexpr const char* kAxisNames[6] = {"x", "y", "z", "a", "b", "c"};
 
+// x..c -> 0..5; -1 for anything else.
+int axisOf(const std::string& name) {
+  for (int q = 0; q < 6; ++q)
+    if (name == kAxisNames[q]) return q;
+  return -1;
+}
+
 }  // namespace
 
 MachineProfile parseMachineProfile(const std::string& text, const std::string& where) {
@@ -49,9 +56,7 @@ MachineProfile parseMachineProfile(const std::string& text, const std::string& w
     } else if (k == "axis_rapid") {
       if (!v.is_object()) bad(where, k, "expected an object of axis: rate");
       for (auto a = v.begin(); a != v.end(); ++a) {
-        int axis = -1;
-        for (int q = 0; q < 6; ++q)
-          if (a.key() == kAxisNames[q]) axis = q;
+        const int axis = axisOf(a.key());
         if (axis < 0) bad(where, k + "." + a.key(), "unknown axis (x, y, z, a, b, c)");
         const double r = positive(a.value(), where, k + "." + a.key(), false);
         if (axis < 3) p.limits.axisRapid[axis] = r;
@@ -72,9 +77,7 @@ MachineProfile parseMachineProfile(const std::string& text, const std::string& w
     } else if (k == "travel") {
       if (!v.is_object()) bad(where, k, "expected an object of axis: [min, max]");
       for (auto a = v.begin(); a != v.end(); ++a) {
-        int axis = -1;
-        for (int q = 0; q < 6; ++q)
-          if (a.key() == kAxisNames[q]) axis = q;
+        const int axis = axisOf(a.key());
         const std::string key = k + "." + a.key();
         if (axis < 0) bad(where, key, "unknown axis (x, y, z, a, b, c)");
         const json& r = a.value();

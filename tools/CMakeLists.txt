@@ -16,7 +16,8 @@ add_executable(voxcam
   cli/cmd_tool.cpp
   cli/cmd_sweep.cpp
   cli/render_api.cpp
-  cli/run_job.cpp)
+  cli/run_job.cpp
+  cli/program_args.cpp)
 target_link_libraries(voxcam PRIVATE voxcam::core voxcam::gcode voxcam::planner voxcam::simulator
   voxcam::scene voxcam::sweep voxcam_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
 # OSMesa (LLVM) and OpenCV imgcodecs (GDAL, ...) cost ~0.2 s of CPU to load: the CLI loads them

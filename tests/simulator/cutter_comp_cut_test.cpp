@@ -15,20 +15,12 @@ using namespace voxcam::simulator;
 namespace {
 
 // Where the byte field crosses the surface level between a (air) and b (material).
-double wallBetween(const Stock& s, Vec3d a, Vec3d b) {
+Vec3d wallBetween(const Stock& s, Vec3d a, Vec3d b) {
   for (int i = 0; i < 60; ++i) {
     const Vec3d m = 0.5 * (a + b);
     (s.sample(m) > 128.0f ? b : a) = m;
   }
-  return 0.5 * (a.x() + b.x());
-}
-
-double wallBetweenY(const Stock& s, Vec3d a, Vec3d b) {
-  for (int i = 0; i < 60; ++i) {
-    const Vec3d m = 0.5 * (a + b);
-    (s.sample(m) > 128.0f ? b : a) = m;
-  }
-  return 0.5 * (a.y() + b.y());
+  return 0.5 * (a + b);
 }
 
 }  // namespace
@@ -66,10 +58,10 @@ TEST(CutterCompCut, G41OutlineLeavesTheWallsOnTheProgrammedSquare) {
   // a flat wall (removal_impl.h); an uncompensated cut would put the walls 3 mm inside.
   const double tol = 0.5 * v;
   const double z = -1.0;
-  EXPECT_NEAR(wallBetween(s, Vec3d(8, 20, z), Vec3d(12, 20, z)), 10.0, tol);   // left
-  EXPECT_NEAR(wallBetween(s, Vec3d(32, 20, z), Vec3d(28, 20, z)), 30.0, tol);  // right
-  EXPECT_NEAR(wallBetweenY(s, Vec3d(20, 32, z), Vec3d(20, 28, z)), 30.0, tol); // top
-  EXPECT_NEAR(wallBetweenY(s, Vec3d(20, 8, z), Vec3d(20, 12, z)), 10.0, tol);  // bottom
+  EXPECT_NEAR(wallBetween(s, Vec3d(8, 20, z), Vec3d(12, 20, z)).x(), 10.0, tol);   // left
+  EXPECT_NEAR(wallBetween(s, Vec3d(32, 20, z), Vec3d(28, 20, z)).x(), 30.0, tol);  // right
+  EXPECT_NEAR(wallBetween(s, Vec3d(20, 32, z), Vec3d(20, 28, z)).y(), 30.0, tol); // top
+  EXPECT_NEAR(wallBetween(s, Vec3d(20, 8, z), Vec3d(20, 12, z)).y(), 10.0, tol);  // bottom
   // The outside corners are rounded by the tool radius about the corner: material survives on
   // the corner itself, and the cut reaches 3 mm diagonally from it.
   EXPECT_TRUE(s.inside(Vec3d(29.9, 29.9, z)));

@@ -16,6 +16,10 @@
 #include "core/file_io.h"
 #include "core/parallel.h"
 
+namespace voxcam::simulator {
+struct ProgramSetup;
+}
+
 namespace voxcam::cli {
 
 struct Context {
@@ -105,6 +109,16 @@ inline void addCollideOptions(CLI::App* cmd, CollideArgs& a) {
                 "Rapids move Z up first, then XY, then Z down (the machine's rapid path; "
                 "default: straight, as LinuxCNC)");
 }
+
+// What the program runs on (issue 21; simulator/job_common.h ProgramSetup): --tool-table,
+// --machine, --subroutine-path of simulate and verify (program_args.cpp).
+struct ProgramArgs {
+  std::string toolTable, machine;
+  std::vector<std::string> subroutinePath;
+};
+void addProgramOptions(CLI::App* cmd, ProgramArgs& a);
+// Reads the machine profile (InputError naming its file and key).
+simulator::ProgramSetup programSetup(const ProgramArgs& a);
 
 // Throws NotImplementedError "'<name>' is not implemented yet (issue N)".
 [[noreturn]] void notImplemented(const std::string& name, int issue);

@@ -1,5 +1,4 @@
 // voxcam simulate: replay G-code on a voxel blank; writes metrics.json and the cut stock (issue 5).
-#include "gcode/machine_profile.h"
 #include "simulator/simulate_job.h"
 #include "tools/cli/cli.h"
 
@@ -9,8 +8,8 @@ namespace {
 
 struct SimulateOptions {
   std::string gcode, blank, out, unitsIn = "mm";
-  std::vector<std::string> tools, subroutinePath;
-  std::string machine, toolTable;
+  std::vector<std::string> tools;
+  ProgramArgs program;
   double voxel = 0;
   CollideArgs collide;
 };
@@ -23,9 +22,7 @@ int runSimulate(const SimulateOptions& opts, Context& ctx) {
   job.tools = opts.tools;
   job.voxel = opts.voxel;
   job.unitsIn = opts.unitsIn;
-  job.program.subroutinePath = opts.subroutinePath;
-  job.program.toolTable = opts.toolTable;
-  if (!opts.machine.empty()) job.program.machine = gcode::readMachineProfile(opts.machine);
+  job.program = programSetup(opts.program);
   job.backend = parseBackend(ctx.backend);
   job.progress = !ctx.quiet;
   job.collide.toolLibrary = opts.collide.toolLibrary;
@@ -55,15 +52,7 @@ void registerSimulate(CLI::App& app, Context& ctx) {
   cmd->add_option("--voxel", o->voxel, "Voxel edge, mm")->required()->check(CLI::PositiveNumber);
   cmd->add_option("--units-in", o->unitsIn, "Units at program start (default mm)")
       ->check(CLI::IsMember({"mm", "inch"}));
-  cmd->add_option("--tool-table", o->toolTable,
-                  "LinuxCNC tool table (T P D Z): G43 H length offsets (a holder's stick-out) "
-                  "and G41/G42 D diameters");
-  cmd->add_option("--machine", o->machine,
-                  "MACHINE.json: rapid rates, acceleration, tool-change time, travel limits "
-                  "(README: machine profile)");
-  cmd->add_option("--subroutine-path", o->subroutinePath,
-                  "Folder searched for name.ngc of an o<name> call the program does not define, "
-                  "after the program's own folder (LinuxCNC's SUBROUTINE_PATH); repeatable");
+  addProgramOptions(cmd, o->program);
   cmd->add_option("--out", o->out, "Output directory (metrics.json, cut stock)")->required();
   addCollideOptions(cmd, o->collide);
   ctx.on(cmd, [o, &ctx] {

@@ -6,7 +6,6 @@
 
 #include "core/errors.h"
 #include "simulator/job_common.h"
-#include "gcode/machine_profile.h"
 #include "simulator/verify_job.h"
 #include "tools/cli/cli.h"
 #include "tools/cli/render_api.h"
@@ -17,8 +16,8 @@ namespace {
 
 struct VerifyOptions {
   std::string gcode, part, partSurface, blank, spec, out, unitsIn = "mm";
-  std::vector<std::string> tools, subroutinePath;
-  std::string machine, toolTable;
+  std::vector<std::string> tools;
+  ProgramArgs program;
   double voxel = 0;
   bool noRender = false;
   CollideArgs collide;
@@ -38,9 +37,7 @@ int runVerify(const VerifyOptions& opts, Context& ctx) {
   job.tools = opts.tools;
   job.voxel = opts.voxel;
   job.unitsIn = opts.unitsIn;
-  job.program.subroutinePath = opts.subroutinePath;
-  job.program.toolTable = opts.toolTable;
-  if (!opts.machine.empty()) job.program.machine = gcode::readMachineProfile(opts.machine);
+  job.program = programSetup(opts.program);
   job.specPath = opts.spec;
   job.backend = parseBackend(ctx.backend);
   job.progress = !ctx.quiet;
@@ -102,15 +99,7 @@ void registerVerify(CLI::App& app, Context& ctx) {
   cmd->add_option("--spec", o->spec,
                   "Acceptance limits (SPEC.json: max_gouge_mm, max_scallop_mm, max_residual_mm, "
                   "ignore_uncut); default 0.005 / 0.02 / 0.35 / false");
-  cmd->add_option("--tool-table", o->toolTable,
-                  "LinuxCNC tool table (T P D Z): G43 H length offsets (a holder's stick-out) "
-                  "and G41/G42 D diameters");
-  cmd->add_option("--machine", o->machine,
-                  "MACHINE.json: rapid rates, acceleration, tool-change time, travel limits "
-                  "(README: machine profile)");
-  cmd->add_option("--subroutine-path", o->subroutinePath,
-                  "Folder searched for name.ngc of an o<name> call the program does not define, "
-                  "after the program's own folder (LinuxCNC's SUBROUTINE_PATH); repeatable");
+  addProgramOptions(cmd, o->program);
   cmd->add_option("--units-in", o->unitsIn, "Units at program start (default mm)")
       ->check(CLI::IsMember({"mm", "inch"}));
   cmd->add_flag("--no-render", o->noRender, "Skip images and report.html");
