@@ -153,8 +153,12 @@ ToolpathLines toolpathLines(const gcode::MoveList& moves, double chordTol) {
   out.rapids.width = 1.3f;
   out.feeds.color = {110, 40, 170, 255};
   out.feeds.width = 1.5f;
-  auto toStock = [](const Vec4d& q) {
+  // The tip in the stock's frame: turned by A about X, or by B about Y (q[3] holds B then), the
+  // simulator's convention (simulator/rotary_table.h).
+  bool aboutY = false;
+  auto toStock = [&aboutY](const Vec4d& q) {
     const double a = degToRad(q[3]), c = std::cos(a), s = std::sin(a);
+    if (aboutY) return Vec3d(s * q[2] + c * q[0], q[1], c * q[2] - s * q[0]);
     return Vec3d(q[0], c * q[1] - s * q[2], s * q[1] + c * q[2]);
   };
   auto push = [&](RenderLines& l, const Vec4d& a, const Vec4d& b) {
@@ -167,8 +171,16 @@ ToolpathLines toolpathLines(const gcode::MoveList& moves, double chordTol) {
       prev = cur;
     }
   };
-  for (const auto& m : moves) {
-    if (m.fromUnknown) continue;
+  gcode::Move turnedB;
+  for (const auto& move : moves) {
+    if (move.fromUnknown) continue;
+    aboutY = move.fromBC[0] != 0.0 || move.toBC[0] != 0.0;
+    if (aboutY) {
+      turnedB = move;
+      turnedB.from[3] = move.fromBC[0];
+      turnedB.to[3] = move.toBC[0];
+    }
+    const gcode::Move& m = aboutY ? turnedB : move;
     if (m.kind == gcode::MoveKind::Rapid) {
       push(out.rapids, m.from, m.to);
     } else if (m.kind == gcode::MoveKind::Feed) {

@@ -64,6 +64,12 @@ AutoBlank resolveAutoBlank(const std::string& blank, const gcode::MoveList& move
       throw InputError("blank auto: the program turns the A axis (line " + std::to_string(m.line) +
                            "); give the stock as cyl:x0,x1,radius",
                        where);
+    if (m.fromBC[0] != 0.0 || m.toBC[0] != 0.0) {
+      std::string msg = "blank auto: the program tilts the B axis (line ";
+      msg += std::to_string(m.line);
+      msg += "), so the tip's extents are not the stock's; give the stock as box:...";
+      throw InputError(msg, where);
+    }
     if (!first) first = &m;
     const double rad = toolRadius(tools, m.tool);
     auto add = [&](const Vec4d& p) {

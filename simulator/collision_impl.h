@@ -202,8 +202,9 @@ VOXCAM_HD_INLINE void checkVoxel(const CheckShape& s, const ToolShape& ts, const
     vol[k] = 0;
   }
   *need = 0;
-  const double px = x, py = c.ca * y + c.sa * z, pz = -c.sa * y + c.ca * z;
-  const double qx = px - c.p0[0], qy = py - c.p0[1], qz = pz - c.p0[2];
+  double pm[3];
+  toMachine(c.axis, c.ca, c.sa, x, y, z, pm);
+  const double qx = pm[0] - c.p0[0], qy = pm[1] - c.p0[1], qz = pm[2] - c.p0[2];
   const double dx = c.p1[0] - c.p0[0], dy = c.p1[1] - c.p0[1], dz = c.p1[2] - c.p0[2];
   const double reach = H + dmax(sm, 0.0);
   const double zlow = dmin(0.0, dz), zhigh = dmax(0.0, dz);
@@ -253,7 +254,7 @@ VOXCAM_HD_INLINE void checkVoxel(const CheckShape& s, const ToolShape& ts, const
 }
 
 // Bricks of grid g (inclusive ranges) a primitive's checked parts can come within H of, inside the
-// target's box [mlo, mhi] with material within radius mr of the X axis (as primBricks).
+// target's box [mlo, mhi] with material within radius mr of the rotation axis (as primBricks).
 VOXCAM_HD_INLINE BrickRange checkBricks(const StockView& g, const CheckShape& s,
                                         const CutPrimitive& c, const double* mlo, const double* mhi,
                                         double mr, double H) {
@@ -269,22 +270,10 @@ VOXCAM_HD_INLINE BrickRange checkBricks(const StockView& g, const CheckShape& s,
   hi[1] += rad;
   lo[2] += s.zLow - H - g.w;
   hi[2] += s.zHigh + H + g.w;
-  lo[1] = dmax(lo[1], -mr);
-  hi[1] = dmin(hi[1], mr);
-  lo[2] = dmax(lo[2], -mr);
-  hi[2] = dmin(hi[2], mr);
   const double margin = g.w + g.voxel;
   BrickRange br{1, 0, 1, 0, 1, 0};
-  if (lo[1] > hi[1] || lo[2] > hi[2]) return br;
-  double wlo[3] = {lo[0], 1e300, 1e300}, whi[3] = {hi[0], -1e300, -1e300};
-  for (int corner = 0; corner < 4; ++corner) {
-    const double y = (corner & 1) ? hi[1] : lo[1], z = (corner & 2) ? hi[2] : lo[2];
-    const double wy = c.ca * y - c.sa * z, wz = c.sa * y + c.ca * z;
-    wlo[1] = dmin(wlo[1], wy);
-    whi[1] = dmax(whi[1], wy);
-    wlo[2] = dmin(wlo[2], wz);
-    whi[2] = dmax(whi[2], wz);
-  }
+  double wlo[3], whi[3];
+  if (!machineBoxToWorkpiece(c, lo, hi, mr, wlo, whi)) return br;
   const double o[3] = {g.ox, g.oy, g.oz};
   const int n[3] = {g.nx, g.ny, g.nz};
   int b0[3], b1[3];

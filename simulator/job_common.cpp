@@ -144,8 +144,10 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
     if (r.tools.empty())
       throw UsageError("no --tool given and the program's header comments name no tool");
   }
-  // A C rotary table: the simulation works in the workpiece frame (rotary_table.h).
-  if (programRotaryAxis(moves.moves) == RotaryAxis::C) {
+  // A C rotary table: the simulation works in the workpiece frame (rotary_table.h). A and B are
+  // turned by the removal kernels (SimulationOptions::rotaryAxis).
+  const RotaryAxis rotary = programRotaryAxis(moves.moves);
+  if (rotary == RotaryAxis::C) {
     double cutterRadius = 0;
     for (const auto& [n, c] : r.tools) cutterRadius = std::max(cutterRadius, c.radius());
     moves.moves = foldRotaryTable(moves.moves, maxRadiusAboutZ(moves.moves) + cutterRadius,
@@ -199,6 +201,7 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
   so.collisions = collide.enabled;
   so.rapidDogleg = collide.rapidDogleg || (program.machine && program.machine->rapidDogleg);
   so.fixtures = std::move(fixtures);
+  so.rotaryAxis = rotary == RotaryAxis::B ? 1 : 0;
   if (collide.holderClearanceMm)
     so.collisionHorizonMm = std::max(so.collisionHorizonMm, 2 * *collide.holderClearanceMm);
   r.sim = std::make_unique<Simulation>(*r.stock, r.tools, so);
@@ -283,7 +286,8 @@ nlohmann::json simulationMetrics(const SimulationRun& r, double voxel) {
       const CollisionEvent& e = r.collisions.events[i];
       if (e.cls == "rapid" || e.cls == "travel" || e.move >= r.sim->moves().size()) continue;
       const gcode::Move& mv = r.sim->moves()[e.move];
-      if (mv.from[3] != 0.0 || mv.to[3] != 0.0) continue;  // a tilted tool: no pose drawn
+      if (mv.from[3] != 0.0 || mv.to[3] != 0.0 || mv.fromBC[0] != 0.0 || mv.toBC[0] != 0.0)
+        continue;  // a tilted tool: no pose drawn
       int number = -1;
       if (e.tool.size() > 1 && e.tool[0] == 'T') number = std::atoi(e.tool.c_str() + 1);
       auto it = r.tools.find(number);

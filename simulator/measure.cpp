@@ -23,6 +23,7 @@
 #include "simulator/measure_post_cuda.h"
 #endif
 #include "simulator/removal.h"
+#include "simulator/rotary_table.h"
 
 namespace voxcam::simulator {
 
@@ -258,8 +259,9 @@ struct Measurer::Impl {
     // count grows with the budget): then 3×, then the simulation's own (0.05 voxel), and
     // uncertainty() grows with it.
     PrimitiveContext ctx;
-    ctx.materialRadius = s.materialRadius();
-    const double rs = s.materialRadius() + rClamp;
+    ctx.axis = programRotaryAxis(m) == RotaryAxis::B ? 1 : 0;
+    ctx.materialRadius = s.materialRadius(ctx.axis);
+    const double rs = ctx.materialRadius + rClamp;
     shapeOfMove.assign(m.size(), -1);
     chunkStart.assign(m.size() + 1, 0);
     groupStart.assign(m.size() + 1, 0);
@@ -273,7 +275,7 @@ struct Measurer::Impl {
           d1 += (q.p1[a] - r.p1[a]) * (q.p1[a] - r.p1[a]);
         }
         // Translation of corresponding poses plus the rotation of any body point within rs of
-        // the X axis (only those can be near the material).
+        // the rotary axis (only those can be near the material).
         disp = std::max(disp, std::sqrt(std::max(d0, d1)) + std::abs(q.a - r.a) * rs);
       }
       return disp * (1 + 1e-9) + 1e-9;
@@ -288,7 +290,9 @@ struct Measurer::Impl {
         const gcode::Move& mv = m[i];
         chunkStart[i] = uint32_t(chunks.size());
         groupStart[i] = uint32_t(groups.size());
-        if (std::abs(mv.to[3]) > 1e-12 || std::abs(mv.from[3]) > 1e-12) threeAxis = false;
+        if (std::abs(mv.to[3]) > 1e-12 || std::abs(mv.from[3]) > 1e-12 ||
+            std::abs(mv.toBC[0]) > 1e-12 || std::abs(mv.fromBC[0]) > 1e-12)
+          threeAxis = false;
         // Simulation's rules: nothing cut on the way from the unknown start, nor before the first
         // tool change with several tools; one tool serves every number.
         if (mv.fromUnknown) continue;

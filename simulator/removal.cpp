@@ -100,9 +100,12 @@ ToolShape makeToolShape(const Cutter& cutter, double overlapMm) {
   return s;
 }
 
-void appendPrimitives(const gcode::Move& m, uint32_t moveIndex, uint32_t toolIndex,
-                      const ToolShape& tool, const PrimitiveContext& ctx,
-                      std::vector<CutPrimitive>& out) {
+namespace {
+
+// appendPrimitives for a move whose angle (A, or B moved there) is its 4th coordinate.
+void appendTurned(const gcode::Move& m, uint32_t moveIndex, uint32_t toolIndex,
+                  const ToolShape& tool, const PrimitiveContext& ctx,
+                  std::vector<CutPrimitive>& out) {
   // Fast path: a straight move without A rotation is one primitive, the same one the general
   // code below builds, without its point list (a heap allocation per move) and, at A = +0, without
   // cos/sin calls: appending was ~80 ms per 1M finishing moves, a quarter of the GPU target.
@@ -110,6 +113,7 @@ void appendPrimitives(const gcode::Move& m, uint32_t moveIndex, uint32_t toolInd
     CutPrimitive c{};
     c.move = moveIndex;
     c.tool = toolIndex;
+    c.axis = ctx.axis;
     for (int a = 0; a < 3; ++a) {
       c.p0[a] = m.from[a];
       c.p1[a] = m.to[a];
@@ -141,6 +145,7 @@ void appendPrimitives(const gcode::Move& m, uint32_t moveIndex, uint32_t toolInd
     CutPrimitive c{};
     c.move = moveIndex;
     c.tool = toolIndex;
+    c.axis = ctx.axis;
     if (std::abs(da) < 1e-12) {
       for (int a = 0; a < 3; ++a) {
         c.p0[a] = q0[a];
@@ -173,12 +178,9 @@ void appendPrimitives(const gcode::Move& m, uint32_t moveIndex, uint32_t toolInd
         c.a = am;
         c.ca = std::cos(am);
         c.sa = std::sin(am);
-        c.p0[0] = s0[0];
-        c.p0[1] = std::cos(r0) * s0[1] - std::sin(r0) * s0[2];
-        c.p0[2] = std::sin(r0) * s0[1] + std::cos(r0) * s0[2];
-        c.p1[0] = s1[0];
-        c.p1[1] = std::cos(r1) * s1[1] - std::sin(r1) * s1[2];
-        c.p1[2] = std::sin(r1) * s1[1] + std::cos(r1) * s1[2];
+        // The tip at angle a0 seen from the frame at am: turned by r0 = a0 − am (toWorkpiece).
+        detail::toWorkpiece(ctx.axis, std::cos(r0), std::sin(r0), s0[0], s0[1], s0[2], c.p0);
+        detail::toWorkpiece(ctx.axis, std::cos(r1), std::sin(r1), s1[0], s1[1], s1[2], c.p1);
         out.push_back(c);
       }
     }
@@ -188,11 +190,41 @@ void appendPrimitives(const gcode::Move& m, uint32_t moveIndex, uint32_t toolInd
   }
 }
 
+}  // namespace
+
+void appendPrimitives(const gcode::Move& move, uint32_t moveIndex, uint32_t toolIndex,
+                      const ToolShape& tool, const PrimitiveContext& ctx,
+                      std::vector<CutPrimitive>& out) {
+  // The kernels turn the frame about one axis per program (ctx.axis): a move that turns another
+  // one would be cut wrong, so it is refused (the jobs choose the axis from the program,
+  // rotary_table.h, and fold a C table away before this).
+  const bool turnsA = move.from[3] != 0.0 || move.to[3] != 0.0;
+  const bool turnsB = move.fromBC[0] != 0.0 || move.toBC[0] != 0.0;
+  const bool turnsC = move.fromBC[1] != 0.0 || move.toBC[1] != 0.0;
+  if (turnsC || (turnsA && ctx.axis != 0) || (turnsB && ctx.axis != 1)) {
+    std::string msg = "the move turns ";
+    msg += turnsC ? "C" : turnsA ? "A" : "B";
+    msg +=
+        ", which this simulation was not set up for (one of A or B per program; a C table is "
+        "folded into the moves first)";
+    throw InputError(msg, SourceLocation{"", move.line, 0});
+  }
+  if (ctx.axis == 1 && turnsB) {
+    // Under B the angle travels in the move's 4th coordinate, as A's does (A is zero then).
+    gcode::Move asB = move;
+    asB.from[3] = move.fromBC[0];
+    asB.to[3] = move.toBC[0];
+    appendTurned(asB, moveIndex, toolIndex, tool, ctx, out);
+  } else {
+    appendTurned(move, moveIndex, toolIndex, tool, ctx, out);
+  }
+}
+
 std::unique_ptr<RemovalBackend> makeRemoval(Backend requested, Stock& stock,
-                                            std::vector<ToolShape> tools) {
+                                            std::vector<ToolShape> tools, uint32_t rotaryAxis) {
   const Backend b = resolveBackend(requested);
-  if (b == Backend::Cuda) return makeCudaRemoval(stock, std::move(tools));
-  return makeCpuRemoval(stock, std::move(tools));
+  if (b == Backend::Cuda) return makeCudaRemoval(stock, std::move(tools), rotaryAxis);
+  return makeCpuRemoval(stock, std::move(tools), rotaryAxis);
 }
 
 #if defined(VOXCAM_HAVE_CUDA)
@@ -203,8 +235,8 @@ namespace {
 // the core is dropped there and a later apply() uploads the stock again.
 class CudaRemoval final : public RemovalBackend {
  public:
-  CudaRemoval(Stock& stock, std::vector<ToolShape> tools)
-      : stock_(stock), tools_(std::move(tools)) {
+  CudaRemoval(Stock& stock, std::vector<ToolShape> tools, uint32_t rotaryAxis)
+      : stock_(stock), tools_(std::move(tools)), axis_(rotaryAxis) {
     makeCore();
   }
   Backend backend() const override { return Backend::Cuda; }
@@ -291,7 +323,7 @@ class CudaRemoval final : public RemovalBackend {
       core_ = std::make_unique<detail::CudaRemovalCore>(
           geom, stock_.table().data(), stock_.table().size(), stock_.pool().data(),
           stock_.movePool().data(), slots, tools_.data(), tools_.size(), mlo, mhi,
-          stock_.materialRadius(), movesSet.data());
+          stock_.materialRadius(axis_), movesSet.data());
     });
   }
 
@@ -343,17 +375,19 @@ class CudaRemoval final : public RemovalBackend {
   }
   Stock& stock_;
   std::vector<ToolShape> tools_;
+  uint32_t axis_;  // the primitives' rotary axis (materialRadius about it)
   std::unique_ptr<detail::CudaRemovalCore> core_;
 };
 
 }  // namespace
 
-std::unique_ptr<RemovalBackend> makeCudaRemoval(Stock& stock, std::vector<ToolShape> tools) {
+std::unique_ptr<RemovalBackend> makeCudaRemoval(Stock& stock, std::vector<ToolShape> tools,
+                                                uint32_t rotaryAxis) {
   if (!cudaAvailable()) throw UsageError("no CUDA device found", "--backend cuda");
-  return std::make_unique<CudaRemoval>(stock, std::move(tools));
+  return std::make_unique<CudaRemoval>(stock, std::move(tools), rotaryAxis);
 }
 #else
-std::unique_ptr<RemovalBackend> makeCudaRemoval(Stock&, std::vector<ToolShape>) {
+std::unique_ptr<RemovalBackend> makeCudaRemoval(Stock&, std::vector<ToolShape>, uint32_t) {
   throw UsageError("this voxcam was built without CUDA", "--backend cuda");
 }
 #endif

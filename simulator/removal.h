@@ -33,14 +33,17 @@ using detail::ToolShape;
 // other (a few ramp widths, see removal_impl.h).
 ToolShape makeToolShape(const Cutter& cutter, double overlapMm);
 
-// Geometry the splitting needs: voxel size and the material's radius about X.
+// Geometry the splitting needs: voxel size, the program's rotary axis and the material's radius
+// about it.
 struct PrimitiveContext {
   double voxel = 0.1;
-  double materialRadius = 0;  // max distance of any material from the X axis (mm)
+  double materialRadius = 0;  // max distance of any material from the rotary axis (mm)
+  uint32_t axis = 0;          // 0: A (about X), 1: B (about Y): CutPrimitive::axis
 };
 
-// Appends the primitives of one move (line, arc/helix, with or without A). Throws ResourceError
-// when a move needs more than 10^7 of them.
+// Appends the primitives of one move (line, arc/helix, with or without A or B). Throws
+// ResourceError when a move needs more than 10^7 of them, InputError when the move turns a rotary
+// axis other than ctx.axis (or C).
 void appendPrimitives(const gcode::Move& m, uint32_t moveIndex, uint32_t toolIndex,
                       const ToolShape& tool, const PrimitiveContext& ctx,
                       std::vector<CutPrimitive>& out);
@@ -68,11 +71,15 @@ class RemovalBackend {
                      size_t nShapes, double horizon, detail::CheckResult* out) = 0;
 };
 
-std::unique_ptr<RemovalBackend> makeCpuRemoval(Stock& stock, std::vector<ToolShape> tools);
+// `rotaryAxis`: the axis every primitive turns about (CutPrimitive::axis); the brick ranges use
+// the material's radius about it (Stock::materialRadius).
+std::unique_ptr<RemovalBackend> makeCpuRemoval(Stock& stock, std::vector<ToolShape> tools,
+                                               uint32_t rotaryAxis = 0);
 // Throws UsageError when CUDA is not built or no device is present.
-std::unique_ptr<RemovalBackend> makeCudaRemoval(Stock& stock, std::vector<ToolShape> tools);
+std::unique_ptr<RemovalBackend> makeCudaRemoval(Stock& stock, std::vector<ToolShape> tools,
+                                                uint32_t rotaryAxis = 0);
 // Resolves Auto (core/parallel.h) and builds that backend.
 std::unique_ptr<RemovalBackend> makeRemoval(Backend requested, Stock& stock,
-                                            std::vector<ToolShape> tools);
+                                            std::vector<ToolShape> tools, uint32_t rotaryAxis = 0);
 
 }  // namespace voxcam::simulator

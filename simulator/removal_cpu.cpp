@@ -212,7 +212,7 @@ struct PairOut {
 
 class CpuRemoval final : public RemovalBackend {
  public:
-  CpuRemoval(Stock& stock, std::vector<ToolShape> tools)
+  CpuRemoval(Stock& stock, std::vector<ToolShape> tools, uint32_t rotaryAxis)
       : stock_(stock), tools_(std::move(tools)) {
     const Aabb mb = stock.materialBounds().empty()
                         ? Aabb{stock.spec().origin,
@@ -224,7 +224,7 @@ class CpuRemoval final : public RemovalBackend {
       mlo_[a] = mb.min[a];
       mhi_[a] = mb.max[a];
     }
-    mr_ = stock.materialRadius();
+    mr_ = stock.materialRadius(rotaryAxis);
     // Bricks allocated while cutting should not move the pools (a copied Stock has no spare
     // capacity): reserve once here.
     if (stock.poolMut().capacity() < stock.pool().size() + stock.pool().size() / 2)
@@ -489,9 +489,11 @@ class CpuRemoval final : public RemovalBackend {
   }
 
  private:
-  // The per-primitive part of BallArgs; false for a primitive of zero length (general path).
+  // The per-primitive part of BallArgs; false for a primitive of zero length or one turned about
+  // Y (the fast path rotates rows of 4 voxels along X about X only): the general path.
   static bool setBallArgs(const StockView& g, const ToolShape& s, const CutPrimitive& c,
                           BallArgs& a) {
+    if (c.axis != 0 && !(c.ca == 1 && c.sa == 0)) return false;
     a.ox = g.ox;
     a.oy = g.oy;
     a.oz = g.oz;
@@ -546,8 +548,9 @@ class CpuRemoval final : public RemovalBackend {
 
 }  // namespace
 
-std::unique_ptr<RemovalBackend> makeCpuRemoval(Stock& stock, std::vector<ToolShape> tools) {
-  return std::make_unique<CpuRemoval>(stock, std::move(tools));
+std::unique_ptr<RemovalBackend> makeCpuRemoval(Stock& stock, std::vector<ToolShape> tools,
+                                               uint32_t rotaryAxis) {
+  return std::make_unique<CpuRemoval>(stock, std::move(tools), rotaryAxis);
 }
 
 }  // namespace voxcam::simulator

@@ -291,8 +291,9 @@ __device__ __forceinline__ bool ballMayDrop(const ToolShape& s, const CutPrimiti
   const double dx = c.p1[0] - c.p0[0], dy = c.p1[1] - c.p0[1], dz = c.p1[2] - c.p0[2];
   const double vv = dx * dx + dy * dy + dz * dz;
   if (!(vv > 0)) return true;
-  const double py = c.ca * y + c.sa * z, pz = -c.sa * y + c.ca * z;
-  const double qx = x - c.p0[0], qy = py - c.p0[1], qz = pz - c.p0[2];
+  double p[3];
+  toMachine(c.axis, c.ca, c.sa, x, y, z, p);
+  const double qx = p[0] - c.p0[0], qy = p[1] - c.p0[1], qz = p[2] - c.p0[2];
   const double zlow = dmin(0.0, dz), R = s.r2, hi = w;
   const double rz = qz - R;
   const bool capsule = s.ball == 2 ? rz <= zlow : qz - zlow - R <= -hi;

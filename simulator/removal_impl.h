@@ -11,7 +11,8 @@
 // flute length) and the shank cylinder above it. The two overlap by a few ramp widths so that the
 // min of their SDFs is the exact SDF of the union inside the ramp (no false "inner face").
 //
-// Swept distance of one piece along a straight tip motion q(t) = t·D, t in [0, 1] (tool axis fixed):
+// Swept distance of one piece along a straight tip motion q(t) = t·D, t in [0, 1] (tool axis
+// fixed):
 //   * horizontal motion (D.z = 0): exact closed form. At fixed height a convex body symmetric about
 //     its axis has an SDF non-decreasing in r, so the minimum over t is taken at the smallest
 //     horizontal distance from the point to the tip segment.
@@ -19,10 +20,11 @@
 //     solid is the body at its lowest pose with its straight top extended by |D.z|.
 //   * any other direction: the SDF of a convex body is a convex function of the point, so
 //     d(t) = sdf(p - t·D) is convex in t; a golden-section search brackets the minimiser until
-//     |D|·bracket <= tol (d is |D|-Lipschitz in t), i.e. the minimum is exact to `tol` (0.005 voxel),
-//     not sampled.
-// Simultaneous A rotation is split on the host (removal.cpp) into sub-steps whose angular step keeps
-// the pose error below 0.05 voxel; each sub-step is a straight motion in a frame rotated about X.
+//     |D|·bracket <= tol (d is |D|-Lipschitz in t), i.e. the minimum is exact to `tol` (0.005
+//     voxel), not sampled.
+// Simultaneous A (or B) rotation is split on the host (removal.cpp) into sub-steps whose angular
+// step keeps the pose error below 0.05 voxel; each sub-step is a straight motion in a frame rotated
+// about X (A) or Y (B).
 #include <cmath>
 #include <cstdint>
 
@@ -72,8 +74,9 @@ VOXCAM_HD_INLINE double shankOrNeckBottom(const ToolShape& s) {
   return b;
 }
 
-// One straight motion of one tool: tip from p0 to p1 in the frame rotated by `a` (rad) about X,
-// i.e. a workpiece point P is looked up at R_x(-a)·P. a = 0 for 3-axis moves.
+// One straight motion of one tool: tip from p0 to p1 in the frame rotated by `a` (rad) about X
+// (axis 0: the A axis) or Y (axis 1: B), i.e. a workpiece point P is looked up at R_x(-a)·P or
+// R_y(-a)·P (toMachine). a = 0 for 3-axis moves, where the axis makes no difference.
 struct CutPrimitive {
   double p0[3];
   double p1[3];
@@ -81,7 +84,39 @@ struct CutPrimitive {
   double ca, sa;  // cos a, sin a, computed once on the host so both backends use the same bits
   uint32_t move;  // index into the simulation's move list (attribution)
   uint32_t tool;  // index into the tool shape table
+  uint32_t axis;  // 0: about X (A), 1: about Y (B)
 };
+
+// Machine-frame coordinates (the tool's frame: axis +z) of workpiece point (x, y, z) under a
+// rotation of angle a (ca = cos a, sa = sin a) about X (axis 0) or Y (axis 1): R(-a)·P. B is A
+// with the axes taken cyclically (X→Y, Y→Z, Z→X), so both follow the right-hand rule about their
+// axis. At a = 0 (ca = 1, sa = 0) the point comes back bit for bit.
+VOXCAM_HD_INLINE void toMachine(uint32_t axis, double ca, double sa, double x, double y, double z,
+                                double* p) {
+  if (axis == 0) {
+    p[0] = x;
+    p[1] = ca * y + sa * z;
+    p[2] = -sa * y + ca * z;
+  } else {
+    p[0] = -sa * z + ca * x;
+    p[1] = y;
+    p[2] = ca * z + sa * x;
+  }
+}
+
+// The inverse: workpiece coordinates of machine-frame point (x, y, z), R(a)·P.
+VOXCAM_HD_INLINE void toWorkpiece(uint32_t axis, double ca, double sa, double x, double y, double z,
+                                  double* p) {
+  if (axis == 0) {
+    p[0] = x;
+    p[1] = ca * y - sa * z;
+    p[2] = sa * y + ca * z;
+  } else {
+    p[0] = sa * z + ca * x;
+    p[1] = y;
+    p[2] = ca * z - sa * x;
+  }
+}
 
 // Mutable view of the stock's brick layout (same as SdfGridView) plus the attribution pool.
 struct StockView {
@@ -237,13 +272,14 @@ VOXCAM_HD_INLINE double sweepPiece(const ToolShape& s, int piece, double qx, dou
 }
 
 // Swept distance of both pieces at workpiece point (x, y, z), clamped to [lo, hi]; (ca, sa) =
-// cos/sin of the primitive's angle a: the point is looked up at R_x(-a)·(x, y, z).
+// cos/sin of the primitive's angle a: the point is looked up at toMachine(c.axis, ca, sa, ·).
 VOXCAM_HD_INLINE double sweptDistance(const ToolShape& s, const CutPrimitive& c, double ca,
                                       double sa, double x, double y, double z, double lo,
                                       double hi, double tol, double* cutOnly,
                                       double* shankOnly) {
-  const double px = x, py = ca * y + sa * z, pz = -sa * y + ca * z;
-  const double qx = px - c.p0[0], qy = py - c.p0[1], qz = pz - c.p0[2];
+  double p[3];
+  toMachine(c.axis, ca, sa, x, y, z, p);
+  const double qx = p[0] - c.p0[0], qy = p[1] - c.p0[1], qz = p[2] - c.p0[2];
   const double dx = c.p1[0] - c.p0[0], dy = c.p1[1] - c.p0[1], dz = c.p1[2] - c.p0[2];
   // Cheap rejections: below the lowest tip, or farther than the body radius horizontally.
   const double zlow = dmin(0.0, dz);
@@ -365,11 +401,43 @@ VOXCAM_HD_INLINE uint32_t cutBrickVoxel(const StockView& g, const ToolShape& s,
 }
 
 // Bricks (inclusive index ranges) a primitive's swept body can reach inside the material box
-// [mlo, mhi] (mm) whose material lies within radius mr of the X axis.
+// [mlo, mhi] (mm) whose material lies within radius mr of the primitive's rotation axis (X or Y).
 struct BrickRange {
   int i0, i1, j0, j1, k0, k1;
   VOXCAM_HD_INLINE bool empty() const { return i0 > i1 || j0 > j1 || k0 > k1; }
 };
+
+// The workpiece box [wlo, whi] holding the machine-frame box [lo, hi] of primitive c, with the two
+// coordinates across the rotation axis first clamped to [-mr, mr] (any material point lies within
+// mr of the axis in every frame rotated about it). False: nothing of the box can hold material.
+VOXCAM_HD_INLINE bool machineBoxToWorkpiece(const CutPrimitive& c, double* lo, double* hi,
+                                            double mr, double* wlo, double* whi) {
+  const int along = c.axis == 0 ? 0 : 1;  // the rotation axis: unchanged by the rotation
+  for (int a = 0; a < 3; ++a) {
+    if (a == along) continue;
+    lo[a] = dmax(lo[a], -mr);
+    hi[a] = dmin(hi[a], mr);
+    if (lo[a] > hi[a]) return false;
+  }
+  for (int a = 0; a < 3; ++a) {
+    wlo[a] = a == along ? lo[a] : 1e300;
+    whi[a] = a == along ? hi[a] : -1e300;
+  }
+  for (int corner = 0; corner < 4; ++corner) {
+    const bool u = corner & 1, v = corner & 2;
+    double q[3], w[3];
+    q[0] = (along == 0 || u) ? hi[0] : lo[0];
+    q[1] = (along == 0 ? u : v) ? hi[1] : lo[1];
+    q[2] = v ? hi[2] : lo[2];
+    toWorkpiece(c.axis, c.ca, c.sa, q[0], q[1], q[2], w);
+    for (int a = 0; a < 3; ++a) {
+      if (a == along) continue;
+      wlo[a] = dmin(wlo[a], w[a]);
+      whi[a] = dmax(whi[a], w[a]);
+    }
+  }
+  return true;
+}
 
 VOXCAM_HD_INLINE BrickRange primBricks(const StockView& g, const ToolShape& s,
                                        const CutPrimitive& c, const double* mlo,
@@ -386,24 +454,10 @@ VOXCAM_HD_INLINE BrickRange primBricks(const StockView& g, const ToolShape& s,
   lo[1] -= s.radius;
   hi[1] += s.radius;
   hi[2] += top;
-  // Any material point has |(y, z)| <= mr in every frame rotated about X.
-  lo[1] = dmax(lo[1], -mr);
-  hi[1] = dmin(hi[1], mr);
-  lo[2] = dmax(lo[2], -mr);
-  hi[2] = dmin(hi[2], mr);
   const double margin = g.w + g.voxel;
   BrickRange r{1, 0, 1, 0, 1, 0};
-  if (lo[1] > hi[1] || lo[2] > hi[2]) return r;
-  double wlo[3] = {lo[0], 1e300, 1e300}, whi[3] = {hi[0], -1e300, -1e300};
-  const double ca = c.ca, sa = c.sa;
-  for (int corner = 0; corner < 4; ++corner) {
-    const double y = (corner & 1) ? hi[1] : lo[1], z = (corner & 2) ? hi[2] : lo[2];
-    const double wy = ca * y - sa * z, wz = sa * y + ca * z;
-    wlo[1] = dmin(wlo[1], wy);
-    whi[1] = dmax(whi[1], wy);
-    wlo[2] = dmin(wlo[2], wz);
-    whi[2] = dmax(whi[2], wz);
-  }
+  double wlo[3], whi[3];
+  if (!machineBoxToWorkpiece(c, lo, hi, mr, wlo, whi)) return r;
   const double o[3] = {g.ox, g.oy, g.oz};
   const int n[3] = {g.nx, g.ny, g.nz};
   int b0[3], b1[3];

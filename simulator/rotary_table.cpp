@@ -1,5 +1,6 @@
 #include "simulator/rotary_table.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -9,21 +10,39 @@
 namespace voxcam::simulator {
 
 RotaryAxis programRotaryAxis(const gcode::MoveList& moves) {
-  int aLine = 0, cLine = 0;
+  int line[3] = {0, 0, 0};  // the first line turning A, B, C
+  const char* name = "ABC";
   for (const gcode::Move& m : moves) {
-    if (m.fromBC[0] != 0.0 || m.toBC[0] != 0.0)
-      throw InputError("the program turns B (about Y, line " + std::to_string(m.line) +
-                       "): the simulator takes A (about X) or C (a table about Z); B is not "
-                       "simulated yet");
-    if (!aLine && (m.from[3] != 0.0 || m.to[3] != 0.0)) aLine = m.line;
-    if (!cLine && (m.fromBC[1] != 0.0 || m.toBC[1] != 0.0)) cLine = m.line;
-    if (aLine && cLine)
-      throw InputError("the program turns A (line " + std::to_string(aLine) + ") and C (line " +
-                       std::to_string(cLine) +
-                       "): several rotary axes are 5-axis work, which the simulator does not do "
-                       "yet");
+    const bool turns[3] = {m.from[3] != 0.0 || m.to[3] != 0.0,
+                           m.fromBC[0] != 0.0 || m.toBC[0] != 0.0,
+                           m.fromBC[1] != 0.0 || m.toBC[1] != 0.0};
+    for (int k = 0; k < 3; ++k)
+      if (turns[k] && !line[k]) line[k] = m.line > 0 ? m.line : -1;
   }
-  return aLine ? RotaryAxis::A : cLine ? RotaryAxis::C : RotaryAxis::None;
+  int first = -1, second = -1;
+  for (int k = 0; k < 3; ++k) {
+    if (!line[k]) continue;
+    if (first < 0)
+      first = k;
+    else if (second < 0)
+      second = k;
+  }
+  if (second >= 0) {
+    std::string msg = "the program turns ";
+    msg += name[first];
+    msg += " (line ";
+    msg += std::to_string(std::max(line[first], 0));
+    msg += ") and ";
+    msg += name[second];
+    msg += " (line ";
+    msg += std::to_string(std::max(line[second], 0));
+    msg += "): several rotary axes are 5-axis work, which the simulator does not do yet";
+    throw InputError(msg, SourceLocation{"", std::max(line[second], 0), 0});
+  }
+  return first == 0   ? RotaryAxis::A
+         : first == 1 ? RotaryAxis::B
+         : first == 2 ? RotaryAxis::C
+                      : RotaryAxis::None;
 }
 
 double maxRadiusAboutZ(const gcode::MoveList& moves) {

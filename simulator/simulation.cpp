@@ -68,11 +68,12 @@ Simulation::Simulation(Stock& stock, std::map<int, Cutter> tools, const Simulati
     mlo_[a] = mb.empty() ? -1e300 : mb.min[a];
     mhi_[a] = mb.empty() ? 1e300 : mb.max[a];
   }
-  mr_ = stock.materialRadius();
-  backend_ = makeRemoval(opts.backend, stock_, shapes_);
+  mr_ = stock.materialRadius(opts.rotaryAxis);
+  backend_ = makeRemoval(opts.backend, stock_, shapes_, opts.rotaryAxis);
   if (opts_.batchPrimitives == 0) opts_.batchPrimitives = backend_->preferredBatch();
   ctx_.voxel = stock.spec().voxel;
-  ctx_.materialRadius = stock.materialRadius();
+  ctx_.materialRadius = mr_;
+  ctx_.axis = opts.rotaryAxis;
 }
 
 Simulation::~Simulation() = default;

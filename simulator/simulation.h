@@ -57,6 +57,9 @@ struct SimulationOptions {
   double collisionHorizonMm = 3;   // clearance and needed stick-out are measured within this
   size_t collisionGroup = 64;      // primitives per checked group (see above)
   bool rapidDogleg = false;        // rapids: Z up first, then XY, then Z down (machine profile)
+  // The program's rotary axis (rotary_table.h programRotaryAxis): 0 for A (about X) and for
+  // 3-axis programs, 1 for B (about Y). A move turning the other one is an InputError.
+  uint32_t rotaryAxis = 0;
   // Fixtures (vises, clamps): never cut, every tool part checked against them. Grids of the
   // stock's voxel size (Stock::fromBlank of a box or a mesh).
   std::vector<std::shared_ptr<const Stock>> fixtures;

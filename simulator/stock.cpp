@@ -177,13 +177,16 @@ Stock Stock::cylinderX(double x0, double x1, double radius, double voxel, double
   return s;
 }
 
-double Stock::materialRadius() const {
-  if (materialRadius_ >= 0) return materialRadius_;
+double Stock::materialRadius() const { return materialRadius(0); }
+
+double Stock::materialRadius(uint32_t axis) const {
+  if (axis == 0 && materialRadius_ >= 0) return materialRadius_;
   const Aabb& b = materialBounds_;
   if (b.empty()) return 1e30;
+  const int u = axis == 0 ? 1 : 0;  // the coordinates across the axis: (y, z) or (x, z)
   double r = 0;
   for (int c = 0; c < 4; ++c)
-    r = std::max(r, std::hypot((c & 1) ? b.max.y() : b.min.y(), (c & 2) ? b.max.z() : b.min.z()));
+    r = std::max(r, std::hypot((c & 1) ? b.max[u] : b.min[u], (c & 2) ? b.max.z() : b.min.z()));
   return r;
 }
 

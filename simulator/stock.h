@@ -99,6 +99,8 @@ class Stock {
   // Largest distance of any material from the X axis (mm): the blank's radius for cylinders,
   // else from the corners of materialBounds().
   double materialRadius() const;
+  // The same about X (axis 0) or Y (axis 1: from the corners of materialBounds() in x, z).
+  double materialRadius(uint32_t axis) const;
   void setMaterialRadius(double r) { materialRadius_ = r; }
 
   SdfGridView view() const;

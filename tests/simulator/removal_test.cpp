@@ -11,6 +11,7 @@
 #endif
 
 #include "core/cutter.h"
+#include "core/errors.h"
 #include "core/parallel.h"
 #include "gcode/move.h"
 #include "simulator/simulation.h"
@@ -269,6 +270,99 @@ TEST_F(VOXCAM_REMOVAL_SUITE, FourAxisGrooveAllRound) {
   const double cen = 4 * R * std::pow(std::sin(alpha), 3) / (3 * (2 * alpha - std::sin(2 * alpha)));
   const double vol = area * 2 * kPi * (zTip + R - cen);
   EXPECT_NEAR(before - s.insideVolume(), vol, 0.01 * vol);
+}
+
+// B (about Y, SimulationOptions::rotaryAxis 1): the workpiece point under the machine tip p at
+// angle B is R_y(B)·p, the tool's axis R_y(B)·ẑ (rotary_table.h).
+Move turnB(Move m, double b0, double b1) {
+  m.fromBC = Vec2d(b0, 0);
+  m.toBC = Vec2d(b1, 0);
+  return m;
+}
+
+TEST_F(VOXCAM_REMOVAL_SUITE, BAxisGrooveFollowsTheTurnAboutY) {
+  // A 4 mm ball with its tip 9 mm above the Y axis while B turns 0 → 90°: a groove whose floor
+  // is the circle of radius 9 about Y in the +X, +Z quadrant of a 20 mm cube, and none outside it.
+  const double v = 0.1, R = 2, zTip = 9;
+  Stock s = Stock::box(box({-10, -10, -10}, {10, 10, 10}), v);
+  MoveList moves = {
+      line(MoveKind::Rapid, Vec4d(0, 0, 15, 0), Vec4d(0, 0, zTip + 3, 0), 1),
+      line(MoveKind::Feed, Vec4d(0, 0, zTip + 3, 0), Vec4d(0, 0, zTip, 0), 2),
+      turnB(line(MoveKind::Feed, Vec4d(0, 0, zTip, 0), Vec4d(0, 0, zTip, 0), 3), 0, 90)};
+  SimulationOptions o;
+  o.backend = kBackend;
+  o.rotaryAxis = 1;
+  Simulation sim(s, {{1, Cutter::ball(2 * R)}}, o);
+  sim.run(moves);
+  sim.finish();
+  EXPECT_TRUE(sim.findings().empty());
+  auto depth = [&](double deg, double y) {  // 12 − the first material along the inward ray
+    const double t = degToRad(deg);
+    const Vec3d dir(-std::sin(t), 0, -std::cos(t));
+    const auto hit = s.raycast(Vec3d(0, y, 0) - 12.0 * dir, dir, 8.0, 1e-6);
+    return hit ? 12.0 - *hit : -1.0;
+  };
+  for (double deg : {8.0, 30.0, 45.0, 60.0, 82.0})
+    EXPECT_NEAR(depth(deg, 0), zTip, 0.05 * v) << deg;
+  // Outside the turned range the cube's own face: z = 10 (−20°) and x = 10 (110°).
+  EXPECT_NEAR(depth(-20, 0), 10 / std::cos(degToRad(20)), 0.05 * v);
+  EXPECT_NEAR(depth(110, 0), 10 / std::cos(degToRad(20)), 0.05 * v);
+  // Across the groove at 45°: the ball's section, radius 9 + R − √(R² − y²) about Y.
+  for (double y : {0.5, 1.0, 1.5})
+    EXPECT_NEAR(depth(45, y), zTip + R - std::sqrt(R * R - y * y), 0.05 * v) << y;
+  const Vec3d at45(std::sqrt(50.0), 0, std::sqrt(50.0));  // radius 10 at 45°
+  EXPECT_FALSE(s.inside(at45 + Vec3d(0, 1.5, 0)));
+  EXPECT_TRUE(s.inside(at45 + Vec3d(0, 2.3, 0)));  // beyond the groove's half width R
+}
+
+TEST_F(VOXCAM_REMOVAL_SUITE, BAxisIndexedPlungeAndSlotEnterThePlusXFace) {
+  // At B = 90 the tool points along −X into the cube's +X face (its axis R_y(90°)·ẑ = +X): a
+  // plunge of the tip to machine Z 8 makes a flat-bottomed 4 mm hole with its floor at X 8, and
+  // a machine-Y feed slots along Y there.
+  const double v = 0.05;
+  Stock s = Stock::box(box({-2, -6, -4}, {10, 6, 4}), v);
+  MoveList moves = {
+      turnB(line(MoveKind::Rapid, Vec4d(0, 0, 15, 0), Vec4d(0, -3, 12, 0), 1), 90, 90),
+      turnB(line(MoveKind::Feed, Vec4d(0, -3, 12, 0), Vec4d(0, -3, 8, 0), 2), 90, 90),
+      turnB(line(MoveKind::Feed, Vec4d(0, -3, 8, 0), Vec4d(0, 3, 8, 0), 3), 90, 90)};
+  const double before = s.insideVolume();
+  SimulationOptions o;
+  o.backend = kBackend;
+  o.rotaryAxis = 1;
+  Simulation sim(s, {{1, Cutter::flat(4)}}, o);
+  sim.run(moves);
+  sim.finish();
+  for (double y : {-3.0, 0.0, 2.5})
+    for (double z : {-1.5, 0.0, 1.5}) {
+      const auto floor = s.raycast(Vec3d(12, y, z), Vec3d(-1, 0, 0), 6.0, 1e-6);
+      ASSERT_TRUE(floor);
+      EXPECT_NEAR(12 - *floor, 8.0, 0.05 * v) << y << " " << z;
+    }
+  // The slot's walls at Z ±2 (machine X ∓2), from its middle outwards.
+  for (double sgn : {-1.0, 1.0}) {
+    const auto wall = s.raycast(Vec3d(9, 0, 0), Vec3d(0, 0, sgn), 4.0, 1e-6);
+    ASSERT_TRUE(wall);
+    EXPECT_NEAR(*wall, 2.0, 0.05 * v);
+  }
+  EXPECT_TRUE(s.inside(Vec3d(9, 0, 2.3)));
+  EXPECT_TRUE(s.inside(Vec3d(7.7, 0, 0)));
+  // The removed volume: a 2 mm deep slot, 4 mm wide and 6 mm long with semicircular ends.
+  const double vol = 2 * (4 * 6 + kPi * 4);
+  EXPECT_NEAR(before - s.insideVolume(), vol, 0.01 * vol);
+}
+
+TEST_F(VOXCAM_REMOVAL_SUITE, ARotaryAxisMoveIsRefusedWhenTheSimulationTurnsB) {
+  Stock s = Stock::box(box({0, 0, -1}, {4, 4, 0}), 0.1);
+  SimulationOptions o;
+  o.backend = kBackend;
+  Simulation sim(s, {{1, Cutter::flat(2)}}, o);  // rotaryAxis 0: A
+  try {
+    sim.run({turnB(line(MoveKind::Feed, Vec4d(2, 2, 1, 0), Vec4d(2, 2, 1, 0), 7), 0, 30)});
+    FAIL() << "a B move on an A simulation was accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.location().line, 7);
+    EXPECT_NE(std::string(e.what()).find("turns B"), std::string::npos) << e.what();
+  }
 }
 
 TEST_F(VOXCAM_REMOVAL_SUITE, SlotFloorNamesTheLineThatCutIt) {

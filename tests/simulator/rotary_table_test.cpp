@@ -1,6 +1,6 @@
 // The C rotary table folded into workpiece-frame motion (simulator/rotary_table.h): a C turn at
-// a known radius traces that circle within the tolerance, a fixed C rotates the move, B and two
-// rotary axes are refused with the line, and a groove cut by turning C lies where it should.
+// a known radius traces that circle within the tolerance, a fixed C rotates the move, two rotary
+// axes are refused with the lines, and a groove cut by turning C lies where it should.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -56,11 +56,13 @@ TEST(RotaryTable, FixedCRotatesTheMoveAndRefusalsNameTheLine) {
   EXPECT_EQ(last.line, 3);
   EXPECT_NEAR(last.to[0], 0.0, 1e-12);
   EXPECT_NEAR(last.to[1], 10.0, 1e-12);
+  EXPECT_EQ(programRotaryAxis(program("G21 F100\nG0 X1\nG1 B10\nM2\n")), RotaryAxis::B);
   try {
-    programRotaryAxis(program("G21 F100\nG0 X1\nG1 B10\nM2\n"));
+    programRotaryAxis(program("G21 F100\nG0 X1\nG1 B10\nG1 A5\nM2\n"));
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("B (about Y, line 3)"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("A (line 4) and B (line 3)"), std::string::npos)
+        << e.what();
   }
   try {
     programRotaryAxis(program("G21 F100\nG0 A10\nG1 X1\nG1 C5\nM2\n"));

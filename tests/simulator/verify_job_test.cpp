@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -109,6 +110,60 @@ TEST(VerifyJob, PlantedGougeFailsWithItsLine) {
   EXPECT_TRUE(g["worst"][0]["confirmed"].get<bool>());
   EXPECT_EQ(r.metrics["checks"][0]["name"], "max_gouge");
   EXPECT_FALSE(r.metrics["checks"][0]["pass"].get<bool>());
+}
+
+// A B-axis program (B about Y, simulator/rotary_table.h): at B90 the tool faces the blank's +X
+// side. Facing it 1 mm down (machine Z 3 is workpiece X 3) leaves the part exactly; a plunge
+// 40 µm deeper is a gouge on that face, at the workpiece point R_y(90°)·tip, with its line.
+TEST(VerifyJob, BAxisFacingOfTheSideFaceIsMeasuredInTheWorkpieceFrame) {
+  TempDir t;
+  for (bool plunge : {false, true}) {
+    std::string g = "G21 G90 G17\nG0 Z10 B90\nG0 X-7 Y-5\nG1 Z3 F600\n";
+    for (int k = 0; k < 6; ++k) {
+      const double y = -5 + 2 * k;
+      g += "G1 Y" + std::to_string(y) + "\nG1 X" + (k % 2 ? "-7" : "7") + "\n";
+    }
+    if (plunge) g += "G0 Z10\nG0 X1 Y0.5\nG1 Z2.96\nG0 Z10\n";  // lines 17..20
+    g += "M30\n";
+    const std::string prog = (t.path / (plunge ? "b_gouge.ngc" : "b.ngc")).string();
+    std::ofstream(prog) << g;
+    Aabb b;
+    b.extend(Vec3d(-4, -4, -4));
+    b.extend(Vec3d(3, 4, 4));
+    const std::string part = (t.path / "bpart.stl").string();
+    saveStl(testutil::boxMesh(b), part);
+    VerifyJobOptions o;
+    o.gcodePath = prog;
+    o.partPath = part;
+    o.blank = "box:-4,-4,-4,4,4,4";
+    o.tools = {"flat:4"};
+    o.voxel = 0.1;
+    o.outDir = (t.path / (plunge ? "out_bg" : "out_b")).string();
+    o.backend = Backend::Cpu;
+    o.progress = false;
+    const VerifyResult r = runVerifyJob(o);
+    const nlohmann::json& m = r.metrics;
+    EXPECT_NEAR(m["removed_volume_mm3"].get<double>(), 8 * 8 * 1 + (plunge ? 0.04 * 4 * kPi : 0),
+                0.01 * 64)
+        << plunge;
+    if (!plunge) {
+      EXPECT_TRUE(r.pass) << m.dump(2);
+      EXPECT_EQ(m["gouge"]["count"].get<int>(), 0);
+      EXPECT_LE(m["residual"]["max_mm"].get<double>(), m["uncertainty_mm"].get<double>() + 1e-3);
+      continue;
+    }
+    EXPECT_FALSE(r.pass);
+    const nlohmann::json& gj = m["gouge"];
+    EXPECT_NEAR(gj["max_depth_mm"].get<double>(), 0.04, 0.002) << gj.dump(2);
+    ASSERT_GE(gj["worst"].size(), 1u);
+    EXPECT_EQ(gj["worst"][0]["lines"][0].get<int>(), 19) << gj.dump(2);
+    // Machine tip (1, 0.5, 2.96) at B90 is workpiece (2.96, 0.5, −1); the flat bottom's gouge
+    // lies on the face X = 3 within the tool's radius of (0.5, −1) in (Y, Z).
+    const nlohmann::json& at = gj["worst"][0]["at"];
+    EXPECT_NEAR(at[0].get<double>(), 3.0, 0.05);
+    EXPECT_LE(std::hypot(at[1].get<double>() - 0.5, at[2].get<double>() + 1), 2.0 + 0.1)
+        << at.dump();
+  }
 }
 
 TEST(VerifyJob, BadSpecIsAnInputErrorBeforeAnyOutput) {
