@@ -104,6 +104,21 @@ TEST(MeasureGpu, FourAxisCylinderMatchesCpuAndAnalytic) {
   testutil::checkFourAxis(measureBoth(testutil::fourAxisCase(voxel, off), voxel), voxel, off);
 }
 
+// B about Y (measure_test_util.h): the side facing at B90 with its planted 40 µm plunge, on both
+// backends (the removal and the measurement turn the frame about Y alike).
+TEST(MeasureGpu, BAxisFacingGougeMatchesCpu) {
+  SKIP_WITHOUT_DEVICE();
+  AccuracyCase c;
+  c.prog = testutil::bAxisFacingMoves(true);
+  c.tool = "flat:4";
+  c.blank = testutil::kBAxisBlank;
+  c.part = testutil::bAxisPart();
+  const Measurement m = measureBoth(c, 0.1);
+  EXPECT_NEAR(m.gougeMax, 0.04, 0.002);
+  ASSERT_FALSE(m.gouges.empty());
+  EXPECT_NEAR(m.gouges[0].at.x(), 3.0, 0.05);  // on the +X face: R_y(90°)·tip
+}
+
 // L-shaped part (floor z = 0 for y < 4, a wall y = 4 up to z = 2), as in measure_test.cpp.
 Mesh lPart() {
   const double P[6][2] = {{0, -1}, {6, -1}, {6, 2}, {4, 2}, {4, 0}, {0, 0}};  // CCW in (y, z)

@@ -16,7 +16,9 @@
 #include "core/cutter.h"
 #include "core/mesh.h"
 #include "gcode/move.h"
+#include "gcode/interpreter.h"
 #include "simulator/measure.h"
+#include "simulator/rotary_table.h"
 #include "simulator/simulation.h"
 #include "simulator/stock.h"
 
@@ -150,6 +152,7 @@ struct Cut {
     SimulationOptions so;
     so.backend = Backend::Cpu;
     so.progress = false;
+    so.rotaryAxis = programRotaryAxis(prog.moves) == RotaryAxis::B ? 1 : 0;
     sim = std::make_unique<Simulation>(*stock, tools, so);
     sim->run(prog.moves);
     sim->finish();
@@ -184,6 +187,34 @@ inline Mesh floorPart(double o) {
 inline const char* const kFloorBlank = "box:-0.5,-0.5,-1.5,6.5,6.5,0.5";
 
 // Analytic scallop of a ball R at stepover s on a flat floor: max and mean over a period.
+// A B-axis program (B about Y, simulator/rotary_table.h): at B90 the tool faces the blank
+// kBAxisBlank's +X side; the zigzag faces it 1 mm down (machine Z 3 is workpiece X 3), leaving
+// bAxisPart() exactly; `plunge` adds a plunge 40 µm deeper at machine (1, 0.5) on line 19.
+inline std::string bAxisFacingProgram(bool plunge) {
+  std::string g = "G21 G90 G17\nG0 Z10 B90\nG0 X-7 Y-5\nG1 Z3 F600\n";
+  for (int k = 0; k < 6; ++k) {
+    const double y = -5 + 2 * k;
+    g += "G1 Y" + std::to_string(y) + "\nG1 X" + (k % 2 ? "-7" : "7") + "\n";
+  }
+  if (plunge) g += "G0 Z10\nG0 X1 Y0.5\nG1 Z2.96\nG0 Z10\n";  // lines 17..20
+  g += "M30\n";
+  return g;
+}
+inline const char* const kBAxisBlank = "box:-4,-4,-4,4,4,4";
+inline Program bAxisFacingMoves(bool plunge) {
+  Program p;
+  gcode::InterpreterOptions o;
+  o.onWarning = [](const gcode::Diagnostic&) {};
+  p.moves = gcode::interpretString(bAxisFacingProgram(plunge), o);
+  return p;
+}
+inline Mesh bAxisPart() {
+  Aabb b;
+  b.extend(Vec3d(-4, -4, -4));
+  b.extend(Vec3d(3, 4, 4));
+  return boxMesh(b);
+}
+
 inline double scallopMax(double R, double s) { return R - std::sqrt(R * R - s * s / 4); }
 inline double scallopMean(double R, double s) {
   const double u = s / 2;  // mean of R − √(R² − x²) over [0, u]

@@ -112,30 +112,19 @@ TEST(VerifyJob, PlantedGougeFailsWithItsLine) {
   EXPECT_FALSE(r.metrics["checks"][0]["pass"].get<bool>());
 }
 
-// A B-axis program (B about Y, simulator/rotary_table.h): at B90 the tool faces the blank's +X
-// side. Facing it 1 mm down (machine Z 3 is workpiece X 3) leaves the part exactly; a plunge
-// 40 µm deeper is a gouge on that face, at the workpiece point R_y(90°)·tip, with its line.
+// The B-axis facing of measure_test_util.h: the +X side faced at B90 leaves the part exactly; the
+// plunge 40 µm deeper is a gouge on that face, at the workpiece point R_y(90°)·tip, with its line.
 TEST(VerifyJob, BAxisFacingOfTheSideFaceIsMeasuredInTheWorkpieceFrame) {
   TempDir t;
   for (bool plunge : {false, true}) {
-    std::string g = "G21 G90 G17\nG0 Z10 B90\nG0 X-7 Y-5\nG1 Z3 F600\n";
-    for (int k = 0; k < 6; ++k) {
-      const double y = -5 + 2 * k;
-      g += "G1 Y" + std::to_string(y) + "\nG1 X" + (k % 2 ? "-7" : "7") + "\n";
-    }
-    if (plunge) g += "G0 Z10\nG0 X1 Y0.5\nG1 Z2.96\nG0 Z10\n";  // lines 17..20
-    g += "M30\n";
     const std::string prog = (t.path / (plunge ? "b_gouge.ngc" : "b.ngc")).string();
-    std::ofstream(prog) << g;
-    Aabb b;
-    b.extend(Vec3d(-4, -4, -4));
-    b.extend(Vec3d(3, 4, 4));
+    std::ofstream(prog) << testutil::bAxisFacingProgram(plunge);
     const std::string part = (t.path / "bpart.stl").string();
-    saveStl(testutil::boxMesh(b), part);
+    saveStl(testutil::bAxisPart(), part);
     VerifyJobOptions o;
     o.gcodePath = prog;
     o.partPath = part;
-    o.blank = "box:-4,-4,-4,4,4,4";
+    o.blank = testutil::kBAxisBlank;
     o.tools = {"flat:4"};
     o.voxel = 0.1;
     o.outDir = (t.path / (plunge ? "out_bg" : "out_b")).string();
