@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "core/errors.h"
+#include "tests/common/files.h"
 
 namespace fs = std::filesystem;
 using namespace voxcam;
@@ -34,12 +35,7 @@ struct Scratch {
   }
 };
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using ::voxcam::tests::slurp;
 
 bool fullDeviceWorks() {
   // /dev/full: every write fails with ENOSPC (Linux). Skip where the node is missing.

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "core/mesh.h"
+#include "tests/common/temp_dir.h"
 
 namespace voxcam::testing {
 
@@ -115,18 +116,6 @@ inline void writeBinaryStl(const Mesh& m, const std::string& path, const std::st
 }
 
 // A fresh directory under the system temp dir, removed at scope exit.
-struct TempDir {
-  std::filesystem::path path;
-  explicit TempDir(const std::string& tag) {
-    path = std::filesystem::temp_directory_path() /
-           ("voxcam_" + tag + "_" + std::to_string(::getpid()));
-    std::filesystem::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path, ec);
-  }
-  std::string file(const std::string& name) const { return (path / name).string(); }
-};
+using ::voxcam::tests::TempDir;
 
 }  // namespace voxcam::testing

@@ -1,6 +1,8 @@
 // CUDA sampleBatch against the CPU reference on random points (runs on the device machine).
 #include <gtest/gtest.h>
 
+#include "tests/common/device.h"
+
 #include <cmath>
 #include <random>
 
@@ -11,7 +13,7 @@ namespace voxcam {
 namespace {
 
 TEST(SdfSampleGpu, CudaMatchesCpuOnRandomPoints) {
-  if (!cudaAvailable()) GTEST_SKIP() << (cudaBuilt() ? "no CUDA device" : "built without CUDA");
+  VOXCAM_SKIP_WITHOUT_CUDA();
   // A sphere and a box (union by min) so allocated, inside and outside bricks all occur.
   Aabb box;
   box.extend(Vec3d(-6, -6, -6));

@@ -17,20 +17,13 @@
 #include "render/scene_build.h"
 #include "simulator/simulate_job.h"
 #include "simulator/stock_io.h"
+#include "tests/common/temp_dir.h"
 
 namespace voxcam::render::testing {
 
 namespace fs = std::filesystem;
 
-struct TempDir {
-  fs::path path;
-  explicit TempDir(const std::string& tag) {
-    path = fs::temp_directory_path() / ("voxcam_render_" + tag + "_" + std::to_string(::getpid()));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
+using ::voxcam::tests::TempDir;
 
 inline Mesh boxMesh(const Vec3d& lo, const Vec3d& hi) {
   Mesh m;

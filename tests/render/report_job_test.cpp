@@ -14,6 +14,7 @@
 #include "core/errors.h"
 #include "render/color_map.h"
 #include "render/render_fixture.h"
+#include "tests/common/files.h"
 
 namespace voxcam::render {
 namespace {
@@ -21,12 +22,7 @@ namespace {
 using testing::TempDir;
 namespace fs = std::filesystem;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using ::voxcam::tests::slurp;
 
 std::vector<uint8_t> unbase64(const std::string& s) {
   auto val = [](char c) -> int {

@@ -33,7 +33,7 @@ Collisions randomRun(Backend backend, Stock& stock) {
 }
 
 TEST(CollisionParity, CpuAndCudaGiveTheSameEvents) {
-  if (!cudaAvailable()) GTEST_SKIP() << (cudaBuilt() ? "no CUDA device" : "built without CUDA");
+  VOXCAM_SKIP_WITHOUT_CUDA();
   Stock a = Stock::box(box({0, 0, -15}, {40, 40, 0}), 0.25);
   Stock b = Stock::box(box({0, 0, -15}, {40, 40, 0}), 0.25);
   const Collisions cpu = randomRun(Backend::Cpu, a);

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/common/device.h"
+
 #include <cmath>
 #include <memory>
 #include <random>
@@ -35,8 +37,7 @@ constexpr Backend kBackend = Backend::Cpu;
 class VOXCAM_COLLISION_SUITE : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (kBackend == Backend::Cuda && !cudaAvailable())
-      GTEST_SKIP() << (cudaBuilt() ? "no CUDA device" : "built without CUDA");
+    if (kBackend == Backend::Cuda) VOXCAM_SKIP_WITHOUT_CUDA();
   }
 };
 

@@ -10,6 +10,7 @@
 
 #include "core/parallel.h"
 #include "simulator/measure.h"
+#include "tests/common/device.h"
 #include "tests/simulator/measure_test_util.h"
 
 namespace voxcam::simulator {
@@ -61,11 +62,9 @@ Measurement measureBoth(const AccuracyCase& c, double voxel) {
   return gpu;
 }
 
-#define SKIP_WITHOUT_DEVICE() \
-  if (!cudaAvailable()) GTEST_SKIP() << (cudaBuilt() ? "no CUDA device" : "built without CUDA")
 
 TEST(MeasureGpu, BallScallopMatchesCpuAndAnalytic) {
-  SKIP_WITHOUT_DEVICE();
+  VOXCAM_SKIP_WITHOUT_CUDA();
   for (const double voxel : {0.1, 0.05})
     for (const double off : {0.0, 0.37}) {
       const Measurement m = measureBoth(testutil::ballScallopCase(voxel, off), voxel);
@@ -74,7 +73,7 @@ TEST(MeasureGpu, BallScallopMatchesCpuAndAnalytic) {
 }
 
 TEST(MeasureGpu, PlungeMatchesCpuAndAnalytic) {
-  SKIP_WITHOUT_DEVICE();
+  VOXCAM_SKIP_WITHOUT_CUDA();
   for (const double voxel : {0.1, 0.05}) {
     const double off = 0.37;
     const AccuracyCase c = testutil::plungeCase(voxel, off);
@@ -83,7 +82,7 @@ TEST(MeasureGpu, PlungeMatchesCpuAndAnalytic) {
 }
 
 TEST(MeasureGpu, AllowanceMatchesCpuAndAnalytic) {
-  SKIP_WITHOUT_DEVICE();
+  VOXCAM_SKIP_WITHOUT_CUDA();
   for (const double voxel : {0.1, 0.05}) {
     const double off = 0.5;
     testutil::checkAllowance(measureBoth(testutil::allowanceCase(voxel, off), voxel), voxel, off);
@@ -91,7 +90,7 @@ TEST(MeasureGpu, AllowanceMatchesCpuAndAnalytic) {
 }
 
 TEST(MeasureGpu, SphereNoFalseGougeMatchesCpu) {
-  SKIP_WITHOUT_DEVICE();
+  VOXCAM_SKIP_WITHOUT_CUDA();
   for (const double voxel : {0.1, 0.05}) {
     const double off = 0.37;
     testutil::checkSphere(measureBoth(testutil::sphereCase(voxel, off), voxel), voxel, off);
@@ -99,7 +98,7 @@ TEST(MeasureGpu, SphereNoFalseGougeMatchesCpu) {
 }
 
 TEST(MeasureGpu, FourAxisCylinderMatchesCpuAndAnalytic) {
-  SKIP_WITHOUT_DEVICE();
+  VOXCAM_SKIP_WITHOUT_CUDA();
   const double voxel = 0.1, off = 0.37;
   testutil::checkFourAxis(measureBoth(testutil::fourAxisCase(voxel, off), voxel), voxel, off);
 }
@@ -107,7 +106,7 @@ TEST(MeasureGpu, FourAxisCylinderMatchesCpuAndAnalytic) {
 // B about Y (measure_test_util.h): the side facing at B90 with its planted 40 µm plunge, on both
 // backends (the removal and the measurement turn the frame about Y alike).
 TEST(MeasureGpu, BAxisFacingGougeMatchesCpu) {
-  SKIP_WITHOUT_DEVICE();
+  VOXCAM_SKIP_WITHOUT_CUDA();
   AccuracyCase c;
   c.prog = testutil::bAxisFacingMoves(true);
   c.tool = "flat:4";
@@ -142,7 +141,7 @@ Mesh lPart() {
 // The device's pre-filter (measure_post_cuda.h) must leave every one of them to the host, so the
 // CUDA measurement still equals the CPU's sample for sample, while sparing most residual samples.
 TEST(MeasureGpu, ConcaveCornerResidualMatchesCpu) {
-  SKIP_WITHOUT_DEVICE();
+  VOXCAM_SKIP_WITHOUT_CUDA();
   AccuracyCase c;
   c.prog.rapid(-2, -1, 3);
   for (int k = 0; k <= 8; ++k) {

@@ -4,6 +4,8 @@
 // VOXCAM_SIM_CUDA_V0) is allowed one quantisation step on 1/1000 of the changed voxels.
 #include <gtest/gtest.h>
 
+#include "tests/common/device.h"
+
 #include <cmath>
 #include <cstdlib>
 #include <random>
@@ -81,7 +83,7 @@ void cutWith(Stock& stock, Backend backend, const std::map<int, Cutter>& tools,
 }
 
 TEST(RemovalGpu, CudaIdenticalToCpuOnARandomProgram) {
-  if (!cudaAvailable()) GTEST_SKIP() << (cudaBuilt() ? "no CUDA device" : "built without CUDA");
+  VOXCAM_SKIP_WITHOUT_CUDA();
   Aabb b;
   b.extend(Vec3d(0, 0, -5));
   b.extend(Vec3d(20, 15, 0));
@@ -105,7 +107,7 @@ TEST(RemovalGpu, CudaIdenticalToCpuOnARandomProgram) {
 // kNoMove), the host keeps the slots the device does not write, and the free list of the first
 // compact is in the pools.
 TEST(RemovalGpu, CudaIdenticalToCpuOnACutStock) {
-  if (!cudaAvailable()) GTEST_SKIP() << (cudaBuilt() ? "no CUDA device" : "built without CUDA");
+  VOXCAM_SKIP_WITHOUT_CUDA();
   Aabb b;
   b.extend(Vec3d(0, 0, -5));
   b.extend(Vec3d(20, 15, 0));
@@ -131,7 +133,7 @@ TEST(RemovalGpu, CudaIdenticalToCpuOnACutStock) {
 // The finishing bench's situation in small: a 6 mm ball following a wavy surface in 0.1 mm
 // moves over a roughed blank (fresh bricks, sub-block clears, the ball filter), several batches.
 TEST(RemovalGpu, CudaIdenticalToCpuOnABallFinish) {
-  if (!cudaAvailable()) GTEST_SKIP() << (cudaBuilt() ? "no CUDA device" : "built without CUDA");
+  VOXCAM_SKIP_WITHOUT_CUDA();
   Aabb b;
   b.extend(Vec3d(0, 0, -6));
   b.extend(Vec3d(12, 10, 0));
@@ -169,7 +171,7 @@ TEST(RemovalGpu, CudaIdenticalToCpuOnABallFinish) {
 }
 
 TEST(RemovalGpu, CudaEqualsCpuOnARandomProgram) {
-  if (!cudaAvailable()) GTEST_SKIP() << (cudaBuilt() ? "no CUDA device" : "built without CUDA");
+  VOXCAM_SKIP_WITHOUT_CUDA();
   Aabb b;
   b.extend(Vec3d(0, 0, -5));
   b.extend(Vec3d(20, 15, 0));
@@ -206,7 +208,7 @@ TEST(RemovalGpu, CudaEqualsCpuOnARandomProgram) {
 
 // Session 2's pipeline, kept for timing (VOXCAM_SIM_CUDA_V0=1), on the same program.
 TEST(RemovalGpu, CudaV0EqualsCpuOnARandomProgram) {
-  if (!cudaAvailable()) GTEST_SKIP() << (cudaBuilt() ? "no CUDA device" : "built without CUDA");
+  VOXCAM_SKIP_WITHOUT_CUDA();
   Aabb b;
   b.extend(Vec3d(0, 0, -5));
   b.extend(Vec3d(20, 15, 0));

@@ -4,6 +4,8 @@
 // and includes this file), so every analytic check holds on both backends.
 #include <gtest/gtest.h>
 
+#include "tests/common/device.h"
+
 #include <cmath>
 #include <random>
 #if defined(VOXCAM_HAVE_OPENMP)
@@ -36,8 +38,7 @@ constexpr Backend kBackend = Backend::Cpu;
 class VOXCAM_REMOVAL_SUITE : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (kBackend == Backend::Cuda && !cudaAvailable())
-      GTEST_SKIP() << (cudaBuilt() ? "no CUDA device" : "built without CUDA");
+    if (kBackend == Backend::Cuda) VOXCAM_SKIP_WITHOUT_CUDA();
   }
 };
 

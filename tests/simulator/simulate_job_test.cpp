@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "core/errors.h"
+#include "tests/common/temp_dir.h"
 #include "core/mesh.h"
 #include "core/progress.h"
 #include "simulator/simulate_job.h"
@@ -20,15 +21,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("voxcam_simjob_" + std::to_string(::getpid()));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
+using tests::TempDir;
 
 TEST(SimulateJob, WritesMetricsStockAndFindings) {
   TempDir tmp;

@@ -11,6 +11,7 @@
 
 #include "core/errors.h"
 #include "core/mesh.h"
+#include "tests/common/temp_dir.h"
 #include "tests/simulator/measure_test_util.h"
 
 namespace voxcam::simulator {
@@ -18,15 +19,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("voxcam_verifyjob_" + std::to_string(::getpid()));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
+using tests::TempDir;
 
 // Ball 2 over a 6×6 plate at z = 0 with stepover 0.2 (scallop 0.0101 mm); `plunge` adds a 30 µm
 // plunge at line 3 + 4·31 + 2.

@@ -25,6 +25,8 @@
 #include <thread>
 #include <vector>
 
+#include "tests/common/files.h"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -76,12 +78,7 @@ const std::vector<Case>& cases() {
   return c;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using ::voxcam::tests::slurp;
 
 void spit(const fs::path& p, const std::string& bytes) {
   std::ofstream f(p, std::ios::binary | std::ios::trunc);

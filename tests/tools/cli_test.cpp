@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "tests/common/files.h"
+
 namespace {
 
 struct Result {
@@ -17,12 +19,7 @@ struct Result {
   std::string out, err;
 };
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using ::voxcam::tests::slurp;
 
 std::string quote(const std::string& s) {
   std::string q = "'";

@@ -11,22 +11,16 @@
 #include <sstream>
 #include <string>
 
+#include "tests/common/files.h"
+#include "tests/common/cli.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using ::voxcam::tests::slurp;
 
-int run(const std::string& args) {
-  const int st = std::system((std::string(VOXCAM_EXE) + " --quiet " + args +
-                              " >/dev/null 2>&1").c_str());
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
+using ::voxcam::tests::runVoxcam;
 
 }  // namespace
 
@@ -39,7 +33,7 @@ TEST(CollisionReportCli, HolderCrashIsDrawnAtItsPose) {
   // (2 mm below the top) hits at line 3.
   std::ofstream(dir / "p.ngc") << "G21 G90\nG0 X20 Y20 Z10\nG1 Z-22 F300\nG0 Z10\nM2\n";
   const std::string out = (dir / "out").string();
-  ASSERT_EQ(run("simulate --gcode " + (dir / "p.ngc").string() +
+  ASSERT_EQ(runVoxcam("simulate --gcode " + (dir / "p.ngc").string() +
                 " --blank box:0,0,-25,40,40,0 --tool "
                 "'{\"type\":\"flat\",\"D\":6,\"flute\":15,\"stickout\":20,\"holder\":\"ER32\"}'"
                 " --voxel 0.25 --out " + out),
@@ -61,7 +55,7 @@ TEST(CollisionReportCli, HolderCrashIsDrawnAtItsPose) {
   const auto& outline = (*holder)["pose"]["outline"];
   EXPECT_DOUBLE_EQ(outline[0][1].get<double>(), 3.0);
   EXPECT_GT(outline.back()[0].get<double>(), 20.0);
-  ASSERT_EQ(run("report " + out), 0);
+  ASSERT_EQ(runVoxcam("report " + out), 0);
   EXPECT_TRUE(fs::exists(out + "/collision_1.png"));
   EXPECT_GT(fs::file_size(out + "/collision_1.png"), 1000u);
   EXPECT_NE(slurp(out + "/report.html").find("collision 1: holder"), std::string::npos);
@@ -85,8 +79,8 @@ TEST(CollisionReportCli, StickoutFromTheToolTablesLengthWithG43H) {
                            "'T1={\"type\":\"flat\",\"D\":6,\"flute\":15,\"holder\":\"ER32\"}'"
                            " --voxel 0.25 --out ";
   const std::string a = (dir / "a").string(), b = (dir / "b").string();
-  ASSERT_EQ(run(base + a), 0);
-  ASSERT_EQ(run(base + b + " --tool-table " + (dir / "tool.tbl").string()), 0);
+  ASSERT_EQ(runVoxcam(base + a), 0);
+  ASSERT_EQ(runVoxcam(base + b + " --tool-table " + (dir / "tool.tbl").string()), 0);
   const nlohmann::json ma = nlohmann::json::parse(slurp(a + "/metrics.json"));
   const nlohmann::json mb = nlohmann::json::parse(slurp(b + "/metrics.json"));
   EXPECT_GT(ma["collisions"]["by_class"]["holder"].get<int>(), 0) << ma["collisions"].dump();

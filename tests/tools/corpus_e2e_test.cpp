@@ -15,25 +15,17 @@
 #include <sstream>
 #include <string>
 
+#include "tests/common/files.h"
+#include "tests/common/cli.h"
+
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using ::voxcam::tests::slurp;
 
-int run(const std::string& args, std::string* err = nullptr) {
-  const std::string e = ::testing::TempDir() + "corpus_e2e_" + std::to_string(getpid()) + ".err";
-  const int st =
-      std::system((std::string(VOXCAM_EXE) + " --quiet " + args + " >/dev/null 2>" + e).c_str());
-  if (err) *err = slurp(e);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
+using ::voxcam::tests::runVoxcam;
 
 fs::path corpus(const std::string& name) { return fs::path(VOXCAM_CORPUS) / "gcode" / name; }
 
@@ -53,7 +45,7 @@ struct Box {
 Box feedBox(const fs::path& program, const std::string& units, const fs::path& dir) {
   const fs::path jl = dir / "moves.jsonl";
   std::string err;
-  EXPECT_EQ(run("gcode moves " + program.string() + " --units-in " + units + " --jsonl " +
+  EXPECT_EQ(runVoxcam("gcode moves " + program.string() + " --units-in " + units + " --jsonl " +
                     jl.string(),
                 &err),
             0)
@@ -76,7 +68,7 @@ Box feedBox(const fs::path& program, const std::string& units, const fs::path& d
 json simulate(const std::string& name, const std::string& args) {
   const fs::path d = outDir(name);
   std::string err;
-  EXPECT_EQ(run("simulate " + args + " --out " + d.string(), &err), 0) << err;
+  EXPECT_EQ(runVoxcam("simulate " + args + " --out " + d.string(), &err), 0) << err;
   return json::parse(slurp(d / "metrics.json"));
 }
 

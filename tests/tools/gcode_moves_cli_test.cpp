@@ -8,21 +8,17 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "tests/common/cli.h"
+#include "tests/common/temp_dir.h"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-int runVoxcam(const std::string& args) {
-  const std::string cmd = std::string(VOXCAM_EXE) + " " + args + " 2>/dev/null";
-  int rc = std::system(cmd.c_str());
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
+using ::voxcam::tests::TempDir;
 
-struct TempDir {
-  fs::path path = fs::temp_directory_path() / ("voxcam_gcli_" + std::to_string(::getpid()));
-  TempDir() { fs::create_directories(path); }
-  ~TempDir() { fs::remove_all(path); }
-};
+// Without --quiet (`gcode moves` prints nothing else); its stdout and stderr dropped.
+int runVoxcam(const std::string& args) { return ::voxcam::tests::runVoxcam(args, nullptr, false); }
 
 }  // namespace
 

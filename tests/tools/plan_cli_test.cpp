@@ -12,21 +12,16 @@
 
 #include "core/mesh.h"
 #include "planner/test_parts.h"
+#include "tests/common/files.h"
+#include "tests/common/cli.h"
 
 namespace {
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using ::voxcam::tests::slurp;
 
-int run(const std::string& args, std::string* err = nullptr) {
-  const std::string e = ::testing::TempDir() + "plan_cli_" + std::to_string(getpid()) + ".err";
-  const int st = std::system((std::string(VOXCAM_EXE) + " " + args + " >/dev/null 2>" + e).c_str());
-  if (err) *err = slurp(e);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+// Without --quiet, as the plan CLI tests always ran.
+int runVoxcam(const std::string& args, std::string* err = nullptr) {
+  return ::voxcam::tests::runVoxcam(args, err, false);
 }
 
 // A closed 16 × 12 block with a bump on top (height field + walls + bottom).
@@ -43,7 +38,7 @@ TEST(PlanCli, WritesGcodeWithFeedsAndSpindle) {
   const std::string stl = (dir / "part.stl").string(), ngc = (dir / "part.ngc").string();
   voxcam::saveStl(bumpBlock(), stl);
   std::string err;
-  ASSERT_EQ(run("plan --part " + stl + " --voxel 0.3 --finish ball:3 --scallop 0.02 --rough flat:4 "
+  ASSERT_EQ(runVoxcam("plan --part " + stl + " --voxel 0.3 --finish ball:3 --scallop 0.02 --rough flat:4 "
                 "--stepdown 1.5 --allowance 0.3 --blank box:0,0,0,16,12,6 --feed 1500 "
                 "--plunge-feed 250 --spindle 15000 --post linuxcnc -o " + ngc, &err),
             0) << err;
@@ -54,14 +49,14 @@ TEST(PlanCli, WritesGcodeWithFeedsAndSpindle) {
   EXPECT_NE(g.find("S15000"), std::string::npos);
   // Bad tool: exit 2, one error line, no output file.
   const std::string bad = (dir / "bad.ngc").string();
-  EXPECT_EQ(run("plan --part " + stl + " --voxel 0.3 --finish ball:-1 --stepover 1 -o " + bad, &err), 2);
+  EXPECT_EQ(runVoxcam("plan --part " + stl + " --voxel 0.3 --finish ball:-1 --stepover 1 -o " + bad, &err), 2);
   EXPECT_NE(err.find("voxcam: error:"), std::string::npos);
   EXPECT_FALSE(std::filesystem::exists(bad));
   // Both interval options, or neither: usage errors.
-  EXPECT_EQ(run("plan --part " + stl + " --voxel 0.3 --finish ball:3 --stepover 1 --scallop 0.1 -o " + bad), 2);
-  EXPECT_EQ(run("plan --part " + stl + " --voxel 0.3 --finish ball:3 -o " + bad), 2);
-  EXPECT_EQ(run("plan --part " + stl + " --voxel 0.3 --finish ball:3 --stepover 1 --climb --conventional -o " + bad), 2);
+  EXPECT_EQ(runVoxcam("plan --part " + stl + " --voxel 0.3 --finish ball:3 --stepover 1 --scallop 0.1 -o " + bad), 2);
+  EXPECT_EQ(runVoxcam("plan --part " + stl + " --voxel 0.3 --finish ball:3 -o " + bad), 2);
+  EXPECT_EQ(runVoxcam("plan --part " + stl + " --voxel 0.3 --finish ball:3 --stepover 1 --climb --conventional -o " + bad), 2);
   // Missing part file: input error.
-  EXPECT_EQ(run("plan --part " + (dir / "missing.stl").string() + " --voxel 0.3 --finish ball:3 --stepover 1 -o " + bad), 2);
+  EXPECT_EQ(runVoxcam("plan --part " + (dir / "missing.stl").string() + " --voxel 0.3 --finish ball:3 --stepover 1 -o " + bad), 2);
   std::filesystem::remove_all(dir);
 }

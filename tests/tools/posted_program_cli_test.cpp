@@ -12,24 +12,16 @@
 #include <sstream>
 #include <string>
 
+#include "tests/common/files.h"
+#include "tests/common/cli.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using ::voxcam::tests::slurp;
 
-int run(const std::string& args, std::string* err) {
-  const std::string e = ::testing::TempDir() + "posted_cli_" + std::to_string(getpid()) + ".err";
-  const int st =
-      std::system((std::string(VOXCAM_EXE) + " --quiet " + args + " >/dev/null 2>" + e).c_str());
-  *err = slurp(e);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
+using ::voxcam::tests::runVoxcam;
 
 }  // namespace
 
@@ -63,7 +55,7 @@ TEST(PostedProgramCli, CompensationSubroutineFileAndMachineProfile) {
       << R"({"name": "test mill", "tool_change_s": 4, "travel": {"x": [-100, 100]}})";
   const std::string out = (dir / "out").string();
   std::string err;
-  ASSERT_EQ(run("simulate --gcode " + (dir / "prog.ngc").string() +
+  ASSERT_EQ(runVoxcam("simulate --gcode " + (dir / "prog.ngc").string() +
                     " --blank box:0,0,-4,40,40,0 --tool T1=flat:6 --voxel 0.2 --machine " +
                     (dir / "machine.json").string() + " --subroutine-path " +
                     (dir / "subs").string() + " --out " + out,

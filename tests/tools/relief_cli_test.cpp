@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "tests/common/files.h"
+
 namespace {
 
 struct Result {
@@ -23,18 +25,13 @@ struct Result {
   std::string out, err;
 };
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using ::voxcam::tests::slurp;
 
 std::string tmp(const std::string& n) {
   return ::testing::TempDir() + "relief_cli_" + std::to_string(getpid()) + "_" + n;
 }
 
-Result voxcam(const std::vector<std::string>& args) {
+Result runRelief(const std::vector<std::string>& args) {
   std::string cmd = "'" VOXCAM_EXE "'";
   for (const auto& a : args) cmd += " '" + a + "'";
   const std::string o = tmp("out.txt"), e = tmp("err.txt");
@@ -102,7 +99,7 @@ void expectOneErrorLine(const Result& r) {
 TEST(ReliefCli, FlatAndCylinderPrograms) {
   const std::string img = tmp("disc.bmp");
   writeBmp(img, 41, 31);
-  Result r = voxcam({"relief", "--image", img, "--width", "20", "--depth", "2", "--tool", "ball:2",
+  Result r = runRelief({"relief", "--image", img, "--width", "20", "--depth", "2", "--tool", "ball:2",
                      "--stepover", "0.5", "--part-out", tmp("flat.stl"), "-o", tmp("flat.ngc"),
                      "--summary"});
   ASSERT_EQ(r.code, 0) << r.err;
@@ -115,7 +112,7 @@ TEST(ReliefCli, FlatAndCylinderPrograms) {
   EXPECT_NEAR(b[1], 20, 1e-3);
   EXPECT_NEAR(b[2], 0, 1e-3);
   EXPECT_NEAR(b[3], 20.0 * 31 / 41, 1e-3);
-  r = voxcam({"relief", "--image",     img,      "--width",     "20",   "--depth",
+  r = runRelief({"relief", "--image",     img,      "--width",     "20",   "--depth",
               "2",      "--tool",      "ball:2", "--scallop",   "0.01", "--cylinder-radius",
               "6",      "--wrap",      "exact",  "--direction", "v",    "--inverse-time",
               "-o",     tmp("cyl.ngc")});
@@ -128,7 +125,7 @@ TEST(ReliefCli, FlatAndCylinderPrograms) {
 TEST(ReliefCli, BadInputsAreOneErrorLine) {
   const std::string bad = tmp("garbage.png");
   std::ofstream(bad) << "not an image at all";
-  Result r = voxcam({"relief", "--image", bad, "--width", "20", "--depth", "2", "--tool", "ball:2",
+  Result r = runRelief({"relief", "--image", bad, "--width", "20", "--depth", "2", "--tool", "ball:2",
                      "--stepover", "0.5", "-o", tmp("bad.ngc")});
   EXPECT_EQ(r.code, 2);
   expectOneErrorLine(r);
@@ -138,12 +135,12 @@ TEST(ReliefCli, BadInputsAreOneErrorLine) {
   if (f) std::fclose(f);
   const std::string img = tmp("disc2.bmp");
   writeBmp(img, 41, 31);
-  r = voxcam({"relief", "--image", img, "--width", "20", "--depth", "2", "--tool", "ball:2",
+  r = runRelief({"relief", "--image", img, "--width", "20", "--depth", "2", "--tool", "ball:2",
               "--stepover", "0.5", "--cylinder-radius", "1", "-o",
               tmp("bad.ngc")});  // 15 mm over 2π mm
   EXPECT_EQ(r.code, 2);
   expectOneErrorLine(r);
-  r = voxcam({"relief", "--image", img, "--width", "20", "--depth", "2", "--tool", "ball:2", "-o",
+  r = runRelief({"relief", "--image", img, "--width", "20", "--depth", "2", "--tool", "ball:2", "-o",
               tmp("bad.ngc")});
   EXPECT_EQ(r.code, 2);
   expectOneErrorLine(r);
@@ -160,7 +157,7 @@ TEST(ReliefCli, ModulesAreLoadedOnlyWhenNeeded) {
     GTEST_SKIP() << "voxcam is built with render/imgcodecs linked in (VOXCAM_CLI_MODULES=OFF)";
   const std::string bmp = tmp("mod.bmp");
   writeBmp(bmp, 41, 31);
-  Result r = voxcam({"relief", "--image", bmp, "--width", "20", "--depth", "2", "--tool",
+  Result r = runRelief({"relief", "--image", bmp, "--width", "20", "--depth", "2", "--tool",
                      "ball:2", "--stepover", "0.5", "-o", tmp("mod_ref.ngc")});
   ASSERT_EQ(r.code, 0) << r.err;
   const fs::path alone = fs::path(tmp("alone"));

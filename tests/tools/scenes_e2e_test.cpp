@@ -16,17 +16,14 @@
 #include <string>
 #include <vector>
 
+#include "tests/common/files.h"
+
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using ::voxcam::tests::slurp;
 
 fs::path scenes() { return fs::path(VOXCAM_TEST_DATA).parent_path().parent_path() / "scenes"; }
 

@@ -12,7 +12,7 @@ TEST(SweepCli, BadValueIsRefusedBeforeAnythingRuns) {
   write(dir / "bad.json",
         "{\"scene\": " + nlohmann::json((repoRoot() / "scenes/pocket.json").string()).dump() +
             R"(, "vary": {"operations[1].stepover": [2, 3, -1]}})");
-  const Result r = voxcam({"sweep", (dir / "bad.json").string(), "--out", (dir / "out").string()});
+  const Result r = runSweepCli({"sweep", (dir / "bad.json").string(), "--out", (dir / "out").string()});
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_EQ(r.err.rfind("voxcam: error: variant 2 (operations[1].stepover=-1): "
                         "operations[1].stepover: expected a number > 0, got -1 (",
@@ -28,7 +28,7 @@ TEST(SweepCli, UnknownKeyIsRefusedByItsName) {
   write(dir / "bad.json",
         "{\"scene\": " + nlohmann::json((repoRoot() / "scenes/pocket.json").string()).dump() +
             R"(, "variants": [{"operations[1].stepover": 2}, {"operations[1].stepovr": 3}]})");
-  const Result r = voxcam(
+  const Result r = runSweepCli(
       {"sweep", (dir / "bad.json").string(), "--out", (dir / "out").string(), "--engine", "slurm"});
   EXPECT_EQ(r.code, 2) << r.err;
   // With sbatch absent the engine is refused first; either way nothing is written.
@@ -41,18 +41,18 @@ TEST(SweepCli, UnknownKeyIsRefusedByItsName) {
 
 TEST(SweepCli, UsageErrors) {
   const fs::path dir = scratch("usage");
-  Result r = voxcam({"sweep"});
+  Result r = runSweepCli({"sweep"});
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("missing SWEEP.json"), std::string::npos) << r.err;
-  r = voxcam({"sweep", (dir / "x.json").string()});
+  r = runSweepCli({"sweep", (dir / "x.json").string()});
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--out DIR is required"), std::string::npos) << r.err;
-  r = voxcam({"sweep", "status", dir.string()});
+  r = runSweepCli({"sweep", "status", dir.string()});
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("not a sweep folder"), std::string::npos) << r.err;
-  r = voxcam({"sweep", "collect", dir.string()});
+  r = runSweepCli({"sweep", "collect", dir.string()});
   EXPECT_EQ(r.code, 2);
-  r = voxcam({"sweep", "--help"});
+  r = runSweepCli({"sweep", "--help"});
   EXPECT_EQ(r.code, 0);
   for (const char* sub : {"task", "status", "collect", "resume"})
     EXPECT_NE(r.out.find(sub), std::string::npos) << sub;

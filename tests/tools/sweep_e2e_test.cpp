@@ -15,7 +15,7 @@ using nlohmann::json;
 TEST(SweepE2e, LocalSixVariantsBestIsTheFastestThatPasses) {
   const fs::path dir = scratch("local6");
   const Result r =
-      voxcam({"--quiet", "sweep", sixVariantSweep(dir).string(), "--out", (dir / "out").string()});
+      runSweepCli({"--quiet", "sweep", sixVariantSweep(dir).string(), "--out", (dir / "out").string()});
   ASSERT_EQ(r.code, 0) << r.err << r.out;
   const auto table = csv(slurp(dir / "out/results.csv"));
   ASSERT_EQ(table.size(), 7u);
@@ -48,7 +48,7 @@ TEST(SweepE2e, EachWorkerGetsOneGpuOfAFakedDeviceList) {
         "{\"scene\": " + json((repoRoot() / "scenes/pocket.json").string()).dump() + R"(,
       "vary": {"operations[1].stepover": [2, 3, 4, 5]},
       "set": {"simulation.voxel": 1.0}, "render": false})");
-  const Result r = voxcam({"--quiet", "sweep", (dir / "s.json").string(), "--out",
+  const Result r = runSweepCli({"--quiet", "sweep", (dir / "s.json").string(), "--out",
                            (dir / "out").string(), "--jobs", "2"},
                           "CUDA_VISIBLE_DEVICES=3,5");
   ASSERT_EQ(r.code, 0) << r.err << r.out;
@@ -85,7 +85,7 @@ TEST(SweepE2e, ProgramsAgainstOnePartKeepsTheFastestCleanProgram) {
             ", \"programs\": [" + json((repoRoot() / "scenes/gouge_demo.ngc").string()).dump() +
             ", \"slow.ngc\", \"clean.ngc\"], \"render\": false}");
   const Result r =
-      voxcam({"--quiet", "sweep", (dir / "s.json").string(), "--out", (dir / "out").string()});
+      runSweepCli({"--quiet", "sweep", (dir / "s.json").string(), "--out", (dir / "out").string()});
   ASSERT_EQ(r.code, 0) << r.err;
   const auto table = csv(slurp(dir / "out/results.csv"));
   ASSERT_EQ(table.size(), 4u);
@@ -128,7 +128,7 @@ TEST(SweepE2e, KilledWorkerShowsAsMissingAndResumeCompletesTheTable) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   EXPECT_EQ(slurp(dir / "rc"), "1\n");  // finished with a variant missing
-  const Result st = voxcam({"sweep", "status", out.string(), "--json"});
+  const Result st = runSweepCli({"sweep", "status", out.string(), "--json"});
   ASSERT_EQ(st.code, 0) << st.err;
   const json s = json::parse(st.out);
   EXPECT_EQ(s["variants"][1]["state"], "missing") << s.dump();
@@ -139,7 +139,7 @@ TEST(SweepE2e, KilledWorkerShowsAsMissingAndResumeCompletesTheTable) {
   EXPECT_EQ(s["variants"][2]["state"], "pass");
   EXPECT_EQ(json::parse(slurp(out / "results.json"))["rows"][1]["status"], "missing");
 
-  const Result res = voxcam({"--quiet", "sweep", "resume", out.string()});
+  const Result res = runSweepCli({"--quiet", "sweep", "resume", out.string()});
   ASSERT_EQ(res.code, 0) << res.err;
   const json again = json::parse(slurp(out / "results.json"));
   EXPECT_EQ(again["counts"]["missing"], 0);

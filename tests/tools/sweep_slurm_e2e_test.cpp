@@ -42,7 +42,7 @@ size_t jobsInQueue() {
 }
 
 json sweepStatusJson(const fs::path& dir) {
-  const Result r = voxcam({"sweep", "status", dir.string(), "--json"});
+  const Result r = runSweepCli({"sweep", "status", dir.string(), "--json"});
   EXPECT_EQ(r.code, 0) << r.err;
   return r.code == 0 ? json::parse(r.out) : json();
 }
@@ -54,9 +54,9 @@ TEST(SweepSlurm, SameTableAsTheLocalEngineAndOneArraySubmission) {
   const fs::path dir = scratch("slurm6");
   const fs::path sweep = sixVariantSweep(dir);
   const Result local =
-      voxcam({"--quiet", "sweep", sweep.string(), "--out", (dir / "local").string()});
+      runSweepCli({"--quiet", "sweep", sweep.string(), "--out", (dir / "local").string()});
   ASSERT_EQ(local.code, 0) << local.err;
-  const Result slurm = voxcam(
+  const Result slurm = runSweepCli(
       {"sweep", sweep.string(), "--out", (dir / "slurm").string(), "--engine", "slurm", "--wait"});
   ASSERT_EQ(slurm.code, 0) << slurm.err << slurm.out;
   EXPECT_NE(slurm.out.find("--array=0-5%2"), std::string::npos) << slurm.out;
@@ -82,7 +82,7 @@ TEST(SweepSlurm, BadValueIsRefusedBeforeSubmission) {
         "{\"scene\": " + json((repoRoot() / "scenes/pocket.json").string()).dump() +
             R"(, "vary": {"tools.T2": ["flat:6", "bull:4:3"]}})");
   const size_t before = jobsInQueue();
-  const Result r = voxcam(
+  const Result r = runSweepCli(
       {"sweep", (dir / "bad.json").string(), "--out", (dir / "out").string(), "--engine", "slurm"});
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("voxcam: error: variant 1 (tools.T2=\"bull:4:3\"): tools.T2:"),
@@ -100,7 +100,7 @@ TEST(SweepSlurm, CancelledTaskShowsAsMissingAndResumeCompletesTheTable) {
                             R"(, "variants": [{"simulation.voxel": 0.5}, {"simulation.voxel": 0.15},
                                {"simulation.voxel": 0.6}],
       "render": false, "slurm": {"max_parallel": 1}})");
-  const Result sub = voxcam(
+  const Result sub = runSweepCli(
       {"sweep", (dir / "s.json").string(), "--out", (dir / "out").string(), "--engine", "slurm"});
   ASSERT_EQ(sub.code, 0) << sub.err;
   const json engine = json::parse(slurp(dir / "out/engine.json"));
@@ -131,11 +131,11 @@ TEST(SweepSlurm, CancelledTaskShowsAsMissingAndResumeCompletesTheTable) {
   const json results = json::parse(slurp(dir / "out/results.json"));
   EXPECT_EQ(results["counts"]["missing"], 1);
   EXPECT_EQ(results["rows"][1]["status"], "missing");
-  const Result c = voxcam({"sweep", "collect", (dir / "out").string()});
+  const Result c = runSweepCli({"sweep", "collect", (dir / "out").string()});
   EXPECT_EQ(c.code, 1);
   EXPECT_NE(c.out.find("missing 1"), std::string::npos) << c.out;
 
-  const Result res = voxcam({"sweep", "resume", (dir / "out").string(), "--wait"});
+  const Result res = runSweepCli({"sweep", "resume", (dir / "out").string(), "--wait"});
   ASSERT_EQ(res.code, 0) << res.err << res.out;
   EXPECT_NE(res.out.find("--array=1%1"), std::string::npos) << res.out;  // only the missing one
   st = sweepStatusJson(dir / "out");

@@ -14,16 +14,13 @@
 #include <string>
 #include <vector>
 
+#include "tests/common/files.h"
+
 namespace sweep_cli {
 
 namespace fs = std::filesystem;
 
-inline std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using ::voxcam::tests::slurp;
 
 inline void write(const fs::path& p, const std::string& text) {
   std::ofstream f(p, std::ios::binary);
@@ -58,7 +55,7 @@ inline Result sh(const std::string& cmdline) {
   return r;
 }
 
-inline Result voxcam(const std::vector<std::string>& args, const std::string& env = "") {
+inline Result runSweepCli(const std::vector<std::string>& args, const std::string& env = "") {
   std::string cmd = env + (env.empty() ? "" : " ") + quote(VOXCAM_EXE);
   for (const auto& a : args) {
     cmd += ' ';  // piece by piece: GCC 12 -Wrestrict on " " + string (PR 105329)

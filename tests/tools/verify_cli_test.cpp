@@ -13,25 +13,16 @@
 
 #include "core/mesh.h"
 #include "planner/test_parts.h"
+#include "tests/common/files.h"
+#include "tests/common/cli.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using ::voxcam::tests::slurp;
 
-int run(const std::string& args, std::string* err = nullptr) {
-  const std::string e = ::testing::TempDir() + "verify_cli_" + std::to_string(getpid()) + ".err";
-  const int st =
-      std::system((std::string(VOXCAM_EXE) + " --quiet " + args + " >/dev/null 2>" + e).c_str());
-  if (err) *err = slurp(e);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
+using ::voxcam::tests::runVoxcam;
 
 struct Case {
   fs::path dir;
@@ -73,13 +64,13 @@ TEST(VerifyCli, PassGougeAndBadSpec) {
   Case c;
   std::string err;
   const std::string ok = (c.dir / "ok").string();
-  EXPECT_EQ(run(c.args(c.program(false), c.spec, ok), &err), 0) << err;
+  EXPECT_EQ(runVoxcam(c.args(c.program(false), c.spec, ok), &err), 0) << err;
   const nlohmann::json m = nlohmann::json::parse(slurp(ok + "/metrics.json"));
   EXPECT_EQ(m["verdict"], "pass");
   EXPECT_TRUE(fs::exists(ok + "/junit.xml"));
 
   const std::string bad = (c.dir / "bad").string();
-  EXPECT_EQ(run(c.args(c.program(true), c.spec, bad), &err), 1) << err;
+  EXPECT_EQ(runVoxcam(c.args(c.program(true), c.spec, bad), &err), 1) << err;
   const nlohmann::json g = nlohmann::json::parse(slurp(bad + "/metrics.json"));
   EXPECT_EQ(g["verdict"], "fail");
   ASSERT_GE(g["gouge"]["worst"].size(), 1u);
@@ -90,7 +81,7 @@ TEST(VerifyCli, PassGougeAndBadSpec) {
   const std::string badSpec = (c.dir / "typo.json").string();
   std::ofstream(badSpec) << R"({"max_gouge": 0.005})";
   const std::string typo = (c.dir / "typo").string();
-  EXPECT_EQ(run(c.args(c.program(false), badSpec, typo), &err), 2);
+  EXPECT_EQ(runVoxcam(c.args(c.program(false), badSpec, typo), &err), 2);
   EXPECT_EQ(err.rfind("voxcam: error: ", 0), 0u) << err;
   EXPECT_NE(err.find("max_gouge"), std::string::npos) << err;
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
@@ -109,11 +100,11 @@ TEST(VerifyCli, OpenSurfacePartIsTheSolidBelowIt) {
   voxcam::saveStl(top, surf);
   std::string err;
   const std::string solid = (c.dir / "solid").string(), asSurface = (c.dir / "surf").string();
-  ASSERT_EQ(run(c.args(c.program(false), c.spec, solid), &err), 0) << err;
+  ASSERT_EQ(runVoxcam(c.args(c.program(false), c.spec, solid), &err), 0) << err;
   std::string a = c.args(c.program(false), c.spec, asSurface);
   a.replace(a.find("--part "), 7, "--part-surface ");
   a.replace(a.find(c.part), c.part.size(), surf);
-  ASSERT_EQ(run(a, &err), 0) << err;
+  ASSERT_EQ(runVoxcam(a, &err), 0) << err;
   const nlohmann::json ms = nlohmann::json::parse(slurp(solid + "/metrics.json"));
   const nlohmann::json mf = nlohmann::json::parse(slurp(asSurface + "/metrics.json"));
   EXPECT_TRUE(mf["inputs"]["part_surface"].get<bool>());
@@ -128,7 +119,7 @@ TEST(VerifyCli, OpenSurfacePartIsTheSolidBelowIt) {
   const std::string bad = (c.dir / "bad").string();
   std::string b = c.args(c.program(true), c.spec, bad);
   b.replace(b.find(c.part), c.part.size(), surf);
-  EXPECT_EQ(run(b, &err), 1) << err;
+  EXPECT_EQ(runVoxcam(b, &err), 1) << err;
   const nlohmann::json g = nlohmann::json::parse(slurp(bad + "/metrics.json"));
   EXPECT_TRUE(g["inputs"]["part_surface"].get<bool>());
   ASSERT_GE(g["gouge"]["worst"].size(), 1u);
@@ -137,7 +128,7 @@ TEST(VerifyCli, OpenSurfacePartIsTheSolidBelowIt) {
 
   // `plan` takes the open surface the same way (the solid below it).
   const std::string planned = (c.dir / "planned.ngc").string();
-  EXPECT_EQ(run("plan --part " + surf + " --voxel 0.1 --finish ball:2 --stepover 0.5 -o " + planned,
+  EXPECT_EQ(runVoxcam("plan --part " + surf + " --voxel 0.1 --finish ball:2 --stepover 0.5 -o " + planned,
                 &err),
             0)
       << err;
@@ -153,7 +144,7 @@ TEST(VerifyCli, OpenSurfacePartIsTheSolidBelowIt) {
   voxcam::saveStl(wall, wallPath);
   std::string w = c.args(c.program(false), c.spec, (c.dir / "wall").string());
   w.replace(w.find(c.part), c.part.size(), wallPath);
-  EXPECT_EQ(run(w, &err), 2);
+  EXPECT_EQ(runVoxcam(w, &err), 2);
   EXPECT_NE(err.find("not a closed outward-oriented solid"), std::string::npos) << err;
   EXPECT_NE(err.find("vertical"), std::string::npos) << err;
 }
@@ -167,7 +158,7 @@ TEST(SimulateCli, BlankAutoFromTheToolpathOrTheHeader) {
   std::string err;
   const std::string out = (c.dir / "auto").string();
   ASSERT_EQ(
-      run("simulate --gcode " + prog + " --blank auto --tool flat:6 --voxel 0.25 --out " + out,
+      runVoxcam("simulate --gcode " + prog + " --blank auto --tool flat:6 --voxel 0.25 --out " + out,
           &err),
       0)
       << err;
@@ -183,7 +174,7 @@ TEST(SimulateCli, BlankAutoFromTheToolpathOrTheHeader) {
                         "G21 G90\nG0 Z5\nG0 X5 Y10\nG0 Z0\nG1 Z-2 F200\nG1 X40\nG0 Z5\nM2\n";
   const std::string out2 = (c.dir / "hdr").string();
   ASSERT_EQ(
-      run("simulate --gcode " + hdr + " --blank auto --tool flat:6 --voxel 0.25 --out " + out2,
+      runVoxcam("simulate --gcode " + hdr + " --blank auto --tool flat:6 --voxel 0.25 --out " + out2,
           &err),
       0)
       << err;
@@ -212,7 +203,7 @@ TEST(VerifyCli, HolderCrashFailsWithItsLine) {
   const std::string crash = (c.dir / "crash").string();
   const std::string shortTool =
       R"({"type": "flat", "D": 1, "flute": 2.5, "stickout": 2.8, "holder": [{"h": 10, "d": 3}]})";
-  EXPECT_EQ(run(args(shortTool, crash, ""), &err), 1) << err;
+  EXPECT_EQ(runVoxcam(args(shortTool, crash, ""), &err), 1) << err;
   const nlohmann::json m = nlohmann::json::parse(slurp(crash + "/metrics.json"));
   EXPECT_EQ(m["verdict"], "fail");
   const nlohmann::json* holder = nullptr;
@@ -231,16 +222,16 @@ TEST(VerifyCli, HolderCrashFailsWithItsLine) {
   const std::string ok = (c.dir / "long").string();
   const std::string longTool =
       R"({"type": "flat", "D": 1, "flute": 3.2, "stickout": 3.5, "holder": [{"h": 10, "d": 3}]})";
-  EXPECT_EQ(run(args(longTool, ok, "--holder-clearance 0.2"), &err), 0) << err;
+  EXPECT_EQ(runVoxcam(args(longTool, ok, "--holder-clearance 0.2"), &err), 0) << err;
   const nlohmann::json k = nlohmann::json::parse(slurp(ok + "/metrics.json"));
   EXPECT_EQ(k["collisions"]["count"], 0) << k["collisions"].dump();
   EXPECT_NEAR(k["collisions"]["min_clearance_mm"]["T0"]["holder"].get<double>(), 0.5, 0.01);
   // Below the clearance asked for: the check fails.
-  EXPECT_EQ(run(args(longTool, (c.dir / "tight").string(), "--holder-clearance 0.6"), &err), 1);
+  EXPECT_EQ(runVoxcam(args(longTool, (c.dir / "tight").string(), "--holder-clearance 0.6"), &err), 1);
 
   // simulate: the block is always there; a clamp above the hole is hit going down and up.
   const std::string sim = (c.dir / "sim").string();
-  ASSERT_EQ(run("simulate --gcode " + prog + blank + "--tool flat:1 --voxel 0.1 --out " + sim +
+  ASSERT_EQ(runVoxcam("simulate --gcode " + prog + blank + "--tool flat:1 --voxel 0.1 --out " + sim +
                     " --fixture box:1.5,1.5,3.5,2.5,2.5,4",
                 &err),
             0)
@@ -255,7 +246,7 @@ TEST(VerifyCli, HolderCrashFailsWithItsLine) {
       "LB": 2.8}, "holder": {"segments": [{"height": 10, "lower-diameter": 3,
       "upper-diameter": 3}]}, "post-process": {"number": 0}}]})";
   const std::string viaLib = (c.dir / "lib").string();
-  ASSERT_EQ(run("simulate --gcode " + prog + blank + "--tool-library " + lib +
+  ASSERT_EQ(runVoxcam("simulate --gcode " + prog + blank + "--tool-library " + lib +
                     " --voxel 0.1 --out " + viaLib,
                 &err),
             0)
@@ -268,7 +259,7 @@ TEST(VerifyCli, HolderCrashFailsWithItsLine) {
   std::ofstream(g43) << "G21 G90\nG43.1 Z12.8\nG0 Z5\nG0 X2 Y2\nG1 Z0 F200\nG0 Z5\nM2\n";
   const std::string viaG43 = (c.dir / "g43").string();
   ASSERT_EQ(
-      run("simulate --gcode " + g43 + blank +
+      runVoxcam("simulate --gcode " + g43 + blank +
               R"(--tool '{"type": "flat", "D": 1, "flute": 2.5, "holder": [{"h": 10, "d": 3}]}')" +
               " --voxel 0.1 --out " + viaG43,
           &err),
