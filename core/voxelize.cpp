@@ -22,6 +22,7 @@ constexpr int kBV = kB * kB * kB;
 
 vox::Setup prepare(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts) {
   vox::Setup s;
+  s.minBlocks = opts.cudaMinBlocks;
   s.nx = spec.dims.x();
   s.ny = spec.dims.y();
   s.nz = spec.dims.z();
@@ -662,7 +663,7 @@ VoxelBricks voxelizeBricksCuda(const Mesh& mesh, const GridSpec& spec,
                                const VoxelizeOptions& opts) {
 #if defined(VOXCAM_HAVE_CUDA)
   VoxelBricks out;
-  if (!vox::hostSetupRequested()) {  // setup and binning on the device too (voxelize_setup.h)
+  if (!opts.cudaHostSetup) {  // setup and binning on the device too (voxelize_setup.h)
     vox::voxelizeBricksDeviceMesh(mesh, spec, opts, out.table, out.pool);
     return out;
   }
@@ -748,7 +749,7 @@ SdfGrid sdfGridFromBricks(const GridSpec& spec, const VoxelBricks& bricks) {
 SdfGrid voxelize(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts) {
   const Backend b = resolveBackend(opts.backend);
 #if defined(VOXCAM_HAVE_CUDA)
-  if (b == Backend::Cuda && !vox::hostSetupRequested()) {
+  if (b == Backend::Cuda && !opts.cudaHostSetup) {
     // All on the device: the closed-mesh check, the bricks and adoptBricks' compaction; only the
     // kept bricks come back (vox::voxelizeGridDevice).
     validate(mesh, spec, false);

@@ -33,6 +33,9 @@ struct VoxelizeOptions {
   // SdfGrid::onDeviceOnly, for a caller that only casts it there (the planner); the download
   // and its pinned staging are skipped.
   bool hostCopy = true;
+  // CUDA variants the benchmarks and the GPU tests compare (the bricks are the same):
+  int cudaMinBlocks = 2;       // the narrow-band kernel's blocks per SM, 1 or 2 (voxelize_cuda.cu)
+  bool cudaHostSetup = false;  // triangle setup and binning on the host (prepare) instead
 };
 
 // Voxelizes a closed mesh on the grid covering its box (+margin). Throws InputError when the mesh

@@ -87,7 +87,7 @@ constexpr int kChunk = 64;
 // MinBlocks: blocks per SM the compiler must fit (1: 94 registers, no spills; 2: 64 registers,
 // about 100 bytes spilled). 2 is the default: on an H100 the 1M-triangle benchmark's kernel took
 // 25.9 ms with it against 39.6 ms with 1 (the spills cost less than the lost occupancy);
-// VOXCAM_CUDA_VOXELIZE_BLOCKS=1 picks the other so the device can compare both.
+// VoxelizeOptions::cudaMinBlocks = 1 picks the other so the device can compare both.
 template <int MinBlocks>
 __global__ void __launch_bounds__(kB* kB* kB, MinBlocks)
     narrowBandKernel(Params p, const Tri* tris, const uint32_t* colStart, const uint32_t* colTris,
@@ -381,6 +381,7 @@ __global__ void edgeRunsKernel(const unsigned long long* keys, long long n,
 struct DeviceLayout {
   Params p;
   size_t nb = 0, allocated = 0;
+  int minBlocks = 2;  // VoxelizeOptions::cudaMinBlocks
   Buf<Tri> tris;
   Buf<uint32_t> colStart, colTris, poolIndex, bricks;
   Buf<uint8_t> alloc;
@@ -394,8 +395,7 @@ void computeBricks(const DeviceLayout& L, cudasteps::Timer& timer, Buf<uint32_t>
   dTable = Buf<uint32_t>(nb);
   dPool = Buf<uint8_t>(L.allocated * kB * kB * kB);
   if (p.sub == 1) {
-    const char* env = std::getenv("VOXCAM_CUDA_VOXELIZE_BLOCKS");
-    const bool two = !(env && std::string(env) == "1");
+    const bool two = L.minBlocks != 1;
     if (L.allocated && two)
       narrowBandKernel<2><<<unsigned(L.allocated), kB * kB * kB>>>(
           p, L.tris.get(), L.colStart.get(), L.colTris.get(), L.bricks.get(), dPool.get());
@@ -541,6 +541,7 @@ void voxelizeBricksDevice(const Setup& s, std::vector<uint32_t>& table, BrickPoo
   DeviceLayout L;
   L.p = Params{s.nx, s.ny, s.nz, s.bx, s.by, s.bz, s.sub, s.ox, s.oy, s.oz, s.voxel, s.w, s.band};
   L.nb = size_t(s.bx) * s.by * s.bz;
+  L.minBlocks = s.minBlocks;
   L.allocated = s.allocated;
   std::vector<uint32_t> list;
   list.reserve(s.allocated);
@@ -584,6 +585,7 @@ void deviceMesh(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& o
   p.band = std::max(p.w, spec.voxel);
   const size_t ncol = size_t(p.bx) * p.by;
   L.nb = ncol * p.bz;
+  L.minBlocks = opts.cudaMinBlocks;
   const size_t nt = mesh.triangles.size(), nv = mesh.vertices.size();
   static_assert(sizeof(Vec3d) == 3 * sizeof(double) && sizeof(mesh.triangles[0]) == 3 * sizeof(int),
                 "Eigen vectors are packed");

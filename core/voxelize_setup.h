@@ -31,6 +31,7 @@ struct Setup {
   std::vector<uint8_t> alloc;       // per brick: 1 when computed voxel by voxel
   std::vector<uint32_t> poolIndex;  // per brick: rank among allocated bricks
   size_t allocated = 0;
+  int minBlocks = 2;  // VoxelizeOptions::cudaMinBlocks
 };
 
 // Voxel index range [lo, hi] of centres inside [a, b] along one axis (hi < lo when none).
@@ -67,12 +68,5 @@ void voxelizeBricksDeviceMesh(const Mesh& mesh, const GridSpec& spec, const Voxe
 void voxelizeGridDevice(const Mesh& mesh, const GridSpec& spec, const VoxelizeOptions& opts,
                         std::vector<uint32_t>& table, BrickPool& pool, EdgeCounts* edges,
                         std::shared_ptr<const SdfGridDeviceCopy>* device = nullptr);
-
-// VOXCAM_CUDA_VOXELIZE_HOST_SETUP=1: voxelizeBricksCuda prepares on the host (prepare +
-// voxelizeBricksDevice) instead, to compare the two.
-inline bool hostSetupRequested() {
-  const char* v = std::getenv("VOXCAM_CUDA_VOXELIZE_HOST_SETUP");
-  return v && v[0] == '1';
-}
 
 }  // namespace voxcam::vox

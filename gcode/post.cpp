@@ -330,7 +330,7 @@ class Builder {
     const ToolpathPoint& first = op.points.front();
     // Enter at the safe height: XY (and A) first, then down.
     addMotionIf(MoveKind::Rapid, first.p, 0, kAllAxes & ~axisBit(2));
-    if (!o_.arcFitting && known_[0] && known_[1] && known_[2] && known_[3] && !serialBuild()) {
+    if (!o_.arcFitting && known_[0] && known_[1] && known_[2] && known_[3] && !o_.serialBuild) {
       emitPointsInParallel(op);
       retract();
       return;
@@ -366,12 +366,6 @@ class Builder {
       }
     }
     retract();
-  }
-
-  // VOXCAM_POST_SERIAL_BUILD=1 keeps the one-point-at-a-time loop, for the tests to compare.
-  static bool serialBuild() {
-    const char* e = std::getenv("VOXCAM_POST_SERIAL_BUILD");
-    return e && e[0] == '1';
   }
 
   // The point loop of emitOp without arc fitting, every axis known: each point names all axes,
@@ -474,12 +468,10 @@ class Writer {
  public:
   // Items per parallel chunk of n items (the last may be shorter): 16384, fewer (down to 2048) so
   // that each thread gets at least 4 (600k items made 37 chunks for 16 threads: 3 rounds where
-  // 2.3 were the share); VOXCAM_POST_CHUNK_ITEMS overrides it, so the tests can cut small
+  // 2.3 were the share); PostOptions::chunkItems overrides it, so the tests can cut small
   // programs into many chunks.
-  static size_t chunkItems(size_t n) {
-    const char* e = std::getenv("VOXCAM_POST_CHUNK_ITEMS");
-    const long long v = e ? std::atoll(e) : 0;
-    if (v > 0) return size_t(v);
+  static size_t chunkItems(size_t n, size_t given) {
+    if (given > 0) return given;
     return std::clamp<size_t>(n / (4 * size_t(cpuThreads())), 2048, 16384);
   }
 
@@ -507,7 +499,7 @@ class Writer {
       result.head = std::move(h).str();
     }
     std::vector<std::string>& text = result.body;
-    const size_t kChunk = chunkItems(items.size());
+    const size_t kChunk = chunkItems(items.size(), o_.chunkItems);
     const size_t n = items.size(), nChunks = (n + kChunk - 1) / kChunk;
     text.resize(nChunks);
     std::vector<State> endState(nChunks);

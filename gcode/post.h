@@ -20,11 +20,14 @@ struct PostOptions {
   bool inverseTimeRotary = false;  // G93 for feed moves that turn A (formula in post.cpp)
   bool inch = false;               // G20 and inch words (the Toolpath stays in mm)
   std::string programName;         // header comment; Fanuc O number if it is all digits
+  // For the tests and benchmarks that compare paths (the output is the same either way):
+  size_t chunkItems = 0;     // blocks per parallel chunk; 0: automatic (2048..16384)
+  bool serialBuild = false;  // the one-point-at-a-time build loop instead of the parallel one
 };
 
 // Writes the program (the text of chunks of 16384 blocks is formatted on all threads, each from
-// the modal state the blocks before it leave; VOXCAM_POST_CHUNK_ITEMS=N sets the chunk, for
-// tests: the output is the same for every N). Throws UsageError for bad options (decimals outside 0..9, tolerance <= 0),
+// the modal state the blocks before it leave; PostOptions::chunkItems sets the chunk, for
+// tests: the output is the same for every size). Throws UsageError for bad options (decimals outside 0..9, tolerance <= 0),
 // InputError for a Toolpath with non-finite coordinates or feeds <= 0.
 void writeProgram(const Toolpath& tp, const PostOptions& opts, std::ostream& out);
 // The same text as one string (the chunks joined on all threads): writeProgram into memory.

@@ -14,10 +14,3 @@ voxcam_library(render
 # images cross the API as cv::Mat.
 target_link_libraries(voxcam_render PUBLIC voxcam::simulator voxcam::gcode opencv_core
   nlohmann_json::nlohmann_json PRIVATE opencv_imgcodecs opencv_imgproc PkgConfig::OSMESA CGAL::CGAL)
-
-# voxcam_render_bench: the render benchmark, its own executable because voxcam_bench must not link
-# OSMesa/imgcodecs (it travels to the device machine). Usage: voxcam_render_bench [TRIANGLES [WxH]]
-if(VOXCAM_BENCH)
-  add_executable(voxcam_render_bench render_bench.cpp)
-  target_link_libraries(voxcam_render_bench PRIVATE voxcam::render voxcam_warnings)
-endif()

@@ -13,14 +13,31 @@ namespace voxcam {
 
 namespace {
 
+std::mutex& dirMutex() {
+  static std::mutex m;
+  return m;
+}
+std::string& givenDir() {
+  static std::string d;
+  return d;
+}
+
 std::filesystem::path moduleDir() {
-  if (const char* d = std::getenv("VOXCAM_MODULE_DIR"); d && *d) return d;
+  {
+    const std::lock_guard<std::mutex> lock(dirMutex());
+    if (!givenDir().empty()) return givenDir();
+  }
   std::error_code ec;
   const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
   return ec ? std::filesystem::path() : exe.parent_path();
 }
 
 }  // namespace
+
+void setModuleDir(const std::string& dir) {
+  const std::lock_guard<std::mutex> lock(dirMutex());
+  givenDir() = dir;
+}
 
 void* moduleSymbol(const std::string& file, const char* name, const std::string& purpose) {
   static std::mutex mutex;

@@ -58,18 +58,6 @@ std::string post(const Toolpath& tp, PostOptions o) {
   return s.str();
 }
 
-// f() with the environment variable `name` set to `value` (unset for nullptr), unset after.
-template <typename F>
-auto withEnv(const char* name, const char* value, F&& f) {
-  if (value)
-    setenv(name, value, 1);
-  else
-    unsetenv(name);
-  auto r = f();
-  unsetenv(name);
-  return r;
-}
-
 std::vector<std::string> lines(const std::string& s) {
   std::vector<std::string> v;
   std::istringstream in(s);
@@ -411,8 +399,9 @@ TEST(Post, ChunkedWritingEqualsOnePass) {
   r.points.push_back({{10, 0, 8.5, 90}, PointKind::Rapid});
   r.points.push_back({{12, 1, 8, 120}, PointKind::Feed});
   tp.operations.push_back(simplePath().operations[0]);  // back to tool 1
-  auto withChunk = [&](const Toolpath& t, const PostOptions& o, const char* chunk) {
-    return withEnv("VOXCAM_POST_CHUNK_ITEMS", chunk, [&] { return post(t, o); });
+  auto withChunk = [&](const Toolpath& t, PostOptions o, size_t chunk) {
+    o.chunkItems = chunk;
+    return post(t, o);
   };
   for (PostDialect d : {PostDialect::LinuxCNC, PostDialect::Grbl, PostDialect::Fanuc})
     for (bool inch : {false, true}) {
@@ -421,9 +410,9 @@ TEST(Post, ChunkedWritingEqualsOnePass) {
       o.inch = inch;
       o.arcFitting = true;
       o.inverseTimeRotary = true;
-      const std::string one = withChunk(tp, o, "1000000000");
+      const std::string one = withChunk(tp, o, 1000000000);
       EXPECT_GT(lines(one).size(), 40u);
-      for (const char* k : {"1", "2", "3", "5", "7", "64"})
+      for (size_t k : {1, 2, 3, 5, 7, 64})
         EXPECT_EQ(withChunk(tp, o, k), one) << "chunk " << k << " dialect " << int(d);
     }
   // Across the default chunk: a long raster (rows with plunges, repeated values and rapids).
@@ -438,9 +427,9 @@ TEST(Post, ChunkedWritingEqualsOnePass) {
     if (k == 499) op.points.push_back({{x, y, 5, 0}, PointKind::Rapid});
   }
   big.operations.push_back(op);
-  const std::string one = withChunk(big, PostOptions{}, "1000000000");
-  EXPECT_EQ(withChunk(big, PostOptions{}, nullptr), one);
-  EXPECT_EQ(withChunk(big, PostOptions{}, "333"), one);
+  const std::string one = withChunk(big, PostOptions{}, 1000000000);
+  EXPECT_EQ(withChunk(big, PostOptions{}, 0), one);  // automatic
+  EXPECT_EQ(withChunk(big, PostOptions{}, 333), one);
 }
 
 // programText is writeProgram into one string: the same bytes, whatever the chunking (header,
@@ -449,14 +438,14 @@ TEST(Post, ProgramTextEqualsWriteProgram) {
   Toolpath tp = goldenPath();
   tp.operations.push_back(simplePath().operations[0]);
   for (PostDialect d : {PostDialect::LinuxCNC, PostDialect::Grbl, PostDialect::Fanuc})
-    for (const char* chunk : {"1", "3", "1000000000"}) {
+    for (size_t chunk : {1, 3, 1000000000}) {
       PostOptions o;
       o.dialect = d;
       o.arcFitting = d != PostDialect::Grbl;
       o.programName = "1234";
-      const std::string text =
-          withEnv("VOXCAM_POST_CHUNK_ITEMS", chunk, [&] { return programText(tp, o); });
-      const std::string streamed = withEnv("VOXCAM_POST_CHUNK_ITEMS", chunk, [&] { return post(tp, o); });
+      o.chunkItems = chunk;
+      const std::string text = programText(tp, o);
+      const std::string streamed = post(tp, o);
       EXPECT_GT(lines(text).size(), 20u);
       EXPECT_TRUE(text == streamed) << "chunk " << chunk << " dialect " << int(d);
     }
@@ -487,8 +476,9 @@ TEST(Post, ParallelBuildEqualsSerial) {
   op.tool = 2;
   op.points.resize(20000);
   tp.operations.push_back(op);
-  const auto build = [&](const PostOptions& o, bool serial) {
-    return withEnv("VOXCAM_POST_SERIAL_BUILD", serial ? "1" : nullptr, [&] { return post(tp, o); });
+  const auto build = [&](PostOptions o, bool serial) {
+    o.serialBuild = serial;
+    return post(tp, o);
   };
   for (PostDialect d : {PostDialect::LinuxCNC, PostDialect::Grbl, PostDialect::Fanuc})
     for (bool inch : {false, true})
@@ -509,8 +499,9 @@ TEST(Post, ParallelBuildEqualsSerial) {
                                 << " G93 " << g93;
       }
   // The moves too (postedMoves runs the same builder).
-  const MoveList serialMoves =
-      withEnv("VOXCAM_POST_SERIAL_BUILD", "1", [&] { return postedMoves(tp, PostOptions{}); });
+  PostOptions serialOpts;
+  serialOpts.serialBuild = true;
+  const MoveList serialMoves = postedMoves(tp, serialOpts);
   const MoveList moves = postedMoves(tp, PostOptions{});
   ASSERT_EQ(moves.size(), serialMoves.size());
   for (size_t k = 0; k < moves.size(); ++k) {

@@ -332,7 +332,7 @@ TEST(PlannerGpu, DropWorkspaceReuseAndFarPointsMatchCpu) {
   }
 }
 
-// The device setup (default) and the host-prepared path (VOXCAM_CUDA_VOXELIZE_HOST_SETUP=1) give
+// The device setup (default) and the host-prepared path (VoxelizeOptions::cudaHostSetup) give
 // the CPU's bricks, both methods; a bad triangle index is an InputError on the device path.
 TEST(PlannerGpu, VoxelizeHostAndDeviceSetupMatchCpu) {
   REQUIRE_DEVICE();
@@ -349,9 +349,8 @@ TEST(PlannerGpu, VoxelizeHostAndDeviceSetupMatchCpu) {
     // entry so that a build without CUDA still links (the test skips there).
     const VoxelBricks dev = voxelizeBricksCuda(m, spec, o);
     expectSameBricks(a, dev, "device setup");
-    setenv("VOXCAM_CUDA_VOXELIZE_HOST_SETUP", "1", 1);
+    o.cudaHostSetup = true;
     const VoxelBricks host = voxelizeBricksCuda(m, spec, o);
-    unsetenv("VOXCAM_CUDA_VOXELIZE_HOST_SETUP");
     expectSameBricks(a, host, "host setup");
   }
   Mesh bad = m;

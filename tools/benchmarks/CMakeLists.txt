@@ -19,3 +19,7 @@ target_link_libraries(voxcam_bench PRIVATE voxcam::relief_core)  # not voxcam::r
 target_link_libraries(voxcam_bench PRIVATE voxcam::sweep)
 # The sweep overhead case runs the CLI when it is built (skipped otherwise).
 target_compile_definitions(voxcam_bench PRIVATE VOXCAM_EXE="$<TARGET_FILE:voxcam>")
+# voxcam_render_bench: the render benchmark, its own executable because voxcam_bench must not link
+# OSMesa/imgcodecs (it travels to the device machine). Usage: voxcam_render_bench [TRIANGLES [WxH]]
+add_executable(voxcam_render_bench render_bench.cpp)
+target_link_libraries(voxcam_render_bench PRIVATE voxcam::render voxcam_warnings)

@@ -147,12 +147,14 @@ std::string card(Backend b) {
   return b == Backend::Cuda ? cudaDeviceName() : "CPU " + std::to_string(cpuThreads()) + " threads";
 }
 
-bench::BenchResult voxelizeCase(Backend b) {
+bench::BenchResult voxelizeCase(Backend b, int minBlocks = 2, bool hostSetup = false) {
   if (b == Backend::Cuda && !cudaAvailable()) return skipNoDevice();
   Ctx& c = ctx();
   VoxelizeOptions o;
   o.voxel = c.voxel;
   o.backend = b;
+  o.cudaMinBlocks = minBlocks;
+  o.cudaHostSetup = hostSetup;
   size_t bricks = 0;
   const auto run = [&] { bricks = voxelize(c.mesh, o).allocatedBricks(); };
   bench::BenchResult r;
@@ -308,19 +310,9 @@ VOXCAM_BENCH("plan/voxelize cpu") { return voxelizeCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/voxelize cuda") { return voxelizeCase(Backend::Cuda); }
 // The same with the narrow-band kernel built for 1 block per SM (94 registers, no spills; the
 // default is 2, voxelize_cuda.cu).
-VOXCAM_BENCH("plan/voxelize cuda 1 block/SM") {
-  setenv("VOXCAM_CUDA_VOXELIZE_BLOCKS", "1", 1);
-  bench::BenchResult r = voxelizeCase(Backend::Cuda);
-  unsetenv("VOXCAM_CUDA_VOXELIZE_BLOCKS");
-  return r;
-}
+VOXCAM_BENCH("plan/voxelize cuda 1 block/SM") { return voxelizeCase(Backend::Cuda, 1); }
 // The same with the triangle setup and binning on the host (prepare) instead of the device.
-VOXCAM_BENCH("plan/voxelize cuda host setup") {
-  setenv("VOXCAM_CUDA_VOXELIZE_HOST_SETUP", "1", 1);
-  bench::BenchResult r = voxelizeCase(Backend::Cuda);
-  unsetenv("VOXCAM_CUDA_VOXELIZE_HOST_SETUP");
-  return r;
-}
+VOXCAM_BENCH("plan/voxelize cuda host setup") { return voxelizeCase(Backend::Cuda, 2, true); }
 VOXCAM_BENCH("plan/raycast cpu") { return raycastCase(Backend::Cpu); }
 VOXCAM_BENCH("plan/raycast cuda") { return raycastCase(Backend::Cuda); }
 VOXCAM_BENCH("plan/raycast cuda resident") { return raycastResidentCase(); }

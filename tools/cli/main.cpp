@@ -13,6 +13,7 @@
 #include "core/file_io.h"
 #include "core/memory.h"
 #include "core/progress.h"
+#include "planner/relief/module_load.h"
 #include "tools/cli/cli.h"
 
 namespace voxcam::cli {
@@ -111,6 +112,8 @@ UsageError usageErrorOf(const CLI::App& app, const CLI::ParseError& e) {
 }
 
 int run(int argc, char** argv) {
+  // Library code reads no environment (options only): the module folder override comes in here.
+  if (const char* d = std::getenv("VOXCAM_MODULE_DIR"); d && *d) setModuleDir(d);
   CLI::App app{"voxcam: CAM verification. Plans toolpaths on voxel models, replays G-code on a "
                "voxel blank, and measures gouge, scallop and residual stock against the part.",
                "voxcam"};
