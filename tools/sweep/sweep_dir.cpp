@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "core/errors.h"
+#include "core/file_io.h"
 #include "tools/scene/json_reader.h"
 
 namespace fs = std::filesystem;
@@ -28,23 +29,7 @@ std::string SweepDir::exitFile(size_t k) const {
 }
 
 void writeTextAtomic(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp" + std::to_string(getpid());
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f << text;
-    f.flush();
-    if (!f) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw InputError("cannot write file", SourceLocation{path});
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw InputError("cannot write file: " + ec.message(), SourceLocation{path});
-  }
+  writeFileAtomic(path, text.data(), text.size(), "sweep file");
 }
 
 std::string readText(const std::string& path) {
