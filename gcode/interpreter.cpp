@@ -1561,8 +1561,11 @@ struct Interpreter::Impl : ParameterSource {
   }
 };
 
-Interpreter::Interpreter(InterpreterOptions opts) : impl_(new Impl(std::move(opts))) {}
-Interpreter::~Interpreter() { delete impl_; }
+Interpreter::Interpreter(InterpreterOptions opts)
+    : impl_(std::make_unique<Impl>(std::move(opts))) {}
+Interpreter::~Interpreter() = default;
+Interpreter::Interpreter(Interpreter&&) noexcept = default;
+Interpreter& Interpreter::operator=(Interpreter&&) noexcept = default;
 
 void Interpreter::run(std::istream& in, const std::string& fileName, MoveSink& sink) {
   impl_->run(in, fileName, sink);

@@ -6,6 +6,7 @@
 #include <functional>
 #include <istream>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -76,12 +77,16 @@ struct InterpreterOptions {
 // on the normal axis; turns = P - 1.
 // Cutter radius compensation G40/G41/G42/G41.1/G42.1 follows LinuxCNC (gcode/cutter_comp.h):
 // the moves are the compensated tool-centre path, each with the line that commanded it.
-// Unsupported (clear InputError): B/C axis motion, U/V/W, G33,
+// Unsupported (clear InputError): U/V/W, G33,
 // G76, G84, G86-G88, G95, G10 L2 R rotation, NURBS; M98/M99 Fanuc subprograms.
 class Interpreter {
  public:
   explicit Interpreter(InterpreterOptions opts = {});
   ~Interpreter();
+  Interpreter(Interpreter&&) noexcept;
+  Interpreter& operator=(Interpreter&&) noexcept;
+  Interpreter(const Interpreter&) = delete;
+  Interpreter& operator=(const Interpreter&) = delete;
   // Interprets a whole program. Throws InputError (file:line:col) on the first error; moves
   // before it have been sent to the sink.
   void run(std::istream& in, const std::string& fileName, MoveSink& sink);
@@ -95,7 +100,7 @@ class Interpreter {
 
  private:
   struct Impl;
-  Impl* impl_;
+  std::unique_ptr<Impl> impl_;
 };
 
 // Convenience: the whole program as a list.
