@@ -89,6 +89,11 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
 
   StepLaps lap(st.steps);  // stats.steps: the wall time of each step below
   lap("setup");
+  // --progress: a line per step as it ends (the user sees where a long plan spends its time).
+  const bool say = o.progress && progressMode() != ProgressMode::Quiet;
+  const auto report = [&](const char* step, double sec) {
+    if (say) std::fprintf(stderr, "voxcam: plan %-14s %8.3f s\n", step, sec);
+  };
 
   // On CUDA the host mostly waits while the device voxelizes and casts: the mesh structures the
   // finishing needs (the plan-view buckets of the mesh re-cast and of the exact drop) are built
@@ -165,6 +170,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   const SdfGrid partGrid = voxelize(part, vo);
   st.voxelizeS = seconds(t);
   lap("voxelize");
+  report("voxelize", st.voxelizeS);
 
   t = std::chrono::steady_clock::now();
   const HeightMap layout = rayGrid(plane, spacing);
@@ -185,6 +191,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
                                  : boxTop(sbox, layout, plane.p0.z());
   st.raycastS = seconds(t);
   lap("stock top");
+  report("ray casts", st.raycastS);
   const double floorZ = pbox.min.z();
   const double stockTopZ = std::isnan(stockTop.maxValue()) ? pbox.max.z() : stockTop.maxValue();
   const double safeZ = std::isnan(o.safeZ) ? stockTopZ + 5.0 : o.safeZ;
@@ -247,6 +254,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
     tp.operations.push_back(std::move(op));
     st.roughS = seconds(t);
     lap("roughing");
+    report("roughing", st.roughS);
   }
 
   // 5. Finishing over the part silhouette grown by the tool radius.
@@ -265,7 +273,12 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   std::unique_ptr<MeshDrop> meshDrop;
   if (o.strategy == FinishStrategy::SteepAndShallow) {
     // The contours follow the exact drop on the mesh where there is one (steep_shallow.h).
-    if (wantMeshDrop) meshDrop = takeMeshDrop();
+    if (wantMeshDrop) {
+      const auto tb = std::chrono::steady_clock::now();
+      meshDrop = takeMeshDrop();
+      st.meshBuildS = seconds(tb);
+      lap("mesh drop tables");
+    }
     SteepShallowOptions so;
     so.raster = fo;
     so.steepAngleDeg = o.steepAngleDeg;
@@ -276,10 +289,17 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
     st.steepCells = ss.steepCells;
     st.contourPasses = ss.contourPasses;
     st.contourPoints = ss.contourPoints;
+    st.rasterS = ss.rasterS;
+    st.contourS = ss.contourS;
+    st.contourDropS = ss.contour.meshS;
   } else {
+    const auto tr = std::chrono::steady_clock::now();
     passes = finishingPasses(finishPart, &finishStock, region, floorZ, fo, st.backend);
+    st.rasterS = seconds(tr);
   }
   lap("finishing passes");
+  report("finish raster", st.rasterS);
+  if (o.strategy == FinishStrategy::SteepAndShallow) report("contours", st.contourS);
   if (wantMeshDrop) {
     // Guarantee (2) of gouge_free.h is first order at a ridge between rays: the exact drop on
     // the triangles closes it for the CL points whose cutter reaches a sharp cell.
@@ -301,6 +321,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
       st.meshInDropS = ls.dropS;
     }
     st.meshDropS = seconds(tm);
+    report("mesh drop", st.meshDropS);
   }
   st.finishS = seconds(t);
   t = std::chrono::steady_clock::now();
@@ -326,6 +347,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   tp.operations.push_back(std::move(op));
   st.linkS = seconds(t);
   lap("link");
+  report("linking", st.linkS);
   st.totalS = seconds(t0);
   return res;
 }

@@ -53,6 +53,7 @@ struct PlanOptions {
   gcode::PostDialect post = gcode::PostDialect::LinuxCNC;
   Backend backend = Backend::Cpu;
   std::string outPath;           // G-code file; empty: not written
+  bool progress = false;         // one line per step on stderr (its wall seconds), unless quiet
 
   static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 };
@@ -61,6 +62,11 @@ struct PlanStats {
   double voxelizeS = 0, raycastS = 0, roughS = 0, finishS = 0, linkS = 0, postS = 0, totalS = 0;
   double meshDropS = 0;          // part of finishS: sharp cells + exact drops on the mesh
   double meshInDropS = 0;        // part of meshDropS: inside MeshDrop::dropMany (CPU or device)
+  double meshBuildS = 0;         // part of finishS, not of meshDropS: the exact drop's tables
+                                 // when the contours build them (else meshDropS holds them)
+  double rasterS = 0;            // part of finishS: the finishing raster (its exact drops included)
+  double contourS = 0;           // part of finishS: steep_and_shallow's contours (their drops too)
+  double contourDropS = 0;       // part of contourS: inside MeshDrop::dropMany
   size_t triangles = 0, roughPoints = 0, finishPoints = 0;
   size_t meshChecked = 0, meshLifted = 0;  // finishing CL points re-dropped / raised on the mesh
   size_t meshInserted = 0;       // points added where a chord sagged into the mesh

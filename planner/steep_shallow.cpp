@@ -1,6 +1,7 @@
 #include "planner/steep_shallow.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <unordered_map>
@@ -48,13 +49,29 @@ FinishStrategy parseFinishStrategy(const std::string& s, const std::string& wher
 std::vector<std::vector<Vec3d>> contourPasses(const DropMap& fine, int stride,
                                               const std::vector<uint8_t>& mask, double floorZ,
                                               double dz, double pointStep, Milling milling,
-                                              size_t* levelsOut, const MeshDrop* mesh) {
+                                              size_t* levelsOut, const MeshDrop* mesh,
+                                              Backend backend, ContourTimes* times) {
   if (!(dz > 0)) throw InputError("contour step must be positive", "contour_step");
   if (!(pointStep > 0) || stride < 1) throw InputError("contour point step must be positive", "planner");
   const HeightMap& L = fine.layout();
   const int sub = fine.kernel().sub;
   if (mask.size() != size_t(L.nx) * size_t(L.ny))
     throw InternalError("contour mask does not match the height map");
+  ContourTimes tm;
+  auto tStep = std::chrono::steady_clock::now();
+  auto lapTo = [&](double& acc) {
+    const auto now = std::chrono::steady_clock::now();
+    acc += std::chrono::duration<double>(now - tStep).count();
+    tStep = now;
+  };
+  // Every exact drop goes through MeshDrop::dropMany in batches (the field, then each bisection
+  // round of every level's points at once): the same bits as one dropZ per point, on `backend`.
+  const auto dropBatch = [&](const double* xy, const double* atLeast, size_t n, double* z) {
+    const auto t0 = std::chrono::steady_clock::now();
+    mesh->dropMany(xy, atLeast, n, z, backend);
+    tm.meshS += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ++tm.dropCalls;
+  };
   // The F grid: every `stride` fine lattice points over the map's lattice extent.
   const long long fineW = (long long)sub * (L.nx - 1) + 1, fineH = (long long)sub * (L.ny - 1) + 1;
   const long long W = (fineW - 1) / stride + 1, H = (fineH - 1) / stride + 1;
@@ -67,90 +84,140 @@ std::vector<std::vector<Vec3d>> contourPasses(const DropMap& fine, int stride,
     const long long j = std::clamp<long long>((2 * b + sub) / (2 * sub), 0, L.ny - 1);
     return mask[size_t(i) + size_t(L.nx) * size_t(j)] != 0;
   };
+  // With the mesh, the points of the field that take the exact drop are marked here, counted
+  // per row and dropped as one batch.
+  std::vector<uint8_t> onMesh(mesh ? size_t(W * H) : 0, 0);
+  std::vector<size_t> rowFirst(mesh ? size_t(H) + 1 : 0, 0);
   parallelFor(
       H,
       [&](int64_t v) {
+        size_t count = 0;
         for (long long u = 0; u < W; ++u) {
           const long long a = u * stride, b = v * stride;
           if (!cellOf(a, b)) continue;
           const float d = fine.dropAt(a, b);
           if (d <= kOffPart) continue;  // the cutter is off the part: the raster's edge
           if (mesh) {
-            const Vec2d p = fine.positionOf(a, b);
-            F[size_t(v * W + u)] = float(std::max(mesh->dropZ(p.x(), p.y(), floorZ), floorZ));
+            onMesh[size_t(v * W + u)] = 1;
+            ++count;
           } else {
             F[size_t(v * W + u)] = std::max(d, float(floorZ));
           }
         }
+        if (mesh) rowFirst[size_t(v) + 1] = count;
       },
       4);
+  if (mesh) {
+    for (long long v = 0; v < H; ++v) rowFirst[size_t(v) + 1] += rowFirst[size_t(v)];
+    const size_t n = rowFirst[size_t(H)];
+    std::vector<double> xy(2 * n), lo(n, floorZ), z(n);
+    const auto forMarked = [&](auto&& f) {  // f(field index, batch index) in row order
+      parallelFor(
+          H,
+          [&](int64_t v) {
+            size_t q = rowFirst[size_t(v)];
+            for (long long u = 0; u < W; ++u)
+              if (onMesh[size_t(v * W + u)]) f(v, u, q++);
+          },
+          4);
+    };
+    forMarked([&](long long v, long long u, size_t q) {
+      const Vec2d p = fine.positionOf(u * stride, v * stride);
+      xy[2 * q] = p.x(), xy[2 * q + 1] = p.y();
+    });
+    dropBatch(xy.data(), lo.data(), n, z.data());
+    forMarked([&](long long v, long long u, size_t q) {
+      F[size_t(v * W + u)] = float(std::max(z[q], floorZ));
+    });
+  }
+  lapTo(tm.fieldS);
   float lo = kInf, hi = -kInf;
   for (float f : F)
     if (!std::isnan(f)) lo = std::min(lo, f), hi = std::max(hi, f);
   std::vector<std::vector<Vec3d>> out;
   if (!(hi > lo)) {
     if (levelsOut) *levelsOut = 0;
+    if (times) *times = tm;
     return out;
   }
   const long long kMin = std::max(1LL, (long long)std::floor((lo - floorZ) / dz) + 1);
   const long long kMax = (long long)std::floor((hi - floorZ) / dz);
   const size_t nLevels = size_t(std::max(0LL, kMax - kMin + 1));
   if (levelsOut) *levelsOut = nLevels;
-  if (nLevels == 0) return out;
+  if (nLevels == 0) {
+    if (times) *times = tm;
+    return out;
+  }
   auto level = [&](long long k) { return floorZ + double(k) * dz; };
 
   // Marching squares. Corners c0..c3 counter-clockwise from (u, v); edge e_k runs c_k → c_k+1.
   // Global edge ids: horizontal (u, v)→(u+1, v) is 2·(v·W + u), vertical (u, v)→(u, v+1) + 1.
-  std::vector<std::vector<Seg>> segs(nLevels);
-  for (long long v = 0; v + 1 < H; ++v)
-    for (long long u = 0; u + 1 < W; ++u) {
-      const float c[4] = {F[size_t(v * W + u)], F[size_t(v * W + u + 1)],
-                          F[size_t((v + 1) * W + u + 1)], F[size_t((v + 1) * W + u)]};
-      if (std::isnan(c[0]) || std::isnan(c[1]) || std::isnan(c[2]) || std::isnan(c[3])) continue;
-      const float cl = std::min({c[0], c[1], c[2], c[3]}), ch = std::max({c[0], c[1], c[2], c[3]});
-      const uint64_t e[4] = {2 * uint64_t(v * W + u), 2 * uint64_t(v * W + u + 1) + 1,
-                             2 * uint64_t((v + 1) * W + u), 2 * uint64_t(v * W + u) + 1};
-      const long long k0 = std::max(kMin, (long long)std::floor((cl - floorZ) / dz) + 1);
-      const long long k1 = std::min(kMax, (long long)std::floor((ch - floorZ) / dz));
-      for (long long k = k0; k <= k1; ++k) {
-        const double z = level(k);
-        bool up[4];
-        for (int q = 0; q < 4; ++q) up[q] = c[q] >= z;
-        const bool centreUp = 0.25 * (double(c[0]) + c[1] + c[2] + c[3]) >= z;
-        int rising[2], falling[2], nr = 0, nf = 0;
-        for (int q = 0; q < 4; ++q) {
-          if (!up[q] && up[(q + 1) % 4]) rising[nr++] = q;
-          if (up[q] && !up[(q + 1) % 4]) falling[nf++] = q;
-        }
-        auto& out2 = segs[size_t(k - kMin)];
-        if (nr == 1) {
-          out2.push_back({e[rising[0]], e[falling[0]]});
-        } else if (nr == 2) {  // saddle: the centre decides which corners connect
-          for (int r = 0; r < 2; ++r) {
-            const int q = rising[r];
-            out2.push_back({e[q], e[centreUp ? (q + 3) % 4 : (q + 1) % 4]});
+  // Bands of rows on threads, each level's segments then joined band by band: the order of a
+  // serial sweep (row by row), which the chains below are walked in.
+  const long long cellRows = H - 1;
+  const long long nBands = std::max(1LL, std::min(cellRows, 4LL * cpuThreads()));
+  auto bandSegs = std::vector<std::vector<std::vector<Seg>>>(size_t(nBands));
+  parallelFor(
+      nBands,
+      [&](int64_t band) {
+        std::vector<std::vector<Seg>>& segsB = bandSegs[size_t(band)];
+        segsB.resize(nLevels);
+        const long long v0 = cellRows * band / nBands, v1 = cellRows * (band + 1) / nBands;
+        for (long long v = v0; v < v1; ++v)
+          for (long long u = 0; u + 1 < W; ++u) {
+            const float c[4] = {F[size_t(v * W + u)], F[size_t(v * W + u + 1)],
+                                F[size_t((v + 1) * W + u + 1)], F[size_t((v + 1) * W + u)]};
+            if (std::isnan(c[0]) || std::isnan(c[1]) || std::isnan(c[2]) || std::isnan(c[3]))
+              continue;
+            const float cl = std::min({c[0], c[1], c[2], c[3]});
+            const float ch = std::max({c[0], c[1], c[2], c[3]});
+            const uint64_t e[4] = {2 * uint64_t(v * W + u), 2 * uint64_t(v * W + u + 1) + 1,
+                                   2 * uint64_t((v + 1) * W + u), 2 * uint64_t(v * W + u) + 1};
+            const long long k0 = std::max(kMin, (long long)std::floor((cl - floorZ) / dz) + 1);
+            const long long k1 = std::min(kMax, (long long)std::floor((ch - floorZ) / dz));
+            for (long long k = k0; k <= k1; ++k) {
+              const double z = level(k);
+              bool up[4];
+              for (int q = 0; q < 4; ++q) up[q] = c[q] >= z;
+              const bool centreUp = 0.25 * (double(c[0]) + c[1] + c[2] + c[3]) >= z;
+              int rising[2], falling[2], nr = 0, nf = 0;
+              for (int q = 0; q < 4; ++q) {
+                if (!up[q] && up[(q + 1) % 4]) rising[nr++] = q;
+                if (up[q] && !up[(q + 1) % 4]) falling[nf++] = q;
+              }
+              auto& out2 = segsB[size_t(k - kMin)];
+              if (nr == 1) {
+                out2.push_back({e[rising[0]], e[falling[0]]});
+              } else if (nr == 2) {  // saddle: the centre decides which corners connect
+                for (int r = 0; r < 2; ++r) {
+                  const int q = rising[r];
+                  out2.push_back({e[q], e[centreUp ? (q + 3) % 4 : (q + 1) % 4]});
+                }
+              }
+            }
           }
+      },
+      2);
+  std::vector<std::vector<Seg>> segs(nLevels);
+  parallelFor(
+      int64_t(nLevels),
+      [&](int64_t li) {
+        size_t total = 0;
+        for (const auto& b : bandSegs) total += b[size_t(li)].size();
+        segs[size_t(li)].reserve(total);
+        for (auto& b : bandSegs) {
+          auto& s = b[size_t(li)];
+          segs[size_t(li)].insert(segs[size_t(li)].end(), s.begin(), s.end());
+          std::vector<Seg>().swap(s);
         }
-      }
-    }
+      },
+      4);
+  bandSegs.clear();
+  lapTo(tm.segmentsS);
 
   // The CL point of a crossing edge at level z: the last fine lattice point on the low side
   // (map), or the low end of a bisection bracket 1/4096 of the edge long (mesh): the tool at z
   // there is clear of the part, and touches it within that bracket.
-  auto pointOnMesh = [&](uint64_t edge, double z) {
-    const long long idx = (long long)(edge / 2);
-    const long long u = idx % W, v = idx / W;
-    const long long a0 = u * stride, b0 = v * stride;
-    const Vec2d pa = fine.positionOf(a0, b0);
-    const Vec2d pb = edge % 2 == 0 ? fine.positionOf(a0 + stride, b0) : fine.positionOf(a0, b0 + stride);
-    Vec2d below = pa, above = pb;  // drop below z at `below`, at or above z at `above`
-    if (!(double(F[size_t(idx)]) < z)) std::swap(below, above);
-    for (int it = 0; it < 12; ++it) {
-      const Vec2d mid = 0.5 * (below + above);
-      if (std::max(mesh->dropZ(mid.x(), mid.y(), floorZ), floorZ) < z) below = mid; else above = mid;
-    }
-    return Vec3d(below.x(), below.y(), z);
-  };
   // Where the crossing is by linear interpolation of F (for thinning before the exact point).
   auto approxOn = [&](uint64_t edge, double z) {
     const long long idx = (long long)(edge / 2);
@@ -187,69 +254,70 @@ std::vector<std::vector<Vec3d>> contourPasses(const DropMap& fine, int stride,
     return Vec3d(p.x(), p.y(), z);
   };
 
-  Vec2d cur(L.origin.x(), L.origin.y());
-  for (size_t li = nLevels; li-- > 0;) {  // top-down
-    const double z = level((long long)li + kMin);
-    std::vector<Seg>& S = segs[li];
-    if (S.empty()) continue;
-    std::unordered_map<uint64_t, size_t> byFrom;
-    byFrom.reserve(S.size() * 2);
-    std::unordered_map<uint64_t, uint8_t> isTo;
-    isTo.reserve(S.size() * 2);
-    for (size_t n = 0; n < S.size(); ++n) {
-      byFrom.emplace(S[n].from, n);
-      isTo.emplace(S[n].to, 1);
-    }
-    std::vector<uint8_t> used(S.size(), 0);
-    struct Chain {
-      std::vector<Vec3d> pts;
-      std::vector<uint64_t> edges;  // the crossing edge of each point
-      bool closed = false;
-    };
-    std::vector<Chain> chains;
-    // With the mesh, the chain first takes each crossing by interpolation (cheap) and only the
-    // points kept by the thinning are bisected on the mesh.
-    auto at = [&](uint64_t edge) { return mesh ? approxOn(edge, z) : pointOnMap(edge, z); };
-    auto walk = [&](size_t n0, bool closed) {
-      Chain ch;
-      ch.closed = closed;
-      ch.pts.push_back(at(S[n0].from));
-      ch.edges.push_back(S[n0].from);
-      size_t n = n0;
-      while (true) {
-        used[n] = 1;
-        ch.pts.push_back(at(S[n].to));
-        ch.edges.push_back(S[n].to);
-        const auto it = byFrom.find(S[n].to);
-        if (it == byFrom.end() || used[it->second]) break;
-        n = it->second;
-      }
-      // Consecutive duplicates (lattice snapping) go, with their edges.
-      size_t w = 0;
-      for (size_t q = 0; q < ch.pts.size(); ++q)
-        if (w == 0 || (ch.pts[q] - ch.pts[w - 1]).squaredNorm() > 1e-18) {
-          ch.pts[w] = ch.pts[q];
-          ch.edges[w] = ch.edges[q];
-          ++w;
+  // Each level's chains, levels on threads: walked from the segments, thinned to the point step.
+  struct Chain {
+    std::vector<Vec3d> pts;
+    std::vector<uint64_t> edges;  // the crossing edge of each point
+    bool closed = false;
+  };
+  std::vector<std::vector<Chain>> levelChains(nLevels);
+  parallelFor(
+      int64_t(nLevels),
+      [&](int64_t li) {
+        const double z = level(li + kMin);
+        const std::vector<Seg>& S = segs[size_t(li)];
+        if (S.empty()) return;
+        std::unordered_map<uint64_t, size_t> byFrom;
+        byFrom.reserve(S.size() * 2);
+        std::unordered_map<uint64_t, uint8_t> isTo;
+        isTo.reserve(S.size() * 2);
+        for (size_t n = 0; n < S.size(); ++n) {
+          byFrom.emplace(S[n].from, n);
+          isTo.emplace(S[n].to, 1);
         }
-      ch.pts.resize(w);
-      ch.edges.resize(w);
-      if (closed && ch.pts.size() > 1 && (ch.pts.front() - ch.pts.back()).squaredNorm() < 1e-18) {
-        ch.pts.pop_back();
-        ch.edges.pop_back();
-      }
-      if (ch.pts.size() >= 2) chains.push_back(std::move(ch));
-    };
-    for (size_t n = 0; n < S.size(); ++n)
-      if (!used[n] && !isTo.count(S[n].from)) walk(n, false);
-    for (size_t n = 0; n < S.size(); ++n)
-      if (!used[n]) walk(n, true);
-    // Thin the chains to the point step (the grid gives a point every F-grid cell), then place
-    // the kept points exactly on the mesh.
-    parallelFor(
-        int64_t(chains.size()),
-        [&](int64_t c) {
-          Chain& ch = chains[size_t(c)];
+        std::vector<uint8_t> used(S.size(), 0);
+        std::vector<Chain>& chains = levelChains[size_t(li)];
+        // With the mesh, the chain first takes each crossing by interpolation (cheap) and only
+        // the points kept by the thinning are bisected on the mesh.
+        auto at = [&](uint64_t edge) { return mesh ? approxOn(edge, z) : pointOnMap(edge, z); };
+        auto walk = [&](size_t n0, bool closed) {
+          Chain ch;
+          ch.closed = closed;
+          ch.pts.push_back(at(S[n0].from));
+          ch.edges.push_back(S[n0].from);
+          size_t n = n0;
+          while (true) {
+            used[n] = 1;
+            ch.pts.push_back(at(S[n].to));
+            ch.edges.push_back(S[n].to);
+            const auto it = byFrom.find(S[n].to);
+            if (it == byFrom.end() || used[it->second]) break;
+            n = it->second;
+          }
+          // Consecutive duplicates (lattice snapping) go, with their edges.
+          size_t w = 0;
+          for (size_t q = 0; q < ch.pts.size(); ++q)
+            if (w == 0 || (ch.pts[q] - ch.pts[w - 1]).squaredNorm() > 1e-18) {
+              ch.pts[w] = ch.pts[q];
+              ch.edges[w] = ch.edges[q];
+              ++w;
+            }
+          ch.pts.resize(w);
+          ch.edges.resize(w);
+          if (closed && ch.pts.size() > 1 &&
+              (ch.pts.front() - ch.pts.back()).squaredNorm() < 1e-18) {
+            ch.pts.pop_back();
+            ch.edges.pop_back();
+          }
+          if (ch.pts.size() >= 2) chains.push_back(std::move(ch));
+        };
+        for (size_t n = 0; n < S.size(); ++n)
+          if (!used[n] && !isTo.count(S[n].from)) walk(n, false);
+        for (size_t n = 0; n < S.size(); ++n)
+          if (!used[n]) walk(n, true);
+        // Thin the chains to the point step (the grid gives a point every F-grid cell); with the
+        // mesh the kept points keep their edges for the exact placement below.
+        for (Chain& ch : chains) {
           std::vector<Vec3d> t;
           std::vector<uint64_t> te;
           t.push_back(ch.pts.front());
@@ -261,15 +329,91 @@ std::vector<std::vector<Vec3d>> contourPasses(const DropMap& fine, int stride,
             }
           t.push_back(ch.pts.back());
           te.push_back(ch.edges.back());
-          if (mesh)
-            for (size_t q = 0; q < t.size(); ++q) t[q] = pointOnMesh(te[q], z);
           ch.pts.swap(t);
-          ch.edges.clear();
-          if (milling == Milling::Conventional) std::reverse(ch.pts.begin(), ch.pts.end());
-        },
-        1);
-    // Nearest-neighbour order from the last position; closed loops start at their nearest point,
-    // open ones (zigzag) at their nearer end: the next level is then a short stay-down away.
+          ch.edges.swap(te);
+          if (!mesh) ch.edges.clear();
+        }
+      },
+      1);
+  std::vector<std::vector<Seg>>().swap(segs);
+  lapTo(tm.chainsS);
+
+  // The kept points exactly on the mesh: every point of every level bisected together, 12
+  // rounds of one batch each (a drop depends only on its point and bound, so each point gets
+  // the bracket the serial bisection gave it).
+  if (mesh) {
+    std::vector<size_t> first(nLevels + 1, 0);  // per level: its first point in the batch
+    for (size_t li = 0; li < nLevels; ++li) {
+      size_t c = 0;
+      for (const Chain& ch : levelChains[li]) c += ch.pts.size();
+      first[li + 1] = first[li] + c;
+    }
+    const size_t n = first[nLevels];
+    std::vector<double> below(2 * n), above(2 * n), zq(n), xy(2 * n), bound(n, floorZ), zd(n);
+    const auto forLevelPoints = [&](auto&& f) {  // f(chain, point index, batch index, level z)
+      parallelFor(
+          int64_t(nLevels),
+          [&](int64_t li) {
+            size_t g = first[size_t(li)];
+            const double z = level(li + kMin);
+            for (Chain& ch : levelChains[size_t(li)])
+              for (size_t q = 0; q < ch.pts.size(); ++q) f(ch, q, g++, z);
+          },
+          1);
+    };
+    forLevelPoints([&](Chain& ch, size_t q, size_t g, double z) {
+      const uint64_t edge = ch.edges[q];
+      const long long idx = (long long)(edge / 2);
+      const long long u = idx % W, v = idx / W;
+      const long long a0 = u * stride, b0 = v * stride;
+      Vec2d pa = fine.positionOf(a0, b0);
+      Vec2d pb =
+          edge % 2 == 0 ? fine.positionOf(a0 + stride, b0) : fine.positionOf(a0, b0 + stride);
+      if (!(double(F[size_t(idx)]) < z))
+        std::swap(pa, pb);  // drop below z at pa, at or above at pb
+      below[2 * g] = pa.x(), below[2 * g + 1] = pa.y();
+      above[2 * g] = pb.x(), above[2 * g + 1] = pb.y();
+      zq[g] = z;
+    });
+    const int64_t nBlocks = int64_t((n + 4095) / 4096);
+    for (int it = 0; it < 12; ++it) {
+      parallelFor(
+          nBlocks,
+          [&](int64_t b) {
+            for (size_t k = size_t(b) * 4096, k1 = std::min(n, k + 4096); k < k1; ++k) {
+              xy[2 * k] = 0.5 * (below[2 * k] + above[2 * k]);
+              xy[2 * k + 1] = 0.5 * (below[2 * k + 1] + above[2 * k + 1]);
+            }
+          },
+          4);
+      dropBatch(xy.data(), bound.data(), n, zd.data());
+      parallelFor(
+          nBlocks,
+          [&](int64_t b) {
+            for (size_t k = size_t(b) * 4096, k1 = std::min(n, k + 4096); k < k1; ++k) {
+              double* side = std::max(zd[k], floorZ) < zq[k] ? &below[2 * k] : &above[2 * k];
+              side[0] = xy[2 * k], side[1] = xy[2 * k + 1];
+            }
+          },
+          4);
+    }
+    forLevelPoints([&](Chain& ch, size_t q, size_t g, double z) {
+      ch.pts[q] = Vec3d(below[2 * g], below[2 * g + 1], z);
+    });
+  }
+  lapTo(tm.placeS);
+
+  // Nearest-neighbour order from the last position, level by level top-down; closed loops start
+  // at their nearest point, open ones (zigzag) at their nearer end: the next level is then a
+  // short stay-down away.
+  Vec2d cur(L.origin.x(), L.origin.y());
+  for (size_t li = nLevels; li-- > 0;) {
+    std::vector<Chain>& chains = levelChains[li];
+    if (chains.empty()) continue;
+    for (Chain& ch : chains) {
+      ch.edges.clear();
+      if (milling == Milling::Conventional) std::reverse(ch.pts.begin(), ch.pts.end());
+    }
     std::vector<uint8_t> done(chains.size(), 0);
     for (size_t c = 0; c < chains.size(); ++c) {
       size_t best = 0, bestAt = 0;
@@ -300,6 +444,8 @@ std::vector<std::vector<Vec3d>> contourPasses(const DropMap& fine, int stride,
       out.push_back(std::move(P));
     }
   }
+  lapTo(tm.orderS);
+  if (times) *times = tm;
   return out;
 }
 
@@ -370,17 +516,35 @@ std::vector<std::vector<Vec3d>> steepAndShallowPasses(const HeightMap& partSafe,
       dilate(flat, nx, ny, int(std::ceil(o.raster.interval / s)) + 1);
   Region shallow = region;
   for (size_t k = 0; k < steep.size(); ++k) shallow.inside[k] = region.inside[k] && rasterCells[k];
+  const auto tRaster = std::chrono::steady_clock::now();
   std::vector<std::vector<Vec3d>> out = finishingPasses(part, stock, shallow, floorZ, o.raster, backend);
   // With the mesh, the raster's points take the exact drop too: next to a steep wall the map's
   // drop holds the ball off the floor (the wall guard lifts the cells beside it), which left
-  // 0.1 mm in the compound part's floor-to-cylinder corners where the ball does fit.
-  if (mesh)
+  // 0.1 mm in the compound part's floor-to-cylinder corners where the ball does fit. One batch
+  // (MeshDrop::dropMany) of every pass's points.
+  if (mesh) {
+    std::vector<size_t> first(out.size() + 1, 0);
+    for (size_t k = 0; k < out.size(); ++k) first[k + 1] = first[k] + out[k].size();
+    const size_t n = first.back();
+    std::vector<double> xy(2 * n), lo(n, floorZ), z(n);
     parallelFor(
         int64_t(out.size()),
         [&](int64_t k) {
-          for (Vec3d& q : out[size_t(k)]) q.z() = std::max(mesh->dropZ(q.x(), q.y(), floorZ), floorZ);
+          size_t q = first[size_t(k)];
+          for (const Vec3d& p : out[size_t(k)]) xy[2 * q] = p.x(), xy[2 * q + 1] = p.y(), ++q;
         },
-        1);
+        16);
+    mesh->dropMany(xy.data(), lo.data(), n, z.data(), backend);
+    parallelFor(
+        int64_t(out.size()),
+        [&](int64_t k) {
+          size_t q = first[size_t(k)];
+          for (Vec3d& p : out[size_t(k)]) p.z() = std::max(z[q++], floorZ);
+        },
+        16);
+  }
+  const auto tContour = std::chrono::steady_clock::now();
+  st.rasterS = std::chrono::duration<double>(tContour - tRaster).count();
 
   // 3. Contours over the steep cells grown by one cell (overlap with the raster).
   if (st.steepCells > 0) {
@@ -398,8 +562,8 @@ std::vector<std::vector<Vec3d>> steepAndShallowPasses(const HeightMap& partSafe,
                                         : o.raster.interval * std::sin(degToRad(o.steepAngleDeg));
     const double step = o.raster.pointStep > 0 ? o.raster.pointStep : 0.5 * s;
     size_t levels = 0;
-    auto contours =
-        contourPasses(fine, stride, mask, floorZ, dz, step, o.raster.milling, &levels, mesh);
+    auto contours = contourPasses(fine, stride, mask, floorZ, dz, step, o.raster.milling, &levels,
+                                  mesh, backend, &st.contour);
     st.contourLevels = levels;
     st.contourPasses = contours.size();
     st.contourStep = dz;
@@ -409,6 +573,7 @@ std::vector<std::vector<Vec3d>> steepAndShallowPasses(const HeightMap& partSafe,
       out.push_back(std::move(c));
     }
   }
+  st.contourS = std::chrono::duration<double>(std::chrono::steady_clock::now() - tContour).count();
   if (stats) *stats = st;
   return out;
 }

@@ -47,10 +47,24 @@ struct SteepShallowOptions {
   double contourLattice = 0;    // mm, lattice of the contour CL points; 0: ≤ interval / 8
 };
 
+// Wall seconds of contourPasses' steps (metrics.json timing_s.plan_steps, benchmarks).
+struct ContourTimes {
+  double fieldS = 0;     // the CL field F (its exact drops included)
+  double segmentsS = 0;  // marching squares
+  double chainsS = 0;    // segments walked into chains, thinned
+  double placeS = 0;     // the kept points bisected onto the mesh
+  double orderS = 0;     // nearest-neighbour order
+  double meshS = 0;      // of those, inside MeshDrop::dropMany
+  int dropCalls = 0;     // dropMany batches
+};
+
 struct SteepShallowStats {
   size_t steepCells = 0, shallowCells = 0;  // raster-lattice cells of the region
   size_t contourLevels = 0, contourPasses = 0, contourPoints = 0;
   double contourStep = 0, contourLattice = 0;  // mm, as used
+  double rasterS = 0;    // wall seconds of the shallow raster (its exact drops included)
+  double contourS = 0;   // wall seconds of the contours, their setup included
+  ContourTimes contour;  // contourS in steps
 };
 
 // Finishing passes over `region`: the raster of `part` (the finishing DropMap) on its shallow
@@ -77,11 +91,11 @@ std::vector<std::vector<Vec3d>> steepAndShallowPasses(const HeightMap& partSafe,
 // the map there by guarantee (1) of gouge_free.h and at most one fine step from touching.
 // Oriented for `milling` (climb: higher side on the right; zigzag: closed loops so, open ones
 // from their nearer end), points ≤ pointStep apart. With `mesh`, the field and the crossings are
-// the mesh's exact drop (each point bisected to 1/4096 of a lattice step on its low side).
-std::vector<std::vector<Vec3d>> contourPasses(const DropMap& fine, int stride,
-                                              const std::vector<uint8_t>& mask, double floorZ,
-                                              double dz, double pointStep, Milling milling,
-                                              size_t* levels = nullptr,
-                                              const MeshDrop* mesh = nullptr);
+// the mesh's exact drop (each point bisected to 1/4096 of a lattice step on its low side), in
+// batches through MeshDrop::dropMany on `backend` (the same result on every backend).
+std::vector<std::vector<Vec3d>> contourPasses(
+    const DropMap& fine, int stride, const std::vector<uint8_t>& mask, double floorZ, double dz,
+    double pointStep, Milling milling, size_t* levels = nullptr, const MeshDrop* mesh = nullptr,
+    Backend backend = Backend::Cpu, ContourTimes* times = nullptr);
 
 }  // namespace voxcam::planner
