@@ -287,10 +287,7 @@ void MeshDrop::prepareDevice() const {
   }
 }
 
-void MeshDrop::dropMany(const double* xy, const double* atLeast, size_t n, double* z,
-                        Backend backend) const {
-  if (n == 0) return;
-  if (!xy || !z) throw InputError("exact mesh drop: no point or result array", "planner");
+void MeshDrop::checkPoints(const double* xy, const double* atLeast, size_t n) {
   // The first bad point (by index, on all threads: a batch is most of a plan's CL points).
   std::atomic<size_t> bad{n};
   parallelFor(int64_t((n + 4095) / 4096), [&](int64_t b) {
@@ -307,13 +304,66 @@ void MeshDrop::dropMany(const double* xy, const double* atLeast, size_t n, doubl
     throw InputError("exact mesh drop at a non-finite point (point " + std::to_string(bad.load()) +
                          ")",
                      "planner");
-  bool cuda = false;
-  if (backend == Backend::Cuda) {
-    cuda = resolveBackend(Backend::Cuda) == Backend::Cuda;  // UsageError without a device
-  } else if (backend == Backend::Auto && cudaAvailable()) {
+}
+
+bool MeshDrop::onDevice(size_t n, Backend backend) const {
+  if (backend == Backend::Cuda)
+    return resolveBackend(Backend::Cuda) == Backend::Cuda;  // UsageError without a device
+  if (backend == Backend::Auto && cudaAvailable()) {
     const std::lock_guard<std::mutex> lock(deviceMu_);
-    cuda = device_ || n >= kCudaMinBatch;
+    return device_ || n >= kCudaMinBatch;
   }
+  return false;
+}
+
+void MeshDrop::belowMany(const double* xy, const double* level, size_t n, uint8_t* below,
+                         Backend backend) const {
+  if (n == 0) return;
+  if (!xy || !level || !below)
+    throw InputError("exact mesh drop: no point or result array", "planner");
+  checkPoints(xy, level, n);
+  // The search starts just below the level: the drop is then max(bound, drop) in its own bits
+  // (the skip tests only drop triangles that cannot lift the tip above the bound), below the
+  // level exactly when the drop is.
+  const auto boundOf = [&](size_t k) { return std::nextafter(level[k], -kInf); };
+  if (onDevice(n, backend)) {
+    std::vector<double> bound(n), z(n);
+    parallelFor(
+        int64_t(n), [&](int64_t k) { bound[size_t(k)] = boundOf(size_t(k)); }, 4096);
+    dropMany(xy, bound.data(), n, z.data(), Backend::Cuda);
+    parallelFor(
+        int64_t(n), [&](int64_t k) { below[k] = z[size_t(k)] < level[k]; }, 4096);
+    return;
+  }
+  constexpr int64_t kBlock = 32;
+  const detail::MeshDropView v = view();
+  const auto run = [&](auto shape) {
+    constexpr detail::MeshDropShape S = decltype(shape)::value;
+    parallelFor((int64_t(n) + kBlock - 1) / kBlock,
+                [&](int64_t blk) {
+                  const int64_t end = std::min(int64_t(n), (blk + 1) * kBlock);
+                  for (int64_t k = blk * kBlock; k < end; ++k)
+                    below[k] =
+                        detail::meshDropZFor<S, true>(v, xy[2 * k], xy[2 * k + 1],
+                                                      boundOf(size_t(k)), level[k]) < level[k];
+                },
+                2);
+  };
+  using Shape = detail::MeshDropShape;
+  if (shape_ == Shape::Ball)
+    run(std::integral_constant<Shape, Shape::Ball>());
+  else if (shape_ == Shape::Flat)
+    run(std::integral_constant<Shape, Shape::Flat>());
+  else
+    run(std::integral_constant<Shape, Shape::Profile>());
+}
+
+void MeshDrop::dropMany(const double* xy, const double* atLeast, size_t n, double* z,
+                        Backend backend) const {
+  if (n == 0) return;
+  if (!xy || !z) throw InputError("exact mesh drop: no point or result array", "planner");
+  checkPoints(xy, atLeast, n);
+  const bool cuda = onDevice(n, backend);
   if (!cuda) {
     // Blocks of kBlock points, scheduled 64 blocks at a time (parallelFor): a thread keeps runs
     // of neighbouring points (a pass's) and their triangles in its cache. The shape is chosen

@@ -70,6 +70,13 @@ class MeshDrop {
   void dropMany(const double* xy, const double* atLeast, size_t n, double* z,
                 Backend backend = Backend::Auto) const;
   static constexpr size_t kCudaMinBatch = 4096;
+  // below[k] = 1 where dropZ(xy[2k], xy[2k + 1]) < level[k], else 0: a bisection's question,
+  // answered for less than the drop costs. Cpu: each search starts at the level (triangles that
+  // cannot hold the tool there are skipped) and stops at the first that holds it at the level;
+  // Cuda: dropMany's kernel with the level as the bound. The same answers on every backend, and
+  // as dropZ's. Throws as dropMany (also for a NaN level).
+  void belowMany(const double* xy, const double* level, size_t n, uint8_t* below,
+                 Backend backend = Backend::Auto) const;
   // Uploads the tables for Cuda drops now where a device is present (a no-op otherwise or when
   // done): a plan calls it on the thread that builds the MeshDrop beside the voxelizer, so the
   // first batch does not wait for the upload. Throws ResourceError when GPU memory is short.
@@ -78,6 +85,11 @@ class MeshDrop {
 
  private:
   detail::MeshDropView view() const;
+  // Throws InputError for a non-finite x, y or a NaN bound (by the first such index).
+  static void checkPoints(const double* xy, const double* atLeast, size_t n);
+  // Whether a batch of n runs on the device (dropMany's rule); UsageError for a forced Cuda
+  // without a device.
+  bool onDevice(size_t n, Backend backend) const;
 
   detail::MeshDropShape shape_ = detail::MeshDropShape::Ball;
   detail::MeshDropProfile profile_;

@@ -547,8 +547,11 @@ VOXCAM_HD_INLINE double profileSlabBound(const MeshDropProfile& p, const MeshDro
 
 // MeshDrop::dropZ for one shape: lowest gouge-free tip z at (x, y), or atLeast when that is
 // higher. A separate instance per shape, so the ball's loop is the one it was before profiles.
-template <MeshDropShape S>
-VOXCAM_HD_INLINE double meshDropZFor(const MeshDropView& view, double x, double y, double atLeast) {
+// kStop (MeshDrop::belowMany): returns as soon as a triangle holds the tip at stopAt or higher,
+// a value >= stopAt then (not the drop); below stopAt the result is the drop's bits.
+template <MeshDropShape S, bool kStop = false>
+VOXCAM_HD_INLINE double meshDropZFor(const MeshDropView& view, double x, double y, double atLeast,
+                                     double stopAt = 0) {
   constexpr bool kBall = S == MeshDropShape::Ball, kProfile = S == MeshDropShape::Profile;
   const MeshDropView v = view;  // a local the out-of-line calls cannot see: kept in registers
   const double R = v.radius, R2 = R * R;
@@ -637,6 +640,9 @@ VOXCAM_HD_INLINE double meshDropZFor(const MeshDropView& view, double x, double 
           best = triDropProfile(v.profile, t, x, y, best);
         else
           best = triDrop<S>(R, t, x, y, best);
+        if constexpr (kStop) {
+          if (best >= stopAt) return best;
+        }
       }
     }
   }

@@ -92,7 +92,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   // --progress: a line per step as it ends (the user sees where a long plan spends its time).
   const bool say = o.progress && progressMode() != ProgressMode::Quiet;
   const auto report = [&](const char* step, double sec) {
-    if (say) std::fprintf(stderr, "voxcam: plan %-14s %8.3f s\n", step, sec);
+    if (say) std::fprintf(stderr, "voxcam: plan %-19s %8.3f s\n", step, sec);
   };
 
   // On CUDA the host mostly waits while the device voxelizes and casts: the mesh structures the

@@ -72,6 +72,12 @@ std::vector<std::vector<Vec3d>> contourPasses(const DropMap& fine, int stride,
     tm.meshS += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ++tm.dropCalls;
   };
+  const auto belowBatch = [&](const double* xy, const double* level, size_t n, uint8_t* below) {
+    const auto t0 = std::chrono::steady_clock::now();
+    mesh->belowMany(xy, level, n, below, backend);
+    tm.meshS += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ++tm.dropCalls;
+  };
   // The F grid: every `stride` fine lattice points over the map's lattice extent.
   const long long fineW = (long long)sub * (L.nx - 1) + 1, fineH = (long long)sub * (L.ny - 1) + 1;
   const long long W = (fineW - 1) / stride + 1, H = (fineH - 1) / stride + 1;
@@ -349,7 +355,10 @@ std::vector<std::vector<Vec3d>> contourPasses(const DropMap& fine, int stride,
       first[li + 1] = first[li] + c;
     }
     const size_t n = first[nLevels];
-    std::vector<double> below(2 * n), above(2 * n), zq(n), xy(2 * n), bound(n, floorZ), zd(n);
+    // The bisection asks only whether the drop at a midpoint is below the level (max(drop,
+    // floorZ) < z: below z where z > floorZ, never where not): MeshDrop::belowMany.
+    std::vector<double> below(2 * n), above(2 * n), zq(n), xy(2 * n);
+    std::vector<uint8_t> isBelow(n);
     const auto forLevelPoints = [&](auto&& f) {  // f(chain, point index, batch index, level z)
       parallelFor(
           int64_t(nLevels),
@@ -373,7 +382,7 @@ std::vector<std::vector<Vec3d>> contourPasses(const DropMap& fine, int stride,
         std::swap(pa, pb);  // drop below z at pa, at or above at pb
       below[2 * g] = pa.x(), below[2 * g + 1] = pa.y();
       above[2 * g] = pb.x(), above[2 * g + 1] = pb.y();
-      zq[g] = z;
+      zq[g] = z > floorZ ? z : -kInf;
     });
     const int64_t nBlocks = int64_t((n + 4095) / 4096);
     for (int it = 0; it < 12; ++it) {
@@ -386,12 +395,12 @@ std::vector<std::vector<Vec3d>> contourPasses(const DropMap& fine, int stride,
             }
           },
           4);
-      dropBatch(xy.data(), bound.data(), n, zd.data());
+      belowBatch(xy.data(), zq.data(), n, isBelow.data());
       parallelFor(
           nBlocks,
           [&](int64_t b) {
             for (size_t k = size_t(b) * 4096, k1 = std::min(n, k + 4096); k < k1; ++k) {
-              double* side = std::max(zd[k], floorZ) < zq[k] ? &below[2 * k] : &above[2 * k];
+              double* side = isBelow[k] ? &below[2 * k] : &above[2 * k];
               side[0] = xy[2 * k], side[1] = xy[2 * k + 1];
             }
           },

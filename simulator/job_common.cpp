@@ -80,6 +80,7 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
       throw InputError(std::string("fixture '") + f + "': " + e.what());
     }
   }
+  r.tFixtures = since(t0);
   std::map<int, Cutter> library;
   if (!collide.toolLibrary.empty()) library = loadToolLibrary(collide.toolLibrary);
   for (const std::string& arg : toolArgs) {
@@ -108,6 +109,7 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
     else io.cutterDiameters[number] = c.diameter();
   }
   io.subroutinePath = program.subroutinePath;
+  const auto tProgram = Clock::now();
   if (!program.toolTable.empty()) io.toolTable = gcode::readToolTable(program.toolTable);
   gcode::Interpreter interp(io);
   // The moves, and the cycle time of the machine's own axes (tool changes, dwells and the
@@ -152,6 +154,7 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
                                   0.05 * voxel);
   }
 
+  r.tProgram = since(tProgram);
   r.blank = blank;
   if (isAutoBlank(blank)) {
     r.autoBlank = resolveAutoBlank(blank, moves.moves, r.tools, interp.headerStock(), gcodePath);
@@ -166,7 +169,9 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
       std::fprintf(stderr, "%s\n", note.c_str());
     }
   }
+  const auto tBlank = Clock::now();
   r.stock = std::make_unique<Stock>(Stock::fromBlank(r.blank, voxel));
+  r.tBlank = since(tBlank);
   const double before = r.stock->insideVolume();
   r.tLoad = since(t0);
 

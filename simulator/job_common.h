@@ -43,6 +43,9 @@ struct SimulationRun {
   std::unique_ptr<Stock> stock;  // stable address: sim refers to it
   std::unique_ptr<Simulation> sim;
   double tLoad = 0, tSimulate = 0;
+  // Parts of tLoad (metrics timing_s.load_steps): fixtures' stocks, the program interpreted
+  // (cycle time, travel and a C table's fold included), the blank's stock voxelized.
+  double tFixtures = 0, tProgram = 0, tBlank = 0;
   double removedVolume = 0;
   std::string blank;                   // the BLANK the stock was built from (auto resolved)
   std::optional<AutoBlank> autoBlank;  // set for --blank auto[:MARGIN] (auto_blank.h)

@@ -76,14 +76,19 @@ void writeDeviationBin(const std::string& path, const Measurement& m,
 struct PartLoad {
   Mesh solid;
   bool surface = false;
+  double readS = 0, checkS = 0;  // wall seconds: the mesh read, its check
 };
 
 PartLoad loadPart(const VerifyJobOptions& o) {
   PartLoad r;
-  Mesh m = loadMesh(o.partPath);
+  const auto t0 = Clock::now();
+  Mesh m = o.partMesh ? *o.partMesh : loadMesh(o.partPath);
+  r.readS = since(t0);
+  const auto t1 = Clock::now();
   MeshCheckOptions co;
   co.selfIntersections = false;
   const bool closed = checkMesh(m, co).closed();
+  r.checkS = since(t1);
   if (closed && !o.partSurface) {
     if (!(m.volume() > 0))
       throw InputError("part mesh is not a closed outward-oriented solid (volume <= 0)",
@@ -142,6 +147,7 @@ VerifyResult runVerifyJob(const VerifyJobOptions& o) {
   std::map<int, Cutter> tools = run.tools;
   const BlankSpec blank = BlankSpec::parse(run.blank);
   const Measurer measurer(*run.stock, run.sim->moves(), tools, blankSdf(blank), part, mo);
+  const double tMeasureSetup = since(t1);
   const Measurement ms = measurer.run();
   const double tMeasure = since(t1);
 
@@ -195,6 +201,13 @@ VerifyResult runVerifyJob(const VerifyJobOptions& o) {
   m["uncut"] = {{"area_mm2", ms.uncutArea}, {"max_mm", ms.uncutMax}};
   m["timing_s"]["load"] = m["timing_s"]["load"].get<double>() + tPart;
   m["timing_s"]["measure"] = tMeasure;
+  m["timing_s"]["load_steps"] = {{"part_read", pl.readS},
+                                 {"mesh_check", pl.checkS},
+                                 {"fixtures", run.tFixtures},
+                                 {"program", run.tProgram},
+                                 {"blank", run.tBlank}};
+  m["timing_s"]["measure_steps"] = {{"setup", tMeasureSetup},
+                                    {"samples", tMeasure - tMeasureSetup}};
   m["timing_s"]["render"] = 0.0;
   m["verdict"] = pass ? "pass" : "fail";
   m["checks"] = checksJson(checks);

@@ -3,11 +3,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
+#include <memory>
 
 #include "core/errors.h"
 #include "core/file_io.h"
 #include "core/mesh.h"
+#include "core/progress.h"
 #include "gcode/post.h"
 #include "planner/plan_job.h"
 #include "planner/relief/relief_job.h"
@@ -34,10 +37,34 @@ planner::Milling parseMilling(const std::string& m) {
   return planner::Milling::Zigzag;
 }
 
-// Plans the rough/finish operations; writes the program to gcodePath.
-void planScene(const Scene& s, const std::string& partPath, Backend backend,
-               const std::string& gcodePath) {
-  const Mesh part = loadMesh(partPath);
+// Wall seconds of the plan's steps over all its operations (metrics timing_s.plan_steps).
+struct PlanTimes {
+  double part = 0;  // the part generated (and written) or read for the planner
+  double voxelize = 0, raycast = 0, roughing = 0, finishRaster = 0, contours = 0, meshDrop = 0;
+  double linking = 0, post = 0;
+  double contourDrop = 0;  // part of contours: inside MeshDrop::dropMany
+
+  nlohmann::json toJson() const {
+    return {{"part", part},
+            {"voxelize", voxelize},
+            {"raycast", raycast},
+            {"roughing", roughing},
+            {"finish_raster", finishRaster},
+            {"contours", contours},
+            {"contours_mesh_drop", contourDrop},
+            {"mesh_drop", meshDrop},
+            {"linking", linking},
+            {"post", post}};
+  }
+};
+
+bool sayProgress(const RunOptions& o) {
+  return o.progress && progressMode() != ProgressMode::Quiet;
+}
+
+// Plans the rough/finish operations on `part`; writes the program to gcodePath.
+void planScene(const Scene& s, const Mesh& part, Backend backend, const std::string& gcodePath,
+               bool progress, PlanTimes& times) {
   gcode::Toolpath all;
   const Operation* rough = nullptr;
   bool first = true;
@@ -73,7 +100,17 @@ void planScene(const Scene& s, const std::string& partPath, Backend backend,
       po.roughStepover = rough->stepover;
       po.allowance = rough->allowance;
     }
+    po.progress = progress;
     planner::PlanResult r = planner::planMesh(part, po);
+    const planner::PlanStats& st = r.stats;
+    times.voxelize += st.voxelizeS;
+    times.raycast += st.raycastS;
+    times.roughing += st.roughS;
+    times.finishRaster += st.rasterS;
+    times.contours += st.contourS;
+    times.contourDrop += st.contourDropS;
+    times.meshDrop += st.meshDropS + st.meshBuildS;
+    times.linking += st.linkS;
     // Tool numbers as the scene names them (the planner counts 1, 2, ...).
     for (auto& o : r.toolpath.operations) o.tool = o.name == "rough" ? rough->toolNumber : op.toolNumber;
     if (first) {
@@ -88,9 +125,17 @@ void planScene(const Scene& s, const std::string& partPath, Backend backend,
   gcode::PostOptions post;
   post.dialect = planner::parsePostDialect(s.machine.post);
   post.programName = s.name;
+  const auto t = Clock::now();
   gcode::writeProgramFile(all, post, gcodePath);
+  times.post = since(t);
+  if (progress && progressMode() != ProgressMode::Quiet)
+    std::fprintf(stderr, "voxcam: plan %-19s %8.3f s\n", "post", times.post);
 }
 
+void sayStep(const RunOptions& o, const std::string& stage, const std::string& step, double sec) {
+  if (sayProgress(o))
+    std::fprintf(stderr, "voxcam: %-24s %8.3f s\n", (stage + " " + step).c_str(), sec);
+}
 
 }  // namespace
 
@@ -103,6 +148,7 @@ RunResult runScene(const Scene& s, const RunOptions& opts) {
 
   // 1. The part.
   std::string partPath;
+  PlanTimes planTimes;
   const std::string partOut = (fs::path(res.outDir) / "part.stl").string();
   if (s.part.kind == PartSource::MeshFile) {
     partPath = s.part.mesh;
@@ -112,6 +158,9 @@ RunResult runScene(const Scene& s, const RunOptions& opts) {
   } else {
     partPath = partOut;  // written by the relief job below
   }
+  // The mesh the planner and the verification both use, read once (the file as written: a
+  // generated part's STL holds float vertices).
+  std::shared_ptr<const Mesh> partMesh;
 
   // 2. The program.
   std::vector<std::string> tools;
@@ -140,7 +189,10 @@ RunResult runScene(const Scene& s, const RunOptions& opts) {
       tools = {s.tools.at(first.tool)};
       if (!r.roughTool.empty()) tools = {"T1=" + r.roughTool, "T2=" + r.tool};
     } else {
-      planScene(s, partPath, backend, res.gcodePath);
+      partMesh = std::make_shared<const Mesh>(loadMesh(partPath));
+      planTimes.part = since(t0);
+      sayStep(opts, "plan", "part", planTimes.part);
+      planScene(s, *partMesh, backend, res.gcodePath, opts.progress, planTimes);
     }
   }
   const double planS = since(t0);
@@ -149,6 +201,7 @@ RunResult runScene(const Scene& s, const RunOptions& opts) {
   simulator::VerifyJobOptions vo;
   vo.gcodePath = res.gcodePath;
   vo.partPath = partPath;
+  vo.partMesh = partMesh;
   vo.blank = s.blank;
   vo.outDir = res.outDir;
   vo.tools = tools;
@@ -166,6 +219,18 @@ RunResult runScene(const Scene& s, const RunOptions& opts) {
   res.pass = vr.pass;
   res.metrics["scene"] = {{"name", s.name}, {"file", s.path}, {"description", s.description}};
   res.metrics["timing_s"]["plan"] = planS;
+  // The plan's steps (relief scenes and given programs: the relief job's or no steps).
+  if (partMesh) res.metrics["timing_s"]["plan_steps"] = planTimes.toJson();
+  {
+    const nlohmann::json& t = res.metrics["timing_s"];
+    // In the order run (the JSON objects sort their keys).
+    for (const char* step : {"part_read", "mesh_check", "fixtures", "program", "blank"})
+      if (t.contains("load_steps")) sayStep(opts, "load", step, t["load_steps"].value(step, 0.0));
+    sayStep(opts, "simulate", "cut", t.value("simulate", 0.0));
+    for (const char* step : {"setup", "samples"})
+      if (t.contains("measure_steps"))
+        sayStep(opts, "measure", step, t["measure_steps"].value(step, 0.0));
+  }
   simulator::writeJsonFile((fs::path(res.outDir) / "metrics.json").string(), res.metrics);
 
   // 4. Images and report.
