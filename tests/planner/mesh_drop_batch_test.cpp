@@ -1,5 +1,6 @@
 // MeshDrop::dropMany equals dropZ point by point (bit for bit), ball, flat and profile cutters
-// (bull, vee, taper, generalized), with and without lower bounds, and dropZ equals the drop over
+// (bull, vee, taper, generalized), with and without lower bounds; belowMany answers dropZ < level;
+// and dropZ equals the drop over
 // every triangle without culling; the batched
 // liftOnMesh gives the passes of the serial algorithm it replaced (a copy of it is the reference
 // here); bad input is an error. CUDA twins: planner_gpu_test.cpp.
@@ -125,6 +126,38 @@ TEST(MeshDropBatch, CpuBatchEqualsDropZ) {
       }
       EXPECT_GT(onMesh, n / 3) << tool;  // most points really touch the mesh
     }
+  }
+}
+
+// belowMany (the contours' bisection question) answers dropZ(x, y) < level point by point: at
+// levels around each drop, on it exactly (not below) and one ulp either side.
+TEST(MeshDropBatch, BelowManyAnswersDropZBelowLevel) {
+  const Mesh part = freeformPart(60);
+  const DropQueries q = randomQueries(1500, 23);
+  const size_t n = q.atLeast.size();
+  for (const char* tool : {"ball:3", "flat:4", "bull:6:1", kGeneralized}) {
+    const MeshDrop d(part, Cutter::parse(tool));
+    std::vector<double> xy, level;
+    std::vector<uint8_t> want;
+    for (size_t k = 0; k < n; ++k) {
+      const double z = d.dropZ(q.xy[2 * k], q.xy[2 * k + 1]);
+      const double off = 0.3 * double(k % 7) - 0.9;  // some levels far above, some far below
+      for (double lv : {z, std::nextafter(z, kInf), std::nextafter(z, -kInf), z + off}) {
+        if (!std::isfinite(lv)) continue;
+        xy.push_back(q.xy[2 * k]), xy.push_back(q.xy[2 * k + 1]);
+        level.push_back(lv);
+        want.push_back(z < lv);
+      }
+    }
+    std::vector<uint8_t> got(level.size(), 2);
+    d.belowMany(xy.data(), level.data(), level.size(), got.data(), Backend::Cpu);
+    size_t below = 0;
+    for (size_t k = 0; k < level.size(); ++k) {
+      ASSERT_EQ(got[k], want[k]) << tool << " " << k << ": level " << level[k];
+      below += got[k];
+    }
+    EXPECT_GT(below, level.size() / 4) << tool;
+    EXPECT_LT(below, 3 * level.size() / 4) << tool;
   }
 }
 

@@ -3,6 +3,7 @@
 // drops and liftOnMesh, ball, flat and profile cutters). Skips without a device.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 #include <random>
 #include <string>
@@ -15,6 +16,7 @@
 #include "planner/machining_plane.h"
 #include "planner/mesh_drop.h"
 #include "planner/mesh_drop_cases.h"
+#include "planner/plan_job.h"
 #include "planner/raycast_device.h"
 #include "planner/test_parts.h"
 
@@ -467,6 +469,69 @@ TEST(PlannerGpu, MeshDropManyMatchesCpu) {
       d.dropMany(q.xy.data(), lo, n, b.data(), Backend::Cuda);
       expectSameDrops(a, b, std::string(tool) + (bounded ? " bounded" : " unbounded"));
     }
+  }
+}
+
+// belowMany on the GPU (dropMany's kernel bounded just below the level) gives the CPU's answers
+// (its search stopped at the level): levels on the drops, an ulp either side, and off them.
+TEST(PlannerGpu, MeshDropBelowManyMatchesCpu) {
+  REQUIRE_DEVICE();
+  const Mesh part = testcases::freeformPart(120);
+  const testcases::DropQueries q = testcases::randomQueries(20000, 11);
+  const size_t n = q.atLeast.size();
+  for (const char* tool : {"ball:3", "flat:4"}) {
+    const MeshDrop d(part, Cutter::parse(tool));
+    std::vector<double> z(n);
+    d.dropMany(q.xy.data(), nullptr, n, z.data(), Backend::Cpu);
+    std::vector<double> xy, level;
+    for (size_t k = 0; k < n; ++k) {
+      if (!std::isfinite(z[k])) continue;
+      for (double lv : {z[k], std::nextafter(z[k], 1e300), z[k] - 0.5, z[k] + 0.5}) {
+        xy.push_back(q.xy[2 * k]), xy.push_back(q.xy[2 * k + 1]);
+        level.push_back(lv);
+      }
+    }
+    std::vector<uint8_t> a(level.size()), b(level.size());
+    d.belowMany(xy.data(), level.data(), level.size(), a.data(), Backend::Cpu);
+    d.belowMany(xy.data(), level.data(), level.size(), b.data(), Backend::Cuda);
+    size_t bad = 0;
+    for (size_t k = 0; k < a.size(); ++k) bad += a[k] != b[k];
+    EXPECT_EQ(bad, 0u) << tool << ": of " << a.size();
+  }
+}
+
+// A steep-and-shallow plan on the device (the contours' field and bisection through dropMany /
+// belowMany on the GPU, issue 24) is the CPU's plan point for point: a dome's flanks get contours.
+TEST(PlannerGpu, SteepAndShallowPlanMatchesCpu) {
+  REQUIRE_DEVICE();
+  const Mesh part = heightFieldMesh(
+      [](double x, double y) {
+        const double r2 = (x - 10) * (x - 10) + (y - 10) * (y - 10);
+        return 2 + (r2 < 49 ? std::sqrt(49 - r2) : 0.0);
+      },
+      0, 20, 0, 20, 160, 160, 0.0);
+  PlanOptions o;
+  o.voxel = 0.25;
+  o.raySpacing = 0.125;
+  o.sub = 2;
+  o.finishTool = "ball:2";
+  o.stepover = 0.5;
+  o.strategy = FinishStrategy::SteepAndShallow;
+  o.blank = "box:0,0,0,20,20,10";
+  o.backend = Backend::Cpu;
+  const PlanResult a = planMesh(part, o);
+  o.backend = Backend::Cuda;
+  const PlanResult b = planMesh(part, o);
+  EXPECT_GT(a.stats.contourPasses, 5u);
+  EXPECT_EQ(a.stats.contourPoints, b.stats.contourPoints);
+  ASSERT_EQ(a.toolpath.operations.size(), b.toolpath.operations.size());
+  for (size_t k = 0; k < a.toolpath.operations.size(); ++k) {
+    const auto& pa = a.toolpath.operations[k].points;
+    const auto& pb = b.toolpath.operations[k].points;
+    ASSERT_EQ(pa.size(), pb.size()) << k;
+    size_t bad = 0;
+    for (size_t i = 0; i < pa.size(); ++i) bad += pa[i].p != pb[i].p || pa[i].kind != pb[i].kind;
+    EXPECT_EQ(bad, 0u) << "operation " << k << " of " << pa.size() << " points";
   }
 }
 

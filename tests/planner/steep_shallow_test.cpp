@@ -155,6 +155,43 @@ TEST(SteepShallow, RampAlongTheRowsMeetsTheScallopTargetWithoutGouge) {
   EXPECT_GT(ss.worstGouge, -0.005);
 }
 
+// The contours on the mesh (their field and bisection batched through MeshDrop::dropMany /
+// belowMany, issue 24) sit where the serial per-point bisection put them: on the low side of the
+// analytic crossing of the 70° flank, within its bracket of 1/4096 of an F-grid step (0.0625 mm
+// here). The ball's tip over the flank is z0 + (x − x0)·tan α + R/cos α − R while its contact
+// x + R·sin α lies on the flank.
+TEST(SteepShallow, MeshContoursSitOnTheAnalyticCrossing) {
+  const Mesh part =
+      heightFieldMesh([](double x, double) { return profile(x); }, 0, kL, 0, kW, 200, 140, 0.0);
+  PlanOptions o;
+  o.voxel = 0.25;
+  o.raySpacing = 0.125;
+  o.sub = 2;
+  o.finishTool = "ball:3";
+  o.stepover = 0.4;
+  o.angleDeg = 90;
+  o.strategy = FinishStrategy::SteepAndShallow;
+  o.blank = "box:0,0,0,20,14," + std::to_string(kZ1 + 0.5);
+  const PlanResult r = planMesh(part, o);
+  ASSERT_GT(r.stats.contourPasses, 20u);
+  const double a = 70 * kPi / 180, dz = o.stepover * std::sin(kPi / 4);
+  const double bracket = 0.0625 / 4096;
+  size_t checked = 0;
+  double worst = 0;
+  for (const gcode::ToolpathPoint& q : r.toolpath.operations.back().points) {
+    const double x = q.p.x(), z = q.p.z();
+    if (std::abs(z / dz - std::round(z / dz)) > 1e-9) continue;  // not on a contour level
+    const double contact = x + kR * std::sin(a);
+    if (contact < kX0 + 0.1 || contact > kX1 - 0.1) continue;
+    const double xStar = kX0 + (z - kZ0 - kR / std::cos(a) + kR) / std::tan(a);
+    EXPECT_GE(xStar - x, -1e-9) << "at " << x << ", " << q.p.y() << ", " << z;
+    EXPECT_LE(xStar - x, bracket + 1e-9) << "at " << x << ", " << q.p.y() << ", " << z;
+    worst = std::max(worst, std::abs(xStar - x));
+    ++checked;
+  }
+  EXPECT_GT(checked, 20u) << "worst " << worst;
+}
+
 TEST(SteepShallow, BadOptionsAreInputErrors) {
   EXPECT_EQ(parseFinishStrategy("raster"), FinishStrategy::Raster);
   EXPECT_EQ(parseFinishStrategy("steep_and_shallow"), FinishStrategy::SteepAndShallow);

@@ -1,4 +1,5 @@
-// The voxcam CLI shell: help, version, error lines and exit codes of INTERFACES.md.
+// The voxcam CLI shell: help, version, error lines and exit codes of INTERFACES.md; run's stage
+// times (timing_s and its steps, --progress lines).
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -6,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -258,6 +260,53 @@ TEST(Cli, MeshCheckRepairNeedsOutput) {
   const Result r = voxcam({"mesh", "check", "p.stl", "--repair"});
   EXPECT_EQ(r.code, 2);
   expectOneErrorLine(r);
+}
+
+// `voxcam run` on a tiny steep-and-shallow scene (issue 24): timing_s keeps its stages and breaks
+// plan, load and measure into steps, none negative and summing to at most their stage; the
+// contours' drops are part of the contours; --progress lines prints a line per step.
+TEST(Cli, RunTimesEveryStep) {
+  const std::string dir = ::testing::TempDir() + "voxcam_cli_steps_" + std::to_string(getpid());
+  const std::string scene = dir + ".json";
+  {
+    std::ofstream f(scene);
+    f << R"({"name": "steps", "part": {"generate": "pocket"}, "blank": "box:0,0,0,50,40,21",
+             "tools": {"T1": {"type": "ball", "D": 6, "flute": 30, "stickout": 40}},
+             "operations": [{"type": "finish", "tool": "T1", "stepover": 2,
+                             "strategy": "steep_and_shallow"}],
+             "machine": {"safe_z": 30}, "simulation": {"voxel": 1.0},
+             "acceptance": {"max_gouge_mm": 5, "max_scallop_mm": 5, "max_residual_mm": 50,
+                            "ignore_uncut": true}})";
+  }
+  const Result r = voxcam({"--progress", "lines", "run", scene, "--out", dir, "--no-render"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* line : {"plan part", "plan voxelize", "plan ray casts", "plan finish raster",
+                           "plan contours", "plan linking", "plan post", "load mesh_check",
+                           "load blank", "simulate cut", "measure samples"})
+    EXPECT_NE(r.err.find(std::string("voxcam: ") + line), std::string::npos) << line << "\n"
+                                                                             << r.err;
+  const nlohmann::json t = nlohmann::json::parse(slurp(dir + "/metrics.json")).at("timing_s");
+  for (const char* k : {"plan", "load", "simulate", "measure", "render"})
+    ASSERT_TRUE(t.contains(k) && t[k].is_number()) << k;
+  const auto sum = [&](const char* group, size_t count) {
+    EXPECT_EQ(t.at(group).size(), count) << group << ": " << t.at(group).dump();
+    double s = 0;
+    for (const auto& [k, v] : t.at(group).items()) {
+      EXPECT_GE(v.get<double>(), 0.0) << group << "." << k;
+      if (k != "contours_mesh_drop") s += v.get<double>();
+    }
+    return s;
+  };
+  const double slack = 1e-6;
+  EXPECT_LE(sum("plan_steps", 10), t["plan"].get<double>() + slack) << t.dump();
+  EXPECT_LE(sum("load_steps", 5), t["load"].get<double>() + slack) << t.dump();
+  EXPECT_LE(sum("measure_steps", 2), t["measure"].get<double>() + slack) << t.dump();
+  const nlohmann::json& p = t["plan_steps"];
+  EXPECT_GT(p["contours"].get<double>(), 0.0);  // the pocket's walls are steep
+  EXPECT_LE(p["contours_mesh_drop"].get<double>(), p["contours"].get<double>());
+  EXPECT_GT(p["part"].get<double>(), 0.0);
+  EXPECT_GT(p["voxelize"].get<double>(), 0.0);
+  std::remove(scene.c_str());
 }
 
 }  // namespace

@@ -11,6 +11,7 @@ add_executable(voxcam_bench
   bench_relief.cpp
   bench_measure.cpp
   bench_sweep.cpp
+  bench_scenes.cpp
 )
 target_link_libraries(voxcam_bench PRIVATE voxcam::core voxcam::gcode voxcam_warnings)
 target_link_libraries(voxcam_bench PRIVATE voxcam::simulator)
@@ -19,3 +20,5 @@ target_link_libraries(voxcam_bench PRIVATE voxcam::relief_core)  # not voxcam::r
 target_link_libraries(voxcam_bench PRIVATE voxcam::sweep)
 # The sweep overhead case runs the CLI when it is built (skipped otherwise).
 target_compile_definitions(voxcam_bench PRIVATE VOXCAM_EXE="$<TARGET_FILE:voxcam>")
+# The scenes case runs every bundled scene (VOXCAM_SCENES_DIR overrides it on a device host).
+target_compile_definitions(voxcam_bench PRIVATE VOXCAM_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes")
