@@ -322,10 +322,11 @@ void MeshDrop::belowMany(const double* xy, const double* level, size_t n, uint8_
   if (!xy || !level || !below)
     throw InputError("exact mesh drop: no point or result array", "planner");
   checkPoints(xy, level, n);
-  // The search starts just below the level: the drop is then max(bound, drop) in its own bits
-  // (the skip tests only drop triangles that cannot lift the tip above the bound), below the
-  // level exactly when the drop is.
-  const auto boundOf = [&](size_t k) { return std::nextafter(level[k], -kInf); };
+  // The search starts a little below the level: the skip tests drop only triangles that cannot
+  // lift the tip above the bound up to their rounding (far below this margin), so the result is
+  // below the level exactly when the drop is. (Started an ulp below, a triangle whose drop is
+  // the level itself was skipped by that rounding.)
+  const auto boundOf = [&](size_t k) { return level[k] - (1e-6 + 1e-9 * std::abs(level[k])); };
   if (onDevice(n, backend)) {
     std::vector<double> bound(n), z(n);
     parallelFor(

@@ -71,9 +71,9 @@ class MeshDrop {
                 Backend backend = Backend::Auto) const;
   static constexpr size_t kCudaMinBatch = 4096;
   // below[k] = 1 where dropZ(xy[2k], xy[2k + 1]) < level[k], else 0: a bisection's question,
-  // answered for less than the drop costs. Cpu: each search starts at the level (triangles that
-  // cannot hold the tool there are skipped) and stops at the first that holds it at the level;
-  // Cuda: dropMany's kernel with the level as the bound. The same answers on every backend, and
+  // answered for less than the drop costs. Cpu: each search starts 1 µm below the level
+  // (triangles that cannot hold the tool there are skipped) and stops at the first that holds it
+  // at the level; Cuda: dropMany's kernel with that bound. The same answers on every backend, and
   // as dropZ's. Throws as dropMany (also for a NaN level).
   void belowMany(const double* xy, const double* level, size_t n, uint8_t* below,
                  Backend backend = Backend::Auto) const;

@@ -271,6 +271,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   fo.maxDepth = o.finishMaxDepth;
   std::vector<std::vector<Vec3d>> passes;
   std::unique_ptr<MeshDrop> meshDrop;
+  ContourTimes contourTimes;
   if (o.strategy == FinishStrategy::SteepAndShallow) {
     // The contours follow the exact drop on the mesh where there is one (steep_shallow.h).
     if (wantMeshDrop) {
@@ -292,6 +293,7 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
     st.rasterS = ss.rasterS;
     st.contourS = ss.contourS;
     st.contourDropS = ss.contour.meshS;
+    contourTimes = ss.contour;
   } else {
     const auto tr = std::chrono::steady_clock::now();
     passes = finishingPasses(finishPart, &finishStock, region, floorZ, fo, st.backend);
@@ -299,7 +301,14 @@ PlanResult planMesh(const Mesh& part, const PlanOptions& o) {
   }
   lap("finishing passes");
   report("finish raster", st.rasterS);
-  if (o.strategy == FinishStrategy::SteepAndShallow) report("contours", st.contourS);
+  if (o.strategy == FinishStrategy::SteepAndShallow) {
+    report("contours", st.contourS);
+    report("  CL field", contourTimes.fieldS);
+    report("  segments", contourTimes.segmentsS);
+    report("  chains", contourTimes.chainsS);
+    report("  on the mesh", contourTimes.placeS);
+    report("  order", contourTimes.orderS);
+  }
   if (wantMeshDrop) {
     // Guarantee (2) of gouge_free.h is first order at a ridge between rays: the exact drop on
     // the triangles closes it for the CL points whose cutter reaches a sharp cell.

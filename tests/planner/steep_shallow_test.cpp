@@ -4,14 +4,17 @@
 // s = 0.4; the contours keep the flank within the raster's own stepover. Every CL point and every
 // move is checked against the analytic profile (no gouge), and the scallop on the flank is
 // computed from the swept balls.
+#include "planner/steep_shallow.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <map>
 
 #include "core/errors.h"
+#include "planner/gouge_free.h"
+#include "planner/mesh_drop.h"
 #include "planner/plan_job.h"
-#include "planner/steep_shallow.h"
 #include "planner/test_parts.h"
 
 using namespace voxcam;
@@ -163,33 +166,42 @@ TEST(SteepShallow, RampAlongTheRowsMeetsTheScallopTargetWithoutGouge) {
 TEST(SteepShallow, MeshContoursSitOnTheAnalyticCrossing) {
   const Mesh part =
       heightFieldMesh([](double x, double) { return profile(x); }, 0, kL, 0, kW, 200, 140, 0.0);
-  PlanOptions o;
-  o.voxel = 0.25;
-  o.raySpacing = 0.125;
-  o.sub = 2;
-  o.finishTool = "ball:3";
-  o.stepover = 0.4;
-  o.angleDeg = 90;
-  o.strategy = FinishStrategy::SteepAndShallow;
-  o.blank = "box:0,0,0,20,14," + std::to_string(kZ1 + 0.5);
-  const PlanResult r = planMesh(part, o);
-  ASSERT_GT(r.stats.contourPasses, 20u);
-  const double a = 70 * kPi / 180, dz = o.stepover * std::sin(kPi / 4);
-  const double bracket = 0.0625 / 4096;
+  // The ramp's height map, exact at its rays (air beside the part), and a fine lattice of it.
+  constexpr double s = 0.125;
+  HeightMap map(Vec2d(-2, -2), s, int(24 / s) + 1, int(18 / s) + 1);
+  std::vector<uint8_t> mask(map.z.size(), 0);
+  for (int j = 0; j < map.ny; ++j)
+    for (int i = 0; i < map.nx; ++i) {
+      const Vec2d p = map.position(i, j);
+      if (p.x() >= 0 && p.x() <= kL && p.y() >= 0 && p.y() <= kW)
+        map.at(i, j) = float(profile(p.x()));
+      mask[size_t(i) + size_t(map.nx) * j] = p.x() > 5 && p.x() < 13 && p.y() > 3 && p.y() < 11;
+    }
+  const Cutter ball = Cutter::parse("ball:3");
+  const DropKernel kernel = makeDropKernel(ball, s, 16);
+  const DropMap fine(guardSteepJumps(map, 2 * s), kernel);
+  const MeshDrop mesh(part, ball);
+  const double a = 70 * kPi / 180, dz = 0.25;
+  constexpr int kStride = 8;
+  const double bracket = fine.latticeStep() * kStride / 4096;  // 0.0625 mm / 4096
+  ContourTimes times;
+  const auto passes = contourPasses(fine, kStride, mask, 0.0, dz, 0.1, Milling::Climb, nullptr,
+                                    &mesh, Backend::Cpu, &times);
+  EXPECT_GT(passes.size(), 20u);
+  EXPECT_GT(times.dropCalls, 12);  // the field, then 12 bisection rounds
   size_t checked = 0;
   double worst = 0;
-  for (const gcode::ToolpathPoint& q : r.toolpath.operations.back().points) {
-    const double x = q.p.x(), z = q.p.z();
-    if (std::abs(z / dz - std::round(z / dz)) > 1e-9) continue;  // not on a contour level
-    const double contact = x + kR * std::sin(a);
-    if (contact < kX0 + 0.1 || contact > kX1 - 0.1) continue;
-    const double xStar = kX0 + (z - kZ0 - kR / std::cos(a) + kR) / std::tan(a);
-    EXPECT_GE(xStar - x, -1e-9) << "at " << x << ", " << q.p.y() << ", " << z;
-    EXPECT_LE(xStar - x, bracket + 1e-9) << "at " << x << ", " << q.p.y() << ", " << z;
-    worst = std::max(worst, std::abs(xStar - x));
-    ++checked;
-  }
-  EXPECT_GT(checked, 20u) << "worst " << worst;
+  for (const auto& pass : passes)
+    for (const Vec3d& q : pass) {
+      const double contact = q.x() + kR * std::sin(a);
+      if (contact < kX0 + 0.1 || contact > kX1 - 0.1 || q.y() < 4 || q.y() > 10) continue;
+      const double xStar = kX0 + (q.z() - kZ0 - kR / std::cos(a) + kR) / std::tan(a);
+      EXPECT_GE(xStar - q.x(), -1e-9) << "at " << q.transpose();
+      EXPECT_LE(xStar - q.x(), bracket + 1e-9) << "at " << q.transpose();
+      worst = std::max(worst, std::abs(xStar - q.x()));
+      ++checked;
+    }
+  EXPECT_GT(checked, 200u) << "worst " << worst;
 }
 
 TEST(SteepShallow, BadOptionsAreInputErrors) {
