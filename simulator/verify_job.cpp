@@ -143,7 +143,7 @@ VerifyResult runVerifyJob(const VerifyJobOptions& o) {
   MeasureOptions mo;
   mo.scallopLimit = spec.maxScallopMm;
   mo.progress = o.progress;
-  mo.backend = o.backend;
+  mo.backend = o.measureBackend.value_or(o.backend);
   std::map<int, Cutter> tools = run.tools;
   const BlankSpec blank = BlankSpec::parse(run.blank);
   const Measurer measurer(*run.stock, run.sim->moves(), tools, blankSdf(blank), part, mo);

@@ -49,6 +49,9 @@ struct VerifyJobOptions {
   std::string specPath;            // SPEC.json; empty: defaults of acceptance.h (or `spec`)
   std::optional<nlohmann::json> spec;  // inline spec (scenes); wins over specPath
   Backend backend = Backend::Auto;
+  // The measurement's own backend where it differs (voxcam run's auto: the CPU, issue 24); unset:
+  // `backend`.
+  std::optional<Backend> measureBackend;
   bool progress = true;
   CollisionSetup collide;  // fixtures, tool library, clearance, dogleg (job_common.h)
 };

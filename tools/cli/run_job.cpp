@@ -213,6 +213,16 @@ RunResult runScene(const Scene& s, const RunOptions& opts) {
   vo.collide.fixtures = s.fixtures;
   vo.collide.rapidDogleg = s.rapidDogleg;
   vo.backend = backend;
+  // Auto: the measurement on the host, where it is faster in every bundled scene (issue 24: on
+  // an H100 host 0.11-0.42 s on its CPU against 0.52-1.13 s on the device, which downloads the
+  // cut stock and uploads it again with the part's BVH); the simulation stays on the device.
+  if (backend == Backend::Auto && cudaAvailable()) {
+    vo.measureBackend = Backend::Cpu;
+    if (sayProgress(opts))
+      std::fprintf(stderr,
+                   "voxcam: backend auto: measuring on the CPU (faster there; "
+                   "--backend cuda measures on the device)\n");
+  }
   vo.progress = opts.progress;
   simulator::VerifyResult vr = simulator::runVerifyJob(vo);
   res.metrics = vr.metrics;
