@@ -2,12 +2,15 @@
 // every error to one line on stderr and the exit codes of INTERFACES.md (caught once, here):
 //   0 ok/pass, 1 verdict fail, 2 bad input or usage (CLI11 parse errors too), 3 internal error,
 //   128 + signal when interrupted (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP), outputs cleaned up.
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
 #include <regex>
 #include <string>
+#include <thread>
 
 #include "core/errors.h"
 #include "core/file_io.h"
@@ -176,4 +179,31 @@ int run(int argc, char** argv) {
 }  // namespace
 }  // namespace voxcam::cli
 
-int main(int argc, char** argv) { return voxcam::cli::run(argc, argv); }
+namespace {
+
+// OpenMP threads that wait at a barrier spin (libgomp's default) and take the core from the
+// thread they wait for when the machine has more runnable threads than cores: on this project's
+// 2-core machine with other builds beside it, `voxcam run` on the compound scene took 26-31 s
+// (simulate 15-18 s, 19-21 s of CPU) against 12-16 s (simulate 3-4 s, 10 s of CPU) with
+// OMP_WAIT_POLICY=passive (issue 24). libgomp reads the variable when it loads, before main, so a
+// small machine (<= 4 hardware threads) re-runs itself with it once, unless the user set it or
+// GOMP_SPINCOUNT. Larger hosts keep the spin (unmeasured there; their regions are shorter).
+void passiveWaitOnSmallMachines(char** argv) {
+#if defined(__linux__)
+  if (std::getenv("OMP_WAIT_POLICY") || std::getenv("GOMP_SPINCOUNT")) return;
+  const unsigned n = std::thread::hardware_concurrency();
+  if (n == 0 || n > 4) return;
+  if (setenv("OMP_WAIT_POLICY", "passive", 1) != 0) return;
+  execv("/proc/self/exe", argv);  // returns only on failure: then go on spinning
+  unsetenv("OMP_WAIT_POLICY");
+#else
+  (void)argv;
+#endif
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  passiveWaitOnSmallMachines(argv);
+  return voxcam::cli::run(argc, argv);
+}
