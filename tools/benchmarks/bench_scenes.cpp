@@ -114,7 +114,10 @@ VOXCAM_BENCH("scenes/end to end") {
         s.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         s.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
         std::ifstream f(o / "metrics.json");
-        if (f) s.timing = json::parse(f, nullptr, false).value("timing_s", json::object());
+        if (f) {
+          const json m = json::parse(f, nullptr, false);  // discarded (not an object) when bad
+          if (m.is_object()) s.timing = m.value("timing_s", json::object());
+        }
         s.hash = fileHash(o / (name + ".ngc"));
         runs.push_back(std::move(s));
       }
