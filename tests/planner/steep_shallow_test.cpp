@@ -4,14 +4,17 @@
 // s = 0.4; the contours keep the flank within the raster's own stepover. Every CL point and every
 // move is checked against the analytic profile (no gouge), and the scallop on the flank is
 // computed from the swept balls.
+#include "planner/steep_shallow.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <map>
 
 #include "core/errors.h"
+#include "planner/gouge_free.h"
+#include "planner/mesh_drop.h"
 #include "planner/plan_job.h"
-#include "planner/steep_shallow.h"
 #include "planner/test_parts.h"
 
 using namespace voxcam;
@@ -153,6 +156,52 @@ TEST(SteepShallow, RampAlongTheRowsMeetsTheScallopTargetWithoutGouge) {
   const Result ss = planRamp(FinishStrategy::SteepAndShallow, 0);
   EXPECT_LT(ss.flankScallop, 0.02);
   EXPECT_GT(ss.worstGouge, -0.005);
+}
+
+// The contours on the mesh (their field and bisection batched through MeshDrop::dropMany /
+// belowMany, issue 24) sit where the serial per-point bisection put them: on the low side of the
+// analytic crossing of the 70° flank, within its bracket of 1/4096 of an F-grid step (0.0625 mm
+// here). The ball's tip over the flank is z0 + (x − x0)·tan α + R/cos α − R while its contact
+// x + R·sin α lies on the flank.
+TEST(SteepShallow, MeshContoursSitOnTheAnalyticCrossing) {
+  const Mesh part =
+      heightFieldMesh([](double x, double) { return profile(x); }, 0, kL, 0, kW, 200, 140, 0.0);
+  // The ramp's height map, exact at its rays (air beside the part), and a fine lattice of it.
+  constexpr double s = 0.125;
+  HeightMap map(Vec2d(-2, -2), s, int(24 / s) + 1, int(18 / s) + 1);
+  std::vector<uint8_t> mask(map.z.size(), 0);
+  for (int j = 0; j < map.ny; ++j)
+    for (int i = 0; i < map.nx; ++i) {
+      const Vec2d p = map.position(i, j);
+      if (p.x() >= 0 && p.x() <= kL && p.y() >= 0 && p.y() <= kW)
+        map.at(i, j) = float(profile(p.x()));
+      mask[size_t(i) + size_t(map.nx) * j] = p.x() > 5 && p.x() < 13 && p.y() > 3 && p.y() < 11;
+    }
+  const Cutter ball = Cutter::parse("ball:3");
+  const DropKernel kernel = makeDropKernel(ball, s, 16);
+  const DropMap fine(guardSteepJumps(map, 2 * s), kernel);
+  const MeshDrop mesh(part, ball);
+  const double a = 70 * kPi / 180, dz = 0.25;
+  constexpr int kStride = 8;
+  const double bracket = fine.latticeStep() * kStride / 4096;  // 0.0625 mm / 4096
+  ContourTimes times;
+  const auto passes = contourPasses(fine, kStride, mask, 0.0, dz, 0.1, Milling::Climb, nullptr,
+                                    &mesh, Backend::Cpu, &times);
+  EXPECT_GT(passes.size(), 20u);
+  EXPECT_GT(times.dropCalls, 12);  // the field, then 12 bisection rounds
+  size_t checked = 0;
+  double worst = 0;
+  for (const auto& pass : passes)
+    for (const Vec3d& q : pass) {
+      const double contact = q.x() + kR * std::sin(a);
+      if (contact < kX0 + 0.1 || contact > kX1 - 0.1 || q.y() < 4 || q.y() > 10) continue;
+      const double xStar = kX0 + (q.z() - kZ0 - kR / std::cos(a) + kR) / std::tan(a);
+      EXPECT_GE(xStar - q.x(), -1e-9) << "at " << q.transpose();
+      EXPECT_LE(xStar - q.x(), bracket + 1e-9) << "at " << q.transpose();
+      worst = std::max(worst, std::abs(xStar - q.x()));
+      ++checked;
+    }
+  EXPECT_GT(checked, 200u) << "worst " << worst;
 }
 
 TEST(SteepShallow, BadOptionsAreInputErrors) {
