@@ -131,39 +131,12 @@ VOXCAM_HD_INLINE double sweepFrustum(const CheckPart& p, double qx, double qy, d
     const double zlow = dmin(0.0, dz);
     return dclamp(frustumSdf(p, sqrt(qx * qx + qy * qy), qz - zlow, fabs(dz)), lo, hi);
   }
-#define VOXCAM_FRUSTUM_F(t) \
-  frustumSdf(p, sqrt((qx - (t)*dx) * (qx - (t)*dx) + (qy - (t)*dy) * (qy - (t)*dy)), qz - (t)*dz, 0)
-  const double f0 = VOXCAM_FRUSTUM_F(0.0);
-  const double f1 = VOXCAM_FRUSTUM_F(1.0);
-  double best = dmin(f0, f1);
-  if (best <= lo) return lo;
-  if (0.5 * (f0 + f1 - len) >= hi) return hi;
-  const double g = 0.6180339887498949;
-  double a = 0, b = 1;
-  double c = b - g * (b - a), d = a + g * (b - a);
-  double fc = VOXCAM_FRUSTUM_F(c), fd = VOXCAM_FRUSTUM_F(d);
-  best = dmin(best, dmin(fc, fd));
-  while ((b - a) * len > tol) {
-    if (fc < fd) {
-      b = d;
-      d = c;
-      fd = fc;
-      c = b - g * (b - a);
-      fc = VOXCAM_FRUSTUM_F(c);
-      best = dmin(best, fc);
-    } else {
-      a = c;
-      c = d;
-      fc = fd;
-      d = a + g * (b - a);
-      fd = VOXCAM_FRUSTUM_F(d);
-      best = dmin(best, fd);
-    }
-    if (best <= lo) return lo;
-    if (dmin(fc, fd) - (b - a) * len >= hi) return hi;
-  }
-#undef VOXCAM_FRUSTUM_F
-  return dclamp(best, lo, hi);
+  return convexMin01<true>(
+      [&](double t) {
+        const double ex = qx - t * dx, ey = qy - t * dy;
+        return frustumSdf(p, sqrt(ex * ex + ey * ey), qz - t * dz, 0);
+      },
+      len, lo, hi, tol);
 }
 
 // Lowest tool-frame height at which the holder/spindle stack is at least r wide (1e30: never).

@@ -215,6 +215,48 @@ VOXCAM_HD_INLINE double pieceSdf(const ToolShape& s, int piece, double r, double
   return cylinderSdf(s.r2, r, z, s.r2, s.cutTop + ext);
 }
 
+// Minimum over t in [0, 1] of a convex f(t) that is len-Lipschitz (mm per unit of t), clamped
+// to [lo, hi]: a golden-section search brackets the minimiser until len·bracket <= tol, so the
+// minimum is exact to tol, not sampled. Returns lo as soon as a value reaches it, hi as soon as
+// the Lipschitz bound shows that nothing can get below it. kSeedInterior: whether the first two
+// interior samples count towards the minimum (the collision check's frustums do; the removal's
+// pieces never did, and their stock bytes stay as they were).
+template <bool kSeedInterior, typename F>
+VOXCAM_HD_INLINE double convexMin01(const F& f, double len, double lo, double hi, double tol) {
+  const double f0 = f(0.0);
+  const double f1 = f(1.0);
+  double best = dmin(f0, f1);
+  if (best <= lo) return lo;
+  if (0.5 * (f0 + f1 - len) >= hi) return hi;  // Lipschitz lower bound over the whole segment
+  const double g = 0.6180339887498949;
+  double a = 0, b = 1;
+  double c = b - g * (b - a), d = a + g * (b - a);
+  double fc = f(c), fd = f(d);
+  if (kSeedInterior) best = dmin(best, dmin(fc, fd));
+  while ((b - a) * len > tol) {
+    if (fc < fd) {
+      b = d;
+      d = c;
+      fd = fc;
+      c = b - g * (b - a);
+      fc = f(c);
+      best = dmin(best, fc);
+    } else {
+      a = c;
+      c = d;
+      fc = fd;
+      d = a + g * (b - a);
+      fd = f(d);
+      best = dmin(best, fd);
+    }
+    if (best <= lo) return lo;
+    // Convexity: the minimum over [a, b] is at least the tangent bound through the two interior
+    // samples; if even the Lipschitz bound over the bracket is above hi, stop.
+    if (dmin(fc, fd) - (b - a) * len >= hi) return hi;
+  }
+  return dclamp(best, lo, hi);
+}
+
 // Minimum over t in [0, 1] of the piece's SDF at q - t·D (tool frame offsets, mm), clamped to
 // [lo, hi]: returns lo as soon as a pose reaches it, hi when no pose can get below it.
 VOXCAM_HD_INLINE double sweepPiece(const ToolShape& s, int piece, double qx, double qy,
@@ -234,41 +276,12 @@ VOXCAM_HD_INLINE double sweepPiece(const ToolShape& s, int piece, double qx, dou
     return dclamp(pieceSdf(s, piece, sqrt(qx * qx + qy * qy), qz - zlow, fabs(dz)), lo, hi);
   }
   // General direction: convex in t, golden section.
-#define VOXCAM_SWEEP_F(t)                                                          \
-  pieceSdf(s, piece, sqrt((qx - (t)*dx) * (qx - (t)*dx) + (qy - (t)*dy) * (qy - (t)*dy)), \
-           qz - (t)*dz, 0)
-  const double f0 = VOXCAM_SWEEP_F(0.0);
-  const double f1 = VOXCAM_SWEEP_F(1.0);
-  double best = dmin(f0, f1);
-  if (best <= lo) return lo;
-  if (0.5 * (f0 + f1 - len) >= hi) return hi;  // Lipschitz lower bound over the whole segment
-  const double g = 0.6180339887498949;
-  double a = 0, b = 1;
-  double c = b - g * (b - a), d = a + g * (b - a);
-  double fc = VOXCAM_SWEEP_F(c), fd = VOXCAM_SWEEP_F(d);
-  while ((b - a) * len > tol) {
-    if (fc < fd) {
-      b = d;
-      d = c;
-      fd = fc;
-      c = b - g * (b - a);
-      fc = VOXCAM_SWEEP_F(c);
-      best = dmin(best, fc);
-    } else {
-      a = c;
-      c = d;
-      fc = fd;
-      d = a + g * (b - a);
-      fd = VOXCAM_SWEEP_F(d);
-      best = dmin(best, fd);
-    }
-    if (best <= lo) return lo;
-    // Convexity: the minimum over [a, b] is at least the tangent bound through the two interior
-    // samples; if even the Lipschitz bound over the bracket is above hi, stop.
-    if (dmin(fc, fd) - (b - a) * len >= hi) return hi;
-  }
-#undef VOXCAM_SWEEP_F
-  return dclamp(best, lo, hi);
+  return convexMin01<false>(
+      [&](double t) {
+        const double ex = qx - t * dx, ey = qy - t * dy;
+        return pieceSdf(s, piece, sqrt(ex * ex + ey * ey), qz - t * dz, 0);
+      },
+      len, lo, hi, tol);
 }
 
 // Swept distance of both pieces at workpiece point (x, y, z), clamped to [lo, hi]; (ca, sa) =
