@@ -6,6 +6,9 @@ voxcam_library(simulator
     removal.cpp
     removal_cpu.cpp
     simulation.cpp
+    engagement.cpp
+    optimize_job.cpp
+    optimize_report.cpp
     collision.cpp
     stock_io.cpp
     simulate_job.cpp

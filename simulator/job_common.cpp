@@ -57,7 +57,8 @@ void writeJsonFile(const std::string& path, const nlohmann::json& j) {
 SimulationRun runSimulation(const std::string& gcodePath, const std::string& unitsIn,
                             const std::vector<std::string>& toolArgs, const std::string& blank,
                             double voxel, Backend backend, bool progress,
-                            const ProgramSetup& program, const CollisionSetup& collide) {
+                            const ProgramSetup& program, const CollisionSetup& collide,
+                            bool recordEngagement) {
   if (!(voxel > 0)) throw UsageError("--voxel must be > 0");
   const auto t0 = Clock::now();
   SimulationRun r;
@@ -199,6 +200,7 @@ SimulationRun runSimulation(const std::string& gcodePath, const std::string& uni
   so.collisions = collide.enabled;
   so.rapidDogleg = collide.rapidDogleg || (program.machine && program.machine->rapidDogleg);
   so.fixtures = std::move(fixtures);
+  so.engagement = recordEngagement;
   if (collide.holderClearanceMm)
     so.collisionHorizonMm = std::max(so.collisionHorizonMm, 2 * *collide.holderClearanceMm);
   r.sim = std::make_unique<Simulation>(*r.stock, r.tools, so);

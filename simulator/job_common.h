@@ -64,13 +64,14 @@ struct SimulationRun {
 // its travel limits are checked on every move.
 // Throws InputError, UsageError, ResourceError.
 // `collide` adds fixtures, a tool library (its tools by number, --tool wins), the clearance limit
-// and the dogleg rapids. Tools without a stick-out but with a holder take it from the program's
+// and the dogleg rapids. `recordEngagement` keeps each move's engagement (engagement.h; CPU
+// removal). Tools without a stick-out but with a holder take it from the program's
 // G43 H length offset (tool table length − holder height) when the program sets one.
 SimulationRun runSimulation(const std::string& gcodePath, const std::string& unitsIn,
                             const std::vector<std::string>& toolArgs, const std::string& blank,
                             double voxel, Backend backend, bool progress,
-                            const ProgramSetup& program = {},
-                            const CollisionSetup& collide = {});
+                            const ProgramSetup& program = {}, const CollisionSetup& collide = {},
+                            bool recordEngagement = false);
 
 // metrics.json keys of `voxcam simulate` that do not depend on written files: voxel_mm, backend,
 // moves, removed_volume_mm3, cycle_time_s, cycle_time, timing_s{load, simulate}, findings,

@@ -61,6 +61,13 @@ class RemovalBackend {
   // batch short (cancel); the GPU wants fewer, larger batches (fixed cost per batch).
   virtual size_t preferredBatch() const = 0;
   virtual Backend backend() const = 0;
+  // Engagement recording (issue 25, removal_impl.h EngageView): from the next apply() on, every
+  // voxel a primitive lowers adds its removed material to its move's bins; nullptr stops it. The
+  // view's arrays must outlive the calls. Only the CPU backend records (false: not supported).
+  virtual bool setEngagement(const detail::EngageView* view) {
+    (void)view;
+    return false;
+  }
   // The collision check (collision_impl.h, collision.h) of n primitives against the stock as it
   // is now, on this backend (the CUDA backend on its device grid); shapes by CutPrimitive::tool
   // (nShapes), the cutter class from the backend's tool shapes.

@@ -235,6 +235,10 @@ class CpuRemoval final : public RemovalBackend {
   void sync() override {}
   void syncAndCompact() override { stock_.compact(); }
   size_t preferredBatch() const override { return 8192; }
+  bool setEngagement(const EngageView* view) override {
+    eng_ = view;
+    return true;
+  }
   void check(const CutPrimitive* prims, size_t n, const CheckShape* shapes, size_t, double horizon,
              CheckResult* out) override {
     checkCpu(stock_.mutableView(), mlo_, mhi_, mr_, shapes, tools_.data(), prims, n, horizon, out);
@@ -325,6 +329,7 @@ class CpuRemoval final : public RemovalBackend {
         // Fully inside the tool at its first cut: the material there goes at once.
         const uint32_t p = uint32_t((keys_[i0] >> 1) & 0x7fffffffu);
         table[size_t(b)] = kTagOutside;
+        if (eng_) engageBrickCleared(g, b, nullptr, prims[p]);
         flagBrickCentre(g, b, prims[p], results[p]);
         continue;
       }
@@ -379,6 +384,7 @@ class CpuRemoval final : public RemovalBackend {
             sweptDistance(s, c, c.ca, c.sa, x, y, z, lo, hi, tolB, &dc, &dsh);
             if (dsh <= lo && dsh < dc) out.flags |= kFlagShank;
           }
+          if (eng_) engageBrickCleared(g, b, vox, c);
           std::fill_n(vox, kBV, uint8_t(0));
           emptied[size_t(gi)] = 1;
           break;  // nothing left for later primitives
@@ -416,6 +422,9 @@ class CpuRemoval final : public RemovalBackend {
                   const int idx = li + kB * (lj + kB * lk);
                   if (!vox[idx]) continue;
                   hit = hit || vox[idx] >= kFindingBytes;
+                  if (eng_)
+                    engage(c, g.ox + v * (bi * kB + li), g.oy + v * (bj * kB + lj),
+                           g.oz + v * (bk * kB + lk), vox[idx], 0);
                   vox[idx] = 0;
                   mv[idx] = c.move;
                 }
@@ -445,6 +454,9 @@ class CpuRemoval final : public RemovalBackend {
                 if (nv >= old) continue;  // also old == 0
                 vox[idx] = nv;
                 mv[idx] = c.move;
+                if (eng_)
+                  engage(c, g.ox + v * (bi * kB + li), g.oy + v * (bj * kB + lj),
+                         g.oz + v * (bk * kB + lk), old, nv);
                 if (int(old) - int(nv) >= kFindingBytes && !(out.flags & kFlagChanged)) {
                   out.flags |= kFlagChanged;
                   out.at[0] = float(g.ox + g.voxel * (bi * kB + li));
@@ -459,8 +471,13 @@ class CpuRemoval final : public RemovalBackend {
             for (int lj = sj; lj < sj + kS; ++lj)
               for (int li = si; li < si + kS; ++li) {
                 float at[3];
+                const int idx = li + kB * (lj + kB * lk);
+                const uint8_t old = vox[idx];
                 const uint32_t f = cutBrickVoxel(g, s, c, ca, sa, slot, li, lj, lk, bi * kB,
                                                  bj * kB, bk * kB, tolV, at);
+                if (eng_ && vox[idx] != old)
+                  engage(c, g.ox + v * (bi * kB + li), g.oy + v * (bj * kB + lj),
+                         g.oz + v * (bk * kB + lk), old, vox[idx]);
                 if (f && !(out.flags & kFlagChanged)) {
                   out.at[0] = at[0];
                   out.at[1] = at[1];
@@ -536,8 +553,53 @@ class CpuRemoval final : public RemovalBackend {
     if (dsh <= lo && dsh < dc) r.flags |= kFlagShank;
   }
 
+  // One voxel of primitive c lowered from `old` to `nv` (engagement recording on).
+  void engage(const CutPrimitive& c, double x, double y, double z, uint8_t old, uint8_t nv) const {
+    const EngageView& e = *eng_;
+    const uint32_t first = e.binStart[c.move], nb = e.binStart[c.move + 1] - first;
+    if (nb == 0) return;
+    const uint32_t dm = e.massOf[old] - e.massOf[nv];
+    uint32_t bin;
+    double h, lat;
+    engageLocate(tools_[c.tool], c, x, y, z, nb, &bin, &h, &lat);
+    if (dm) __atomic_fetch_add(&e.mass[first + bin], (unsigned long long)dm, __ATOMIC_RELAXED);
+    if (old < 128 || nv >= 128) return;  // the centre did not go from material to air
+    const double inv = 8.0 / stock_.spec().voxel;
+    const int hq = int(std::floor(h * inv)), sq = int(std::floor(lat * inv));
+    atomicMin(&e.hlo[first + bin], hq);
+    atomicMax(&e.hhi[first + bin], hq);
+    atomicMin(&e.slo[c.move], sq);
+    atomicMax(&e.shi[c.move], sq);
+  }
+  static void atomicMin(int* p, int v) {
+    int cur = __atomic_load_n(p, __ATOMIC_RELAXED);
+    while (v < cur &&
+           !__atomic_compare_exchange_n(p, &cur, v, true, __ATOMIC_RELAXED, __ATOMIC_RELAXED)) {
+    }
+  }
+  static void atomicMax(int* p, int v) {
+    int cur = __atomic_load_n(p, __ATOMIC_RELAXED);
+    while (v > cur &&
+           !__atomic_compare_exchange_n(p, &cur, v, true, __ATOMIC_RELAXED, __ATOMIC_RELAXED)) {
+    }
+  }
+  // Every in-grid voxel of brick b from the bytes `vox` (nullptr: all 255) to 0.
+  void engageBrickCleared(const StockView& g, int b, const uint8_t* vox,
+                          const CutPrimitive& c) const {
+    const int bi = b % g.bx, bj = (b / g.bx) % g.by, bk = b / (g.bx * g.by);
+    for (int lk = 0; lk < kB; ++lk)
+      for (int lj = 0; lj < kB; ++lj)
+        for (int li = 0; li < kB; ++li) {
+          const int i = bi * kB + li, j = bj * kB + lj, k = bk * kB + lk;
+          if (i >= g.nx || j >= g.ny || k >= g.nz) continue;
+          const uint8_t old = vox ? vox[li + kB * (lj + kB * lk)] : uint8_t(255);
+          if (old) engage(c, g.ox + g.voxel * i, g.oy + g.voxel * j, g.oz + g.voxel * k, old, 0);
+        }
+  }
+
   Stock& stock_;
   std::vector<ToolShape> tools_;
+  const EngageView* eng_ = nullptr;
   double mlo_[3], mhi_[3], mr_;
   std::vector<uint64_t> keys_;
   std::vector<std::pair<size_t, size_t>> groups_;

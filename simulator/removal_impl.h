@@ -364,6 +364,52 @@ VOXCAM_HD_INLINE uint32_t cutBrickVoxel(const StockView& g, const ToolShape& s,
   return flags;
 }
 
+// Engagement (issue 25): where a removed voxel goes in its move's record. Per move a run of
+// bins along its path (one per voxel of length for a straight 3-axis line, one for anything
+// else), each with the removed material (volume fraction × 65536, the Stock::insideVolume
+// measure) and the span of heights above the tip of voxels whose centre went from material to
+// air; per move the span of lateral offsets of those voxels (left of the feed direction > 0).
+// Heights and offsets are in 1/8 voxel.
+struct EngageView {
+  unsigned long long* mass;  // per bin
+  int* hlo;                  // per bin
+  int* hhi;
+  int* slo;  // per move
+  int* shi;
+  const uint32_t* binStart;  // per move, n + 1 entries
+  const uint32_t* massOf;    // 256 entries: volume fraction of a byte × 65536
+};
+
+// Bin (relative to its move's first), height above the tip and lateral offset (both mm) of a
+// voxel at workpiece (x, y, z) removed by primitive c with `nbins` bins. A voxel is binned at the
+// tool position where the tool's front reaches it (horizontal motion: the tip passes it less the
+// half chord of the tool's circle at that offset and height), so a change of the material (a
+// step in a wall) shows at the tool position that feels it.
+VOXCAM_HD_INLINE void engageLocate(const ToolShape& s, const CutPrimitive& c, double x, double y,
+                                   double z, uint32_t nbins, uint32_t* bin, double* h,
+                                   double* lat) {
+  const double px = x, py = c.ca * y + c.sa * z, pz = -c.sa * y + c.ca * z;
+  const double qx = px - c.p0[0], qy = py - c.p0[1], qz = pz - c.p0[2];
+  const double dx = c.p1[0] - c.p0[0], dy = c.p1[1] - c.p0[1], dz = c.p1[2] - c.p0[2];
+  const double lh = sqrt(dx * dx + dy * dy);
+  double t;
+  if (lh > 1e-9) {
+    const double ux = dx / lh, uy = dy / lh;
+    const double u = qx * ux + qy * uy;
+    *lat = ux * qy - uy * qx;
+    const double h0 = qz - dclamp(u / lh, 0.0, 1.0) * dz;
+    const double r = profileRadius(s, dclamp(h0, 0.0, s.p3z));
+    const double half = sqrt(dmax(r * r - *lat * *lat, 0.0));
+    t = dclamp((u - half) / lh, 0.0, 1.0);
+  } else {
+    *lat = qx;
+    t = fabs(dz) > 1e-12 ? dclamp(qz / dz, 0.0, 1.0) : 0.0;
+  }
+  *h = qz - t * dz;
+  uint32_t b = uint32_t(t * double(nbins));
+  *bin = b >= nbins ? nbins - 1 : b;
+}
+
 // Bricks (inclusive index ranges) a primitive's swept body can reach inside the material box
 // [mlo, mhi] (mm) whose material lies within radius mr of the X axis.
 struct BrickRange {

@@ -27,6 +27,13 @@ struct SimulateJobOptions {
   bool writePly = false;
   bool progress = true;
   CollisionSetup collide;  // fixtures, tool library, clearance, dogleg (job_common.h)
+  // Engagement (issue 25, engagement.h): with `engagement` metrics get an "engagement" block of
+  // per-tool summaries; a non-empty engagementPath also gets one JSON line per move. CPU removal.
+  bool engagement = false;
+  std::string engagementPath;
+  int flutes = 0;         // override of the tools' flute counts (0: the tools')
+  double spindleRpm = 0;  // override of the program's S (0: the program's)
+  std::string material;   // preset name or MAT.json (power estimate); "" none
 };
 
 // Runs the job and returns the metrics written to outDir/metrics.json. Throws InputError (bad

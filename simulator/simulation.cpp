@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "core/errors.h"
 #include "core/progress.h"
@@ -69,7 +70,16 @@ Simulation::Simulation(Stock& stock, std::map<int, Cutter> tools, const Simulati
     mhi_[a] = mb.empty() ? 1e300 : mb.max[a];
   }
   mr_ = stock.materialRadius();
-  backend_ = makeRemoval(opts.backend, stock_, shapes_);
+  Backend requested = opts.backend;
+  if (opts_.engagement) {
+    // Only the CPU removal records engagement (removal.h setEngagement).
+    if (requested == Backend::Cuda)
+      throw UsageError(
+          "engagement recording (--engagement, optimize) needs --backend cpu: the "
+          "CUDA removal does not record it yet");
+    requested = Backend::Cpu;
+  }
+  backend_ = makeRemoval(requested, stock_, shapes_);
   if (opts_.batchPrimitives == 0) opts_.batchPrimitives = backend_->preferredBatch();
   ctx_.voxel = stock.spec().voxel;
   ctx_.materialRadius = stock.materialRadius();
@@ -114,9 +124,49 @@ void Simulation::run(gcode::MoveList&& moves) {
   cutFrom(0);
 }
 
+void Simulation::prepareEngagement(size_t first) {
+  const double v = stock_.spec().voxel, w = stock_.spec().rampHalfWidth();
+  if (massOf_.empty()) {
+    massOf_.resize(256);
+    for (int b = 0; b < 256; ++b) {
+      // Stock::insideVolume's fraction of a voxel for byte b.
+      const double sd = (128.0 - b) * w / 128.0;
+      massOf_[size_t(b)] = uint32_t(std::lround(65536.0 * std::clamp(0.5 - sd / v, 0.0, 1.0)));
+    }
+    eng_.binStart.push_back(0);
+  }
+  for (size_t i = first; i < moves_.size(); ++i) {
+    const gcode::Move& m = moves_[i];
+    uint32_t nb = 1;
+    // A straight 3-axis line is one primitive: one bin per voxel of its horizontal length.
+    if (m.kind != gcode::MoveKind::Arc && m.from[3] == m.to[3] &&
+        !(opts_.rapidDogleg && m.kind == gcode::MoveKind::Rapid)) {
+      const double lh = std::hypot(m.to[0] - m.from[0], m.to[1] - m.from[1]);
+      nb = uint32_t(std::clamp(std::ceil(lh / v), 1.0, 65536.0));
+    }
+    eng_.binStart.push_back(eng_.binStart.back() + nb);
+  }
+  const size_t bins = eng_.binStart.back();
+  eng_.mass.resize(bins, 0);
+  eng_.hlo.resize(bins, std::numeric_limits<int>::max());
+  eng_.hhi.resize(bins, std::numeric_limits<int>::min());
+  eng_.slo.resize(moves_.size(), std::numeric_limits<int>::max());
+  eng_.shi.resize(moves_.size(), std::numeric_limits<int>::min());
+  engView_.mass = eng_.mass.data();
+  engView_.hlo = eng_.hlo.data();
+  engView_.hhi = eng_.hhi.data();
+  engView_.slo = eng_.slo.data();
+  engView_.shi = eng_.shi.data();
+  engView_.binStart = eng_.binStart.data();
+  engView_.massOf = massOf_.data();
+  if (!backend_->setEngagement(&engView_))
+    throw UsageError("this removal backend does not record engagement (--backend cpu)");
+}
+
 void Simulation::cutFrom(size_t first) {
   const size_t count = moves_.size() - first;
   reported_.resize(moves_.size(), 0);
+  if (opts_.engagement) prepareEngagement(first);
   std::unique_ptr<Progress> progress;
   if (opts_.progress && count >= kProgressMoves)
     progress = std::make_unique<Progress>("simulate", count);

@@ -57,6 +57,9 @@ struct SimulationOptions {
   double collisionHorizonMm = 3;   // clearance and needed stick-out are measured within this
   size_t collisionGroup = 64;      // primitives per checked group (see above)
   bool rapidDogleg = false;        // rapids: Z up first, then XY, then Z down (machine profile)
+  // Record each move's engagement while cutting (issue 25, engagement.h): CPU removal only; with
+  // Backend::Auto the CPU is used, Backend::Cuda throws UsageError.
+  bool engagement = false;
   // Fixtures (vises, clamps): never cut, every tool part checked against them. Grids of the
   // stock's voxel size (Stock::fromBlank of a box or a mesh).
   std::vector<std::shared_ptr<const Stock>> fixtures;
@@ -87,10 +90,21 @@ class Simulation {
   const std::map<std::string, size_t>& findingCounts() const { return counts_; }
   Backend backend() const { return backend_->backend(); }
   size_t primitives() const { return primitives_; }
+  double voxel() const { return stock_.spec().voxel; }
   const Cutter& cutterFor(int toolNumber) const;  // throws InputError when none
   // The collision result so far (events per move and class, clearance and needed stick-out per
   // tool as "T<n>"); complete after finish().
   Collisions collisions() const;
+
+  // What the removal recorded per move (SimulationOptions::engagement; removal_impl.h
+  // EngageView): bins along each move and their spans. Empty vectors when not recorded.
+  struct EngagementRecord {
+    std::vector<uint32_t> binStart;        // per move, moves + 1 entries
+    std::vector<unsigned long long> mass;  // per bin: volume fraction × 65536 summed
+    std::vector<int> hlo, hhi;             // per bin: heights above the tip (1/8 voxel)
+    std::vector<int> slo, shi;             // per move: lateral offsets (1/8 voxel)
+  };
+  const EngagementRecord& engagementRecord() const { return eng_; }
 
  private:
   void cutFrom(size_t first);  // cuts moves_[first..]
@@ -129,6 +143,11 @@ class Simulation {
   std::map<std::pair<uint32_t, int>, size_t> eventOf_;  // (move, class) -> events_ index
   std::map<std::string, size_t> eventCounts_;
   std::map<std::string, ToolClearance> perTool_;
+  // Engagement recording.
+  EngagementRecord eng_;
+  std::vector<uint32_t> massOf_;
+  detail::EngageView engView_{};
+  void prepareEngagement(size_t first);
 };
 
 }  // namespace voxcam::simulator

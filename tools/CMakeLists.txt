@@ -8,6 +8,7 @@ add_executable(voxcam
   cli/cmd_plan.cpp
   cli/cmd_relief.cpp
   cli/cmd_simulate.cpp
+  cli/cmd_optimize.cpp
   cli/cmd_verify.cpp
   cli/cmd_run.cpp
   cli/cmd_render.cpp

@@ -143,12 +143,13 @@ struct Timed {
 // `moves` by value: the job hands the interpreter's list to the simulation (job_common.cpp,
 // Simulation::run(MoveList&&)), so the timed region holds no copy of it (until issue 5 it
 // copied the 1M moves, 160 MB, inside run()).
-Timed runOn(Backend b, Stock stock, gcode::MoveList moves, const Cutter& c,
-            bool collisions = true) {
+Timed runOn(Backend b, Stock stock, gcode::MoveList moves, const Cutter& c, bool collisions = true,
+            bool engagement = false) {
   SimulationOptions o;
   o.backend = b;
   o.progress = false;
   o.collisions = collisions;
+  o.engagement = engagement;  // issue 25: per-move engagement recorded while cutting
   const double before = stock.insideVolume();
   using Clock = std::chrono::steady_clock;
   const auto since = [](Clock::time_point t) {
@@ -246,7 +247,7 @@ Cutter finishTool(Check k) {
 }
 
 bench::BenchResult finishCase(Backend b, double voxel, bool v0 = false,
-                              Check check = Check::Default) {
+                              Check check = Check::Default, bool engagement = false) {
   bench::BenchResult r;
   if (b == Backend::Cuda && !cudaAvailable()) {
     r.skipped = true;
@@ -263,7 +264,8 @@ bench::BenchResult finishCase(Backend b, double voxel, bool v0 = false,
   if (b == Backend::Cuda)
     std::fprintf(stderr, "[sim cuda] case finish %.2f mm, %zu moves%s\n", voxel, n,
                  v0 ? " (v0)" : "");
-  const Timed t = runOn(b, std::move(blank), moves, finishTool(check), check != Check::Off);
+  const Timed t =
+      runOn(b, std::move(blank), moves, finishTool(check), check != Check::Off, engagement);
   const double perMove = t.seconds / double(n);
   r.seconds = t.seconds;
   r.metrics = {{"moves", double(n)},
@@ -289,7 +291,7 @@ bench::BenchResult finishCase(Backend b, double voxel, bool v0 = false,
   return r;
 }
 
-bench::BenchResult roughCase(Backend b) {
+bench::BenchResult roughCase(Backend b, bool engagement = false) {
   bench::BenchResult r;
   if (b == Backend::Cuda && !cudaAvailable()) {
     r.skipped = true;
@@ -301,7 +303,7 @@ bench::BenchResult roughCase(Backend b) {
   box.extend(Vec3d(100, 100, 0));
   const gcode::MoveList moves = roughing();
   if (b == Backend::Cuda) warmCuda();
-  const Timed t = runOn(b, Stock::box(box, 0.1), moves, Cutter::flat(10));
+  const Timed t = runOn(b, Stock::box(box, 0.1), moves, Cutter::flat(10), true, engagement);
   r.seconds = t.seconds;
   r.metrics = {{"moves", double(moves.size())},
                {"removed mm3", t.removed},
@@ -340,3 +342,8 @@ VOXCAM_BENCH("sim/finish ball6 0.05mm cuda") { return finishCase(Backend::Cuda, 
 VOXCAM_BENCH("sim/finish ball6 0.05mm cuda v0") { return finishCase(Backend::Cuda, 0.05, true); }
 VOXCAM_BENCH("sim/rough flat10 0.1mm cpu") { return roughCase(Backend::Cpu); }
 VOXCAM_BENCH("sim/rough flat10 0.1mm cuda") { return roughCase(Backend::Cuda); }
+// Issue 25: the engagement pass's overhead (compare with the cases above in the same run).
+VOXCAM_BENCH("sim/finish ball6 0.1mm cpu engagement") {
+  return finishCase(Backend::Cpu, 0.1, false, Check::Default, true);
+}
+VOXCAM_BENCH("sim/rough flat10 0.1mm cpu engagement") { return roughCase(Backend::Cpu, true); }

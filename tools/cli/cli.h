@@ -135,5 +135,6 @@ void registerReport(CLI::App& app, Context& ctx);
 void registerMesh(CLI::App& app, Context& ctx);
 void registerTool(CLI::App& app, Context& ctx);
 void registerSweep(CLI::App& app, Context& ctx);
+void registerOptimize(CLI::App& app, Context& ctx);
 
 }  // namespace voxcam::cli

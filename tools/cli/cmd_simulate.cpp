@@ -12,6 +12,10 @@ struct SimulateOptions {
   ProgramArgs program;
   double voxel = 0;
   CollideArgs collide;
+  std::string engagement, material;
+  bool engagementSummary = false;
+  int flutes = 0;
+  double spindle = 0;
 };
 
 int runSimulate(const SimulateOptions& opts, Context& ctx) {
@@ -30,6 +34,11 @@ int runSimulate(const SimulateOptions& opts, Context& ctx) {
   if (opts.collide.holderClearance >= 0)
     job.collide.holderClearanceMm = opts.collide.holderClearance;
   job.collide.rapidDogleg = opts.collide.rapidDogleg;
+  job.engagementPath = opts.engagement;
+  job.engagement = opts.engagementSummary || !opts.engagement.empty();
+  job.flutes = opts.flutes;
+  job.spindleRpm = opts.spindle;
+  job.material = opts.material;
   simulator::runSimulateJob(job);
   return 0;
 }
@@ -55,8 +64,23 @@ void registerSimulate(CLI::App& app, Context& ctx) {
   addProgramOptions(cmd, o->program);
   cmd->add_option("--out", o->out, "Output directory (metrics.json, cut stock)")->required();
   addCollideOptions(cmd, o->collide);
+  cmd->add_option("--engagement", o->engagement,
+                  "OUT.jsonl: one JSON line per move of its engagement (ae, ap, angle, chip "
+                  "thickness, MRR; README: engagement); also adds metrics' \"engagement\" block. "
+                  "CPU removal");
+  cmd->add_flag("--engagement-summary", o->engagementSummary,
+                "Only metrics' per-tool \"engagement\" block (CPU removal)");
+  cmd->add_option("--flutes", o->flutes, "Flute count for the chip thickness (default: the tool's)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--spindle", o->spindle,
+                  "Spindle rpm for the chip thickness (default: the "
+                  "program's S)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--material", o->material,
+                  "Material for the power estimate: aluminium-6061 | steel-1045 | p20 | MAT.json");
   ctx.on(cmd, [o, &ctx] {
-    return withOutputs({{o->out, true, "--out"}}, [&] { return runSimulate(*o, ctx); });
+    return withOutputs({{o->out, true, "--out"}, {o->engagement, false, "--engagement"}},
+                       [&] { return runSimulate(*o, ctx); });
   });
 }
 

@@ -140,6 +140,7 @@ int run(int argc, char** argv) {
   registerMesh(app, ctx);
   registerTool(app, ctx);
   registerSweep(app, ctx);
+  registerOptimize(app, ctx);
 
   try {
     try {
