@@ -176,6 +176,9 @@ std::vector<MoveEngagement> computeEngagement(const Simulation& sim, const Engag
     } else {
       e.sLo = std::clamp(rec.slo[i] * q - 0.5 * v + 0.5 * q, -R, R);
       e.sHi = std::clamp(rec.shi[i] * q + 0.5 * v + 0.5 * q, -R, R);
+      // Within a voxel of the tool's edge is the edge: the angle's acos is steep there.
+      if (e.sLo < -R + v) e.sLo = -R;
+      if (e.sHi > R - v) e.sHi = R;
     }
     e.aeMm = std::max(0.0, e.sHi - e.sLo);
     e.theta1 = std::acos(std::clamp(e.sHi / R, -1.0, 1.0));

@@ -401,6 +401,8 @@ VOXCAM_HD_INLINE void engageLocate(const ToolShape& s, const CutPrimitive& c, do
     const double r = profileRadius(s, dclamp(h0, 0.0, s.p3z));
     const double half = sqrt(dmax(r * r - *lat * *lat, 0.0));
     t = dclamp((u - half) / lh, 0.0, 1.0);
+    // Descending: a voxel under the tool goes when the tip comes down to it.
+    if (dz < 0 && qz < 0) t = dmax(t, dclamp(qz / dz, 0.0, 1.0));
   } else {
     *lat = qx;
     t = fabs(dz) > 1e-12 ? dclamp(qz / dz, 0.0, 1.0) : 0.0;

@@ -70,7 +70,7 @@ EngRun simulate(const std::string& prog, const std::string& tool = kTool) {
 }
 
 // A slot along X at depth 2 through the block (y = 0 is its middle): line 6 enters from air,
-// line 7 is a steady full-width cut.
+// line 7 a steady full-width cut (its front stops 1 mm short of the block's end).
 const char* kSlot =
     "G21 G90 G17\n"
     "G0 Z5\n"
@@ -78,8 +78,9 @@ const char* kSlot =
     "S10000 M3\n"
     "G1 Z-2 F300\n"
     "G1 X10 F1000\n"
-    "G1 X20\n"
-    "G0 Z5\n";
+    "G1 X18\n"
+    "G0 Z5\n"
+    "M2\n";
 
 // A side cut of ae = 0.6 = 10 % of D on the block's +Y face (y = 5): the tool's centre at
 // y = 5 + 3 − 0.6.
@@ -90,8 +91,9 @@ const char* kSide =
     "S10000 M3\n"
     "G1 Z-2 F300\n"
     "G1 X10 F1000\n"
-    "G1 X20\n"
-    "G0 Z5\n";
+    "G1 X18\n"
+    "G0 Z5\n"
+    "M2\n";
 
 TEST(Engagement, FullWidthSlotIsDWide180Degrees) {
   TempDir tmp("slot");
@@ -101,7 +103,7 @@ TEST(Engagement, FullWidthSlotIsDWide180Degrees) {
   EXPECT_NEAR(e.aeMm, 6.0, 0.06);
   EXPECT_NEAR(e.apMm, 2.0, 0.06);
   EXPECT_NEAR(e.angleRad * 180 / kPi, 180.0, 1.0);
-  EXPECT_NEAR(e.volumeMm3, 6.0 * 2.0 * 10.0, 0.01 * 120);
+  EXPECT_NEAR(e.volumeMm3, 6.0 * 2.0 * 8.0, 0.01 * 96);
   EXPECT_NEAR(e.mrrMm3Min, 12.0 * 1000, 0.01 * 12000);
   const double fz = 1000.0 / (2 * 10000);
   EXPECT_DOUBLE_EQ(e.fzMm, fz);
@@ -122,7 +124,7 @@ TEST(Engagement, TenPercentSideCut) {
   // hex = fz·sin φ for an arc under 90°, from the measured angle and against the analytic one.
   EXPECT_NEAR(e.hexMm, fz * std::sin(e.angleRad), 1e-12);
   EXPECT_NEAR(e.hexMm, fz * std::sin(phi), 0.06 * fz * std::sin(phi));
-  EXPECT_NEAR(e.volumeMm3, 0.6 * 2 * 10, 0.06 * 12);
+  EXPECT_NEAR(e.volumeMm3, 0.6 * 2 * 8, 0.06 * 9.6);
 }
 
 TEST(Engagement, RampAndAirMove) {
@@ -135,7 +137,8 @@ TEST(Engagement, RampAndAirMove) {
                                      "G1 Z0.5 F500\n"  // 5: air
                                      "G1 Z0 F1000\n"   // 6: air, descending
                                      "G1 X15 Z-2\n"    // 7: ramp 1:10 into the block
-                                     "G0 Z5\n");
+                                     "G0 Z5\n"
+                                     "M2\n");
   const EngRun r = simulate(prog);
   const MoveEngagement& air = r.at(5);
   EXPECT_FALSE(air.cuts);
@@ -198,15 +201,16 @@ OptimizeJobOptions optimizeOptions(const TempDir& tmp, const std::string& prog) 
   return o;
 }
 
-// F of the first line in `text` matching `prefix` (at its start).
+// The modal F in effect on the first line of `text` that starts with `prefix`.
 double feedOf(const std::string& text, const std::string& prefix) {
   std::istringstream in(text);
   std::string l;
-  while (std::getline(in, l))
-    if (l.rfind(prefix, 0) == 0) {
-      const size_t f = l.find('F');
-      return f == std::string::npos ? -1 : std::stod(l.substr(f + 1));
-    }
+  double f = -1;
+  while (std::getline(in, l)) {
+    const size_t p = l.find('F');
+    if (p != std::string::npos && l[0] != '(') f = std::stod(l.substr(p + 1));
+    if (l.rfind(prefix, 0) == 0) return f;
+  }
   return -2;
 }
 
@@ -224,7 +228,7 @@ TEST(Optimize, HoldsAChipLoadAndProvesTheStock) {
   const std::string out = readAll(o.outDir + "/optimized.ngc");
   // hex = fz·sin φ = 0.02 with sin φ = 0.6: F = 0.02 · 2 · 10000 / 0.6.
   const double expect = 0.02 * 2 * 10000 / 0.6;
-  EXPECT_NEAR(feedOf(out, "G1 X20"), expect, 0.06 * expect);
+  EXPECT_NEAR(feedOf(out, "G1 X18"), expect, 0.06 * expect);
   EXPECT_NEAR(fo["peak_hex_mm"]["after"].get<double>(), 0.02, 0.06 * 0.02);
   EXPECT_NEAR(fo["peak_hex_mm"]["before"].get<double>(), 0.05 * 0.6, 0.06 * 0.03);
   EXPECT_NE(out.find("(voxcam optimize: feeds hold chip load 0.02 mm/tooth)"), std::string::npos);
@@ -271,7 +275,8 @@ TEST(Optimize, StepInWallHeightSplitsAtTheStep) {
                                      "G0 X-5 Y7.4\n"
                                      "G1 Z-2 F300\n"
                                      "G1 X20 F1000\n"
-                                     "G0 Z5\n");
+                                     "G0 Z5\n"
+                                     "M2\n");
   OptimizeJobOptions o = optimizeOptions(tmp, prog);
   // Holding a removal rate: the feed halves where the wall doubles.
   o.mrrMm3Min = 600;
@@ -305,7 +310,7 @@ TEST(Optimize, StepInWallHeightSplitsAtTheStep) {
 TEST(Optimize, BadInputsFailBeforeWriting) {
   TempDir tmp("bad");
   const std::string prog = tmp.write("side.ngc", kSide);
-  auto expectUsage = [&](OptimizeJobOptions o, const std::string& what) {
+  auto expectUsage = [&](OptimizeJobOptions o, const std::string& what, bool fresh = true) {
     try {
       runOptimizeJob(o);
       ADD_FAILURE() << "no error for " << what;
@@ -313,7 +318,9 @@ TEST(Optimize, BadInputsFailBeforeWriting) {
       EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
       EXPECT_EQ(e.exitCode(), 2);
     }
-    EXPECT_FALSE(fs::exists(o.outDir + "/optimized.ngc")) << what;
+    if (fresh) {
+      EXPECT_FALSE(fs::exists(o.outDir + "/optimized.ngc")) << what;
+    }
     EXPECT_FALSE(fs::exists(o.outDir + "/metrics.json")) << what;
   };
   OptimizeJobOptions o = optimizeOptions(tmp, prog);
@@ -352,7 +359,7 @@ TEST(Optimize, BadInputsFailBeforeWriting) {
     OptimizeJobOptions b = o;
     b.gcodePath = tmp.write("optimized.ngc", kSide);
     b.outDir = tmp.path.string();
-    expectUsage(b, "overwrite the original");
+    expectUsage(b, "overwrite the original", false);
     EXPECT_EQ(readAll(b.gcodePath), kSide);
   }
 }
