@@ -102,6 +102,22 @@ int flutesFor(const Cutter& c, const EngagementParams& p) {
   return p.flutes > 0 ? p.flutes : c.assembly().flutes;
 }
 
+MoveEngagement narrowEngagement(const MoveEngagement& e, double ae) {
+  MoveEngagement g = e;
+  if (!(ae < e.aeMm) || e.radiusMm <= 0) return g;
+  const double R = e.radiusMm;
+  ae = std::max(ae, 0.0);
+  if (R - e.sHi <= e.sLo + R)
+    g.sLo = e.sHi - ae;  // the side at the +R edge holds the material
+  else
+    g.sHi = e.sLo + ae;
+  g.aeMm = ae;
+  g.theta1 = std::acos(std::clamp(g.sHi / R, -1.0, 1.0));
+  g.theta2 = std::acos(std::clamp(g.sLo / R, -1.0, 1.0));
+  g.angleRad = std::max(0.0, g.theta2 - g.theta1);
+  return g;
+}
+
 double MoveEngagement::hexFactor() const {
   double k;
   if (theta1 <= 0.5 * kPi && theta2 >= 0.5 * kPi)
@@ -184,6 +200,31 @@ std::vector<MoveEngagement> computeEngagement(const Simulation& sim, const Engag
     e.theta1 = std::acos(std::clamp(e.sHi / R, -1.0, 1.0));
     e.theta2 = std::acos(std::clamp(e.sLo / R, -1.0, 1.0));
     e.angleRad = std::max(0.0, e.theta2 - e.theta1);
+    // The span holds material only where the cross-section says so: a level move's ae is at
+    // most its largest removed cross-section over ap (windows of 5 bins, so a move half in air
+    // keeps the ae of its cutting half), e.g. the two slivers at a slot's exit are not a slot.
+    if (e.descent == 0 && e.apMm > 0) {
+      const uint32_t b0 = rec.binStart[i], nb = rec.binStart[i + 1] - b0;
+      double best = 0;
+      if (nb >= 5) {
+        const double binLen = lh / nb;
+        for (uint32_t b = 0; b + 5 <= nb; ++b) {
+          unsigned long long ms = 0;
+          int lo5 = std::numeric_limits<int>::max(), hi5 = std::numeric_limits<int>::min();
+          for (uint32_t k = b; k < b + 5; ++k) {
+            ms += rec.mass[b0 + k];
+            lo5 = std::min(lo5, rec.hlo[b0 + k]);
+            hi5 = std::max(hi5, rec.hhi[b0 + k]);
+          }
+          if (hi5 < lo5) continue;
+          const double a = double(ms) / 65536.0 * v3 / (5 * binLen);
+          best = std::max(best, a / ((hi5 - lo5) * q + v));
+        }
+      } else if (e.lengthMm > 0) {
+        best = e.volumeMm3 / e.lengthMm / e.apMm;
+      }
+      if (best < e.aeMm) e = narrowEngagement(e, best);
+    }
   }
   for (size_t i = 0; i < moves.size(); ++i) {
     const gcode::Move& m = moves[i];

@@ -6,7 +6,8 @@
 // Model (flat-bottomed cut, tool radius R at the top of the engagement):
 //   * ap = span of heights above the tip of the voxels whose centre the move turned from
 //     material into air, plus one voxel; ae = span of their lateral offsets from the feed
-//     direction, plus one voxel, clamped to [−R, R] on each side;
+//     direction, plus one voxel, clamped to [−R, R] on each side (an edge within a voxel is the
+//     edge), narrowed for level moves to the largest removed cross-section / ap over 5 bins;
 //   * the cutting edge sweeps the front half circle; a point at lateral offset s sits at angle θ
 //     with s = R·cos θ, so the engaged arc is θ1 = acos(s_hi/R) .. θ2 = acos(s_lo/R) and the
 //     engagement angle φ = θ2 − θ1 (a slot: 180°; a side cut of ae: acos(1 − 2·ae/D));
@@ -59,6 +60,10 @@ struct MoveEngagement {
   // Chip-thickness factor hex / fz (geometry only).
   double hexFactor() const;
 };
+
+// `e` with its lateral span narrowed to `ae` from the side away from the tool edge that bounds
+// it (angles recomputed); `e` itself when ae is not smaller.
+MoveEngagement narrowEngagement(const MoveEngagement& e, double ae);
 
 struct EngagementParams {
   int flutes = 0;         // 0: the tool's (Cutter::assembly().flutes)

@@ -157,23 +157,6 @@ double holdingFeed(const FeedTargets& t, double area, double k, double hmf, int 
   return f;
 }
 
-// The engagement `e` with its radial span narrowed to ae (from the side away from the tool's
-// edge that bounds it).
-MoveEngagement withAe(const MoveEngagement& e, double ae) {
-  MoveEngagement g = e;
-  if (!(ae < e.aeMm) || e.radiusMm <= 0) return g;
-  const double R = e.radiusMm;
-  if (R - e.sHi <= e.sLo + R)
-    g.sLo = e.sHi - ae;  // bounded by the +R edge
-  else
-    g.sHi = e.sLo + ae;
-  g.aeMm = ae;
-  g.theta1 = std::acos(std::clamp(g.sHi / R, -1.0, 1.0));
-  g.theta2 = std::acos(std::clamp(g.sLo / R, -1.0, 1.0));
-  g.angleRad = g.theta2 - g.theta1;
-  return g;
-}
-
 double hmFactor(const MoveEngagement& e) {
   const double phi = e.theta2 - e.theta1;
   double h = phi > 1e-9 ? (std::cos(e.theta1) - std::cos(e.theta2)) / phi : 0;
@@ -193,9 +176,39 @@ double moveTime(const gcode::Move& m, double feed) {
 // With a change of the cut's height the raw per-bin ap (heights of the voxels the tool's front
 // reaches there) shows the change to the voxel; otherwise the boundary moves by the smoothing's
 // half width.
-size_t refineBoundary(const std::vector<double>& ap, size_t start, size_t bb, size_t end,
-                      bool dropping, int half, double v) {
+size_t refineBoundary(const std::vector<double>& ap, const std::vector<double>& area, size_t start,
+                      size_t bb, size_t end, bool dropping, int half, double v, bool fromAir,
+                      bool toAir) {
   const size_t h = size_t(half);
+  // Air on one side: the boundary goes two bins beyond the last (first) bin that removes
+  // anything, so the air feed never meets material.
+  auto cutting = [&](size_t q) { return ap[q] > 0 || area[q] >= 0.25 * v * v; };
+  if (fromAir) {
+    size_t first = SIZE_MAX;
+    int air = 0;
+    for (size_t q = std::min(bb + h, end - 1) + 1; q-- > start + 1;) {
+      if (cutting(q)) {
+        first = q;
+        air = 0;
+      } else if (++air >= 3 && first != SIZE_MAX) {
+        break;
+      }
+    }
+    if (first != SIZE_MAX) return std::max(start + 1, first >= 2 ? first - 2 : 0);
+  }
+  if (toAir) {
+    size_t last = SIZE_MAX;
+    int air = 0;
+    for (size_t q = bb > h ? std::max(start, bb - h) : start; q < end; ++q) {
+      if (cutting(q)) {
+        last = q;
+        air = 0;
+      } else if (++air >= 3 && last != SIZE_MAX) {
+        break;
+      }
+    }
+    if (last != SIZE_MAX) return std::min(end - 1, last + 3);
+  }
   auto median = [&](size_t a, size_t z) {
     std::vector<double> x(ap.begin() + std::ptrdiff_t(a), ap.begin() + std::ptrdiff_t(z));
     x.erase(std::remove(x.begin(), x.end(), 0.0), x.end());
@@ -364,6 +377,7 @@ OptimizedProgram optimizeProgram(const std::string& text, const Simulation& sim,
       const double bl = prof.binLengthMm;
       const int half = std::max(2, int(std::lround(0.25 * t.minSegmentMm / std::max(bl, 1e-9))));
       std::vector<double> F(nb);
+      const double airHere = clampFeed(airFeed, m, e);
       for (size_t b = 0; b < nb; ++b) {
         const size_t b0 = b >= size_t(half) ? b - size_t(half) : 0;
         const size_t b1 = std::min(nb, b + size_t(half) + 1);
@@ -379,7 +393,7 @@ OptimizedProgram optimizeProgram(const std::string& text, const Simulation& sim,
           continue;
         }
         const double ae = ap > 0 ? std::min(e.aeMm, a / ap) : e.aeMm;
-        const MoveEngagement g = withAe(e, ae);
+        const MoveEngagement g = narrowEngagement(e, ae);
         F[b] = clampFeed(holdingFeed(t, a, g.hexFactor(), hmFactor(g), fl, rpm), m, g);
       }
       // Pieces where the feed level changes beyond the tolerance, bounded where the smoothed
@@ -394,7 +408,8 @@ OptimizedProgram optimizeProgram(const std::string& text, const Simulation& sim,
           size_t bb = b;
           while (bb < std::min(nb - 1, b + blur) && std::abs(F[bb] - lvl) >= std::abs(F[bb] - ref))
             ++bb;
-          bb = refineBoundary(prof.ap, start, bb, std::min(nb, b + 2 * blur), lvl < ref, half, v);
+          bb = refineBoundary(prof.ap, prof.area, start, bb, std::min(nb, b + 2 * blur), lvl < ref,
+                              half, v, ref == airHere, lvl == airHere);
           if (bb > start) {
             seg.push_back({start, bb});
             start = bb;
