@@ -718,10 +718,18 @@ nlohmann::json runOptimizeJob(const OptimizeJobOptions& o) {
         " mm, tolerance " + fmt3(100 * t.tolerance) + " %");
     add("voxcam optimize: only F words changed and " + std::to_string(opt.movesSplit) +
         " lines split; source " + std::filesystem::path(o.gcodePath).filename().string());
+    // After a leading '%' line and the program's own header comments (tool and stock comments
+    // stay where readers of headers look for them).
     size_t at = 0;
-    if (!opt.text.empty() && opt.text[0] == '%') {
-      const size_t nl = opt.text.find('\n');
-      at = nl == std::string::npos ? opt.text.size() : nl + 1;
+    while (at < opt.text.size()) {
+      size_t nl = opt.text.find('\n', at);
+      if (nl == std::string::npos) nl = opt.text.size();
+      std::string l = opt.text.substr(at, nl - at);
+      while (!l.empty() && (l.back() == '\r' || l.back() == ' ' || l.back() == '\t')) l.pop_back();
+      const bool header = (at == 0 && l == "%") || (!l.empty() && l.front() == '(' &&
+                                                    l.back() == ')' && l.find(')') == l.size() - 1);
+      if (!header) break;
+      at = std::min(opt.text.size(), nl + 1);
     }
     opt.text.insert(at, head);
   }
