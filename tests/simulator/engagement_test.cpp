@@ -27,6 +27,8 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kVoxel = 0.05;
 const std::string kTool = R"({"type": "flat", "D": 6, "flutes": 2})";
 const std::string kBlank = "box:0,-5,-4,22,5,0";
+// The side cuts need only the block's +Y edge.
+const std::string kSideBlank = "box:0,2,-3,22,5,0";
 
 struct TempDir {
   fs::path path;
@@ -62,9 +64,9 @@ struct EngRun {
   }
 };
 
-EngRun simulate(const std::string& prog, const std::string& tool = kTool) {
+EngRun simulate(const std::string& prog, const std::string& blank = kBlank) {
   EngRun r;
-  r.run = runSimulation(prog, "mm", {tool}, kBlank, kVoxel, Backend::Cpu, false, {}, {}, true);
+  r.run = runSimulation(prog, "mm", {kTool}, blank, kVoxel, Backend::Cpu, false, {}, {}, true);
   r.eng = computeEngagement(*r.run.sim, {});
   return r;
 }
@@ -113,7 +115,7 @@ TEST(Engagement, FullWidthSlotIsDWide180Degrees) {
 
 TEST(Engagement, TenPercentSideCut) {
   TempDir tmp("side");
-  const EngRun r = simulate(tmp.write("side.ngc", kSide));
+  const EngRun r = simulate(tmp.write("side.ngc", kSide), kSideBlank);
   const MoveEngagement& e = r.at(7);
   EXPECT_TRUE(e.cuts);
   EXPECT_NEAR(e.aeMm, 0.6, 0.05);
@@ -139,7 +141,7 @@ TEST(Engagement, RampAndAirMove) {
                                      "G1 X15 Z-2\n"    // 7: ramp 1:10 into the block
                                      "G0 Z5\n"
                                      "M2\n");
-  const EngRun r = simulate(prog);
+  const EngRun r = simulate(prog, "box:0,-4,-3,19,4,0");
   const MoveEngagement& air = r.at(5);
   EXPECT_FALSE(air.cuts);
   EXPECT_LT(air.volumeMm3, 1e-3);
@@ -192,7 +194,7 @@ TEST(Engagement, SimulateJobWritesLinesAndSummaryOnlyWhenAsked) {
 OptimizeJobOptions optimizeOptions(const TempDir& tmp, const std::string& prog) {
   OptimizeJobOptions o;
   o.gcodePath = prog;
-  o.blank = kBlank;
+  o.blank = kSideBlank;
   o.tools = {kTool};
   o.voxel = kVoxel;
   o.progress = false;
