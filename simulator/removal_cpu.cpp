@@ -329,7 +329,12 @@ class CpuRemoval final : public RemovalBackend {
         // Fully inside the tool at its first cut: the material there goes at once.
         const uint32_t p = uint32_t((keys_[i0] >> 1) & 0x7fffffffu);
         table[size_t(b)] = kTagOutside;
-        if (eng_) engageBrickCleared(g, b, nullptr, prims[p]);
+        if (eng_) {
+          unsigned long long acc = 0;
+          engageBrickCleared(g, b, nullptr, prims[p], acc);
+          const uint32_t mv = prims[p].move;
+          if (acc) __atomic_fetch_add(&eng_->mass[eng_->binStart[mv]], acc, __ATOMIC_RELAXED);
+        }
         flagBrickCentre(g, b, prims[p], results[p]);
         continue;
       }
@@ -368,6 +373,15 @@ class CpuRemoval final : public RemovalBackend {
             if (out.flags) to.emplace_back(q, out);
           }
         } flush{flagged[size_t(me)], q, out};
+        // Engagement of a one-bin move: summed here, one atomic add per pair.
+        struct MassFlush {
+          const EngageView* e;
+          uint32_t move;
+          unsigned long long acc = 0;
+          ~MassFlush() {
+            if (acc) __atomic_fetch_add(&e->mass[e->binStart[move]], acc, __ATOMIC_RELAXED);
+          }
+        } massFlush{eng_, c.move};
         if (keys_[q] & 1) {
           uint8_t* vox = g.pool + size_t(slot) * kBV;
           bool any = false;
@@ -384,7 +398,7 @@ class CpuRemoval final : public RemovalBackend {
             sweptDistance(s, c, c.ca, c.sa, x, y, z, lo, hi, tolB, &dc, &dsh);
             if (dsh <= lo && dsh < dc) out.flags |= kFlagShank;
           }
-          if (eng_) engageBrickCleared(g, b, vox, c);
+          if (eng_) engageBrickCleared(g, b, vox, c, massFlush.acc);
           std::fill_n(vox, kBV, uint8_t(0));
           emptied[size_t(gi)] = 1;
           break;  // nothing left for later primitives
@@ -424,7 +438,7 @@ class CpuRemoval final : public RemovalBackend {
                   hit = hit || vox[idx] >= kFindingBytes;
                   if (eng_)
                     engage(c, g.ox + v * (bi * kB + li), g.oy + v * (bj * kB + lj),
-                           g.oz + v * (bk * kB + lk), vox[idx], 0);
+                           g.oz + v * (bk * kB + lk), vox[idx], 0, massFlush.acc);
                   vox[idx] = 0;
                   mv[idx] = c.move;
                 }
@@ -456,7 +470,7 @@ class CpuRemoval final : public RemovalBackend {
                 mv[idx] = c.move;
                 if (eng_)
                   engage(c, g.ox + v * (bi * kB + li), g.oy + v * (bj * kB + lj),
-                         g.oz + v * (bk * kB + lk), old, nv);
+                         g.oz + v * (bk * kB + lk), old, nv, massFlush.acc);
                 if (int(old) - int(nv) >= kFindingBytes && !(out.flags & kFlagChanged)) {
                   out.flags |= kFlagChanged;
                   out.at[0] = float(g.ox + g.voxel * (bi * kB + li));
@@ -477,7 +491,7 @@ class CpuRemoval final : public RemovalBackend {
                                                  bj * kB, bk * kB, tolV, at);
                 if (eng_ && vox[idx] != old)
                   engage(c, g.ox + v * (bi * kB + li), g.oy + v * (bj * kB + lj),
-                         g.oz + v * (bk * kB + lk), old, vox[idx]);
+                         g.oz + v * (bk * kB + lk), old, vox[idx], massFlush.acc);
                 if (f && !(out.flags & kFlagChanged)) {
                   out.at[0] = at[0];
                   out.at[1] = at[1];
@@ -554,16 +568,25 @@ class CpuRemoval final : public RemovalBackend {
   }
 
   // One voxel of primitive c lowered from `old` to `nv` (engagement recording on).
-  void engage(const CutPrimitive& c, double x, double y, double z, uint8_t old, uint8_t nv) const {
+  // A one-bin move's mass goes to `acc` (added once per pair by the caller): the common case of
+  // short finishing moves costs an add, no search for the bin.
+  void engage(const CutPrimitive& c, double x, double y, double z, uint8_t old, uint8_t nv,
+              unsigned long long& acc) const {
     const EngageView& e = *eng_;
     const uint32_t first = e.binStart[c.move], nb = e.binStart[c.move + 1] - first;
     if (nb == 0) return;
     const uint32_t dm = e.massOf[old] - e.massOf[nv];
+    const bool crossed = old >= 128 && nv < 128;  // the centre went from material to air
+    if (nb == 1) {
+      acc += dm;
+      if (!crossed) return;
+    }
     uint32_t bin;
     double h, lat;
     engageLocate(tools_[c.tool], c, x, y, z, nb, &bin, &h, &lat);
-    if (dm) __atomic_fetch_add(&e.mass[first + bin], (unsigned long long)dm, __ATOMIC_RELAXED);
-    if (old < 128 || nv >= 128) return;  // the centre did not go from material to air
+    if (nb > 1 && dm)
+      __atomic_fetch_add(&e.mass[first + bin], (unsigned long long)dm, __ATOMIC_RELAXED);
+    if (!crossed) return;
     const double inv = 8.0 / stock_.spec().voxel;
     const int hq = int(std::floor(h * inv)), sq = int(std::floor(lat * inv));
     atomicMin(&e.hlo[first + bin], hq);
@@ -584,8 +607,8 @@ class CpuRemoval final : public RemovalBackend {
     }
   }
   // Every in-grid voxel of brick b from the bytes `vox` (nullptr: all 255) to 0.
-  void engageBrickCleared(const StockView& g, int b, const uint8_t* vox,
-                          const CutPrimitive& c) const {
+  void engageBrickCleared(const StockView& g, int b, const uint8_t* vox, const CutPrimitive& c,
+                          unsigned long long& acc) const {
     const int bi = b % g.bx, bj = (b / g.bx) % g.by, bk = b / (g.bx * g.by);
     for (int lk = 0; lk < kB; ++lk)
       for (int lj = 0; lj < kB; ++lj)
@@ -593,7 +616,8 @@ class CpuRemoval final : public RemovalBackend {
           const int i = bi * kB + li, j = bj * kB + lj, k = bk * kB + lk;
           if (i >= g.nx || j >= g.ny || k >= g.nz) continue;
           const uint8_t old = vox ? vox[li + kB * (lj + kB * lk)] : uint8_t(255);
-          if (old) engage(c, g.ox + g.voxel * i, g.oy + g.voxel * j, g.oz + g.voxel * k, old, 0);
+          if (old)
+            engage(c, g.ox + g.voxel * i, g.oy + g.voxel * j, g.oz + g.voxel * k, old, 0, acc);
         }
   }
 

@@ -142,7 +142,8 @@ void Simulation::prepareEngagement(size_t first) {
     if (m.kind != gcode::MoveKind::Arc && m.from[3] == m.to[3] &&
         !(opts_.rapidDogleg && m.kind == gcode::MoveKind::Rapid)) {
       const double lh = std::hypot(m.to[0] - m.from[0], m.to[1] - m.from[1]);
-      nb = uint32_t(std::clamp(std::ceil(lh / v), 1.0, 65536.0));
+      // (short moves, under 8 voxels, keep one: nothing splits them)
+      if (lh >= 8 * v) nb = uint32_t(std::clamp(std::ceil(lh / v), 1.0, 65536.0));
     }
     eng_.binStart.push_back(eng_.binStart.back() + nb);
   }
