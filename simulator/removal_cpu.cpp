@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #if defined(__x86_64__)
 #include <immintrin.h>
 #endif
@@ -428,6 +429,8 @@ class CpuRemoval final : public RemovalBackend {
           if (d >= hi4) continue;
           if (d <= lo4) {
             bool hit = false;
+            if (eng_)
+              engageCleared(g, c, bi * kB, bj * kB, bk * kB, vox, si, sj, sk, massFlush.acc);
             for (int lk = sk; lk < sk + kS; ++lk)
               for (int lj = sj; lj < sj + kS; ++lj)
                 for (int li = si; li < si + kS; ++li) {
@@ -436,9 +439,6 @@ class CpuRemoval final : public RemovalBackend {
                   const int idx = li + kB * (lj + kB * lk);
                   if (!vox[idx]) continue;
                   hit = hit || vox[idx] >= kFindingBytes;
-                  if (eng_)
-                    engage(c, g.ox + v * (bi * kB + li), g.oy + v * (bj * kB + lj),
-                           g.oz + v * (bk * kB + lk), vox[idx], 0, massFlush.acc);
                   vox[idx] = 0;
                   mv[idx] = c.move;
                 }
@@ -610,6 +610,12 @@ class CpuRemoval final : public RemovalBackend {
   void engageBrickCleared(const StockView& g, int b, const uint8_t* vox, const CutPrimitive& c,
                           unsigned long long& acc) const {
     const int bi = b % g.bx, bj = (b / g.bx) % g.by, bk = b / (g.bx * g.by);
+    if (c.p1[2] == c.p0[2]) {
+      for (int sb = 0; sb < 8; ++sb)
+        engageCleared(g, c, bi * kB, bj * kB, bk * kB, vox, (sb & 1) * kS, ((sb >> 1) & 1) * kS,
+                      ((sb >> 2) & 1) * kS, acc);
+      return;
+    }
     for (int lk = 0; lk < kB; ++lk)
       for (int lj = 0; lj < kB; ++lj)
         for (int li = 0; li < kB; ++li) {
@@ -619,6 +625,98 @@ class CpuRemoval final : public RemovalBackend {
           if (old)
             engage(c, g.ox + g.voxel * i, g.oy + g.voxel * j, g.oz + g.voxel * k, old, 0, acc);
         }
+  }
+
+  // The 4³ sub-block at (si, sj, sk) of the brick whose first voxel is (i0, j0, k0), bytes `vox`
+  // (nullptr: all 255), all going to 0: the same record as engage() voxel by voxel, with the
+  // atomics of a level primitive gathered per bin.
+  void engageCleared(const StockView& g, const CutPrimitive& c, int i0, int j0, int k0,
+                     const uint8_t* vox, int si, int sj, int sk, unsigned long long& acc) const {
+    const EngageView& e = *eng_;
+    const uint32_t first = e.binStart[c.move], nb = e.binStart[c.move + 1] - first;
+    if (nb == 0) return;
+    const double v = g.voxel;
+    auto byteAt = [&](int li, int lj, int lk) {
+      return vox ? vox[li + kB * (lj + kB * lk)] : uint8_t(255);
+    };
+    auto inGrid = [&](int li, int lj, int lk) {
+      return i0 + li < g.nx && j0 + lj < g.ny && k0 + lk < g.nz;
+    };
+    if (c.p1[2] != c.p0[2]) {
+      for (int lk = sk; lk < sk + kS; ++lk)
+        for (int lj = sj; lj < sj + kS; ++lj)
+          for (int li = si; li < si + kS; ++li) {
+            const uint8_t old = byteAt(li, lj, lk);
+            if (old && inGrid(li, lj, lk))
+              engage(c, g.ox + v * (i0 + li), g.oy + v * (j0 + lj), g.oz + v * (k0 + lk), old, 0,
+                     acc);
+          }
+      return;
+    }
+    // Level: each voxel's bin and heights exactly as engage() would give them, gathered in a
+    // small window of bins and added once per bin.
+    constexpr int kW = 32;
+    unsigned long long wm[kW] = {};
+    int wlo[kW], whi[kW];
+    for (int w = 0; w < kW; ++w) {
+      wlo[w] = std::numeric_limits<int>::max();
+      whi[w] = std::numeric_limits<int>::min();
+    }
+    int slo = std::numeric_limits<int>::max(), shi = std::numeric_limits<int>::min();
+    long base = -1;
+    unsigned long long mass1 = 0;
+    const double inv = 8.0 / v;
+    for (int lk = sk; lk < sk + kS; ++lk)
+      for (int lj = sj; lj < sj + kS; ++lj)
+        for (int li = si; li < si + kS; ++li) {
+          const uint8_t old = byteAt(li, lj, lk);
+          if (!old || !inGrid(li, lj, lk)) continue;
+          const unsigned long long dm = e.massOf[old] - e.massOf[0];
+          const bool crossed = old >= 128;
+          if (nb == 1 && !crossed) {
+            mass1 += dm;
+            continue;
+          }
+          uint32_t bin = 0;
+          double h, lat;
+          engageLocate(tools_[c.tool], c, g.ox + v * (i0 + li), g.oy + v * (j0 + lj),
+                       g.oz + v * (k0 + lk), nb, &bin, &h, &lat);
+          if (nb == 1) mass1 += dm;
+          if (base < 0) base = std::max(0L, long(bin) - kW / 2);
+          const long w = long(bin) - base;
+          const bool inWin = w >= 0 && w < kW;
+          if (nb > 1) {
+            if (inWin)
+              wm[w] += dm;
+            else
+              __atomic_fetch_add(&e.mass[first + bin], dm, __ATOMIC_RELAXED);
+          }
+          if (!crossed) continue;
+          const int hq = int(std::floor(h * inv)), sq = int(std::floor(lat * inv));
+          slo = std::min(slo, sq);
+          shi = std::max(shi, sq);
+          if (inWin) {
+            wlo[w] = std::min(wlo[w], hq);
+            whi[w] = std::max(whi[w], hq);
+          } else {
+            atomicMin(&e.hlo[first + bin], hq);
+            atomicMax(&e.hhi[first + bin], hq);
+          }
+        }
+    acc += mass1;
+    if (base >= 0)
+      for (int w = 0; w < kW; ++w) {
+        const size_t b = first + size_t(base) + size_t(w);
+        if (wm[w]) __atomic_fetch_add(&e.mass[b], wm[w], __ATOMIC_RELAXED);
+        if (whi[w] >= wlo[w]) {
+          atomicMin(&e.hlo[b], wlo[w]);
+          atomicMax(&e.hhi[b], whi[w]);
+        }
+      }
+    if (shi >= slo) {
+      atomicMin(&e.slo[c.move], slo);
+      atomicMax(&e.shi[c.move], shi);
+    }
   }
 
   Stock& stock_;
