@@ -666,9 +666,54 @@ class CpuRemoval final : public RemovalBackend {
     long base = -1;
     unsigned long long mass1 = 0;
     const double inv = 8.0 / v;
-    for (int lk = sk; lk < sk + kS; ++lk)
-      for (int lj = sj; lj < sj + kS; ++lj)
-        for (int li = si; li < si + kS; ++li) {
+    // Untilted and above the profile's top (the straight flank), a column's voxels share the
+    // bin and the lateral offset: one search per column.
+    const bool untilted = c.ca == 1 && c.sa == 0;
+    const ToolShape& ts = tools_[c.tool];
+    for (int lj = sj; lj < sj + kS; ++lj)
+      for (int li = si; li < si + kS; ++li) {
+        bool have = false;
+        uint32_t cbin = 0;
+        double clat = 0;
+        if (!vox && untilted && i0 + li < g.nx && j0 + lj < g.ny && k0 + sk < g.nz) {
+          // A uniform-inside column: every voxel 255, all crossing.
+          const int n = std::min(kS, g.nz - (k0 + sk));
+          const double z0 = g.oz + v * (k0 + sk);
+          double h, lat;
+          engageLocate(ts, c, g.ox + v * (i0 + li), g.oy + v * (j0 + lj), z0, nb, &cbin, &h, &lat);
+          if (h >= ts.p3z) {
+            const unsigned long long dm = (unsigned long long)n * (e.massOf[255] - e.massOf[0]);
+            if (nb == 1) {
+              mass1 += dm;
+            } else {
+              if (base < 0) base = std::max(0L, long(cbin) - kW / 2);
+              const long w = long(cbin) - base;
+              const int hq0 = int(std::floor(h * inv)),
+                        hq1 = int(std::floor((h + v * (n - 1)) * inv));
+              if (w >= 0 && w < kW) {
+                wm[w] += dm;
+                wlo[w] = std::min(wlo[w], hq0);
+                whi[w] = std::max(whi[w], hq1);
+              } else {
+                __atomic_fetch_add(&e.mass[first + cbin], dm, __ATOMIC_RELAXED);
+                atomicMin(&e.hlo[first + cbin], hq0);
+                atomicMax(&e.hhi[first + cbin], hq1);
+              }
+            }
+            if (nb == 1) {
+              const int hq0 = int(std::floor(h * inv)),
+                        hq1 = int(std::floor((h + v * (n - 1)) * inv));
+              if (base < 0) base = 0;
+              wlo[0] = std::min(wlo[0], hq0);
+              whi[0] = std::max(whi[0], hq1);
+            }
+            const int sq = int(std::floor(lat * inv));
+            slo = std::min(slo, sq);
+            shi = std::max(shi, sq);
+            continue;
+          }
+        }
+        for (int lk = sk; lk < sk + kS; ++lk) {
           const uint8_t old = byteAt(li, lj, lk);
           if (!old || !inGrid(li, lj, lk)) continue;
           const unsigned long long dm = e.massOf[old] - e.massOf[0];
@@ -677,10 +722,21 @@ class CpuRemoval final : public RemovalBackend {
             mass1 += dm;
             continue;
           }
+          const double z = g.oz + v * (k0 + lk);
           uint32_t bin = 0;
           double h, lat;
-          engageLocate(tools_[c.tool], c, g.ox + v * (i0 + li), g.oy + v * (j0 + lj),
-                       g.oz + v * (k0 + lk), nb, &bin, &h, &lat);
+          if (have) {
+            bin = cbin;
+            lat = clat;
+            h = z - c.p0[2];
+          } else {
+            engageLocate(ts, c, g.ox + v * (i0 + li), g.oy + v * (j0 + lj), z, nb, &bin, &h, &lat);
+            if (untilted && h >= ts.p3z) {
+              have = true;
+              cbin = bin;
+              clat = lat;
+            }
+          }
           if (nb == 1) mass1 += dm;
           if (base < 0) base = std::max(0L, long(bin) - kW / 2);
           const long w = long(bin) - base;
@@ -703,6 +759,7 @@ class CpuRemoval final : public RemovalBackend {
             atomicMax(&e.hhi[first + bin], hq);
           }
         }
+      }
     acc += mass1;
     if (base >= 0)
       for (int w = 0; w < kW; ++w) {

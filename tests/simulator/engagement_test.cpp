@@ -18,6 +18,8 @@
 #include "simulator/job_common.h"
 #include "simulator/optimize_job.h"
 #include "simulator/simulate_job.h"
+#include "simulator/simulation.h"
+#include "simulator/stock.h"
 
 namespace voxcam::simulator {
 namespace {
@@ -189,6 +191,24 @@ TEST(Engagement, SimulateJobWritesLinesAndSummaryOnlyWhenAsked) {
   // The cut is the same with and without recording.
   EXPECT_EQ(readAll((tmp.path / "plain/stock.vxs").string()),
             readAll((tmp.path / "eng/stock.vxs").string()));
+}
+
+TEST(Engagement, RecordedOnTheCpuOnly) {
+  // The CUDA removal does not record engagement yet: Auto runs the CPU, Cuda is refused.
+  Aabb box;
+  box.extend(Vec3d(0, 0, -2));
+  box.extend(Vec3d(4, 4, 0));
+  Stock stock = Stock::box(box, 0.25);
+  SimulationOptions so;
+  so.engagement = true;
+  so.progress = false;
+  so.backend = Backend::Auto;
+  {
+    Simulation sim(stock, {{1, Cutter::flat(2)}}, so);
+    EXPECT_EQ(sim.backend(), Backend::Cpu);
+  }
+  so.backend = Backend::Cuda;
+  EXPECT_THROW(Simulation(stock, {{1, Cutter::flat(2)}}, so), UsageError);
 }
 
 OptimizeJobOptions optimizeOptions(const TempDir& tmp, const std::string& prog) {
