@@ -11,6 +11,7 @@ add_executable(voxcam_bench
   bench_relief.cpp
   bench_measure.cpp
   bench_sweep.cpp
+  bench_optimize.cpp
 )
 target_link_libraries(voxcam_bench PRIVATE voxcam::core voxcam::gcode voxcam_warnings)
 target_link_libraries(voxcam_bench PRIVATE voxcam::simulator)
