@@ -211,6 +211,89 @@ struct PairOut {
   float at[3] = {0, 0, 0};
 };
 
+// One (brick, primitive) pair's engagement (removal_impl.h EngageView), gathered locally and
+// added to the move's record once when the pair is done: a one-bin move's mass in `acc`, a longer
+// move's in a window of bins (allocated on first use), the lateral span in slo/shi.
+struct PairEng {
+  static constexpr int kW = 64;
+  const EngageView* e;
+  uint32_t move, first = 0, nb = 0;
+  unsigned long long acc = 0;
+  long base = -1;
+  int slo = std::numeric_limits<int>::max(), shi = std::numeric_limits<int>::min();
+  unsigned long long wm[kW];
+  int wlo[kW], whi[kW];
+  PairEng(const EngageView* view, uint32_t m) : e(view), move(m) {
+    if (e) {
+      first = e->binStart[m];
+      nb = e->binStart[m + 1] - first;
+    }
+  }
+  PairEng(const PairEng&) = delete;
+  PairEng& operator=(const PairEng&) = delete;
+  // The window slot of `bin`, -1 outside (then the caller's atomics go straight to the record).
+  int slot(uint32_t bin) {
+    if (base < 0) {
+      base = std::max(0L, long(bin) - kW / 2);
+      for (int w = 0; w < kW; ++w) {
+        wm[w] = 0;
+        wlo[w] = std::numeric_limits<int>::max();
+        whi[w] = std::numeric_limits<int>::min();
+      }
+    }
+    const long w = long(bin) - base;
+    return w >= 0 && w < kW ? int(w) : -1;
+  }
+  void add(uint32_t bin, unsigned long long dm) {
+    const int w = slot(bin);
+    if (w >= 0)
+      wm[w] += dm;
+    else
+      __atomic_fetch_add(&e->mass[first + bin], dm, __ATOMIC_RELAXED);
+  }
+  void cross(uint32_t bin, int hq, int sq) {
+    slo = std::min(slo, sq);
+    shi = std::max(shi, sq);
+    const int w = slot(bin);
+    if (w >= 0) {
+      wlo[w] = std::min(wlo[w], hq);
+      whi[w] = std::max(whi[w], hq);
+    } else {
+      atomicMinInt(&e->hlo[first + bin], hq);
+      atomicMaxInt(&e->hhi[first + bin], hq);
+    }
+  }
+  static void atomicMinInt(int* p, int v) {
+    int cur = __atomic_load_n(p, __ATOMIC_RELAXED);
+    while (v < cur &&
+           !__atomic_compare_exchange_n(p, &cur, v, true, __ATOMIC_RELAXED, __ATOMIC_RELAXED)) {
+    }
+  }
+  static void atomicMaxInt(int* p, int v) {
+    int cur = __atomic_load_n(p, __ATOMIC_RELAXED);
+    while (v > cur &&
+           !__atomic_compare_exchange_n(p, &cur, v, true, __ATOMIC_RELAXED, __ATOMIC_RELAXED)) {
+    }
+  }
+  ~PairEng() {
+    if (!e || nb == 0) return;
+    if (acc) __atomic_fetch_add(&e->mass[first], acc, __ATOMIC_RELAXED);
+    if (base >= 0)
+      for (int w = 0; w < kW && size_t(base) + size_t(w) < nb; ++w) {
+        const size_t b = first + size_t(base) + size_t(w);
+        if (wm[w]) __atomic_fetch_add(&e->mass[b], wm[w], __ATOMIC_RELAXED);
+        if (whi[w] >= wlo[w]) {
+          atomicMinInt(&e->hlo[b], wlo[w]);
+          atomicMaxInt(&e->hhi[b], whi[w]);
+        }
+      }
+    if (shi >= slo) {
+      atomicMinInt(&e->slo[move], slo);
+      atomicMaxInt(&e->shi[move], shi);
+    }
+  }
+};
+
 class CpuRemoval final : public RemovalBackend {
  public:
   CpuRemoval(Stock& stock, std::vector<ToolShape> tools)
@@ -331,10 +414,8 @@ class CpuRemoval final : public RemovalBackend {
         const uint32_t p = uint32_t((keys_[i0] >> 1) & 0x7fffffffu);
         table[size_t(b)] = kTagOutside;
         if (eng_) {
-          unsigned long long acc = 0;
-          engageBrickCleared(g, b, nullptr, prims[p], acc);
-          const uint32_t mv = prims[p].move;
-          if (acc) __atomic_fetch_add(&eng_->mass[eng_->binStart[mv]], acc, __ATOMIC_RELAXED);
+          PairEng pe(eng_, prims[p].move);
+          engageBrickCleared(g, b, nullptr, prims[p], pe);
         }
         flagBrickCentre(g, b, prims[p], results[p]);
         continue;
@@ -375,14 +456,7 @@ class CpuRemoval final : public RemovalBackend {
           }
         } flush{flagged[size_t(me)], q, out};
         // Engagement of a one-bin move: summed here, one atomic add per pair.
-        struct MassFlush {
-          const EngageView* e;
-          uint32_t move;
-          unsigned long long acc = 0;
-          ~MassFlush() {
-            if (acc) __atomic_fetch_add(&e->mass[e->binStart[move]], acc, __ATOMIC_RELAXED);
-          }
-        } massFlush{eng_, c.move};
+        PairEng massFlush(eng_, c.move);
         if (keys_[q] & 1) {
           uint8_t* vox = g.pool + size_t(slot) * kBV;
           bool any = false;
@@ -399,7 +473,7 @@ class CpuRemoval final : public RemovalBackend {
             sweptDistance(s, c, c.ca, c.sa, x, y, z, lo, hi, tolB, &dc, &dsh);
             if (dsh <= lo && dsh < dc) out.flags |= kFlagShank;
           }
-          if (eng_) engageBrickCleared(g, b, vox, c, massFlush.acc);
+          if (eng_) engageBrickCleared(g, b, vox, c, massFlush);
           std::fill_n(vox, kBV, uint8_t(0));
           emptied[size_t(gi)] = 1;
           break;  // nothing left for later primitives
@@ -429,8 +503,7 @@ class CpuRemoval final : public RemovalBackend {
           if (d >= hi4) continue;
           if (d <= lo4) {
             bool hit = false;
-            if (eng_)
-              engageCleared(g, c, bi * kB, bj * kB, bk * kB, vox, si, sj, sk, massFlush.acc);
+            if (eng_) engageCleared(g, c, bi * kB, bj * kB, bk * kB, vox, si, sj, sk, massFlush);
             for (int lk = sk; lk < sk + kS; ++lk)
               for (int lj = sj; lj < sj + kS; ++lj)
                 for (int li = si; li < si + kS; ++li) {
@@ -470,7 +543,7 @@ class CpuRemoval final : public RemovalBackend {
                 mv[idx] = c.move;
                 if (eng_)
                   engage(c, g.ox + v * (bi * kB + li), g.oy + v * (bj * kB + lj),
-                         g.oz + v * (bk * kB + lk), old, nv, massFlush.acc);
+                         g.oz + v * (bk * kB + lk), old, nv, massFlush);
                 if (int(old) - int(nv) >= kFindingBytes && !(out.flags & kFlagChanged)) {
                   out.flags |= kFlagChanged;
                   out.at[0] = float(g.ox + g.voxel * (bi * kB + li));
@@ -491,7 +564,7 @@ class CpuRemoval final : public RemovalBackend {
                                                  bj * kB, bk * kB, tolV, at);
                 if (eng_ && vox[idx] != old)
                   engage(c, g.ox + v * (bi * kB + li), g.oy + v * (bj * kB + lj),
-                         g.oz + v * (bk * kB + lk), old, vox[idx], massFlush.acc);
+                         g.oz + v * (bk * kB + lk), old, vox[idx], massFlush);
                 if (f && !(out.flags & kFlagChanged)) {
                   out.at[0] = at[0];
                   out.at[1] = at[1];
@@ -571,28 +644,21 @@ class CpuRemoval final : public RemovalBackend {
   // A one-bin move's mass goes to `acc` (added once per pair by the caller): the common case of
   // short finishing moves costs an add, no search for the bin.
   void engage(const CutPrimitive& c, double x, double y, double z, uint8_t old, uint8_t nv,
-              unsigned long long& acc) const {
-    const EngageView& e = *eng_;
-    const uint32_t first = e.binStart[c.move], nb = e.binStart[c.move + 1] - first;
-    if (nb == 0) return;
-    const uint32_t dm = e.massOf[old] - e.massOf[nv];
+              PairEng& pe) const {
+    if (pe.nb == 0) return;
+    const uint32_t dm = eng_->massOf[old] - eng_->massOf[nv];
     const bool crossed = old >= 128 && nv < 128;  // the centre went from material to air
-    if (nb == 1) {
-      acc += dm;
+    if (pe.nb == 1) {
+      pe.acc += dm;
       if (!crossed) return;
     }
     uint32_t bin;
     double h, lat;
-    engageLocate(tools_[c.tool], c, x, y, z, nb, &bin, &h, &lat);
-    if (nb > 1 && dm)
-      __atomic_fetch_add(&e.mass[first + bin], (unsigned long long)dm, __ATOMIC_RELAXED);
+    engageLocate(tools_[c.tool], c, x, y, z, pe.nb, &bin, &h, &lat);
+    if (pe.nb > 1 && dm) pe.add(bin, dm);
     if (!crossed) return;
     const double inv = 8.0 / stock_.spec().voxel;
-    const int hq = int(std::floor(h * inv)), sq = int(std::floor(lat * inv));
-    atomicMin(&e.hlo[first + bin], hq);
-    atomicMax(&e.hhi[first + bin], hq);
-    atomicMin(&e.slo[c.move], sq);
-    atomicMax(&e.shi[c.move], sq);
+    pe.cross(bin, int(std::floor(h * inv)), int(std::floor(lat * inv)));
   }
   static void atomicMin(int* p, int v) {
     int cur = __atomic_load_n(p, __ATOMIC_RELAXED);
@@ -608,7 +674,7 @@ class CpuRemoval final : public RemovalBackend {
   }
   // Every in-grid voxel of brick b from the bytes `vox` (nullptr: all 255) to 0.
   void engageBrickCleared(const StockView& g, int b, const uint8_t* vox, const CutPrimitive& c,
-                          unsigned long long& acc) const {
+                          PairEng& acc) const {
     const int bi = b % g.bx, bj = (b / g.bx) % g.by, bk = b / (g.bx * g.by);
     if (c.p1[2] == c.p0[2]) {
       for (int sb = 0; sb < 8; ++sb)
@@ -631,7 +697,7 @@ class CpuRemoval final : public RemovalBackend {
   // (nullptr: all 255), all going to 0: the same record as engage() voxel by voxel, with the
   // atomics of a level primitive gathered per bin.
   void engageCleared(const StockView& g, const CutPrimitive& c, int i0, int j0, int k0,
-                     const uint8_t* vox, int si, int sj, int sk, unsigned long long& acc) const {
+                     const uint8_t* vox, int si, int sj, int sk, PairEng& acc) const {
     const EngageView& e = *eng_;
     const uint32_t first = e.binStart[c.move], nb = e.binStart[c.move + 1] - first;
     if (nb == 0) return;
@@ -760,7 +826,7 @@ class CpuRemoval final : public RemovalBackend {
           }
         }
       }
-    acc += mass1;
+    acc.acc += mass1;
     if (base >= 0)
       for (int w = 0; w < kW; ++w) {
         const size_t b = first + size_t(base) + size_t(w);
