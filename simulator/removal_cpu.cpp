@@ -741,9 +741,11 @@ class CpuRemoval final : public RemovalBackend {
         bool have = false;
         uint32_t cbin = 0;
         double clat = 0;
-        if (!vox && untilted && i0 + li < g.nx && j0 + lj < g.ny && k0 + sk < g.nz) {
-          // A uniform-inside column: every voxel 255, all crossing.
-          const int n = std::min(kS, g.nz - (k0 + sk));
+        const int n = k0 + sk < g.nz ? std::min(kS, g.nz - (k0 + sk)) : 0;
+        bool full = untilted && n > 0 && i0 + li < g.nx && j0 + lj < g.ny;
+        for (int lk = sk; full && vox && lk < sk + n; ++lk) full = byteAt(li, lj, lk) == 255;
+        if (full) {
+          // A column of material (every voxel 255, all crossing): one search, no voxel loop.
           const double z0 = g.oz + v * (k0 + sk);
           double h, lat;
           engageLocate(ts, c, g.ox + v * (i0 + li), g.oy + v * (j0 + lj), z0, nb, &cbin, &h, &lat);
