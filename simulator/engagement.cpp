@@ -138,12 +138,14 @@ MoveEngagement atFeed(const MoveEngagement& g, const gcode::Move& m, double feed
   if (e.cuts && e.fzMm > 0) {
     e.hexMm = e.fzMm * e.hexFactor();
     const double phi = e.theta2 - e.theta1;
-    e.hmMm = phi > 1e-9 ? e.fzMm * (std::cos(e.theta1) - std::cos(e.theta2)) / phi : 0;
+    // (a point contact, φ = 0: its one chip)
+    e.hmMm = phi > 1e-9 ? e.fzMm * (std::cos(e.theta1) - std::cos(e.theta2)) / phi : e.hexMm;
     if (e.descent > 0)
       e.hmMm = std::max(e.hmMm * std::cos(e.descent), e.fzMm * std::sin(e.descent));
   }
   if (mat && e.cuts) {
-    const double hm = std::max(e.hmMm, 1e-4);  // kc grows without bound as hm -> 0
+    // kc grows without bound as hm -> 0; the law is fitted from about 0.01 mm up.
+    const double hm = std::max(e.hmMm, 0.01);
     const double kc = mat->kc11 * std::pow(hm, -mat->mc);
     e.powerKw = kc * e.mrrMm3Min / 60e6;
   }

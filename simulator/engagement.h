@@ -15,8 +15,8 @@
 //     the arc holds 90°, else fz·max(sin θ1, sin θ2) (fz·sin φ for a side cut under 90°); the
 //     mean is fz·(cos θ1 − cos θ2)/φ. A descending move's horizontal edges see fz·cos α and its
 //     bottom edges fz·sin α (α the descent angle): hex = fz·max(cos α·k, sin α);
-//   * cutting force per Kienzle: kc = kc1.1 · hm^(−mc) (N/mm², hm in mm), power kc·Q/60e6 kW
-//     (Q in mm³/min).
+//   * cutting force per Kienzle: kc = kc1.1 · hm^(−mc) (N/mm², hm in mm, at least 0.01 mm where
+//     the law is fitted), power kc·Q/60e6 kW (Q in mm³/min).
 // A move "cuts" when some voxel centre went from material to air or its mean removed
 // cross-section is at least a voxel face; else it is in air.
 #include <nlohmann/json.hpp>
