@@ -668,12 +668,15 @@ nlohmann::json runOptimizeJob(const OptimizeJobOptions& o) {
   SimulationRun before = runSimulation(o.gcodePath, o.unitsIn, o.tools, o.blank, o.voxel, o.backend,
                                        o.progress, o.program, {}, true);
   const gcode::MoveList& moves = before.sim->moves();
-  // Flutes and spindle speed where the target needs them.
+  const std::vector<MoveEngagement> engBefore = computeEngagement(*before.sim, ep);
+  // Flutes and spindle speed where the target needs them: on every move that cuts.
   const bool needChip = t.chipLoadMm > 0 || (!(t.mrrMm3Min > 0) && t.material);
   double progMax = 0;
-  for (const gcode::Move& m : moves) {
+  for (size_t i = 0; i < moves.size(); ++i) {
+    const gcode::Move& m = moves[i];
     if (m.kind == gcode::MoveKind::Rapid || m.fromUnknown) continue;
     progMax = std::max(progMax, m.feed);
+    if (!engBefore[i].cuts) continue;
     if (!needChip && !(t.material && t.material->maxPowerKw > 0)) continue;
     const Cutter& c = before.sim->cutterFor(m.tool);
     if (flutesFor(c, ep) <= 0)
@@ -693,7 +696,6 @@ nlohmann::json runOptimizeJob(const OptimizeJobOptions& o) {
                      fmtFeed(t.maxFeed));
   t.airFeed = o.airFeed > 0 ? o.airFeed : t.maxFeed;
 
-  const std::vector<MoveEngagement> engBefore = computeEngagement(*before.sim, ep);
   OptimizedProgram opt = optimizeProgram(text, *before.sim, engBefore, t, machineMax);
   if (opt.changed) {
     // Header comments after a leading '%' line.
