@@ -6,6 +6,9 @@
 
 #include <gtest/gtest.h>
 #include <unistd.h>
+#if defined(VOXCAM_HAVE_OPENMP)
+#include <omp.h>
+#endif
 
 #include <cmath>
 #include <cstdio>
@@ -191,6 +194,32 @@ TEST(Engagement, SimulateJobWritesLinesAndSummaryOnlyWhenAsked) {
   // The cut is the same with and without recording.
   EXPECT_EQ(readAll((tmp.path / "plain/stock.vxs").string()),
             readAll((tmp.path / "eng/stock.vxs").string()));
+}
+
+TEST(Engagement, RecordDoesNotDependOnTheThreadCount) {
+  TempDir tmp("threads");
+  const std::string prog = tmp.write("slot.ngc", kSlot);
+  auto record = [&](int threads) {
+#if defined(VOXCAM_HAVE_OPENMP)
+    const int before = omp_get_max_threads();
+    omp_set_num_threads(threads);
+#else
+    (void)threads;
+#endif
+    SimulationRun r =
+        runSimulation(prog, "mm", {kTool}, kBlank, 0.1, Backend::Cpu, false, {}, {}, true);
+#if defined(VOXCAM_HAVE_OPENMP)
+    omp_set_num_threads(before);
+#endif
+    return r.sim->engagementRecord();
+  };
+  const auto one = record(1), two = record(2);
+  EXPECT_EQ(one.binStart, two.binStart);
+  EXPECT_EQ(one.mass, two.mass);
+  EXPECT_EQ(one.hlo, two.hlo);
+  EXPECT_EQ(one.hhi, two.hhi);
+  EXPECT_EQ(one.slo, two.slo);
+  EXPECT_EQ(one.shi, two.shi);
 }
 
 TEST(Engagement, RecordedOnTheCpuOnly) {
