@@ -337,6 +337,7 @@ OptimizedProgram optimizeProgram(const std::string& text, const Simulation& sim,
   for (size_t i = 0; i < moves.size(); ++i) {
     const gcode::Move& m = moves[i];
     if (m.kind == gcode::MoveKind::Rapid || m.fromUnknown || m.inverseTime || m.line <= 0) continue;
+    if (size_t(m.line) > parsed.size()) continue;  // not a line of this file
     if (byLine[m.line].size() != 1 || m.from[3] != m.to[3]) continue;
     const ParsedLine& pl = parsed[size_t(m.line - 1)];
     if (pl.complex) continue;
