@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #if defined(__x86_64__)
 #include <immintrin.h>
 #endif
@@ -210,6 +211,89 @@ struct PairOut {
   float at[3] = {0, 0, 0};
 };
 
+// One (brick, primitive) pair's engagement (removal_impl.h EngageView), gathered locally and
+// added to the move's record once when the pair is done: a one-bin move's mass in `acc`, a longer
+// move's in a window of bins (allocated on first use), the lateral span in slo/shi.
+struct PairEng {
+  static constexpr int kW = 64;
+  const EngageView* e;
+  uint32_t move, first = 0, nb = 0;
+  unsigned long long acc = 0;
+  long base = -1;
+  int slo = std::numeric_limits<int>::max(), shi = std::numeric_limits<int>::min();
+  unsigned long long wm[kW];
+  int wlo[kW], whi[kW];
+  PairEng(const EngageView* view, uint32_t m) : e(view), move(m) {
+    if (e) {
+      first = e->binStart[m];
+      nb = e->binStart[m + 1] - first;
+    }
+  }
+  PairEng(const PairEng&) = delete;
+  PairEng& operator=(const PairEng&) = delete;
+  // The window slot of `bin`, -1 outside (then the caller's atomics go straight to the record).
+  int slot(uint32_t bin) {
+    if (base < 0) {
+      base = std::max(0L, long(bin) - kW / 2);
+      for (int w = 0; w < kW; ++w) {
+        wm[w] = 0;
+        wlo[w] = std::numeric_limits<int>::max();
+        whi[w] = std::numeric_limits<int>::min();
+      }
+    }
+    const long w = long(bin) - base;
+    return w >= 0 && w < kW ? int(w) : -1;
+  }
+  void add(uint32_t bin, unsigned long long dm) {
+    const int w = slot(bin);
+    if (w >= 0)
+      wm[w] += dm;
+    else
+      __atomic_fetch_add(&e->mass[first + bin], dm, __ATOMIC_RELAXED);
+  }
+  void cross(uint32_t bin, int hq, int sq) {
+    slo = std::min(slo, sq);
+    shi = std::max(shi, sq);
+    const int w = slot(bin);
+    if (w >= 0) {
+      wlo[w] = std::min(wlo[w], hq);
+      whi[w] = std::max(whi[w], hq);
+    } else {
+      atomicMinInt(&e->hlo[first + bin], hq);
+      atomicMaxInt(&e->hhi[first + bin], hq);
+    }
+  }
+  static void atomicMinInt(int* p, int v) {
+    int cur = __atomic_load_n(p, __ATOMIC_RELAXED);
+    while (v < cur &&
+           !__atomic_compare_exchange_n(p, &cur, v, true, __ATOMIC_RELAXED, __ATOMIC_RELAXED)) {
+    }
+  }
+  static void atomicMaxInt(int* p, int v) {
+    int cur = __atomic_load_n(p, __ATOMIC_RELAXED);
+    while (v > cur &&
+           !__atomic_compare_exchange_n(p, &cur, v, true, __ATOMIC_RELAXED, __ATOMIC_RELAXED)) {
+    }
+  }
+  ~PairEng() {
+    if (!e || nb == 0) return;
+    if (acc) __atomic_fetch_add(&e->mass[first], acc, __ATOMIC_RELAXED);
+    if (base >= 0)
+      for (int w = 0; w < kW && size_t(base) + size_t(w) < nb; ++w) {
+        const size_t b = first + size_t(base) + size_t(w);
+        if (wm[w]) __atomic_fetch_add(&e->mass[b], wm[w], __ATOMIC_RELAXED);
+        if (whi[w] >= wlo[w]) {
+          atomicMinInt(&e->hlo[b], wlo[w]);
+          atomicMaxInt(&e->hhi[b], whi[w]);
+        }
+      }
+    if (shi >= slo) {
+      atomicMinInt(&e->slo[move], slo);
+      atomicMaxInt(&e->shi[move], shi);
+    }
+  }
+};
+
 class CpuRemoval final : public RemovalBackend {
  public:
   CpuRemoval(Stock& stock, std::vector<ToolShape> tools, uint32_t rotaryAxis)
@@ -235,6 +319,10 @@ class CpuRemoval final : public RemovalBackend {
   void sync() override {}
   void syncAndCompact() override { stock_.compact(); }
   size_t preferredBatch() const override { return 8192; }
+  bool setEngagement(const EngageView* view) override {
+    eng_ = view;
+    return true;
+  }
   void check(const CutPrimitive* prims, size_t n, const CheckShape* shapes, size_t, double horizon,
              CheckResult* out) override {
     checkCpu(stock_.mutableView(), mlo_, mhi_, mr_, shapes, tools_.data(), prims, n, horizon, out);
@@ -325,6 +413,10 @@ class CpuRemoval final : public RemovalBackend {
         // Fully inside the tool at its first cut: the material there goes at once.
         const uint32_t p = uint32_t((keys_[i0] >> 1) & 0x7fffffffu);
         table[size_t(b)] = kTagOutside;
+        if (eng_) {
+          PairEng pe(eng_, prims[p].move);
+          engageBrickCleared(g, b, nullptr, prims[p], pe);
+        }
         flagBrickCentre(g, b, prims[p], results[p]);
         continue;
       }
@@ -363,6 +455,8 @@ class CpuRemoval final : public RemovalBackend {
             if (out.flags) to.emplace_back(q, out);
           }
         } flush{flagged[size_t(me)], q, out};
+        // Engagement of a one-bin move: summed here, one atomic add per pair.
+        PairEng massFlush(eng_, c.move);
         if (keys_[q] & 1) {
           uint8_t* vox = g.pool + size_t(slot) * kBV;
           bool any = false;
@@ -379,6 +473,7 @@ class CpuRemoval final : public RemovalBackend {
             sweptDistance(s, c, c.ca, c.sa, x, y, z, lo, hi, tolB, &dc, &dsh);
             if (dsh <= lo && dsh < dc) out.flags |= kFlagShank;
           }
+          if (eng_) engageBrickCleared(g, b, vox, c, massFlush);
           std::fill_n(vox, kBV, uint8_t(0));
           emptied[size_t(gi)] = 1;
           break;  // nothing left for later primitives
@@ -408,6 +503,7 @@ class CpuRemoval final : public RemovalBackend {
           if (d >= hi4) continue;
           if (d <= lo4) {
             bool hit = false;
+            if (eng_) engageCleared(g, c, bi * kB, bj * kB, bk * kB, vox, si, sj, sk, massFlush);
             for (int lk = sk; lk < sk + kS; ++lk)
               for (int lj = sj; lj < sj + kS; ++lj)
                 for (int li = si; li < si + kS; ++li) {
@@ -445,6 +541,9 @@ class CpuRemoval final : public RemovalBackend {
                 if (nv >= old) continue;  // also old == 0
                 vox[idx] = nv;
                 mv[idx] = c.move;
+                if (eng_)
+                  engage(c, g.ox + v * (bi * kB + li), g.oy + v * (bj * kB + lj),
+                         g.oz + v * (bk * kB + lk), old, nv, massFlush);
                 if (int(old) - int(nv) >= kFindingBytes && !(out.flags & kFlagChanged)) {
                   out.flags |= kFlagChanged;
                   out.at[0] = float(g.ox + g.voxel * (bi * kB + li));
@@ -459,8 +558,13 @@ class CpuRemoval final : public RemovalBackend {
             for (int lj = sj; lj < sj + kS; ++lj)
               for (int li = si; li < si + kS; ++li) {
                 float at[3];
+                const int idx = li + kB * (lj + kB * lk);
+                const uint8_t old = vox[idx];
                 const uint32_t f = cutBrickVoxel(g, s, c, ca, sa, slot, li, lj, lk, bi * kB,
                                                  bj * kB, bk * kB, tolV, at);
+                if (eng_ && vox[idx] != old)
+                  engage(c, g.ox + v * (bi * kB + li), g.oy + v * (bj * kB + lj),
+                         g.oz + v * (bk * kB + lk), old, vox[idx], massFlush);
                 if (f && !(out.flags & kFlagChanged)) {
                   out.at[0] = at[0];
                   out.at[1] = at[1];
@@ -538,8 +642,213 @@ class CpuRemoval final : public RemovalBackend {
     if (dsh <= lo && dsh < dc) r.flags |= kFlagShank;
   }
 
+  // One voxel of primitive c lowered from `old` to `nv` (engagement recording on).
+  // A one-bin move's mass goes to `acc` (added once per pair by the caller): the common case of
+  // short finishing moves costs an add, no search for the bin.
+  void engage(const CutPrimitive& c, double x, double y, double z, uint8_t old, uint8_t nv,
+              PairEng& pe) const {
+    if (pe.nb == 0) return;
+    const uint32_t dm = eng_->massOf[old] - eng_->massOf[nv];
+    const bool crossed = old >= 128 && nv < 128;  // the centre went from material to air
+    if (pe.nb == 1) {
+      pe.acc += dm;
+      if (!crossed) return;
+    }
+    uint32_t bin;
+    double h, lat;
+    engageLocate(tools_[c.tool], c, x, y, z, pe.nb, &bin, &h, &lat);
+    if (pe.nb > 1 && dm) pe.add(bin, dm);
+    if (!crossed) return;
+    const double inv = 8.0 / stock_.spec().voxel;
+    pe.cross(bin, int(std::floor(h * inv)), int(std::floor(lat * inv)));
+  }
+  static void atomicMin(int* p, int v) {
+    int cur = __atomic_load_n(p, __ATOMIC_RELAXED);
+    while (v < cur &&
+           !__atomic_compare_exchange_n(p, &cur, v, true, __ATOMIC_RELAXED, __ATOMIC_RELAXED)) {
+    }
+  }
+  static void atomicMax(int* p, int v) {
+    int cur = __atomic_load_n(p, __ATOMIC_RELAXED);
+    while (v > cur &&
+           !__atomic_compare_exchange_n(p, &cur, v, true, __ATOMIC_RELAXED, __ATOMIC_RELAXED)) {
+    }
+  }
+  // Every in-grid voxel of brick b from the bytes `vox` (nullptr: all 255) to 0.
+  void engageBrickCleared(const StockView& g, int b, const uint8_t* vox, const CutPrimitive& c,
+                          PairEng& acc) const {
+    const int bi = b % g.bx, bj = (b / g.bx) % g.by, bk = b / (g.bx * g.by);
+    if (c.p1[2] == c.p0[2]) {
+      for (int sb = 0; sb < 8; ++sb)
+        engageCleared(g, c, bi * kB, bj * kB, bk * kB, vox, (sb & 1) * kS, ((sb >> 1) & 1) * kS,
+                      ((sb >> 2) & 1) * kS, acc);
+      return;
+    }
+    for (int lk = 0; lk < kB; ++lk)
+      for (int lj = 0; lj < kB; ++lj)
+        for (int li = 0; li < kB; ++li) {
+          const int i = bi * kB + li, j = bj * kB + lj, k = bk * kB + lk;
+          if (i >= g.nx || j >= g.ny || k >= g.nz) continue;
+          const uint8_t old = vox ? vox[li + kB * (lj + kB * lk)] : uint8_t(255);
+          if (old)
+            engage(c, g.ox + g.voxel * i, g.oy + g.voxel * j, g.oz + g.voxel * k, old, 0, acc);
+        }
+  }
+
+  // The 4³ sub-block at (si, sj, sk) of the brick whose first voxel is (i0, j0, k0), bytes `vox`
+  // (nullptr: all 255), all going to 0: the same record as engage() voxel by voxel, with the
+  // atomics of a level primitive gathered per bin.
+  void engageCleared(const StockView& g, const CutPrimitive& c, int i0, int j0, int k0,
+                     const uint8_t* vox, int si, int sj, int sk, PairEng& acc) const {
+    const EngageView& e = *eng_;
+    const uint32_t first = e.binStart[c.move], nb = e.binStart[c.move + 1] - first;
+    if (nb == 0) return;
+    const double v = g.voxel;
+    auto byteAt = [&](int li, int lj, int lk) {
+      return vox ? vox[li + kB * (lj + kB * lk)] : uint8_t(255);
+    };
+    auto inGrid = [&](int li, int lj, int lk) {
+      return i0 + li < g.nx && j0 + lj < g.ny && k0 + lk < g.nz;
+    };
+    if (c.p1[2] != c.p0[2]) {
+      for (int lk = sk; lk < sk + kS; ++lk)
+        for (int lj = sj; lj < sj + kS; ++lj)
+          for (int li = si; li < si + kS; ++li) {
+            const uint8_t old = byteAt(li, lj, lk);
+            if (old && inGrid(li, lj, lk))
+              engage(c, g.ox + v * (i0 + li), g.oy + v * (j0 + lj), g.oz + v * (k0 + lk), old, 0,
+                     acc);
+          }
+      return;
+    }
+    // Level: each voxel's bin and heights exactly as engage() would give them, gathered in a
+    // small window of bins and added once per bin.
+    constexpr int kW = 32;
+    unsigned long long wm[kW] = {};
+    int wlo[kW], whi[kW];
+    for (int w = 0; w < kW; ++w) {
+      wlo[w] = std::numeric_limits<int>::max();
+      whi[w] = std::numeric_limits<int>::min();
+    }
+    int slo = std::numeric_limits<int>::max(), shi = std::numeric_limits<int>::min();
+    long base = -1;
+    unsigned long long mass1 = 0;
+    const double inv = 8.0 / v;
+    // Untilted and above the profile's top (the straight flank), a column's voxels share the
+    // bin and the lateral offset: one search per column.
+    const bool untilted = c.ca == 1 && c.sa == 0;
+    const ToolShape& ts = tools_[c.tool];
+    for (int lj = sj; lj < sj + kS; ++lj)
+      for (int li = si; li < si + kS; ++li) {
+        bool have = false;
+        uint32_t cbin = 0;
+        double clat = 0;
+        const int n = k0 + sk < g.nz ? std::min(kS, g.nz - (k0 + sk)) : 0;
+        bool full = untilted && n > 0 && i0 + li < g.nx && j0 + lj < g.ny;
+        for (int lk = sk; full && vox && lk < sk + n; ++lk) full = byteAt(li, lj, lk) == 255;
+        if (full) {
+          // A column of material (every voxel 255, all crossing): one search, no voxel loop.
+          const double z0 = g.oz + v * (k0 + sk);
+          double h, lat;
+          engageLocate(ts, c, g.ox + v * (i0 + li), g.oy + v * (j0 + lj), z0, nb, &cbin, &h, &lat);
+          if (h >= ts.p3z) {
+            const unsigned long long dm = (unsigned long long)n * (e.massOf[255] - e.massOf[0]);
+            if (nb == 1) {
+              mass1 += dm;
+            } else {
+              if (base < 0) base = std::max(0L, long(cbin) - kW / 2);
+              const long w = long(cbin) - base;
+              const int hq0 = int(std::floor(h * inv)),
+                        hq1 = int(std::floor((h + v * (n - 1)) * inv));
+              if (w >= 0 && w < kW) {
+                wm[w] += dm;
+                wlo[w] = std::min(wlo[w], hq0);
+                whi[w] = std::max(whi[w], hq1);
+              } else {
+                __atomic_fetch_add(&e.mass[first + cbin], dm, __ATOMIC_RELAXED);
+                atomicMin(&e.hlo[first + cbin], hq0);
+                atomicMax(&e.hhi[first + cbin], hq1);
+              }
+            }
+            if (nb == 1) {
+              const int hq0 = int(std::floor(h * inv)),
+                        hq1 = int(std::floor((h + v * (n - 1)) * inv));
+              if (base < 0) base = 0;
+              wlo[0] = std::min(wlo[0], hq0);
+              whi[0] = std::max(whi[0], hq1);
+            }
+            const int sq = int(std::floor(lat * inv));
+            slo = std::min(slo, sq);
+            shi = std::max(shi, sq);
+            continue;
+          }
+        }
+        for (int lk = sk; lk < sk + kS; ++lk) {
+          const uint8_t old = byteAt(li, lj, lk);
+          if (!old || !inGrid(li, lj, lk)) continue;
+          const unsigned long long dm = e.massOf[old] - e.massOf[0];
+          const bool crossed = old >= 128;
+          if (nb == 1 && !crossed) {
+            mass1 += dm;
+            continue;
+          }
+          const double z = g.oz + v * (k0 + lk);
+          uint32_t bin = 0;
+          double h, lat;
+          if (have) {
+            bin = cbin;
+            lat = clat;
+            h = z - c.p0[2];
+          } else {
+            engageLocate(ts, c, g.ox + v * (i0 + li), g.oy + v * (j0 + lj), z, nb, &bin, &h, &lat);
+            if (untilted && h >= ts.p3z) {
+              have = true;
+              cbin = bin;
+              clat = lat;
+            }
+          }
+          if (nb == 1) mass1 += dm;
+          if (base < 0) base = std::max(0L, long(bin) - kW / 2);
+          const long w = long(bin) - base;
+          const bool inWin = w >= 0 && w < kW;
+          if (nb > 1) {
+            if (inWin)
+              wm[w] += dm;
+            else
+              __atomic_fetch_add(&e.mass[first + bin], dm, __ATOMIC_RELAXED);
+          }
+          if (!crossed) continue;
+          const int hq = int(std::floor(h * inv)), sq = int(std::floor(lat * inv));
+          slo = std::min(slo, sq);
+          shi = std::max(shi, sq);
+          if (inWin) {
+            wlo[w] = std::min(wlo[w], hq);
+            whi[w] = std::max(whi[w], hq);
+          } else {
+            atomicMin(&e.hlo[first + bin], hq);
+            atomicMax(&e.hhi[first + bin], hq);
+          }
+        }
+      }
+    acc.acc += mass1;
+    if (base >= 0)
+      for (int w = 0; w < kW; ++w) {
+        const size_t b = first + size_t(base) + size_t(w);
+        if (wm[w]) __atomic_fetch_add(&e.mass[b], wm[w], __ATOMIC_RELAXED);
+        if (whi[w] >= wlo[w]) {
+          atomicMin(&e.hlo[b], wlo[w]);
+          atomicMax(&e.hhi[b], whi[w]);
+        }
+      }
+    if (shi >= slo) {
+      atomicMin(&e.slo[c.move], slo);
+      atomicMax(&e.shi[c.move], shi);
+    }
+  }
+
   Stock& stock_;
   std::vector<ToolShape> tools_;
+  const EngageView* eng_ = nullptr;
   double mlo_[3], mhi_[3], mr_;
   std::vector<uint64_t> keys_;
   std::vector<std::pair<size_t, size_t>> groups_;

@@ -12,6 +12,7 @@ add_executable(voxcam_bench
   bench_measure.cpp
   bench_sweep.cpp
   bench_scenes.cpp
+  bench_optimize.cpp
 )
 target_link_libraries(voxcam_bench PRIVATE voxcam::core voxcam::gcode voxcam_warnings)
 target_link_libraries(voxcam_bench PRIVATE voxcam::simulator)

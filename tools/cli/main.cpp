@@ -146,6 +146,7 @@ int run(int argc, char** argv) {
   registerMesh(app, ctx);
   registerTool(app, ctx);
   registerSweep(app, ctx);
+  registerOptimize(app, ctx);
 
   try {
     try {
