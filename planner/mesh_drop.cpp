@@ -316,6 +316,35 @@ bool MeshDrop::onDevice(size_t n, Backend backend) const {
   return false;
 }
 
+namespace {
+
+// perPoint(shape, k) for every k in [0, n), the cutter's shape chosen once outside the loop (as
+// std::integral_constant<MeshDropShape, ...>): blocks of kBlock points scheduled two at a time
+// (parallelFor), so a thread keeps runs of neighbouring points (a pass's) and their triangles in
+// its cache. dropMany's and belowMany's host loops.
+template <typename F>
+void forPointsByShape(detail::MeshDropShape shape, size_t n, const F& perPoint) {
+  constexpr int64_t kBlock = 32;
+  const auto run = [&](auto tag) {
+    parallelFor(
+        (int64_t(n) + kBlock - 1) / kBlock,
+        [&](int64_t blk) {
+          const int64_t end = std::min(int64_t(n), (blk + 1) * kBlock);
+          for (int64_t k = blk * kBlock; k < end; ++k) perPoint(tag, k);
+        },
+        2);
+  };
+  using Shape = detail::MeshDropShape;
+  if (shape == Shape::Ball)
+    run(std::integral_constant<Shape, Shape::Ball>());
+  else if (shape == Shape::Flat)
+    run(std::integral_constant<Shape, Shape::Flat>());
+  else
+    run(std::integral_constant<Shape, Shape::Profile>());
+}
+
+}  // namespace
+
 void MeshDrop::belowMany(const double* xy, const double* level, size_t n, uint8_t* below,
                          Backend backend) const {
   if (n == 0) return;
@@ -336,27 +365,12 @@ void MeshDrop::belowMany(const double* xy, const double* level, size_t n, uint8_
         int64_t(n), [&](int64_t k) { below[k] = z[size_t(k)] < level[k]; }, 4096);
     return;
   }
-  constexpr int64_t kBlock = 32;
   const detail::MeshDropView v = view();
-  const auto run = [&](auto shape) {
+  forPointsByShape(shape_, n, [&](auto shape, int64_t k) {
     constexpr detail::MeshDropShape S = decltype(shape)::value;
-    parallelFor((int64_t(n) + kBlock - 1) / kBlock,
-                [&](int64_t blk) {
-                  const int64_t end = std::min(int64_t(n), (blk + 1) * kBlock);
-                  for (int64_t k = blk * kBlock; k < end; ++k)
-                    below[k] =
-                        detail::meshDropZFor<S, true>(v, xy[2 * k], xy[2 * k + 1],
-                                                      boundOf(size_t(k)), level[k]) < level[k];
-                },
-                2);
-  };
-  using Shape = detail::MeshDropShape;
-  if (shape_ == Shape::Ball)
-    run(std::integral_constant<Shape, Shape::Ball>());
-  else if (shape_ == Shape::Flat)
-    run(std::integral_constant<Shape, Shape::Flat>());
-  else
-    run(std::integral_constant<Shape, Shape::Profile>());
+    below[k] = detail::meshDropZFor<S, true>(v, xy[2 * k], xy[2 * k + 1], boundOf(size_t(k)),
+                                             level[k]) < level[k];
+  });
 }
 
 void MeshDrop::dropMany(const double* xy, const double* atLeast, size_t n, double* z,
@@ -366,29 +380,11 @@ void MeshDrop::dropMany(const double* xy, const double* atLeast, size_t n, doubl
   checkPoints(xy, atLeast, n);
   const bool cuda = onDevice(n, backend);
   if (!cuda) {
-    // Blocks of kBlock points, scheduled 64 blocks at a time (parallelFor): a thread keeps runs
-    // of neighbouring points (a pass's) and their triangles in its cache. The shape is chosen
-    // once, outside the loop.
-    constexpr int64_t kBlock = 32;
     const detail::MeshDropView v = view();
-    const auto run = [&](auto shape) {
+    forPointsByShape(shape_, n, [&](auto shape, int64_t k) {
       constexpr detail::MeshDropShape S = decltype(shape)::value;
-      parallelFor((int64_t(n) + kBlock - 1) / kBlock,
-                  [&](int64_t blk) {
-                    const int64_t end = std::min(int64_t(n), (blk + 1) * kBlock);
-                    for (int64_t k = blk * kBlock; k < end; ++k)
-                      z[k] = detail::meshDropZFor<S>(v, xy[2 * k], xy[2 * k + 1],
-                                                     atLeast ? atLeast[k] : -kInf);
-                  },
-                  2);
-    };
-    using Shape = detail::MeshDropShape;
-    if (shape_ == Shape::Ball)
-      run(std::integral_constant<Shape, Shape::Ball>());
-    else if (shape_ == Shape::Flat)
-      run(std::integral_constant<Shape, Shape::Flat>());
-    else
-      run(std::integral_constant<Shape, Shape::Profile>());
+      z[k] = detail::meshDropZFor<S>(v, xy[2 * k], xy[2 * k + 1], atLeast ? atLeast[k] : -kInf);
+    });
     return;
   }
   const std::lock_guard<std::mutex> lock(deviceMu_);
